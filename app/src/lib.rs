@@ -1,0 +1,1 @@
+//! delta-app: placeholder, being written.

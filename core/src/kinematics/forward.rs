@@ -1,0 +1,90 @@
+//! Forward kinematics: the platform where the three lower-link spheres meet.
+//!
+//! Translating each sphere by −r_t·u_i turns the platform problem into a point problem: the platform
+//! centre p lies at distance l2 from c_i = M_i − r_t·u_i for all three legs. Subtracting the sphere
+//! equations pairwise leaves the line through the circumcentre of c_1 c_2 c_3, normal to their plane;
+//! the sphere equation then gives the two points on it. The assembled branch is the one on the +Z side
+//! of the elbows' plane: the platform above the elbows, as built.
+
+use nalgebra::Vector3;
+
+use super::{DeltaKinematics, KinematicsError, LegSolution, Pose, require_finite};
+
+impl DeltaKinematics {
+    /// The pose for actuated angles `theta`, which must lie inside the stroke.
+    pub fn forward(&self, theta: &[f64; 3]) -> Result<Pose, KinematicsError> {
+        require_finite("joint angles", theta)?;
+        for (leg, &t) in theta.iter().enumerate() {
+            self.check_range(leg, t)?;
+        }
+        self.assemble(theta)
+    }
+
+    /// The pose for actuated angles `theta` wherever they are, even past the stroke (a simulated
+    /// joint pressing into its end stop still has a pose).
+    pub fn assemble(&self, theta: &[f64; 3]) -> Result<Pose, KinematicsError> {
+        require_finite("joint angles", theta)?;
+        let g = self.geometry();
+        let r_t = g.platform_radius();
+        let elbows = [0, 1, 2].map(|i| self.legs()[i].elbow(g.l1, theta[i]));
+        let c = [0, 1, 2].map(|i| elbows[i] - r_t * self.legs()[i].u);
+
+        let a = c[1] - c[0];
+        let b = c[2] - c[0];
+        let normal = a.cross(&b);
+        let normal_sq = normal.norm_squared();
+        if normal_sq < 1e-18 {
+            return Err(KinematicsError::Unreachable {
+                leg: None,
+                reason: "the elbows are collinear".into(),
+            });
+        }
+        let circumcentre = c[0] + (a.norm_squared() * b - b.norm_squared() * a).cross(&normal) / (2.0 * normal_sq);
+        let h_sq = g.l2 * g.l2 - (circumcentre - c[0]).norm_squared();
+        if h_sq < 0.0 {
+            return Err(KinematicsError::Unreachable {
+                leg: None,
+                reason: format!(
+                    "the lower links cannot meet: the elbows are {:.2} mm too far apart",
+                    ((circumcentre - c[0]).norm() - g.l2) * 1e3
+                ),
+            });
+        }
+        let up = if normal.z < 0.0 { -normal } else { normal } / normal_sq.sqrt();
+        let p = circumcentre + h_sq.sqrt() * up;
+
+        let legs = [0, 1, 2].map(|i| self.leg_from_points(i, theta[i], elbows[i], &p));
+        self.check_parallel(&legs)?;
+        Ok(Pose { p, legs })
+    }
+
+    /// The paper's θ2 and θ3 for a leg whose elbow and platform are known.
+    fn leg_from_points(&self, leg: usize, theta1: f64, elbow: Vector3<f64>, p: &Vector3<f64>) -> LegSolution {
+        let frame = &self.legs()[leg];
+        let platform = self.platform_joint(leg, p);
+        let lower = platform - elbow;
+        let l2 = self.geometry().l2;
+        let theta3 = (lower.dot(&frame.w) / l2).clamp(-1.0, 1.0).asin();
+        let in_plane = lower.z.atan2(lower.dot(&frame.u));
+        let theta2 = wrap_angle(in_plane - theta1);
+        LegSolution {
+            theta1,
+            theta2,
+            theta3,
+            base: frame.base,
+            elbow,
+            platform,
+        }
+    }
+}
+
+/// `angle` wrapped into (−π, π].
+fn wrap_angle(angle: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    let wrapped = angle.rem_euclid(tau);
+    if wrapped > std::f64::consts::PI {
+        wrapped - tau
+    } else {
+        wrapped
+    }
+}

@@ -1,0 +1,97 @@
+//! Inverse kinematics, one leg at a time: the VCA paper's appendix ("Inverse Kinematics of one leg"),
+//! with its OCR-damaged formulas restored.
+//!
+//! In the leg frame (origin B_i; x radial along u_i, y along the actuator axis w_i, z up) let
+//! (x, y, z) = T_i − B_i. The paper's appendix then gives, corrected:
+//!
+//! - θ3 = asin(y / l2): the lower link's angle out of the leg plane (as printed);
+//! - cos θ2 = (x² + z² − l1² − l2² cos² θ3) / (2 l1 l2 cos θ3): the law of cosines in the leg plane,
+//!   where the lower link's projection has length l2 cos θ3 (printed with `+ l21 cos θ31²`, a lost
+//!   square and sign);
+//! - m cos φ = l1 + l2 cos θ3 cos θ2 and m sin φ = l2 cos θ3 sin θ2 (printed without the cos θ3 of the
+//!   projection in the second), φ = atan2(m sin φ, m cos φ);
+//! - θ1 = atan2(z, x) − φ (printed as `cos⁻¹(x/m − φ)`, which is damaged and, even restored to
+//!   cos⁻¹(x/m) − φ, loses the sign of z).
+//!
+//! θ2 = acos(..) ≥ 0 picks the assembled branch: the elbow outside the line from B_i to T_i, as the
+//! paper's Fig. 2 draws it. The printed M_1 formula (`M_1y = B_1y + l1 sin θ1`, `M_1z = B_1z`) swaps y
+//! and z relative to the θ2/θ3 formulas; here the elbow rises along z.
+
+use nalgebra::Vector3;
+
+use super::{
+    DeltaKinematics, KinematicsError, LegSolution, Pose, SERIAL_LIMIT, Singularity, require_finite,
+};
+
+impl DeltaKinematics {
+    /// Solves leg `leg` (0..3) for the platform centre at `p`, without checking the stroke.
+    pub fn inverse_leg(&self, leg: usize, p: &Vector3<f64>) -> Result<LegSolution, KinematicsError> {
+        require_finite("position", p.as_slice())?;
+        let frame = &self.legs()[leg];
+        let g = self.geometry();
+        let platform = self.platform_joint(leg, p);
+        let d = platform - frame.base;
+        let (x, y, z) = (d.dot(&frame.u), d.dot(&frame.w), d.z);
+
+        if y.abs() >= g.l2 {
+            return Err(KinematicsError::Unreachable {
+                leg: Some(leg),
+                reason: format!(
+                    "leg {leg}'s lower link ({:.1} mm) cannot reach {:.1} mm out of its plane",
+                    g.l2 * 1e3,
+                    y.abs() * 1e3
+                ),
+            });
+        }
+        let theta3 = (y / g.l2).asin();
+        let projected = g.l2 * theta3.cos();
+        let cos_theta2 = (x * x + z * z - g.l1 * g.l1 - projected * projected) / (2.0 * g.l1 * projected);
+        if !(-1.0..=1.0).contains(&cos_theta2) {
+            let what = if cos_theta2 > 1.0 { "far" } else { "close" };
+            return Err(KinematicsError::Unreachable {
+                leg: Some(leg),
+                reason: format!("the platform is too {what} for leg {leg} to reach"),
+            });
+        }
+        let theta2 = cos_theta2.acos();
+        let serial = theta3.cos() * theta2.sin();
+        if serial < SERIAL_LIMIT {
+            return Err(KinematicsError::NearSingular {
+                kind: Singularity::Serial,
+                leg: Some(leg),
+                measure: serial,
+                limit: SERIAL_LIMIT,
+            });
+        }
+        let phi = (projected * theta2.sin()).atan2(g.l1 + projected * theta2.cos());
+        let theta1 = z.atan2(x) - phi;
+        Ok(LegSolution {
+            theta1,
+            theta2,
+            theta3,
+            base: frame.base,
+            elbow: frame.elbow(g.l1, theta1),
+            platform,
+        })
+    }
+
+    /// Solves all three legs for the platform centre at `p`: every θ1 inside the stroke and the pose
+    /// away from both singularities, or the reason it is not.
+    pub fn inverse(&self, p: &Vector3<f64>) -> Result<Pose, KinematicsError> {
+        let legs = [
+            self.inverse_leg(0, p)?,
+            self.inverse_leg(1, p)?,
+            self.inverse_leg(2, p)?,
+        ];
+        for (i, leg) in legs.iter().enumerate() {
+            self.check_range(i, leg.theta1)?;
+        }
+        self.check_parallel(&legs)?;
+        Ok(Pose { p: *p, legs })
+    }
+
+    /// True when [`inverse`](Self::inverse) would succeed.
+    pub fn is_reachable(&self, p: &Vector3<f64>) -> bool {
+        self.inverse(p).is_ok()
+    }
+}

@@ -1,0 +1,16 @@
+//! `delta-core`: the pure models of delta-teleop.
+//!
+//! No I/O, no async, no clocks: everything here is a function of its inputs, so the same code runs in
+//! the server's control loop, in tests far faster than real time, and in the browser.
+//!
+//! - [`robot`]: the robot description (TOML) and its validation;
+//! - [`kinematics`]: inverse, forward and Jacobian of the delta;
+//! - [`driver`]: the hardware boundary (`read` measurements, `write` commands);
+//! - [`sim`]: the simulated robot, a [`driver::Driver`] like any other;
+//! - [`control`]: controllers, pure `update(&measurement, dt) -> command`;
+//! - [`supervisor`]: targets, e-stop and faults around the controller, producing the state;
+//! - [`protocol`]: the messages the server and the app exchange.
+
+pub mod kinematics;
+pub mod protocol;
+pub mod robot;

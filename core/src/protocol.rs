@@ -1,0 +1,239 @@
+//! The wire protocol between `delta-server` and its clients (the app, scripts, tests).
+//!
+//! JSON everywhere. REST bodies are the bare structs ([`Jog`], [`Target`]); WebSocket messages are
+//! tagged by a `"type"` field ([`ClientMessage`], [`ServerMessage`]). All quantities are SI: metres,
+//! radians, amperes, seconds. Fields are only ever added, so clients ignore the ones they do not know.
+
+use serde::{Deserialize, Serialize};
+
+use crate::robot::RobotDescription;
+
+/// Bumped when a change would break an existing client.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// One snapshot of the robot, as the control loop took it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct State {
+    /// Increases by one every control cycle.
+    pub seq: u64,
+    /// Seconds since the control loop started.
+    pub t: f64,
+    /// The active control mode.
+    pub mode: Mode,
+    /// End-effector (platform centre) position from the measured joint angles, m.
+    pub ee: [f64; 3],
+    /// The Cartesian target the controller tracks, m.
+    pub target: [f64; 3],
+    /// E-stop latched: coils unpowered until `reset`.
+    pub estop: bool,
+    /// Why the driver faulted, while a fault is latched.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fault: Option<String>,
+    /// The three legs, in leg order (0 along +X, then +120°, +240°).
+    pub joints: [JointState; 3],
+}
+
+/// One actuated joint.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct JointState {
+    /// Measured θ1, rad.
+    pub theta: f64,
+    /// θ1 the controller is driving towards, rad.
+    pub theta_target: f64,
+    /// Measured coil current, A.
+    pub current: f64,
+    /// The current this joint may draw now, A.
+    pub current_limit: f64,
+    /// What the joint is doing.
+    pub status: JointStatus,
+}
+
+/// What a joint is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JointStatus {
+    /// Following its target.
+    Tracking,
+    /// Paused by the current limit: yielding to an external force.
+    Limiting,
+    /// Output at the PWM or current limit of the driver.
+    Saturated,
+    /// Unpowered by the e-stop.
+    Estop,
+    /// Unpowered after a driver fault.
+    Fault,
+}
+
+/// Control modes. Position control is the first; others follow.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// Joint PID on the angles from inverse kinematics of the target.
+    #[default]
+    Position,
+}
+
+/// `POST /api/jog` and `{"type": "jog"}`: move the target by this much, m. Missing axes are 0.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Jog {
+    /// Along X, m.
+    #[serde(default)]
+    pub dx: f64,
+    /// Along Y, m.
+    #[serde(default)]
+    pub dy: f64,
+    /// Along Z, m.
+    #[serde(default)]
+    pub dz: f64,
+}
+
+/// `POST /api/target` and `{"type": "target"}`: go to this position, m.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Target {
+    /// X, m.
+    pub x: f64,
+    /// Y, m.
+    pub y: f64,
+    /// Z, m.
+    pub z: f64,
+}
+
+/// A message from a client over the WebSocket.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum ClientMessage {
+    /// Relative move of the target.
+    Jog(Jog),
+    /// Absolute target.
+    Target(Target),
+    /// Target the home pose.
+    Home,
+    /// Latch the e-stop.
+    Estop,
+    /// Clear a latched e-stop or fault and hold where the robot is.
+    Reset,
+}
+
+impl ClientMessage {
+    /// The message's `"type"`, for acknowledgements and errors.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ClientMessage::Jog(_) => "jog",
+            ClientMessage::Target(_) => "target",
+            ClientMessage::Home => "home",
+            ClientMessage::Estop => "estop",
+            ClientMessage::Reset => "reset",
+        }
+    }
+}
+
+/// A message from the server over the WebSocket.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum ServerMessage {
+    /// First frame on every connection: what the server drives.
+    Hello(Hello),
+    /// A state snapshot, sent at the stream rate.
+    State(State),
+    /// A command was accepted.
+    Ack(Ack),
+    /// A message was refused; nothing changed.
+    Error(ErrorFrame),
+}
+
+/// What the server drives, sent once per connection.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Hello {
+    /// [`PROTOCOL_VERSION`] of the server.
+    pub protocol: u32,
+    /// The server's crate version.
+    pub server: String,
+    /// Which driver the loop owns (`sim`, `serial`).
+    pub driver: String,
+    /// The full robot description, so clients can draw it.
+    pub robot: RobotDescription,
+}
+
+/// Reply to an accepted command (the REST answer has the same fields plus `"ok": true`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Ack {
+    /// The command's `"type"`.
+    pub command: String,
+    /// The target after the command, m.
+    pub target: [f64; 3],
+    /// True when a jog was cut short at the edge of the workspace.
+    pub clamped: bool,
+}
+
+/// Reply to a refused message.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ErrorFrame {
+    /// Why, for people.
+    pub message: String,
+    /// The command's `"type"`, when it could be read.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub command: Option<String>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn client_messages_are_tagged() {
+        let m: ClientMessage = serde_json::from_str(r#"{"type":"jog","dx":0.001}"#).expect("jog");
+        assert_eq!(m, ClientMessage::Jog(Jog { dx: 0.001, dy: 0.0, dz: 0.0 }));
+        let m: ClientMessage = serde_json::from_str(r#"{"type":"home"}"#).expect("home");
+        assert_eq!(m, ClientMessage::Home);
+        assert_eq!(
+            serde_json::to_string(&ClientMessage::Target(Target { x: 0.0, y: 0.0, z: 0.1 })).expect("ser"),
+            r#"{"type":"target","x":0.0,"y":0.0,"z":0.1}"#
+        );
+    }
+
+    #[test]
+    fn mistakes_are_refused() {
+        for bad in [
+            r#"{"type":"jog","dX":0.001}"#,
+            r#"{"type":"jog","dx":"1"}"#,
+            r#"{"type":"target","x":0.0,"y":0.0}"#,
+            r#"{"type":"fly"}"#,
+            r#"{"dx":0.001}"#,
+        ] {
+            assert!(serde_json::from_str::<ClientMessage>(bad).is_err(), "{bad} accepted");
+        }
+    }
+
+    #[test]
+    fn state_frames_carry_the_type_and_all_fields() {
+        let joint = JointState {
+            theta: 0.1,
+            theta_target: 0.1,
+            current: 1.0,
+            current_limit: 6.0,
+            status: JointStatus::Tracking,
+        };
+        let state = State {
+            seq: 7,
+            t: 0.007,
+            mode: Mode::Position,
+            ee: [0.0, 0.0, 0.16],
+            target: [0.0, 0.0, 0.16],
+            estop: false,
+            fault: None,
+            joints: [joint; 3],
+        };
+        let v: serde_json::Value =
+            serde_json::to_value(ServerMessage::State(state.clone())).expect("to value");
+        assert_eq!(v["type"], "state");
+        assert_eq!(v["seq"], 7);
+        assert_eq!(v["joints"][2]["status"], "tracking");
+        for key in ["theta", "theta_target", "current", "current_limit", "status"] {
+            assert!(v["joints"][0].get(key).is_some(), "{key}");
+        }
+        let back: ServerMessage = serde_json::from_value(v).expect("from value");
+        assert_eq!(back, ServerMessage::State(state));
+    }
+}

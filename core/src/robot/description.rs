@@ -1,0 +1,264 @@
+//! The robot description: every number that makes one delta different from another.
+//!
+//! Parsed from TOML (see `assets/robots/vca-delta.toml`), validated once at load time, and after that
+//! trusted by every model. SI units throughout.
+
+use serde::{Deserialize, Serialize};
+
+use super::error::DescriptionError;
+use super::validate;
+
+/// A complete, validated robot description.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotDescription {
+    /// Short name, as used by `--robot NAME`.
+    pub name: String,
+    /// One line for people.
+    #[serde(default)]
+    pub description: String,
+    /// Dotted paths of the fields whose values are assumed rather than taken from a data sheet.
+    #[serde(default)]
+    pub assumed: Vec<String>,
+    /// Link lengths, triangle sizes, the joint range and the mounting.
+    pub geometry: Geometry,
+    /// Moving masses.
+    pub masses: Masses,
+    /// The arc voice coil actuator on each joint.
+    pub actuator: Actuator,
+    /// The tension spring on each leg.
+    pub spring: Spring,
+    /// Motor driver and supply.
+    pub electronics: Electronics,
+    /// Encoders and current sensors.
+    pub sensors: Sensors,
+    /// Joint controller gains.
+    pub control: ControlGains,
+}
+
+/// Delta geometry in the VCA paper's terms (§2.4, Fig. 2).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Geometry {
+    /// Edge of the equilateral base triangle B1 B2 B3, m.
+    pub b: f64,
+    /// Edge of the equilateral platform triangle T1 T2 T3, m.
+    pub t: f64,
+    /// Upper link, driven by the actuator, m.
+    pub l1: f64,
+    /// Lower link (parallelogram), m.
+    pub l2: f64,
+    /// Range of θ1, `[min, max]`, rad: the actuator's stroke.
+    pub joint_range: [f64; 2],
+    /// Which way gravity points in the robot frame.
+    #[serde(default)]
+    pub mounting: Mounting,
+}
+
+impl Geometry {
+    /// Radius of the circle through the base joints B_i.
+    pub fn base_radius(&self) -> f64 {
+        self.b / 3f64.sqrt()
+    }
+
+    /// Radius of the circle through the platform joints T_i.
+    pub fn platform_radius(&self) -> f64 {
+        self.t / 3f64.sqrt()
+    }
+
+    /// The middle of the stroke, where home is.
+    pub fn mid_stroke(&self) -> f64 {
+        0.5 * (self.joint_range[0] + self.joint_range[1])
+    }
+}
+
+/// How the robot is mounted, which fixes the direction of gravity in the robot frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mounting {
+    /// Base on the bench, platform above it: gravity along -Z.
+    #[default]
+    BaseBelow,
+    /// Base overhead, platform hanging below it: gravity along +Z in the robot frame.
+    BaseAbove,
+}
+
+impl Mounting {
+    /// Unit vector of gravity in the robot frame.
+    pub fn gravity_direction(self) -> [f64; 3] {
+        match self {
+            Mounting::BaseBelow => [0.0, 0.0, -1.0],
+            Mounting::BaseAbove => [0.0, 0.0, 1.0],
+        }
+    }
+}
+
+/// Moving masses, kg.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Masses {
+    /// Each upper link with its hub; centre of mass at l1/2.
+    pub upper_link: f64,
+    /// Each lower parallelogram; lumped half at the elbow, half at the platform.
+    pub lower_link: f64,
+    /// The moving platform.
+    pub platform: f64,
+    /// A carried load.
+    #[serde(default)]
+    pub payload: f64,
+}
+
+/// The arc voice coil actuator of one joint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Actuator {
+    /// Part number, for people.
+    #[serde(default)]
+    pub model: String,
+    /// Motor constant M of τ = M·i (VCA paper eq. 10), N·m/A. Also the back-EMF constant (SI).
+    pub torque_constant: f64,
+    /// Coil resistance, Ω.
+    pub resistance: f64,
+    /// Coil inductance, H.
+    pub inductance: f64,
+    /// Moving coil and hub inertia about the actuator axis, kg·m².
+    pub rotor_inertia: f64,
+    /// Viscous friction, N·m·s/rad.
+    #[serde(default)]
+    pub viscous_friction: f64,
+}
+
+/// The tension spring of one leg (VCA paper §2.3, eqs. 5-7).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spring {
+    /// Stiffness k, N/m.
+    pub stiffness: f64,
+    /// Distance along the upper link from the actuator axis to the spring's link end (|r|), m.
+    pub link_mount: f64,
+    /// Fixed end in the leg plane, `[radial, height]` from the actuator axis, m.
+    pub base_mount: [f64; 2],
+    /// Free length; a tension spring shorter than this is slack, m.
+    pub rest_length: f64,
+}
+
+/// Motor driver and supply.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Electronics {
+    /// H-bridge supply, V.
+    pub supply_voltage: f64,
+    /// Full-scale PWM count (255 for 8-bit PWM).
+    pub pwm_max: u16,
+    /// The driver's current limit, A.
+    pub current_clamp: f64,
+}
+
+/// Position and current sensing.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sensors {
+    /// Encoder lines per revolution.
+    pub encoder_ppr: u32,
+    /// Quadrature decoding factor: 1, 2 or 4.
+    pub encoder_decoding: u32,
+}
+
+impl Sensors {
+    /// Encoder counts per radian after decoding.
+    pub fn counts_per_radian(&self) -> f64 {
+        f64::from(self.encoder_ppr * self.encoder_decoding) / std::f64::consts::TAU
+    }
+}
+
+/// Joint controller gains.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControlGains {
+    /// Proportional gain, V/rad.
+    pub kp: f64,
+    /// Integral gain, V/(rad·s).
+    pub ki: f64,
+    /// Derivative gain, V·s/rad.
+    pub kd: f64,
+}
+
+/// Robots that ship inside the binaries, so `--robot vca-delta` works from any directory.
+const BUILTIN: &[(&str, &str)] = &[(
+    "vca-delta",
+    include_str!("../../../assets/robots/vca-delta.toml"),
+)];
+
+impl RobotDescription {
+    /// Parses and validates a description from TOML text.
+    pub fn from_toml(text: &str) -> Result<Self, DescriptionError> {
+        let raw: toml::Table = text.parse().map_err(|e: toml::de::Error| DescriptionError::Parse {
+            message: e.to_string(),
+        })?;
+        let description: RobotDescription =
+            toml::from_str(text).map_err(|e| DescriptionError::Parse {
+                message: e.to_string(),
+            })?;
+        validate::assumed_paths_exist(&raw, &description.assumed)?;
+        validate::description(&description)?;
+        Ok(description)
+    }
+
+    /// The robot shipped under `name`, if there is one.
+    pub fn builtin(name: &str) -> Option<Result<Self, DescriptionError>> {
+        BUILTIN
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, text)| Self::from_toml(text))
+    }
+
+    /// Names of the shipped robots.
+    pub fn builtin_names() -> impl Iterator<Item = &'static str> {
+        BUILTIN.iter().map(|(n, _)| *n)
+    }
+
+    /// The default robot: the paper's VCA delta.
+    pub fn vca_delta() -> Self {
+        match Self::builtin("vca-delta") {
+            Some(Ok(robot)) => robot,
+            // The shipped file is checked by the tests below; reaching this is a build defect.
+            Some(Err(e)) => panic!("the built-in vca-delta description is invalid: {e}"),
+            None => panic!("the built-in vca-delta description is missing"),
+        }
+    }
+
+    /// Stall torque: the torque with the full supply across a coil at rest, N·m.
+    pub fn stall_torque(&self) -> f64 {
+        self.actuator.torque_constant * self.electronics.supply_voltage / self.actuator.resistance
+    }
+
+    /// Mass carried by the platform: platform, payload and half of each lower link, kg.
+    pub fn platform_mass(&self) -> f64 {
+        self.masses.platform + self.masses.payload + 1.5 * self.masses.lower_link
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shipped_robot_loads() {
+        let robot = RobotDescription::vca_delta();
+        assert_eq!(robot.name, "vca-delta");
+        assert!((robot.geometry.joint_range[1].to_degrees() - 15.0).abs() < 1e-9);
+        assert!((robot.spring.stiffness - 250.0).abs() < 1e-12, "0.25 N/mm");
+        assert_eq!(
+            RobotDescription::builtin_names().collect::<Vec<_>>(),
+            ["vca-delta"]
+        );
+        assert!(RobotDescription::builtin("nope").is_none());
+    }
+
+    #[test]
+    fn counts_per_radian_uses_decoding() {
+        let robot = RobotDescription::vca_delta();
+        let per_degree = robot.sensors.counts_per_radian().to_radians();
+        assert!((per_degree - 8000.0 / 360.0).abs() < 1e-9);
+    }
+}

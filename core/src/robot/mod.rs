@@ -1,0 +1,11 @@
+//! Robot descriptions: parsing, validation and the robots that ship with the project.
+
+mod description;
+mod error;
+mod validate;
+
+pub use description::{
+    Actuator, ControlGains, Electronics, Geometry, Masses, Mounting, RobotDescription, Sensors,
+    Spring,
+};
+pub use error::DescriptionError;

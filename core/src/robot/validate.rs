@@ -1,0 +1,240 @@
+//! Checks that a parsed description describes a robot that can exist.
+
+use super::description::RobotDescription;
+use super::error::DescriptionError;
+use crate::kinematics::DeltaKinematics;
+
+type Result<T = ()> = std::result::Result<T, DescriptionError>;
+
+fn finite(field: &str, value: f64) -> Result {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(DescriptionError::invalid(field, format!("must be a finite number, got {value}")))
+    }
+}
+
+fn positive(field: &str, value: f64, unit: &str) -> Result {
+    finite(field, value)?;
+    if value > 0.0 {
+        Ok(())
+    } else {
+        Err(DescriptionError::invalid(
+            field,
+            format!("must be positive, got {value} {unit}"),
+        ))
+    }
+}
+
+fn non_negative(field: &str, value: f64, unit: &str) -> Result {
+    finite(field, value)?;
+    if value >= 0.0 {
+        Ok(())
+    } else {
+        Err(DescriptionError::invalid(
+            field,
+            format!("must not be negative, got {value} {unit}"),
+        ))
+    }
+}
+
+/// Every physical constraint on a description, in the order a person would fix them.
+pub(super) fn description(d: &RobotDescription) -> Result {
+    if d.name.trim().is_empty() {
+        return Err(DescriptionError::invalid("name", "must not be empty"));
+    }
+    let g = &d.geometry;
+    positive("geometry.b", g.b, "m")?;
+    positive("geometry.t", g.t, "m")?;
+    positive("geometry.l1", g.l1, "m")?;
+    positive("geometry.l2", g.l2, "m")?;
+    let [lo, hi] = g.joint_range;
+    finite("geometry.joint_range", lo)?;
+    finite("geometry.joint_range", hi)?;
+    if lo >= hi {
+        return Err(DescriptionError::invalid(
+            "geometry.joint_range",
+            format!("is inverted or empty: min {lo} rad must be below max {hi} rad"),
+        ));
+    }
+    let quarter = std::f64::consts::FRAC_PI_2;
+    if lo <= -quarter || hi >= quarter {
+        return Err(DescriptionError::invalid(
+            "geometry.joint_range",
+            format!("must lie inside (-π/2, π/2), got [{lo}, {hi}] rad"),
+        ));
+    }
+    // With all three θ1 at mid-stroke the elbows, shifted in by the platform radius, sit on a circle
+    // of radius ρ; the lower links can only meet above it when l2 > ρ (VCA paper appendix, where the
+    // discriminant of θ21 must stay within [-1, 1]).
+    let mid = g.mid_stroke();
+    let reach = (g.base_radius() + g.l1 * mid.cos() - g.platform_radius()).abs();
+    if g.l2 <= reach {
+        return Err(DescriptionError::invalid(
+            "geometry.l2",
+            format!(
+                "is too short: {} m cannot reach the platform from the elbows at mid-stroke; it must \
+                 exceed {reach:.4} m",
+                g.l2
+            ),
+        ));
+    }
+
+    let m = &d.masses;
+    non_negative("masses.upper_link", m.upper_link, "kg")?;
+    non_negative("masses.lower_link", m.lower_link, "kg")?;
+    non_negative("masses.platform", m.platform, "kg")?;
+    non_negative("masses.payload", m.payload, "kg")?;
+
+    let a = &d.actuator;
+    positive("actuator.torque_constant", a.torque_constant, "N·m/A")?;
+    positive("actuator.resistance", a.resistance, "Ω")?;
+    positive("actuator.inductance", a.inductance, "H")?;
+    positive("actuator.rotor_inertia", a.rotor_inertia, "kg·m²")?;
+    non_negative("actuator.viscous_friction", a.viscous_friction, "N·m·s/rad")?;
+
+    let s = &d.spring;
+    non_negative("spring.stiffness", s.stiffness, "N/m")?;
+    positive("spring.link_mount", s.link_mount, "m")?;
+    if s.link_mount > g.l1 {
+        return Err(DescriptionError::invalid(
+            "spring.link_mount",
+            format!("{} m lies beyond the end of the upper link (l1 = {} m)", s.link_mount, g.l1),
+        ));
+    }
+    finite("spring.base_mount", s.base_mount[0])?;
+    finite("spring.base_mount", s.base_mount[1])?;
+    positive("spring.rest_length", s.rest_length, "m")?;
+
+    let e = &d.electronics;
+    positive("electronics.supply_voltage", e.supply_voltage, "V")?;
+    if e.pwm_max == 0 {
+        return Err(DescriptionError::invalid("electronics.pwm_max", "must be at least 1"));
+    }
+    positive("electronics.current_clamp", e.current_clamp, "A")?;
+
+    let se = &d.sensors;
+    if se.encoder_ppr == 0 {
+        return Err(DescriptionError::invalid("sensors.encoder_ppr", "must be at least 1"));
+    }
+    if !matches!(se.encoder_decoding, 1 | 2 | 4) {
+        return Err(DescriptionError::invalid(
+            "sensors.encoder_decoding",
+            format!("must be 1, 2 or 4 (quadrature ×1/×2/×4), got {}", se.encoder_decoding),
+        ));
+    }
+
+    let c = &d.control;
+    non_negative("control.kp", c.kp, "V/rad")?;
+    non_negative("control.ki", c.ki, "V/(rad·s)")?;
+    non_negative("control.kd", c.kd, "V·s/rad")?;
+
+    // Finally the whole chain: home must be an assembled, non-singular pose inside the stroke.
+    let kinematics = DeltaKinematics::new(g);
+    kinematics
+        .home()
+        .map_err(|e| DescriptionError::invalid("geometry", format!("home pose is unusable: {e}")))?;
+    Ok(())
+}
+
+/// Each entry of `assumed` must name a field that the file has, so the list cannot rot.
+pub(super) fn assumed_paths_exist(raw: &toml::Table, assumed: &[String]) -> Result {
+    for path in assumed {
+        let mut node: Option<&toml::Value> = None;
+        let mut table = Some(raw);
+        for key in path.split('.') {
+            node = table.and_then(|t| t.get(key));
+            table = node.and_then(|n| n.as_table());
+        }
+        if node.is_none() {
+            return Err(DescriptionError::invalid(
+                "assumed",
+                format!("names `{path}`, which is not a field of this description"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::robot::{DescriptionError, RobotDescription};
+
+    const SHIPPED: &str = include_str!("../../../assets/robots/vca-delta.toml");
+
+    /// Loads the shipped file with one line replaced, and returns the error.
+    fn with(line_start: &str, replacement: &str) -> DescriptionError {
+        let mut found = false;
+        let text: String = SHIPPED
+            .lines()
+            .map(|l| {
+                if l.trim_start().starts_with(line_start) && !found {
+                    found = true;
+                    replacement.to_owned()
+                } else {
+                    l.to_owned()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        assert!(found, "no line starts with {line_start}");
+        RobotDescription::from_toml(&text).expect_err("should be refused")
+    }
+
+    #[test]
+    fn negative_length_names_the_field() {
+        let e = with("l1 =", "l1 = -0.09");
+        assert_eq!(e.field(), Some("geometry.l1"));
+        assert!(e.to_string().contains("geometry.l1"), "{e}");
+    }
+
+    #[test]
+    fn short_lower_link_names_l2() {
+        let e = with("l2 =", "l2 = 0.05");
+        assert_eq!(e.field(), Some("geometry.l2"));
+        assert!(e.to_string().contains("too short"), "{e}");
+    }
+
+    #[test]
+    fn inverted_range_names_joint_range() {
+        let e = with("joint_range", "joint_range = [0.2, 0.1]");
+        assert_eq!(e.field(), Some("geometry.joint_range"));
+        assert!(e.to_string().contains("inverted"), "{e}");
+    }
+
+    #[test]
+    fn malformed_toml_is_a_parse_error() {
+        let e = RobotDescription::from_toml("name = \"x\"\n[geometry\n").expect_err("bad toml");
+        assert!(matches!(e, DescriptionError::Parse { .. }), "{e}");
+    }
+
+    #[test]
+    fn unknown_and_missing_fields_are_named() {
+        let e = with("l2 =", "l3 = 0.2");
+        let msg = e.to_string();
+        assert!(msg.contains("l3") || msg.contains("l2"), "{msg}");
+        let e = with("torque_constant", "torque_constant = \"big\"");
+        assert!(e.to_string().contains("torque_constant"), "{e}");
+    }
+
+    #[test]
+    fn bad_assumed_entry_is_refused() {
+        let e = with("\"control.kp\"", "\"control.kq\",");
+        assert_eq!(e.field(), Some("assumed"));
+    }
+
+    #[test]
+    fn other_constraints() {
+        assert_eq!(with("pwm_max", "pwm_max = 0").field(), Some("electronics.pwm_max"));
+        assert_eq!(
+            with("encoder_decoding", "encoder_decoding = 3").field(),
+            Some("sensors.encoder_decoding")
+        );
+        assert_eq!(with("link_mount", "link_mount = 0.5").field(), Some("spring.link_mount"));
+        assert_eq!(with("platform =", "platform = -1.0").field(), Some("masses.platform"));
+        assert_eq!(
+            with("joint_range", "joint_range = [-2.0, 0.1]").field(),
+            Some("geometry.joint_range")
+        );
+    }
+}
