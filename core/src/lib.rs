@@ -11,6 +11,10 @@
 //! - [`supervisor`]: targets, e-stop and faults around the controller, producing the state;
 //! - [`protocol`]: the messages the server and the app exchange.
 
+pub mod control;
+pub mod driver;
 pub mod kinematics;
 pub mod protocol;
 pub mod robot;
+pub mod sim;
+pub mod supervisor;

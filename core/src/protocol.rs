@@ -184,11 +184,23 @@ mod tests {
     #[test]
     fn client_messages_are_tagged() {
         let m: ClientMessage = serde_json::from_str(r#"{"type":"jog","dx":0.001}"#).expect("jog");
-        assert_eq!(m, ClientMessage::Jog(Jog { dx: 0.001, dy: 0.0, dz: 0.0 }));
+        assert_eq!(
+            m,
+            ClientMessage::Jog(Jog {
+                dx: 0.001,
+                dy: 0.0,
+                dz: 0.0
+            })
+        );
         let m: ClientMessage = serde_json::from_str(r#"{"type":"home"}"#).expect("home");
         assert_eq!(m, ClientMessage::Home);
         assert_eq!(
-            serde_json::to_string(&ClientMessage::Target(Target { x: 0.0, y: 0.0, z: 0.1 })).expect("ser"),
+            serde_json::to_string(&ClientMessage::Target(Target {
+                x: 0.0,
+                y: 0.0,
+                z: 0.1
+            }))
+            .expect("ser"),
             r#"{"type":"target","x":0.0,"y":0.0,"z":0.1}"#
         );
     }
@@ -202,7 +214,10 @@ mod tests {
             r#"{"type":"fly"}"#,
             r#"{"dx":0.001}"#,
         ] {
-            assert!(serde_json::from_str::<ClientMessage>(bad).is_err(), "{bad} accepted");
+            assert!(
+                serde_json::from_str::<ClientMessage>(bad).is_err(),
+                "{bad} accepted"
+            );
         }
     }
 
@@ -230,7 +245,13 @@ mod tests {
         assert_eq!(v["type"], "state");
         assert_eq!(v["seq"], 7);
         assert_eq!(v["joints"][2]["status"], "tracking");
-        for key in ["theta", "theta_target", "current", "current_limit", "status"] {
+        for key in [
+            "theta",
+            "theta_target",
+            "current",
+            "current_limit",
+            "status",
+        ] {
             assert!(v["joints"][0].get(key).is_some(), "{key}");
         }
         let back: ServerMessage = serde_json::from_value(v).expect("from value");

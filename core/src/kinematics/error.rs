@@ -33,7 +33,7 @@ pub enum KinematicsError {
         what: &'static str,
     },
     /// No assembly of the leg (or of the three legs) reaches the point.
-    #[error("out of reach: {reason}")]
+    #[error("{reason}")]
     Unreachable {
         /// The leg that cannot reach, if one leg is to blame.
         leg: Option<usize>,
@@ -56,7 +56,9 @@ pub enum KinematicsError {
         max: f64,
     },
     /// The pose exists but is too close to a singularity to control.
-    #[error("too close to a {kind} singularity (measure {measure:.2e}, needs at least {limit:.0e})")]
+    #[error(
+        "too close to a {kind} singularity (measure {measure:.2e}, needs at least {limit:.0e})"
+    )]
     NearSingular {
         /// Which singularity.
         kind: Singularity,

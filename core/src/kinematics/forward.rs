@@ -39,7 +39,8 @@ impl DeltaKinematics {
                 reason: "the elbows are collinear".into(),
             });
         }
-        let circumcentre = c[0] + (a.norm_squared() * b - b.norm_squared() * a).cross(&normal) / (2.0 * normal_sq);
+        let circumcentre =
+            c[0] + (a.norm_squared() * b - b.norm_squared() * a).cross(&normal) / (2.0 * normal_sq);
         let h_sq = g.l2 * g.l2 - (circumcentre - c[0]).norm_squared();
         if h_sq < 0.0 {
             return Err(KinematicsError::Unreachable {
@@ -59,7 +60,13 @@ impl DeltaKinematics {
     }
 
     /// The paper's θ2 and θ3 for a leg whose elbow and platform are known.
-    fn leg_from_points(&self, leg: usize, theta1: f64, elbow: Vector3<f64>, p: &Vector3<f64>) -> LegSolution {
+    fn leg_from_points(
+        &self,
+        leg: usize,
+        theta1: f64,
+        elbow: Vector3<f64>,
+        p: &Vector3<f64>,
+    ) -> LegSolution {
         let frame = &self.legs()[leg];
         let platform = self.platform_joint(leg, p);
         let lower = platform - elbow;

@@ -25,7 +25,11 @@ use super::{
 
 impl DeltaKinematics {
     /// Solves leg `leg` (0..3) for the platform centre at `p`, without checking the stroke.
-    pub fn inverse_leg(&self, leg: usize, p: &Vector3<f64>) -> Result<LegSolution, KinematicsError> {
+    pub fn inverse_leg(
+        &self,
+        leg: usize,
+        p: &Vector3<f64>,
+    ) -> Result<LegSolution, KinematicsError> {
         require_finite("position", p.as_slice())?;
         let frame = &self.legs()[leg];
         let g = self.geometry();
@@ -45,7 +49,8 @@ impl DeltaKinematics {
         }
         let theta3 = (y / g.l2).asin();
         let projected = g.l2 * theta3.cos();
-        let cos_theta2 = (x * x + z * z - g.l1 * g.l1 - projected * projected) / (2.0 * g.l1 * projected);
+        let cos_theta2 =
+            (x * x + z * z - g.l1 * g.l1 - projected * projected) / (2.0 * g.l1 * projected);
         if !(-1.0..=1.0).contains(&cos_theta2) {
             let what = if cos_theta2 > 1.0 { "far" } else { "close" };
             return Err(KinematicsError::Unreachable {

@@ -42,7 +42,11 @@ impl DeltaKinematics {
     }
 
     /// Joint torques τ = Jᵀ F that balance a force `force` (N) applied at the platform, N·m.
-    pub fn joint_torques(&self, pose: &Pose, force: &Vector3<f64>) -> Result<Vector3<f64>, KinematicsError> {
+    pub fn joint_torques(
+        &self,
+        pose: &Pose,
+        force: &Vector3<f64>,
+    ) -> Result<Vector3<f64>, KinematicsError> {
         Ok(self.jacobian(pose)?.transpose() * force)
     }
 }

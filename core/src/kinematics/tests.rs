@@ -16,7 +16,8 @@ fn home() -> Vector3<f64> {
 
 /// A point in a box that covers the whole workspace of the shipped robot (and some outside it).
 fn near_home() -> impl Strategy<Value = Vector3<f64>> {
-    (-0.03..0.03f64, -0.03..0.03f64, -0.02..0.02f64).prop_map(|(x, y, z)| home() + Vector3::new(x, y, z))
+    (-0.03..0.03f64, -0.03..0.03f64, -0.02..0.02f64)
+        .prop_map(|(x, y, z)| home() + Vector3::new(x, y, z))
 }
 
 fn stroke() -> impl Strategy<Value = [f64; 3]> {
@@ -114,11 +115,18 @@ proptest! {
 fn home_is_on_the_axis_at_mid_stroke() {
     let k = kinematics();
     let pose = k.home().expect("home");
-    assert!(pose.p.x.abs() < 1e-12 && pose.p.y.abs() < 1e-12, "{:?}", pose.p);
+    assert!(
+        pose.p.x.abs() < 1e-12 && pose.p.y.abs() < 1e-12,
+        "{:?}",
+        pose.p
+    );
     assert!(pose.p.z > 0.0, "the platform is above the base");
     for leg in &pose.legs {
         assert!((leg.theta1 - k.geometry().mid_stroke()).abs() < 1e-12);
-        assert!(leg.theta3.abs() < 1e-12, "symmetric pose: lower links in their leg planes");
+        assert!(
+            leg.theta3.abs() < 1e-12,
+            "symmetric pose: lower links in their leg planes"
+        );
     }
 }
 
@@ -133,7 +141,11 @@ fn the_papers_4mm_circle_fits_with_margin() {
         let p = home() + 0.004 * Vector3::new(a.cos(), a.sin(), 0.0);
         let pose = k.inverse(&p).expect("circle is reachable");
         for t in pose.theta() {
-            assert!(t > lo + margin && t < hi - margin, "θ1 = {}° at {step}°", t.to_degrees());
+            assert!(
+                t > lo + margin && t < hi - margin,
+                "θ1 = {}° at {step}°",
+                t.to_degrees()
+            );
         }
     }
 }
@@ -142,17 +154,29 @@ fn the_papers_4mm_circle_fits_with_margin() {
 fn errors_are_typed() {
     let k = kinematics();
     let far = home() + Vector3::new(0.0, 0.0, 1.0);
-    assert!(matches!(k.inverse(&far), Err(KinematicsError::Unreachable { .. })));
+    assert!(matches!(
+        k.inverse(&far),
+        Err(KinematicsError::Unreachable { .. })
+    ));
     let nan = Vector3::new(f64::NAN, 0.0, 0.1);
-    assert!(matches!(k.inverse(&nan), Err(KinematicsError::NonFinite { .. })));
-    assert!(matches!(k.forward(&[f64::INFINITY, 0.0, 0.0]), Err(KinematicsError::NonFinite { .. })));
+    assert!(matches!(
+        k.inverse(&nan),
+        Err(KinematicsError::NonFinite { .. })
+    ));
+    assert!(matches!(
+        k.forward(&[f64::INFINITY, 0.0, 0.0]),
+        Err(KinematicsError::NonFinite { .. })
+    ));
     // Geometrically reachable, but only with θ1 past the stroke.
     let low = home() - Vector3::new(0.0, 0.0, 0.015);
     match k.inverse(&low) {
         Err(KinematicsError::OutsideJointRange { theta, min, .. }) => assert!(theta < min),
         other => panic!("expected OutsideJointRange, got {other:?}"),
     }
-    assert!(matches!(k.forward(&[0.5, 0.1, 0.1]), Err(KinematicsError::OutsideJointRange { leg: 0, .. })));
+    assert!(matches!(
+        k.forward(&[0.5, 0.1, 0.1]),
+        Err(KinematicsError::OutsideJointRange { leg: 0, .. })
+    ));
     // ... which `assemble` still poses.
     assert!(k.assemble(&[0.3, 0.1, 0.1]).is_ok());
 }
@@ -165,7 +189,10 @@ fn singularities_are_refused() {
     g.l2 = g.base_radius() + g.l1 * mid.cos() - g.platform_radius() + 1e-9;
     let k = DeltaKinematics::new(&g);
     match k.home() {
-        Err(KinematicsError::NearSingular { kind: Singularity::Parallel, .. }) => {}
+        Err(KinematicsError::NearSingular {
+            kind: Singularity::Parallel,
+            ..
+        }) => {}
         other => panic!("expected a parallel singularity, got {other:?}"),
     }
 
@@ -176,13 +203,25 @@ fn singularities_are_refused() {
     let dir = Vector3::new(0.3f64.cos(), 0.0, 0.3f64.sin());
     let p = k.legs()[0].base + reach * dir - g.platform_radius() * Vector3::x();
     match k.inverse_leg(0, &p) {
-        Err(KinematicsError::NearSingular { kind: Singularity::Serial, leg: Some(0), .. }) => {}
+        Err(KinematicsError::NearSingular {
+            kind: Singularity::Serial,
+            leg: Some(0),
+            ..
+        }) => {}
         other => panic!("expected a serial singularity, got {other:?}"),
     }
 }
 
 #[test]
 fn error_messages_read_well() {
-    let e = KinematicsError::OutsideJointRange { leg: 1, theta: 0.3, min: 0.0, max: 0.2617993877991494 };
-    assert_eq!(e.to_string(), "leg 1 would need θ1 = 17.189° (0.30000 rad), outside its range [0.000°, 15.000°]");
+    let e = KinematicsError::OutsideJointRange {
+        leg: 1,
+        theta: 0.3,
+        min: 0.0,
+        max: 0.2617993877991494,
+    };
+    assert_eq!(
+        e.to_string(),
+        "leg 1 would need θ1 = 17.189° (0.30000 rad), outside its range [0.000°, 15.000°]"
+    );
 }

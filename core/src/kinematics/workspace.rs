@@ -20,9 +20,16 @@ const BISECTION_STEPS: usize = 48;
 impl DeltaKinematics {
     /// Moves from `from` (reachable) towards `to` as far as the workspace allows along the straight
     /// line between them. A person jogging into the edge of the workspace stops on the edge.
-    pub fn clamp_towards(&self, from: &Vector3<f64>, to: &Vector3<f64>) -> Result<Clamped, KinematicsError> {
+    pub fn clamp_towards(
+        &self,
+        from: &Vector3<f64>,
+        to: &Vector3<f64>,
+    ) -> Result<Clamped, KinematicsError> {
         if self.is_reachable(to) {
-            return Ok(Clamped { p: *to, clamped: false });
+            return Ok(Clamped {
+                p: *to,
+                clamped: false,
+            });
         }
         self.inverse(from)?;
         let (mut lo, mut hi) = (0.0, 1.0);

@@ -192,9 +192,11 @@ const BUILTIN: &[(&str, &str)] = &[(
 impl RobotDescription {
     /// Parses and validates a description from TOML text.
     pub fn from_toml(text: &str) -> Result<Self, DescriptionError> {
-        let raw: toml::Table = text.parse().map_err(|e: toml::de::Error| DescriptionError::Parse {
-            message: e.to_string(),
-        })?;
+        let raw: toml::Table =
+            text.parse()
+                .map_err(|e: toml::de::Error| DescriptionError::Parse {
+                    message: e.to_string(),
+                })?;
         let description: RobotDescription =
             toml::from_str(text).map_err(|e| DescriptionError::Parse {
                 message: e.to_string(),

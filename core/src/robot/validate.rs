@@ -10,7 +10,10 @@ fn finite(field: &str, value: f64) -> Result {
     if value.is_finite() {
         Ok(())
     } else {
-        Err(DescriptionError::invalid(field, format!("must be a finite number, got {value}")))
+        Err(DescriptionError::invalid(
+            field,
+            format!("must be a finite number, got {value}"),
+        ))
     }
 }
 
@@ -99,7 +102,10 @@ pub(super) fn description(d: &RobotDescription) -> Result {
     if s.link_mount > g.l1 {
         return Err(DescriptionError::invalid(
             "spring.link_mount",
-            format!("{} m lies beyond the end of the upper link (l1 = {} m)", s.link_mount, g.l1),
+            format!(
+                "{} m lies beyond the end of the upper link (l1 = {} m)",
+                s.link_mount, g.l1
+            ),
         ));
     }
     finite("spring.base_mount", s.base_mount[0])?;
@@ -109,18 +115,27 @@ pub(super) fn description(d: &RobotDescription) -> Result {
     let e = &d.electronics;
     positive("electronics.supply_voltage", e.supply_voltage, "V")?;
     if e.pwm_max == 0 {
-        return Err(DescriptionError::invalid("electronics.pwm_max", "must be at least 1"));
+        return Err(DescriptionError::invalid(
+            "electronics.pwm_max",
+            "must be at least 1",
+        ));
     }
     positive("electronics.current_clamp", e.current_clamp, "A")?;
 
     let se = &d.sensors;
     if se.encoder_ppr == 0 {
-        return Err(DescriptionError::invalid("sensors.encoder_ppr", "must be at least 1"));
+        return Err(DescriptionError::invalid(
+            "sensors.encoder_ppr",
+            "must be at least 1",
+        ));
     }
     if !matches!(se.encoder_decoding, 1 | 2 | 4) {
         return Err(DescriptionError::invalid(
             "sensors.encoder_decoding",
-            format!("must be 1, 2 or 4 (quadrature ×1/×2/×4), got {}", se.encoder_decoding),
+            format!(
+                "must be 1, 2 or 4 (quadrature ×1/×2/×4), got {}",
+                se.encoder_decoding
+            ),
         ));
     }
 
@@ -131,9 +146,9 @@ pub(super) fn description(d: &RobotDescription) -> Result {
 
     // Finally the whole chain: home must be an assembled, non-singular pose inside the stroke.
     let kinematics = DeltaKinematics::new(g);
-    kinematics
-        .home()
-        .map_err(|e| DescriptionError::invalid("geometry", format!("home pose is unusable: {e}")))?;
+    kinematics.home().map_err(|e| {
+        DescriptionError::invalid("geometry", format!("home pose is unusable: {e}"))
+    })?;
     Ok(())
 }
 
@@ -225,13 +240,22 @@ mod tests {
 
     #[test]
     fn other_constraints() {
-        assert_eq!(with("pwm_max", "pwm_max = 0").field(), Some("electronics.pwm_max"));
+        assert_eq!(
+            with("pwm_max", "pwm_max = 0").field(),
+            Some("electronics.pwm_max")
+        );
         assert_eq!(
             with("encoder_decoding", "encoder_decoding = 3").field(),
             Some("sensors.encoder_decoding")
         );
-        assert_eq!(with("link_mount", "link_mount = 0.5").field(), Some("spring.link_mount"));
-        assert_eq!(with("platform =", "platform = -1.0").field(), Some("masses.platform"));
+        assert_eq!(
+            with("link_mount", "link_mount = 0.5").field(),
+            Some("spring.link_mount")
+        );
+        assert_eq!(
+            with("platform =", "platform = -1.0").field(),
+            Some("masses.platform")
+        );
         assert_eq!(
             with("joint_range", "joint_range = [-2.0, 0.1]").field(),
             Some("geometry.joint_range")

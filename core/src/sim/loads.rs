@@ -1,0 +1,75 @@
+//! Joint torques from gravity and the leg springs: the loads the actuators hold against.
+//!
+//! Both are conservative, so each load is the gradient of a potential with respect to θ1. The
+//! simulator integrates them and the static torque model (VCA paper eqs. 4-10) balances them, so
+//! they live in one place.
+
+use nalgebra::Vector3;
+
+use crate::kinematics::{DeltaKinematics, KinematicsError, Pose};
+use crate::robot::RobotDescription;
+
+/// Standard gravity, m/s².
+pub const GRAVITY: f64 = 9.806_65;
+
+/// ∂V/∂θ of gravity: the torque each actuator needs to hold the pose against the weight of the
+/// links and platform, N·m.
+///
+/// Lumped masses: each upper link at l1/2, half of each lower link at its elbow, and the platform
+/// with payload and the other halves at the platform centre. The elbow terms act through ∂M_i/∂θ_i,
+/// the platform through Jᵀ (virtual work).
+pub fn gravity_torques(
+    robot: &RobotDescription,
+    kinematics: &DeltaKinematics,
+    pose: &Pose,
+) -> Result<Vector3<f64>, KinematicsError> {
+    let down = Vector3::from(robot.geometry.mounting.gravity_direction());
+    let weight = GRAVITY * down;
+    let platform = kinematics.joint_torques(pose, &(robot.platform_mass() * weight))?;
+    let arm_mass = 0.5 * robot.masses.upper_link + 0.5 * robot.masses.lower_link;
+    let l1 = robot.geometry.l1;
+    let arms = Vector3::from_fn(|i, _| {
+        let rate = kinematics.legs()[i].elbow_rate(l1, pose.legs[i].theta1);
+        arm_mass * weight.dot(&rate)
+    });
+    // The weight does work F·δp; holding against it needs the opposite torque.
+    Ok(-(platform + arms))
+}
+
+/// One leg's spring, in the leg plane: where its ends are and what it does at angle θ1.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpringState {
+    /// Extension beyond the free length, m (0 when slack).
+    pub extension: f64,
+    /// Tension, N (0 when slack: a tension spring cannot push).
+    pub force: f64,
+    /// Torque about the actuator axis that the actuator must supply to hold against it, N·m.
+    pub torque: f64,
+}
+
+/// The spring of one leg at upper-link angle `theta1` (VCA paper eqs. 5-7: force k·Δx along the
+/// unit vector f1 from the link mount r to the base mount s1, torque (r × F)·k̂).
+pub fn spring(robot: &RobotDescription, theta1: f64) -> SpringState {
+    let s = &robot.spring;
+    let link = s.link_mount * nalgebra::Vector2::new(theta1.cos(), theta1.sin());
+    let base = nalgebra::Vector2::from(s.base_mount);
+    let span = link - base;
+    let length = span.norm();
+    let extension = (length - s.rest_length).max(0.0);
+    if extension == 0.0 || length == 0.0 {
+        return SpringState {
+            extension: 0.0,
+            force: 0.0,
+            torque: 0.0,
+        };
+    }
+    let force = s.stiffness * extension;
+    let link_rate = s.link_mount * nalgebra::Vector2::new(-theta1.sin(), theta1.cos());
+    // dV/dθ = k·Δx·∂|span|/∂θ.
+    let torque = force * span.dot(&link_rate) / length;
+    SpringState {
+        extension,
+        force,
+        torque,
+    }
+}

@@ -1,0 +1,237 @@
+//! The supervisor and the first simulator together, far faster than real time.
+
+use nalgebra::Vector3;
+
+use super::*;
+use crate::driver::DriverError;
+use crate::sim::SimDriver;
+
+const DT: f64 = 1e-3;
+
+fn rig() -> (Supervisor, SimDriver) {
+    let robot = RobotDescription::vca_delta();
+    (
+        Supervisor::new(&robot).expect("supervisor"),
+        SimDriver::new(&robot),
+    )
+}
+
+fn run(sup: &mut Supervisor, driver: &mut dyn Driver, seconds: f64) -> State {
+    let mut state = sup.cycle(driver, DT);
+    for _ in 1..(seconds / DT).round() as usize {
+        state = sup.cycle(driver, DT);
+        assert_finite(&state);
+    }
+    state
+}
+
+fn assert_finite(state: &State) {
+    let joints = state
+        .joints
+        .iter()
+        .flat_map(|j| [j.theta, j.theta_target, j.current, j.current_limit]);
+    assert!(
+        state
+            .ee
+            .iter()
+            .chain(&state.target)
+            .copied()
+            .chain(joints)
+            .all(f64::is_finite),
+        "non-finite state {state:?}"
+    );
+}
+
+fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (Vector3::from(a) - Vector3::from(b)).norm()
+}
+
+#[test]
+fn rises_from_the_end_stops_to_home() {
+    let (mut sup, mut sim) = rig();
+    let first = sup.cycle(&mut sim, DT);
+    assert!(
+        distance(first.ee, first.target) > 1e-3,
+        "starts resting on the stops"
+    );
+    let state = run(&mut sup, &mut sim, 1.5);
+    assert!(
+        distance(state.ee, sup.home().into()) < 0.1e-3,
+        "ee {:?}",
+        state.ee
+    );
+    assert!(
+        state
+            .joints
+            .iter()
+            .all(|j| j.status == JointStatus::Tracking)
+    );
+}
+
+#[test]
+fn a_1mm_jog_settles_within_0_2mm_in_2s_on_every_axis() {
+    for axis in 0..3 {
+        for sign in [1.0, -1.0] {
+            let (mut sup, mut sim) = rig();
+            run(&mut sup, &mut sim, 1.0);
+            let mut delta = Vector3::zeros();
+            delta[axis] = sign * 1e-3;
+            let outcome = sup.apply(Command::Jog(delta)).expect("jog");
+            assert!(!outcome.clamped);
+            let state = run(&mut sup, &mut sim, 2.0);
+            let error = distance(state.ee, outcome.target.into());
+            assert!(
+                error < 0.2e-3,
+                "axis {axis} sign {sign}: error {:.3} mm",
+                error * 1e3
+            );
+        }
+    }
+}
+
+#[test]
+fn currents_follow_the_load() {
+    let (mut sup, mut sim) = rig();
+    let at_home = run(&mut sup, &mut sim, 1.5);
+    // Holding home takes current against spring and gravity.
+    for j in &at_home.joints {
+        assert!(
+            j.current > 0.2 && j.current < 3.0,
+            "hold current {} A",
+            j.current
+        );
+    }
+    // Up by 3 mm stretches the springs further: more current.
+    sup.apply(Command::Jog(Vector3::new(0.0, 0.0, 3e-3)))
+        .expect("jog");
+    let higher = run(&mut sup, &mut sim, 1.5);
+    for (a, b) in at_home.joints.iter().zip(&higher.joints) {
+        assert!(
+            b.theta > a.theta && b.current > a.current + 0.02,
+            "{a:?} -> {b:?}"
+        );
+    }
+}
+
+#[test]
+fn estop_unpowers_and_latches_until_reset() {
+    let (mut sup, mut sim) = rig();
+    run(&mut sup, &mut sim, 1.0);
+    sup.apply(Command::Estop).expect("estop");
+    let state = run(&mut sup, &mut sim, 0.5);
+    assert!(state.estop);
+    assert!(
+        state
+            .joints
+            .iter()
+            .all(|j| j.status == JointStatus::Estop && j.current.abs() < 1e-3)
+    );
+    assert_eq!(
+        sup.apply(Command::Jog(Vector3::x() * 1e-3)),
+        Err(CommandError::EstopLatched)
+    );
+    assert_eq!(sup.apply(Command::Home), Err(CommandError::EstopLatched));
+
+    let dropped = state.ee;
+    let outcome = sup.apply(Command::Reset).expect("reset");
+    assert!(
+        distance(outcome.target.into(), dropped) < 1e-3,
+        "reset holds where it dropped"
+    );
+    let state = run(&mut sup, &mut sim, 0.2);
+    assert!(!state.estop);
+    sup.apply(Command::Home).expect("home after reset");
+    let state = run(&mut sup, &mut sim, 1.5);
+    assert!(distance(state.ee, sup.home().into()) < 0.2e-3);
+}
+
+#[test]
+fn refused_commands_change_nothing() {
+    let (mut sup, mut sim) = rig();
+    run(&mut sup, &mut sim, 0.1);
+    let before = sup.target();
+    let far = before + Vector3::new(0.0, 0.0, 0.5);
+    assert!(matches!(
+        sup.apply(Command::Target(far)),
+        Err(CommandError::Unreachable(_))
+    ));
+    let nan = ClientMessage::Jog(crate::protocol::Jog {
+        dx: f64::NAN,
+        dy: 0.0,
+        dz: 0.0,
+    });
+    assert_eq!(
+        Command::try_from(&nan),
+        Err(CommandError::NonFinite { field: "dx" })
+    );
+    assert_eq!(sup.target(), before);
+}
+
+#[test]
+fn jogs_past_the_edge_are_clamped_to_it() {
+    let (mut sup, _) = rig();
+    let outcome = sup
+        .apply(Command::Jog(Vector3::new(0.1, 0.0, 0.0)))
+        .expect("jog");
+    assert!(outcome.clamped);
+    assert!(sup.kinematics().is_reachable(&outcome.target));
+    assert!(
+        outcome.target.x > sup.home().x + 1e-3,
+        "moved as far as it could"
+    );
+    // Further jogs the same way stay on the edge.
+    let again = sup
+        .apply(Command::Jog(Vector3::new(1e-3, 0.0, 0.0)))
+        .expect("jog");
+    assert!(again.clamped && (again.target - outcome.target).norm() < 1e-9);
+}
+
+/// A driver whose link breaks after a number of cycles.
+struct Breaking {
+    inner: SimDriver,
+    reads_left: u32,
+    last_write: Option<ActuatorCommand>,
+}
+
+impl Driver for Breaking {
+    fn name(&self) -> &'static str {
+        "breaking"
+    }
+    fn read(&mut self, period: f64) -> Result<Measurement, DriverError> {
+        if self.reads_left == 0 {
+            return Err(DriverError::Timeout { after_ms: 5 });
+        }
+        self.reads_left -= 1;
+        self.inner.read(period)
+    }
+    fn write(&mut self, command: &ActuatorCommand) -> Result<(), DriverError> {
+        self.last_write = Some(*command);
+        self.inner.write(command)
+    }
+}
+
+#[test]
+fn a_driver_error_latches_a_fault_and_unpowers() {
+    let robot = RobotDescription::vca_delta();
+    let mut sup = Supervisor::new(&robot).expect("supervisor");
+    let mut driver = Breaking {
+        inner: SimDriver::new(&robot),
+        reads_left: 500,
+        last_write: None,
+    };
+    let state = run(&mut sup, &mut driver, 0.6);
+    assert!(
+        state
+            .fault
+            .as_deref()
+            .is_some_and(|f| f.contains("did not answer")),
+        "{:?}",
+        state.fault
+    );
+    assert!(state.joints.iter().all(|j| j.status == JointStatus::Fault));
+    assert_eq!(driver.last_write, Some(ActuatorCommand::OFF));
+    assert!(matches!(
+        sup.apply(Command::Home),
+        Err(CommandError::Faulted { .. })
+    ));
+}

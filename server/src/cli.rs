@@ -1,0 +1,98 @@
+//! Command-line interface of `delta-server`.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+/// Control loop and API of a VCA delta robot (simulated by default).
+#[derive(Debug, Parser)]
+#[command(name = "delta-server", version, args_conflicts_with_subcommands = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+
+    #[command(flatten)]
+    pub serve: ServeArgs,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run the control loop and serve the API and web UI (the default).
+    Serve(ServeArgs),
+    /// Print the robot's geometry, joint range and home as one JSON object.
+    Info(RobotArg),
+    /// Inverse kinematics: joint angles for platform position X Y Z (or one triple per stdin line).
+    Ik(KinematicsArgs),
+    /// Forward kinematics: platform position for joint angles T1 T2 T3 (or one triple per stdin line).
+    Fk(KinematicsArgs),
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct RobotArg {
+    /// Robot description: a built-in name (vca-delta) or a path to a TOML file.
+    #[arg(long, default_value = "vca-delta")]
+    pub robot: String,
+}
+
+#[derive(Debug, Clone, ValueEnum, PartialEq, Eq)]
+pub enum DriverKind {
+    /// The physics simulator.
+    Sim,
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct ServeArgs {
+    /// Address to listen on; port 0 picks a free port (the chosen address is printed).
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub addr: SocketAddr,
+
+    #[command(flatten)]
+    pub robot: RobotArg,
+
+    /// Which robot the control loop drives.
+    #[arg(long, value_enum, default_value_t = DriverKind::Sim)]
+    pub driver: DriverKind,
+
+    /// Control loop rate, Hz.
+    #[arg(long, default_value_t = 1000.0, value_parser = rate_in(10.0, 20_000.0))]
+    pub rate: f64,
+
+    /// WebSocket state stream rate, Hz.
+    #[arg(long = "stream-hz", default_value_t = 60.0, value_parser = rate_in(1.0, 1000.0))]
+    pub stream_hz: f64,
+
+    /// Directory of the built web front end (default: web/dist of this checkout).
+    #[arg(long = "web-dir")]
+    pub web_dir: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Args)]
+#[command(allow_negative_numbers = true)]
+pub struct KinematicsArgs {
+    /// Three numbers; without them, read one triple per line from stdin.
+    #[arg(num_args = 0..=3, allow_negative_numbers = true)]
+    pub values: Vec<String>,
+
+    /// Positions in millimetres instead of metres (input and output).
+    #[arg(long)]
+    pub mm: bool,
+
+    /// Angles in degrees instead of radians (input and output).
+    #[arg(long)]
+    pub deg: bool,
+
+    #[command(flatten)]
+    pub robot: RobotArg,
+}
+
+fn rate_in(min: f64, max: f64) -> impl Fn(&str) -> Result<f64, String> + Clone {
+    move |s: &str| {
+        let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
+        if v.is_finite() && (min..=max).contains(&v) {
+            Ok(v)
+        } else {
+            Err(format!("must be between {min} and {max} Hz"))
+        }
+    }
+}

@@ -1,0 +1,147 @@
+//! `delta-server info | ik | fk`: the kinematics for people and scripts, as JSON lines.
+
+use std::io::{BufRead, Write};
+use std::process::ExitCode;
+
+use anyhow::{Context, bail};
+use delta_core::kinematics::{DeltaKinematics, Pose};
+use nalgebra::Vector3;
+use serde_json::{Value, json};
+
+use crate::cli::{KinematicsArgs, RobotArg};
+use crate::robot_source;
+
+/// Which way to solve.
+#[derive(Debug, Clone, Copy)]
+pub enum Direction {
+    /// Position → angles.
+    Inverse,
+    /// Angles → position.
+    Forward,
+}
+
+/// `delta-server info`.
+pub fn info(robot: &RobotArg) -> anyhow::Result<ExitCode> {
+    let robot = robot_source::load(&robot.robot)?;
+    let kinematics = DeltaKinematics::new(&robot.geometry);
+    let home = kinematics.home().context("the robot has no home pose")?;
+    let g = &robot.geometry;
+    let out = json!({
+        "robot": robot.name,
+        "geometry": {"b": g.b, "t": g.t, "l1": g.l1, "l2": g.l2},
+        "joint_range": g.joint_range,
+        "home": [home.p.x, home.p.y, home.p.z],
+        "mounting": g.mounting,
+    });
+    println!("{out}");
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Unit scales for input and output.
+struct Units {
+    length: f64,
+    angle: f64,
+}
+
+impl Units {
+    fn of(args: &KinematicsArgs) -> Self {
+        Self {
+            length: if args.mm { 1e3 } else { 1.0 },
+            angle: if args.deg {
+                180.0 / std::f64::consts::PI
+            } else {
+                1.0
+            },
+        }
+    }
+}
+
+/// `delta-server ik|fk`, with three numbers or one triple per stdin line.
+pub fn run(direction: Direction, args: &KinematicsArgs) -> anyhow::Result<ExitCode> {
+    let robot = robot_source::load(&args.robot.robot)?;
+    let kinematics = DeltaKinematics::new(&robot.geometry);
+    let units = Units::of(args);
+    match args.values.len() {
+        3 => {
+            let triple = parse_triple(&args.values.join(" "))?;
+            let answer = solve(&kinematics, direction, &units, triple)?;
+            println!("{answer}");
+            Ok(ExitCode::SUCCESS)
+        }
+        0 => {
+            let stdin = std::io::stdin();
+            let mut out = std::io::stdout().lock();
+            for line in stdin.lock().lines() {
+                let line = line.context("reading stdin")?;
+                let line = line.trim();
+                if line.is_empty() || line.starts_with('#') {
+                    continue;
+                }
+                let answer = parse_triple(line)
+                    .and_then(|t| solve(&kinematics, direction, &units, t))
+                    .unwrap_or_else(|e| json!({"ok": false, "error": format!("{e:#}")}));
+                writeln!(out, "{answer}").context("writing stdout")?;
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        n => bail!("expected three numbers (or none, to read stdin), got {n}"),
+    }
+}
+
+/// Three numbers separated by spaces or commas.
+fn parse_triple(text: &str) -> anyhow::Result<[f64; 3]> {
+    let parts: Vec<&str> = text
+        .split(|c: char| c.is_whitespace() || c == ',')
+        .filter(|s| !s.is_empty())
+        .collect();
+    let [a, b, c] = parts.as_slice() else {
+        bail!("expected three numbers, got {}: `{text}`", parts.len());
+    };
+    let parse = |s: &str| -> anyhow::Result<f64> {
+        let v: f64 = s
+            .parse()
+            .with_context(|| format!("`{s}` is not a number"))?;
+        if !v.is_finite() {
+            bail!("`{s}` is not a finite number");
+        }
+        Ok(v)
+    };
+    Ok([parse(a)?, parse(b)?, parse(c)?])
+}
+
+fn solve(
+    kinematics: &DeltaKinematics,
+    direction: Direction,
+    units: &Units,
+    input: [f64; 3],
+) -> anyhow::Result<Value> {
+    let pose = match direction {
+        Direction::Inverse => kinematics.inverse(&(Vector3::from(input) / units.length))?,
+        Direction::Forward => kinematics.forward(&input.map(|a| a / units.angle))?,
+    };
+    Ok(pose_json(&pose, units))
+}
+
+fn pose_json(pose: &Pose, units: &Units) -> Value {
+    let point = |v: &Vector3<f64>| [v.x, v.y, v.z].map(|c| c * units.length);
+    let legs: Vec<Value> = pose
+        .legs
+        .iter()
+        .map(|l| {
+            json!({
+                "theta1": l.theta1 * units.angle,
+                "theta2": l.theta2 * units.angle,
+                "theta3": l.theta3 * units.angle,
+                "base": point(&l.base),
+                "elbow": point(&l.elbow),
+                "platform": point(&l.platform),
+            })
+        })
+        .collect();
+    json!({
+        "ok": true,
+        "p": point(&pose.p),
+        "theta": pose.theta().map(|t| t * units.angle),
+        "legs": legs,
+    })
+}

@@ -1,0 +1,33 @@
+//! `delta-server`: the control loop, the drivers and the HTTP/WebSocket API of delta-teleop.
+
+mod api;
+mod cli;
+mod control_loop;
+mod json_body;
+mod kinematics_cli;
+mod robot_source;
+mod serve;
+mod web;
+mod ws;
+
+use clap::Parser;
+
+use cli::{Cli, Command};
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        None => serve::run(cli.serve),
+        Some(Command::Serve(args)) => serve::run(args),
+        Some(Command::Info(robot)) => kinematics_cli::info(&robot),
+        Some(Command::Ik(args)) => kinematics_cli::run(kinematics_cli::Direction::Inverse, &args),
+        Some(Command::Fk(args)) => kinematics_cli::run(kinematics_cli::Direction::Forward, &args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("delta-server: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,35 @@
+//! Finding a robot description by name or path.
+
+use std::path::Path;
+
+use anyhow::{Context, bail};
+use delta_core::robot::RobotDescription;
+
+/// Loads `spec`: a path to a TOML file, or the name of a built-in robot or of a file in
+/// `assets/robots/`.
+pub fn load(spec: &str) -> anyhow::Result<RobotDescription> {
+    let path = Path::new(spec);
+    let looks_like_path = spec.ends_with(".toml") || spec.contains(std::path::MAIN_SEPARATOR);
+    if looks_like_path || path.is_file() {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read robot description {spec}"))?;
+        return RobotDescription::from_toml(&text).with_context(|| format!("in {spec}"));
+    }
+    let asset = Path::new("assets/robots").join(format!("{spec}.toml"));
+    if asset.is_file() {
+        let text = std::fs::read_to_string(&asset)
+            .with_context(|| format!("cannot read {}", asset.display()))?;
+        return RobotDescription::from_toml(&text)
+            .with_context(|| format!("in {}", asset.display()));
+    }
+    match RobotDescription::builtin(spec) {
+        Some(robot) => Ok(robot?),
+        None => {
+            let known: Vec<_> = RobotDescription::builtin_names().collect();
+            bail!(
+                "unknown robot `{spec}`: not a file, and not a built-in robot ({})",
+                known.join(", ")
+            )
+        }
+    }
+}

@@ -1,0 +1,176 @@
+//! The REST API of the real server binary, as a user's script would use it.
+
+mod common;
+
+use std::time::Duration;
+
+use common::{Server, distance, vec3};
+
+#[test]
+fn state_has_the_documented_fields() {
+    let server = Server::start();
+    let state = server.state();
+    for key in ["seq", "t", "mode", "ee", "target", "estop", "joints"] {
+        assert!(state.get(key).is_some(), "missing {key}: {state}");
+    }
+    assert_eq!(state["mode"], "position");
+    let joints = state["joints"].as_array().expect("joints");
+    assert_eq!(joints.len(), 3);
+    for j in joints {
+        for key in [
+            "theta",
+            "theta_target",
+            "current",
+            "current_limit",
+            "status",
+        ] {
+            assert!(j.get(key).is_some(), "missing joints[].{key}: {j}");
+        }
+    }
+    let later = server.state();
+    assert!(
+        later["seq"].as_u64() > state["seq"].as_u64(),
+        "seq increases"
+    );
+}
+
+#[test]
+fn a_1mm_jog_settles_within_0_2mm_after_2s() {
+    let server = Server::start();
+    let before = server.wait_settled(0.05e-3, Duration::from_secs(5));
+    let (status, reply) = server.post("/api/jog", r#"{"dx": 0.001}"#);
+    assert_eq!(status, 200, "{reply}");
+    assert_eq!(reply["ok"], true);
+    assert_eq!(reply["clamped"], false);
+    let target = vec3(&reply["target"]);
+    let old = vec3(&before["target"]);
+    assert!(
+        (target[0] - old[0] - 0.001).abs() < 1e-12 && target[1] == old[1] && target[2] == old[2]
+    );
+
+    std::thread::sleep(Duration::from_secs(2));
+    let after = server.state();
+    assert_eq!(vec3(&after["target"]), target);
+    let error = distance(&after["ee"], &after["target"]);
+    assert!(
+        error < 0.2e-3,
+        "end-effector {:.3} mm from target",
+        error * 1e3
+    );
+    // The robot really moved, by about the jog.
+    let moved = distance(&after["ee"], &before["ee"]);
+    assert!((moved - 1e-3).abs() < 0.2e-3, "moved {:.3} mm", moved * 1e3);
+}
+
+#[test]
+fn absolute_targets_and_home() {
+    let server = Server::start();
+    let home = vec3(&server.state()["target"]);
+    let body = format!(r#"{{"x": 0.002, "y": -0.001, "z": {}}}"#, home[2] + 0.002);
+    let (status, reply) = server.post("/api/target", &body);
+    assert_eq!(status, 200, "{reply}");
+    assert_eq!(vec3(&server.state()["target"]), vec3(&reply["target"]));
+
+    let (status, reply) = server.post("/api/target", r#"{"x": 0.0, "y": 0.0, "z": 1.0}"#);
+    assert_eq!(status, 422, "{reply}");
+    assert!(
+        reply["error"]
+            .as_str()
+            .is_some_and(|e| e.contains("unreachable")),
+        "{reply}"
+    );
+    let (status, reply) = server.post("/api/home", "");
+    assert_eq!(status, 200, "{reply}");
+    assert_eq!(vec3(&reply["target"]), home);
+}
+
+#[test]
+fn jogs_past_the_workspace_are_clamped() {
+    let server = Server::start();
+    let (status, reply) = server.post("/api/jog", r#"{"dx": 0.5}"#);
+    assert_eq!(status, 200, "{reply}");
+    assert_eq!(reply["clamped"], true);
+    let x = vec3(&reply["target"])[0];
+    assert!(x > 0.001 && x < 0.5, "clamped at the edge, x = {x}");
+}
+
+#[test]
+fn bad_input_is_refused_and_changes_nothing() {
+    let server = Server::start();
+    let target = server.state()["target"].clone();
+    let big = format!(r#"{{"dx": 0.001, "pad": "{}"}}"#, "x".repeat(100 * 1024));
+    let cases: &[(&str, &str, &[u16])] = &[
+        ("/api/jog", r#"{"dx": 0.001"#, &[400]),
+        ("/api/jog", "not json", &[400]),
+        ("/api/jog", "", &[400]),
+        ("/api/jog", r#"{"dx": "0.001"}"#, &[400, 422]),
+        ("/api/jog", r#"{"dx": [1]}"#, &[400, 422]),
+        ("/api/jog", r#"{"dX": 0.001}"#, &[400, 422]),
+        ("/api/jog", r#"{"dx": 1e999}"#, &[400, 422]),
+        ("/api/jog", r#"{"dx": NaN}"#, &[400, 422]),
+        ("/api/jog", &big, &[413]),
+        ("/api/target", r#"{"x": 0.0, "y": 0.0}"#, &[400, 422]),
+        (
+            "/api/target",
+            r#"{"x": 0.0, "y": 0.0, "z": -Infinity}"#,
+            &[400, 422],
+        ),
+        ("/api/target", r#"[0, 0, 0.1]"#, &[400, 422]),
+    ];
+    for (path, body, allowed) in cases {
+        let (status, reply) = server.post(path, body);
+        let shown = &body[..body.len().min(40)];
+        assert!(
+            allowed.contains(&status),
+            "{path} {shown}: got {status} {reply}"
+        );
+        assert!(
+            reply["error"].as_str().is_some_and(|e| !e.is_empty()),
+            "{path} {shown}: no message: {reply}"
+        );
+        assert_eq!(
+            server.state()["target"],
+            target,
+            "{path} {shown} changed the target"
+        );
+    }
+    let (status, _) = server.get("/api/nothing-here");
+    assert_eq!(status, 404);
+}
+
+#[test]
+fn estop_latches_until_reset() {
+    let server = Server::start();
+    server.wait_settled(0.1e-3, Duration::from_secs(5));
+    let (status, _) = server.post("/api/estop", "");
+    assert_eq!(status, 200);
+    std::thread::sleep(Duration::from_millis(200));
+    let state = server.state();
+    assert_eq!(state["estop"], true);
+    for j in state["joints"].as_array().expect("joints") {
+        assert_eq!(j["status"], "estop");
+        assert!(j["current"].as_f64().expect("current").abs() < 0.01, "{j}");
+    }
+    let (status, reply) = server.post("/api/jog", r#"{"dz": 0.001}"#);
+    assert_eq!(status, 409, "{reply}");
+    assert!(
+        reply["error"].as_str().is_some_and(|e| e.contains("reset")),
+        "{reply}"
+    );
+    let (status, _) = server.post("/api/reset", "");
+    assert_eq!(status, 200);
+    assert_eq!(server.state()["estop"], false);
+    let (status, _) = server.post("/api/home", "");
+    assert_eq!(status, 200);
+    server.wait_settled(0.2e-3, Duration::from_secs(3));
+}
+
+#[test]
+fn the_page_says_how_to_build_the_front_end_when_it_is_missing() {
+    let empty = std::env::temp_dir().join(format!("delta-no-web-{}", std::process::id()));
+    std::fs::create_dir_all(&empty).expect("temp dir");
+    let server = Server::start_with(&["--web-dir", empty.to_str().expect("utf-8 path")]);
+    let (status, body) = server.get("/");
+    assert_eq!(status, 200);
+    assert!(body.contains("cargo xtask web"), "{body}");
+}

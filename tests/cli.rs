@@ -1,0 +1,205 @@
+//! `delta-server info | ik | fk`, run as a person or a script would.
+
+mod common;
+
+use std::io::Write;
+use std::process::{Command, Output, Stdio};
+
+use common::{SERVER, vec3};
+use serde_json::Value;
+
+fn run(args: &[&str]) -> Output {
+    Command::new(SERVER)
+        .args(args)
+        .output()
+        .expect("run delta-server")
+}
+
+fn run_with_stdin(args: &[&str], input: &str) -> Output {
+    let mut child = Command::new(SERVER)
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(input.as_bytes())
+        .expect("write stdin");
+    child.wait_with_output().expect("wait")
+}
+
+fn json_lines(output: &Output) -> Vec<Value> {
+    String::from_utf8_lossy(&output.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("not JSON ({e}): {l}")))
+        .collect()
+}
+
+fn one(output: &Output) -> Value {
+    assert!(
+        output.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let lines = json_lines(output);
+    assert_eq!(lines.len(), 1, "{lines:?}");
+    lines.into_iter().next().expect("one line")
+}
+
+fn home() -> [f64; 3] {
+    vec3(&one(&run(&["info"]))["home"])
+}
+
+#[test]
+fn info_describes_the_robot() {
+    let info = one(&run(&["info"]));
+    assert_eq!(info["robot"], "vca-delta");
+    for key in ["b", "t", "l1", "l2"] {
+        assert!(
+            info["geometry"][key].as_f64().is_some_and(|v| v > 0.0),
+            "{key}: {info}"
+        );
+    }
+    let range = info["joint_range"].as_array().expect("range");
+    let (lo, hi) = (
+        range[0].as_f64().expect("min"),
+        range[1].as_f64().expect("max"),
+    );
+    assert!(((hi - lo).to_degrees() - 15.0).abs() < 1e-9, "a 15° stroke");
+    let home = vec3(&info["home"]);
+    assert!(
+        home[0].abs() < 1e-12 && home[1].abs() < 1e-12 && home[2] > 0.0,
+        "{info}"
+    );
+}
+
+#[test]
+fn ik_then_fk_round_trips() {
+    let h = home();
+    let (x, y, z) = (0.003, -0.002, h[2] + 0.001);
+    let ik = one(&run(&[
+        "ik",
+        &x.to_string(),
+        &y.to_string(),
+        &z.to_string(),
+    ]));
+    assert_eq!(ik["ok"], true);
+    let legs = ik["legs"].as_array().expect("legs");
+    assert_eq!(legs.len(), 3);
+    for leg in legs {
+        for key in ["theta1", "theta2", "theta3"] {
+            assert!(leg[key].as_f64().is_some(), "{key}: {leg}");
+        }
+        for key in ["base", "elbow", "platform"] {
+            vec3(&leg[key]);
+        }
+    }
+    let theta = vec3(&ik["theta"]);
+    let fk = one(&run(&[
+        "fk",
+        &theta[0].to_string(),
+        &theta[1].to_string(),
+        &theta[2].to_string(),
+    ]));
+    let p = vec3(&fk["p"]);
+    for (a, b) in p.iter().zip([x, y, z]) {
+        assert!((a - b).abs() < 1e-9, "{p:?} vs {:?}", [x, y, z]);
+    }
+}
+
+#[test]
+fn human_units() {
+    let h = home();
+    let z_mm = format!("{}", h[2] * 1e3);
+    let ik = one(&run(&["ik", "--mm", "--deg", "0", "0", &z_mm]));
+    for t in vec3(&ik["theta"]) {
+        assert!((t - 7.5).abs() < 1e-6, "home is mid-stroke, 7.5°: {ik}");
+    }
+    assert!((vec3(&ik["p"])[2] - h[2] * 1e3).abs() < 1e-9);
+    let fk = one(&run(&["fk", "--deg", "--mm", "7.5", "7.5", "7.5"]));
+    assert!((vec3(&fk["p"])[2] - h[2] * 1e3).abs() < 1e-6, "{fk}");
+}
+
+#[test]
+fn batch_mode_answers_every_line_and_exits_zero() {
+    let h = home();
+    let input = format!(
+        "0 0 {z}\n0.001, 0.001, {z}\nnot numbers\n0 0 5\n\n1 2\n",
+        z = h[2]
+    );
+    let output = run_with_stdin(&["ik"], &input);
+    assert!(output.status.success());
+    let lines = json_lines(&output);
+    let ok: Vec<_> = lines
+        .iter()
+        .map(|l| l["ok"].as_bool().expect("ok"))
+        .collect();
+    assert_eq!(ok, [true, true, false, false, false], "{lines:?}");
+    for failed in lines.iter().filter(|l| l["ok"] == false) {
+        assert!(
+            failed["error"].as_str().is_some_and(|e| !e.is_empty()),
+            "{failed}"
+        );
+    }
+
+    let output = run_with_stdin(&["fk", "--deg"], "7.5 7.5 7.5\n20 0 0\n");
+    let lines = json_lines(&output);
+    assert_eq!(lines.len(), 2);
+    assert_eq!(lines[0]["ok"], true);
+    assert!(
+        lines[1]["error"]
+            .as_str()
+            .is_some_and(|e| e.contains("outside its range")),
+        "{lines:?}"
+    );
+}
+
+#[test]
+fn a_single_bad_argument_fails_with_a_message() {
+    for args in [
+        &["ik", "0", "0", "abc"][..],
+        &["ik", "0", "0", "5"],
+        &["fk", "1", "0", "0"],
+        &["ik", "0", "0"],
+        &["ik", "0", "0", "NaN"],
+    ] {
+        let output = run(args);
+        assert!(!output.status.success(), "{args:?} succeeded");
+        assert!(output.stdout.is_empty(), "{args:?} printed to stdout");
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(!stderr.trim().is_empty(), "{args:?}: no message");
+    }
+}
+
+#[test]
+fn robots_load_by_name_or_path_and_bad_files_name_the_field() {
+    let shipped = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../assets/robots/vca-delta.toml"
+    );
+    assert_eq!(
+        one(&run(&["info", "--robot", shipped]))["robot"],
+        "vca-delta"
+    );
+
+    let text = std::fs::read_to_string(shipped)
+        .expect("read asset")
+        .replace("l2 = 0.200", "l2 = 0.050");
+    let path = std::env::temp_dir().join(format!("delta-short-l2-{}.toml", std::process::id()));
+    std::fs::write(&path, text).expect("write");
+    let output = run(&["info", "--robot", path.to_str().expect("utf-8")]);
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("geometry.l2"), "{stderr}");
+
+    let output = run(&["info", "--robot", "no-such-robot"]);
+    assert!(!output.status.success());
+    assert!(
+        String::from_utf8_lossy(&output.stderr).contains("vca-delta"),
+        "lists the known robots"
+    );
+}

@@ -1,0 +1,130 @@
+//! Starting the real `delta-server` binary on a free loopback port, and talking to it.
+//!
+//! Each test file is its own crate and uses a different part of this module.
+#![allow(dead_code)]
+
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+/// The binary under test, built by Cargo for these tests.
+pub const SERVER: &str = env!("CARGO_BIN_EXE_delta-server");
+
+/// A running server, killed when dropped.
+pub struct Server {
+    child: Child,
+    /// `http://127.0.0.1:PORT`
+    pub base: String,
+    agent: ureq::Agent,
+}
+
+impl Server {
+    /// Starts the simulator on a free port.
+    pub fn start() -> Self {
+        Self::start_with(&[])
+    }
+
+    /// Starts with extra arguments to `serve`.
+    pub fn start_with(args: &[&str]) -> Self {
+        let mut child = Command::new(SERVER)
+            .args(["serve", "--addr", "127.0.0.1:0"])
+            .args(args)
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("start delta-server");
+        let stdout = child.stdout.take().expect("stdout");
+        let mut line = String::new();
+        BufReader::new(stdout)
+            .read_line(&mut line)
+            .expect("read the address line");
+        let base = line
+            .trim()
+            .strip_prefix("delta-server: listening on ")
+            .unwrap_or_else(|| panic!("unexpected first line: {line:?}"))
+            .to_owned();
+        let agent = ureq::Agent::config_builder()
+            .http_status_as_error(false)
+            .timeout_global(Some(Duration::from_secs(10)))
+            .build()
+            .into();
+        Self { child, base, agent }
+    }
+
+    /// `ws://127.0.0.1:PORT/ws`
+    pub fn ws_url(&self) -> String {
+        format!("{}/ws", self.base.replacen("http", "ws", 1))
+    }
+
+    /// GET a path; returns status and body.
+    pub fn get(&self, path: &str) -> (u16, String) {
+        let mut r = self
+            .agent
+            .get(format!("{}{path}", self.base))
+            .call()
+            .expect("GET");
+        (
+            r.status().as_u16(),
+            r.body_mut().read_to_string().expect("body"),
+        )
+    }
+
+    /// POST a raw body to a path; returns status and body parsed as JSON.
+    pub fn post(&self, path: &str, body: &str) -> (u16, Value) {
+        let mut r = self
+            .agent
+            .post(format!("{}{path}", self.base))
+            .header("content-type", "application/json")
+            .send(body)
+            .expect("POST");
+        let status = r.status().as_u16();
+        let text = r.body_mut().read_to_string().expect("body");
+        let json = serde_json::from_str(&text)
+            .unwrap_or_else(|_| panic!("non-JSON reply {status}: {text}"));
+        (status, json)
+    }
+
+    /// The current `/api/state`.
+    pub fn state(&self) -> Value {
+        let (status, body) = self.get("/api/state");
+        assert_eq!(status, 200, "{body}");
+        serde_json::from_str(&body).expect("state JSON")
+    }
+
+    /// Waits until the end-effector is within `tolerance` of the target (after start-up, the robot
+    /// rises from its end stops).
+    pub fn wait_settled(&self, tolerance: f64, timeout: Duration) -> Value {
+        let start = Instant::now();
+        loop {
+            let state = self.state();
+            if distance(&state["ee"], &state["target"]) < tolerance {
+                return state;
+            }
+            assert!(start.elapsed() < timeout, "did not settle: {state}");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// A JSON `[x, y, z]` as numbers.
+pub fn vec3(v: &Value) -> [f64; 3] {
+    let a = v.as_array().unwrap_or_else(|| panic!("not an array: {v}"));
+    assert_eq!(a.len(), 3, "{v}");
+    [0, 1, 2].map(|i| a[i].as_f64().unwrap_or_else(|| panic!("not a number: {v}")))
+}
+
+/// Euclidean distance between two JSON points.
+pub fn distance(a: &Value, b: &Value) -> f64 {
+    let (a, b) = (vec3(a), vec3(b));
+    (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
+}
