@@ -1,1 +1,29 @@
-//! delta-app: placeholder, being written.
+//! `delta-app`: the egui + wgpu front end of delta-teleop, as a native window, in the browser
+//! (WASM, served by `delta-server` at `/`), and as an offscreen renderer of single frames.
+//!
+//! - [`app`]: [`DeltaApp`], the eframe app: side panel, 3D view, link;
+//! - [`connection`]: the WebSocket to the server (ewebsock on both targets), or an offline outbox;
+//! - [`panel`]: readouts and controls; [`jog`]: jog directions, keys and steps;
+//! - [`view3d`]: the robot drawn with wgpu through an egui paint callback;
+//! - `snapshot` (native): one frame of the UI to a PNG, with no window (`--snapshot`);
+//! - `web` (wasm32): the `start(canvas_id)` entry point the page calls.
+
+pub mod app;
+pub mod connection;
+pub mod jog;
+pub mod panel;
+pub mod view3d;
+
+#[cfg(not(target_arch = "wasm32"))]
+pub mod snapshot;
+
+#[cfg(target_arch = "wasm32")]
+mod web;
+
+pub use app::DeltaApp;
+pub use connection::{Connection, LinkStatus};
+#[cfg(target_arch = "wasm32")]
+pub use web::start;
+
+/// Where the native app looks for the server unless told otherwise.
+pub const DEFAULT_SERVER: &str = "ws://127.0.0.1:8080/ws";

@@ -1,1 +1,130 @@
-fn main() {}
+//! `delta-app`: the native front end. Opens a window connected to the server, or with `--snapshot`
+//! renders one frame of the UI for a given state to a PNG, with no window at all.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::anyhow;
+use clap::Parser;
+use delta_app::snapshot;
+use delta_app::{DEFAULT_SERVER, DeltaApp, LinkStatus};
+
+/// egui + wgpu front end of delta-teleop.
+#[derive(Debug, Parser)]
+#[command(name = "delta-app", version, about)]
+struct Cli {
+    /// WebSocket URL of delta-server.
+    #[arg(long, value_name = "URL", default_value = DEFAULT_SERVER)]
+    server: String,
+
+    /// Render one frame of the UI to this PNG and exit, instead of opening a window.
+    #[arg(long, value_name = "OUT.png", requires = "state")]
+    snapshot: Option<PathBuf>,
+
+    /// The state to render with --snapshot: JSON as `GET /api/state` returns it.
+    #[arg(long, value_name = "STATE.json", requires = "snapshot")]
+    state: Option<PathBuf>,
+
+    /// Snapshot size, pixels.
+    #[arg(long, value_name = "WIDTHxHEIGHT", default_value = "1280x800", value_parser = snapshot::parse_size)]
+    size: [u32; 2],
+
+    /// Robot to draw in the snapshot: a built-in name or a path to a .toml description
+    /// (live, the server's hello names the robot)
+    #[arg(
+        long,
+        value_name = "NAME_OR_PATH",
+        default_value = "vca-delta",
+        requires = "snapshot"
+    )]
+    robot: String,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    logger::init();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            // `{:#}` keeps the whole context chain on one line, without a backtrace.
+            eprintln!("delta-app: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match (&cli.snapshot, &cli.state) {
+        (Some(out), Some(state)) => {
+            let robot = snapshot::load_robot(&cli.robot)?;
+            let state = snapshot::load_state(state)?;
+            snapshot::write_png(&robot, &state, cli.size, out)?;
+            log::info!("wrote {}", out.display());
+            Ok(())
+        }
+        _ => run_window(cli.server),
+    }
+}
+
+fn run_window(url: String) -> anyhow::Result<()> {
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title(LinkStatus::Connecting.title())
+            .with_inner_size([1280.0, 800.0]),
+        // The 3D view's copy pipeline assumes eframe's default egui pass: one sample, no depth.
+        multisampling: 1,
+        depth_buffer: 0,
+        renderer: eframe::Renderer::Wgpu,
+        ..Default::default()
+    };
+    eframe::run_native(
+        "delta-teleop",
+        options,
+        Box::new(move |cc| Ok(Box::new(DeltaApp::live(cc, &url)))),
+    )
+    .map_err(|e| anyhow!("cannot run the window: {e}"))
+}
+
+/// Log lines on stderr: `info` and up from this app, `warn` and up from the graphics stack,
+/// which is chatty at `info`. `RUST_LOG=debug` (or `trace`, `warn`, …) changes the app's level.
+mod logger {
+    use log::{Level, LevelFilter, Log, Metadata, Record};
+
+    struct Stderr {
+        level: Level,
+    }
+
+    const QUIET: [&str; 5] = ["wgpu", "naga", "egui_wgpu", "eframe", "winit"];
+
+    impl Log for Stderr {
+        fn enabled(&self, metadata: &Metadata<'_>) -> bool {
+            let quiet = QUIET
+                .iter()
+                .any(|prefix| metadata.target().starts_with(prefix));
+            metadata.level()
+                <= if quiet {
+                    Level::Warn.min(self.level)
+                } else {
+                    self.level
+                }
+        }
+
+        fn log(&self, record: &Record<'_>) {
+            if self.enabled(record.metadata()) {
+                eprintln!("[{} {}] {}", record.level(), record.target(), record.args());
+            }
+        }
+
+        fn flush(&self) {}
+    }
+
+    pub fn init() {
+        let level = std::env::var("RUST_LOG")
+            .ok()
+            .and_then(|l| l.parse().ok())
+            .unwrap_or(Level::Info);
+        if log::set_boxed_logger(Box::new(Stderr { level })).is_ok() {
+            log::set_max_level(LevelFilter::Trace);
+        }
+    }
+}

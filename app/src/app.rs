@@ -1,0 +1,269 @@
+//! The eframe app: the side panel on the left, the 3D view filling the rest, and the link to the
+//! server underneath. Every frame: take in what arrived, draw, send what the person asked for.
+
+use delta_core::kinematics::DeltaKinematics;
+use delta_core::protocol::{self, ClientMessage, ServerMessage, State};
+use delta_core::robot::RobotDescription;
+
+use crate::connection::{Connection, Incoming, LinkStatus};
+use crate::jog;
+use crate::panel::{self, Note, PanelModel};
+use crate::view3d::View3d;
+use crate::view3d::renderer;
+
+/// Width of the side panel, points.
+const PANEL_WIDTH: f32 = 360.0;
+
+/// The robot being drawn.
+struct Robot {
+    name: String,
+    driver: String,
+    kin: DeltaKinematics,
+}
+
+/// The delta-teleop front end.
+pub struct DeltaApp {
+    connection: Connection,
+    snapshot: bool,
+    robot: Option<Robot>,
+    state: Option<State>,
+    step_mm: f64,
+    note: Option<Note>,
+    view: View3d,
+    /// The status last shown in the window or tab title.
+    titled: Option<LinkStatus>,
+}
+
+impl DeltaApp {
+    /// The live app, talking to the server at `url` (`ws://host:port/ws`).
+    pub fn live(cc: &eframe::CreationContext<'_>, url: &str) -> Self {
+        let ctx = cc.egui_ctx.clone();
+        let connection = Connection::live(url, move || ctx.request_repaint());
+        Self::new(cc, connection, false)
+    }
+
+    /// An app without a server, showing `robot` in `state`: for tests, which read what it would
+    /// have sent with [`Self::sent`].
+    pub fn offline(
+        cc: &eframe::CreationContext<'_>,
+        robot: &RobotDescription,
+        state: Option<State>,
+    ) -> Self {
+        let mut app = Self::new(cc, Connection::offline(), false);
+        app.set_robot(robot, "offline");
+        app.state = state;
+        app
+    }
+
+    /// One still frame of `robot` in `state`: fixed camera, no server, the panel says "snapshot".
+    pub fn snapshot(
+        cc: &eframe::CreationContext<'_>,
+        robot: &RobotDescription,
+        state: State,
+    ) -> Self {
+        let mut app = Self::new(cc, Connection::offline(), true);
+        app.set_robot(robot, "snapshot");
+        app.state = Some(state);
+        app
+    }
+
+    fn new(cc: &eframe::CreationContext<'_>, connection: Connection, snapshot: bool) -> Self {
+        cc.egui_ctx.set_theme(egui::Theme::Dark);
+        let gpu = cc
+            .wgpu_render_state
+            .as_ref()
+            .inspect(|rs| renderer::install(rs))
+            .is_some();
+        if !gpu {
+            log::warn!("no wgpu render state: the 3D view is disabled");
+        }
+        Self {
+            connection,
+            snapshot,
+            robot: None,
+            state: None,
+            step_mm: jog::DEFAULT_STEP_MM,
+            note: None,
+            view: View3d::new(gpu, !snapshot),
+            titled: None,
+        }
+    }
+
+    /// Commands sent so far, oldest first, when there is no server; empty when live.
+    pub fn sent(&self) -> &[ClientMessage] {
+        self.connection.outbox()
+    }
+
+    /// The latest state.
+    pub fn state(&self) -> Option<&State> {
+        self.state.as_ref()
+    }
+
+    /// The selected jog step, mm.
+    pub fn step_mm(&self) -> f64 {
+        self.step_mm
+    }
+
+    /// The link's status.
+    pub fn status(&self) -> LinkStatus {
+        self.connection.status()
+    }
+
+    /// Takes in one server message, as if it had just arrived.
+    pub fn receive(&mut self, message: ServerMessage) {
+        match message {
+            ServerMessage::Hello(hello) => {
+                if hello.protocol != protocol::PROTOCOL_VERSION {
+                    log::warn!(
+                        "server speaks protocol {}, this app {}",
+                        hello.protocol,
+                        protocol::PROTOCOL_VERSION
+                    );
+                }
+                log::info!(
+                    "server {} drives {} with the {} driver",
+                    hello.server,
+                    hello.robot.name,
+                    hello.driver
+                );
+                match hello.robot.validate() {
+                    Ok(()) => self.set_robot(&hello.robot, &hello.driver),
+                    Err(e) => {
+                        self.note = Some(Note {
+                            text: format!("the server's robot description is unusable: {e}"),
+                            is_error: true,
+                        });
+                    }
+                }
+            }
+            ServerMessage::State(state) => self.state = Some(state),
+            ServerMessage::Ack(ack) => {
+                let [x, y, z] = ack.target.map(|c| panel::fixed(c * 1e3, 2));
+                let clamped = if ack.clamped {
+                    ", clamped at the workspace edge"
+                } else {
+                    ""
+                };
+                self.note = Some(Note {
+                    text: format!(
+                        "{} accepted: target ({x}, {y}, {z}) mm{clamped}",
+                        ack.command
+                    ),
+                    is_error: false,
+                });
+            }
+            ServerMessage::Error(error) => {
+                let command = error.command.map(|c| format!("{c} ")).unwrap_or_default();
+                self.note = Some(Note {
+                    text: format!("{command}refused: {}", error.message),
+                    is_error: true,
+                });
+            }
+        }
+    }
+
+    fn set_robot(&mut self, robot: &RobotDescription, driver: &str) {
+        let kin = DeltaKinematics::new(&robot.geometry);
+        // Reframe only for a different robot, so a reconnect keeps the view the person chose.
+        if self
+            .robot
+            .as_ref()
+            .is_none_or(|r| r.kin.geometry() != &robot.geometry)
+        {
+            self.view.frame(&kin);
+        }
+        self.robot = Some(Robot {
+            name: robot.name.clone(),
+            driver: driver.to_owned(),
+            kin,
+        });
+    }
+
+    fn send(&mut self, command: ClientMessage) {
+        let kind = command.kind();
+        if !self.connection.send(command) {
+            self.note = Some(Note {
+                text: format!("not connected: {kind} not sent"),
+                is_error: true,
+            });
+        }
+    }
+
+    /// Shows the link status in the window title (native) or the tab title (web), where
+    /// end-to-end tests wait for `delta-teleop: connected`.
+    fn show_title(&mut self, ctx: &egui::Context) {
+        let status = self.connection.status();
+        if self.snapshot || self.titled == Some(status) {
+            return;
+        }
+        self.titled = Some(status);
+        #[cfg(target_arch = "wasm32")]
+        {
+            let _ = ctx;
+            crate::web::set_title(&status.title());
+        }
+        #[cfg(not(target_arch = "wasm32"))]
+        ctx.send_viewport_cmd(egui::ViewportCommand::Title(status.title()));
+    }
+}
+
+impl eframe::App for DeltaApp {
+    fn logic(&mut self, ctx: &egui::Context, _frame: &mut eframe::Frame) {
+        let now = ctx.input(|i| i.time);
+        for incoming in self.connection.poll(now) {
+            match incoming {
+                Incoming::Status(status) => {
+                    if status != LinkStatus::Connected {
+                        // What we knew may be stale; the next hello and state replace it.
+                        self.state = None;
+                    }
+                }
+                Incoming::Message(message) => self.receive(*message),
+                Incoming::Unreadable {
+                    kind: Some(kind),
+                    error,
+                } if kind == "hello" => {
+                    self.note = Some(Note {
+                        text: format!("cannot read the server's hello: {error}"),
+                        is_error: true,
+                    });
+                }
+                Incoming::Unreadable { .. } => {}
+            }
+        }
+        if let Connection::Live(live) = &self.connection
+            && let Some(wait) = live.redial_in(now)
+        {
+            ctx.request_repaint_after_secs(wait as f32 + 0.01);
+        }
+        self.show_title(ctx);
+    }
+
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let mut commands = jog::from_keys(ui.ctx(), self.step_mm);
+        let model = PanelModel {
+            status: self.connection.status(),
+            snapshot: self.snapshot,
+            url: self.connection.url(),
+            robot: self
+                .robot
+                .as_ref()
+                .map(|r| (r.name.as_str(), r.driver.as_str())),
+            state: self.state.as_ref(),
+            note: self.note.as_ref(),
+        };
+        let step_mm = &mut self.step_mm;
+        egui::Panel::left("panel")
+            .resizable(false)
+            .exact_size(PANEL_WIDTH)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical()
+                    .show(ui, |ui| commands.extend(panel::show(ui, &model, step_mm)));
+            });
+        let kin = self.robot.as_ref().map(|r| &r.kin);
+        egui::CentralPanel::no_frame().show(ui, |ui| self.view.show(ui, kin, self.state.as_ref()));
+        for command in commands {
+            self.send(command);
+        }
+    }
+}

@@ -1,0 +1,168 @@
+//! One frame of the whole UI, rendered offscreen through wgpu with no window and no display.
+//!
+//! This is the path behind `delta-app --snapshot` and the golden-image tests alike: egui_kittest
+//! drives [`DeltaApp::snapshot`] for a few passes and renders the result with its wgpu test
+//! renderer, which prefers a software adapter (lavapipe) so images match across machines.
+
+use std::path::Path;
+
+use anyhow::{Context as _, anyhow, bail};
+use delta_core::protocol::State;
+use delta_core::robot::RobotDescription;
+use egui_kittest::Harness;
+use egui_kittest::wgpu::WgpuTestRenderer;
+
+use crate::app::DeltaApp;
+
+/// The default snapshot size, pixels (at one pixel per point).
+pub const DEFAULT_SIZE: [u32; 2] = [1280, 800];
+/// The largest snapshot edge accepted, pixels: the texture limit of the adapters we render on.
+pub const MAX_EDGE: u32 = 8192;
+
+/// Renders `robot` in `state` as the app would show it, `size` pixels, one pixel per point.
+pub fn render(
+    robot: &RobotDescription,
+    state: &State,
+    size: [u32; 2],
+) -> anyhow::Result<image::RgbaImage> {
+    let [width, height] = size;
+    if !(1..=MAX_EDGE).contains(&width) || !(1..=MAX_EDGE).contains(&height) {
+        bail!("snapshot size {width}x{height} is outside 1..={MAX_EDGE} pixels per edge");
+    }
+    let renderer = WgpuTestRenderer::from_render_state(render_state()?);
+    let (robot, state) = (robot.clone(), state.clone());
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(width as f32, height as f32))
+        .with_pixels_per_point(1.0)
+        .renderer(renderer)
+        .build_eframe(move |cc| DeltaApp::snapshot(cc, &robot, state));
+    // A few passes let egui settle its layout (grids measure their columns on the first one).
+    if let Err(e) = harness.try_run() {
+        log::warn!("the UI did not settle: {e}");
+    }
+    let image = harness
+        .render()
+        .map_err(|e| anyhow!("rendering failed: {e}"))?;
+    if image.dimensions() != (width, height) {
+        bail!(
+            "rendered {:?} pixels instead of {width}x{height}",
+            image.dimensions()
+        );
+    }
+    Ok(image)
+}
+
+/// A wgpu device for offscreen rendering, as egui_kittest sets it up (software adapters first),
+/// but failing with an error rather than a panic when there is no adapter at all.
+///
+/// Vulkan is tried alone first: lavapipe is what the golden images are made with, and the GL
+/// backend would probe for a display server (and complain on stderr when there is none). Other
+/// backends are the fallback; `WGPU_BACKEND` overrides both.
+fn render_state() -> anyhow::Result<egui_wgpu::RenderState> {
+    let all_native = wgpu::Backends::all() - wgpu::Backends::BROWSER_WEBGPU;
+    let attempts = match wgpu::Backends::from_env() {
+        Some(chosen) => vec![chosen],
+        None => vec![wgpu::Backends::VULKAN, all_native],
+    };
+    let mut errors = Vec::new();
+    for backends in attempts {
+        let mut setup = egui_kittest::wgpu::default_wgpu_setup();
+        if let egui_wgpu::WgpuSetup::CreateNew(create) = &mut setup {
+            create.instance_descriptor.backends = backends;
+        }
+        let instance = pollster::block_on(setup.new_instance());
+        let config = egui_wgpu::WgpuConfiguration {
+            wgpu_setup: setup,
+            ..Default::default()
+        };
+        let options = egui_wgpu::RendererOptions::PREDICTABLE;
+        match pollster::block_on(egui_wgpu::RenderState::create(
+            &config, &instance, None, options,
+        )) {
+            Ok(render_state) => return Ok(render_state),
+            Err(e) => errors.push(format!("{backends:?}: {e}")),
+        }
+    }
+    bail!(
+        "no usable GPU or software renderer (is Mesa's lavapipe installed?): {}",
+        errors.join("; ")
+    )
+}
+
+/// Renders and writes a PNG to `out`.
+pub fn write_png(
+    robot: &RobotDescription,
+    state: &State,
+    size: [u32; 2],
+    out: &Path,
+) -> anyhow::Result<()> {
+    let image = render(robot, state, size)?;
+    image
+        .save_with_format(out, image::ImageFormat::Png)
+        .with_context(|| format!("cannot write {}", out.display()))
+}
+
+/// Parses `WIDTHxHEIGHT`, e.g. `1280x800`.
+pub fn parse_size(text: &str) -> Result<[u32; 2], String> {
+    let bad = || format!("`{text}` is not a size like 1280x800");
+    let (w, h) = text.split_once(['x', 'X']).ok_or_else(bad)?;
+    let edge = |s: &str| {
+        s.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|v| (1..=MAX_EDGE).contains(v))
+    };
+    match (edge(w), edge(h)) {
+        (Some(w), Some(h)) => Ok([w, h]),
+        _ => Err(format!("{}; each edge must be 1..={MAX_EDGE}", bad())),
+    }
+}
+
+/// A built-in robot by name, or a description file when `name_or_path` ends in `.toml`.
+pub fn load_robot(name_or_path: &str) -> anyhow::Result<RobotDescription> {
+    if name_or_path.ends_with(".toml") {
+        let text = std::fs::read_to_string(name_or_path)
+            .with_context(|| format!("cannot read {name_or_path}"))?;
+        return RobotDescription::from_toml(&text)
+            .with_context(|| format!("invalid robot description {name_or_path}"));
+    }
+    match RobotDescription::builtin(name_or_path) {
+        Some(robot) => robot.with_context(|| format!("built-in robot {name_or_path}")),
+        None => {
+            let known: Vec<_> = RobotDescription::builtin_names().collect();
+            bail!(
+                "unknown robot `{name_or_path}`: built-in robots are {}, or give a .toml path",
+                known.join(", ")
+            )
+        }
+    }
+}
+
+/// A state as `GET /api/state` returns it (a bare `State`; a `"type"` field is ignored).
+pub fn load_state(path: &Path) -> anyhow::Result<State> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{} is not a robot state", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_parse() {
+        assert_eq!(parse_size("1280x800"), Ok([1280, 800]));
+        assert_eq!(parse_size("64X48"), Ok([64, 48]));
+        for bad in ["", "1280", "0x800", "1280x", "axb", "99999x10", "-1x5"] {
+            assert!(parse_size(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn robots_load_by_name_or_not_at_all() {
+        assert_eq!(load_robot("vca-delta").expect("built in").name, "vca-delta");
+        let e = load_robot("nope").expect_err("unknown");
+        assert!(e.to_string().contains("vca-delta"), "{e}");
+        assert!(load_robot("/nonexistent/robot.toml").is_err());
+    }
+}

@@ -1,0 +1,133 @@
+//! An orbit camera around the robot: drag to turn, scroll to zoom. Z is up, as in the robot frame.
+
+use nalgebra::{Matrix4, Point3, Vector3};
+
+/// Where the eye is, as angles and a distance about a fixed point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OrbitCamera {
+    /// Azimuth of the eye about +Z, from +X, rad.
+    pub yaw: f32,
+    /// Elevation of the eye above the XY plane, rad.
+    pub pitch: f32,
+    /// Eye to `target`, m.
+    pub distance: f32,
+    /// The point the eye looks at and orbits, robot frame, m.
+    pub target: [f32; 3],
+    /// Vertical field of view, rad.
+    pub fov_y: f32,
+}
+
+/// Keeps the eye off the poles, where "up" is undefined.
+const PITCH_LIMIT: f32 = 1.45;
+/// Radians per point of drag.
+const DRAG_SPEED: f32 = 0.008;
+/// Scale of the distance per point of scroll (exponential, so zoom feels even at any distance).
+const SCROLL_SPEED: f32 = 0.0015;
+
+impl OrbitCamera {
+    /// A three-quarter view that fits a robot whose links reach about `reach` metres from the
+    /// base centre and whose platform sits about `height` metres above the base.
+    pub fn framing(reach: f32, height: f32) -> Self {
+        let fov_y = 30f32.to_radians();
+        let extent = (2.0 * reach).max(height) * 1.25;
+        Self {
+            // Off every leg's plane, so no leg hides behind another.
+            yaw: (-35f32).to_radians(),
+            pitch: 24f32.to_radians(),
+            distance: (0.5 * extent / (0.5 * fov_y).tan()).max(0.05),
+            target: [0.0, 0.0, 0.5 * height],
+            fov_y,
+        }
+    }
+
+    /// Applies a mouse drag of `(dx, dy)` points: right turns the view, down raises the eye.
+    pub fn drag(&mut self, dx: f32, dy: f32) {
+        self.yaw -= dx * DRAG_SPEED;
+        self.pitch = (self.pitch + dy * DRAG_SPEED).clamp(-PITCH_LIMIT, PITCH_LIMIT);
+    }
+
+    /// Zooms by `scroll` points of wheel (positive: closer) and a pinch `factor` (>1: closer).
+    pub fn zoom(&mut self, scroll: f32, factor: f32) {
+        let factor = if factor.is_finite() && factor > 0.0 {
+            factor
+        } else {
+            1.0
+        };
+        self.distance = (self.distance * (-scroll * SCROLL_SPEED).exp() / factor).clamp(0.05, 10.0);
+    }
+
+    /// The eye position, robot frame.
+    pub fn eye(&self) -> Point3<f32> {
+        let [x, y, z] = self.target;
+        let (sp, cp) = self.pitch.sin_cos();
+        let (sy, cy) = self.yaw.sin_cos();
+        Point3::new(x, y, z) + self.distance * Vector3::new(cp * cy, cp * sy, sp)
+    }
+
+    /// Clip-from-world for a viewport of aspect `width / height` (wgpu depth range 0..1).
+    pub fn view_proj(&self, aspect: f32) -> Matrix4<f32> {
+        let [x, y, z] = self.target;
+        let view = Matrix4::look_at_rh(&self.eye(), &Point3::new(x, y, z), &Vector3::z());
+        let near = (self.distance * 0.02).max(1e-3);
+        let far = self.distance * 10.0 + 1.0;
+        perspective_zo(self.fov_y, aspect.max(1e-3), near, far) * view
+    }
+
+    /// Direction towards the key light, world frame: above and to the left of the eye, so the
+    /// faces turned to the viewer are lit however the view is turned.
+    pub fn light_direction(&self) -> Vector3<f32> {
+        let [x, y, z] = self.target;
+        let to_eye = (self.eye() - Point3::new(x, y, z)).normalize();
+        let right = to_eye
+            .cross(&Vector3::z())
+            .try_normalize(1e-6)
+            .unwrap_or_else(Vector3::x);
+        (to_eye + 0.6 * Vector3::<f32>::z() + 0.5 * right).normalize()
+    }
+}
+
+/// Right-handed perspective projection onto wgpu's clip space (depth 0 at `near`, 1 at `far`).
+fn perspective_zo(fov_y: f32, aspect: f32, near: f32, far: f32) -> Matrix4<f32> {
+    let f = 1.0 / (0.5 * fov_y).tan();
+    let depth = far / (near - far);
+    #[rustfmt::skip]
+    let m = Matrix4::new(
+        f / aspect, 0.0, 0.0, 0.0,
+        0.0, f, 0.0, 0.0,
+        0.0, 0.0, depth, near * depth,
+        0.0, 0.0, -1.0, 0.0,
+    );
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_target_projects_to_the_centre_and_inside_the_depth_range() {
+        let camera = OrbitCamera::framing(0.16, 0.2);
+        let [x, y, z] = camera.target;
+        let clip = camera.view_proj(1.6) * nalgebra::Vector4::new(x, y, z, 1.0);
+        let ndc = clip.xyz() / clip.w;
+        assert!(ndc.x.abs() < 1e-5 && ndc.y.abs() < 1e-5, "{ndc:?}");
+        assert!((0.0..1.0).contains(&ndc.z), "{ndc:?}");
+    }
+
+    #[test]
+    fn up_is_up_on_screen() {
+        let camera = OrbitCamera::framing(0.16, 0.2);
+        let [x, y, z] = camera.target;
+        let clip = camera.view_proj(1.0) * nalgebra::Vector4::new(x, y, z + 0.05, 1.0);
+        assert!(clip.y / clip.w > 0.0);
+    }
+
+    #[test]
+    fn controls_stay_in_range() {
+        let mut camera = OrbitCamera::framing(0.16, 0.2);
+        camera.drag(0.0, 1e6);
+        assert!(camera.pitch <= PITCH_LIMIT);
+        camera.zoom(1e9, f32::NAN);
+        assert!(camera.distance >= 0.05 && camera.distance.is_finite());
+    }
+}

@@ -1,0 +1,113 @@
+//! The live link against a stand-in WebSocket server: it reads the server's frames, sends
+//! commands as protocol JSON, survives junk, and redials after the server drops it.
+
+mod common;
+
+use std::net::TcpListener;
+use std::time::{Duration, Instant};
+
+use delta_app::connection::{Connection, Incoming, LinkStatus, RECONNECT_DELAY_S};
+use delta_core::protocol::{ClientMessage, Hello, Jog, PROTOCOL_VERSION, ServerMessage};
+use tungstenite::Message;
+
+/// Polls `link` until `done` says so, collecting what came in; fails after a few seconds.
+fn poll_until(
+    link: &mut Connection,
+    start: Instant,
+    seen: &mut Vec<Incoming>,
+    done: impl Fn(&[Incoming]) -> bool,
+) {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while !done(seen) {
+        assert!(Instant::now() < deadline, "timed out; saw {seen:?}");
+        seen.extend(link.poll(start.elapsed().as_secs_f64()));
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn statuses(seen: &[Incoming]) -> Vec<LinkStatus> {
+    seen.iter()
+        .filter_map(|i| match i {
+            Incoming::Status(s) => Some(*s),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn the_link_reads_sends_and_redials() {
+    let listener = TcpListener::bind("127.0.0.1:0").expect("bind");
+    let url = format!("ws://{}/ws", listener.local_addr().expect("address"));
+    let hello = ServerMessage::Hello(Hello {
+        protocol: PROTOCOL_VERSION,
+        server: "stand-in".into(),
+        driver: "sim".into(),
+        robot: common::robot(),
+    });
+    let state = ServerMessage::State(common::home());
+    let frames = [
+        serde_json::to_string(&hello).expect("hello"),
+        r#"{"type":"surprise","from":"a newer server"}"#.to_owned(),
+        serde_json::to_string(&state).expect("state"),
+    ];
+
+    let server = std::thread::spawn(move || {
+        let (stream, _) = listener.accept().expect("accept");
+        let mut ws = tungstenite::accept(stream).expect("handshake");
+        for frame in frames {
+            ws.send(Message::text(frame)).expect("send");
+        }
+        let command = ws.read().expect("a command");
+        ws.close(None).ok();
+        while ws.read().is_ok() {}
+        // The client should come back by itself.
+        let (stream, _) = listener.accept().expect("accept the redial");
+        let _ws = tungstenite::accept(stream).expect("second handshake");
+        std::thread::sleep(Duration::from_millis(200));
+        command.into_text().expect("a text frame").to_string()
+    });
+
+    let start = Instant::now();
+    let mut link = Connection::live(url, || {});
+    let mut seen = Vec::new();
+    let messages = |seen: &[Incoming]| {
+        seen.iter()
+            .filter(|i| matches!(i, Incoming::Message(_)))
+            .count()
+    };
+    poll_until(&mut link, start, &mut seen, |s| messages(s) == 2);
+    assert_eq!(link.status(), LinkStatus::Connected);
+    assert!(
+        matches!(&seen[..], [Incoming::Status(LinkStatus::Connected), Incoming::Message(m), Incoming::Unreadable { .. }, Incoming::Message(_)] if matches!(**m, ServerMessage::Hello(_))),
+        "{seen:?}"
+    );
+
+    let jog = ClientMessage::Jog(Jog {
+        dx: 0.001,
+        dy: 0.0,
+        dz: 0.0,
+    });
+    assert!(link.send(jog.clone()));
+    poll_until(&mut link, start, &mut seen, |s| {
+        statuses(s).contains(&LinkStatus::Disconnected)
+    });
+    let dropped_at = start.elapsed().as_secs_f64();
+    poll_until(&mut link, start, &mut seen, |s| statuses(s).len() == 4);
+    assert_eq!(
+        statuses(&seen),
+        [
+            LinkStatus::Connected,
+            LinkStatus::Disconnected,
+            LinkStatus::Connecting,
+            LinkStatus::Connected
+        ]
+    );
+    assert!(
+        start.elapsed().as_secs_f64() - dropped_at >= RECONNECT_DELAY_S * 0.9,
+        "redialled too soon"
+    );
+
+    let sent: ClientMessage =
+        serde_json::from_str(&server.join().expect("server")).expect("protocol JSON");
+    assert_eq!(sent, jog);
+}
