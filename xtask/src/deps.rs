@@ -1,0 +1,75 @@
+//! Installing what the build and the tests need on a fresh Debian machine, only when it is missing.
+
+use std::process::Command;
+
+use anyhow::bail;
+
+use crate::cmd;
+
+/// Debian packages the tests need: Mesa's CPU Vulkan (lavapipe) for offscreen wgpu rendering, and
+/// Chromium with its matching ChromeDriver for the browser test.
+const PACKAGES: &[&str] = &[
+    "mesa-vulkan-drivers",
+    "libvulkan1",
+    "chromium",
+    "chromium-driver",
+];
+
+/// The wasm32 target, then the Debian packages.
+pub fn ensure_all() -> anyhow::Result<()> {
+    ensure_wasm_target()?;
+    ensure_packages(PACKAGES)
+}
+
+/// `rustup target add wasm32-unknown-unknown` unless it is installed.
+pub fn ensure_wasm_target() -> anyhow::Result<()> {
+    let installed = cmd::output(Command::new("rustup").args(["target", "list", "--installed"]));
+    match installed {
+        Some(list) if list.lines().any(|l| l.trim() == "wasm32-unknown-unknown") => Ok(()),
+        Some(_) => {
+            cmd::run(Command::new("rustup").args(["target", "add", "wasm32-unknown-unknown"]))
+        }
+        None => {
+            bail!("rustup is needed to add the wasm32-unknown-unknown target (https://rustup.rs)")
+        }
+    }
+}
+
+fn is_installed(package: &str) -> bool {
+    cmd::output(Command::new("dpkg-query").args(["-W", "-f=${Status}", package]))
+        .is_some_and(|status| status.contains("install ok installed"))
+}
+
+fn ensure_packages(packages: &[&str]) -> anyhow::Result<()> {
+    let missing: Vec<&str> = packages
+        .iter()
+        .copied()
+        .filter(|p| !is_installed(p))
+        .collect();
+    if missing.is_empty() {
+        return Ok(());
+    }
+    if cmd::output(Command::new("apt-get").arg("--version")).is_none() {
+        bail!(
+            "these packages are needed but this is not a Debian-like system with apt-get: {}",
+            missing.join(" ")
+        );
+    }
+    let root = cmd::output(Command::new("id").arg("-u")).is_some_and(|id| id.trim() == "0");
+    let apt = |args: &[&str]| {
+        let mut command = if root {
+            Command::new("apt-get")
+        } else {
+            let mut sudo = Command::new("sudo");
+            sudo.arg("apt-get");
+            sudo
+        };
+        command.args(args).env("DEBIAN_FRONTEND", "noninteractive");
+        command
+    };
+    println!("xtask: installing {}", missing.join(" "));
+    cmd::run(&mut apt(&["update", "-q"]))?;
+    let mut install = apt(&["install", "-y", "-q", "--no-install-recommends"]);
+    install.args(&missing);
+    cmd::run(&mut install)
+}

@@ -1,0 +1,91 @@
+//! `cargo xtask`: the project's automation, in Rust rather than shell.
+//!
+//! - `cargo xtask run [SERVER ARGS]`: build the web bundle, then start `delta-server` with the
+//!   simulator (http://127.0.0.1:8080 unless `--addr` says otherwise).
+//! - `cargo xtask web [--debug]`: build `delta-app` for wasm32 and bindgen it into `web/dist/`.
+//! - `cargo xtask test`: install what is missing (wasm32 target, Mesa's CPU Vulkan, Chromium and
+//!   ChromeDriver), build the web bundle, then run formatting, lints and every test.
+
+mod cmd;
+mod deps;
+mod web;
+
+use std::path::PathBuf;
+
+use anyhow::{Context, bail};
+
+const USAGE: &str = "usage: cargo xtask <run [SERVER ARGS] | web [--debug] | test>";
+
+fn main() -> anyhow::Result<()> {
+    let mut args = std::env::args().skip(1);
+    let task = args.next();
+    let rest: Vec<String> = args.collect();
+    let root = workspace_root()?;
+    match task.as_deref() {
+        Some("run") => run(&root, &rest),
+        Some("web") => {
+            let profile = match rest.as_slice() {
+                [] => web::Profile::Release,
+                [flag] if flag == "--debug" => web::Profile::Debug,
+                _ => bail!("{USAGE}"),
+            };
+            web::build(&root, profile)
+        }
+        Some("test") => {
+            if !rest.is_empty() {
+                bail!("{USAGE}");
+            }
+            test(&root)
+        }
+        _ => bail!("{USAGE}"),
+    }
+}
+
+/// The workspace root: the parent of this crate's manifest directory.
+fn workspace_root() -> anyhow::Result<PathBuf> {
+    let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    manifest
+        .parent()
+        .map(PathBuf::from)
+        .context("xtask is not inside a workspace")
+}
+
+fn run(root: &std::path::Path, server_args: &[String]) -> anyhow::Result<()> {
+    deps::ensure_wasm_target()?;
+    web::build(root, web::Profile::Release)?;
+    let mut command = cmd::cargo(root);
+    command.args([
+        "run",
+        "--release",
+        "--package",
+        "delta-server",
+        "--",
+        "serve",
+    ]);
+    command.args(server_args);
+    println!(
+        "xtask: starting delta-server; open the address it prints (http://127.0.0.1:8080 by default)"
+    );
+    cmd::run(&mut command)
+}
+
+fn test(root: &std::path::Path) -> anyhow::Result<()> {
+    let started = std::time::Instant::now();
+    deps::ensure_all()?;
+    web::build(root, web::Profile::Release)?;
+    cmd::run(cmd::cargo(root).args(["fmt", "--all", "--", "--check"]))?;
+    cmd::run(cmd::cargo(root).args([
+        "clippy",
+        "--workspace",
+        "--all-targets",
+        "--",
+        "-D",
+        "warnings",
+    ]))?;
+    cmd::run(cmd::cargo(root).args(["test", "--workspace", "--all-targets"]))?;
+    println!(
+        "xtask: all tests passed in {:.0} s",
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}

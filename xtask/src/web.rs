@@ -1,0 +1,107 @@
+//! Building the WASM front end into `web/dist/`: cargo for wasm32, then wasm-bindgen as a library
+//! (pinned to the exact wasm-bindgen version in Cargo.lock), then the static files from `web/`.
+
+use std::path::Path;
+
+use anyhow::{Context, bail};
+
+use crate::cmd;
+
+/// Which cargo profile to build the bundle with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Profile {
+    /// Small and fast: `wasm-release` (opt-level s, thin LTO).
+    Release,
+    /// Quick to build: `dev`.
+    Debug,
+}
+
+impl Profile {
+    fn cargo_name(self) -> &'static str {
+        match self {
+            Profile::Release => "wasm-release",
+            Profile::Debug => "dev",
+        }
+    }
+
+    fn dir_name(self) -> &'static str {
+        match self {
+            Profile::Release => "wasm-release",
+            Profile::Debug => "debug",
+        }
+    }
+}
+
+/// Builds the bundle into `root/web/dist`.
+pub fn build(root: &Path, profile: Profile) -> anyhow::Result<()> {
+    crate::deps::ensure_wasm_target()?;
+    cmd::run(cmd::cargo(root).args([
+        "build",
+        "--package",
+        "delta-app",
+        "--lib",
+        "--target",
+        "wasm32-unknown-unknown",
+        "--profile",
+        profile.cargo_name(),
+    ]))?;
+    let target_dir =
+        std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), Into::into);
+    let wasm = target_dir
+        .join("wasm32-unknown-unknown")
+        .join(profile.dir_name())
+        .join("delta_app.wasm");
+    if !wasm.is_file() {
+        bail!("cargo built no {}", wasm.display());
+    }
+
+    let dist = root.join("web/dist");
+    if dist.exists() {
+        std::fs::remove_dir_all(&dist)
+            .with_context(|| format!("cannot clear {}", dist.display()))?;
+    }
+    std::fs::create_dir_all(&dist).with_context(|| format!("cannot create {}", dist.display()))?;
+    println!(
+        "xtask: wasm-bindgen {} -> {}",
+        wasm.display(),
+        dist.display()
+    );
+    wasm_bindgen_cli_support::Bindgen::new()
+        .input_path(&wasm)
+        .web(true)
+        .context("wasm-bindgen: web target")?
+        // The library's default differs from the CLI's and leaves `init()` without a default
+        // module path: a blank page.
+        .omit_default_module_path(false)
+        .typescript(false)
+        .generate(&dist)
+        .context("wasm-bindgen failed")?;
+
+    copy_static_files(&root.join("web"), &dist)?;
+    println!("xtask: web bundle ready in {}", dist.display());
+    Ok(())
+}
+
+/// Copies the files directly in `web/` (the page and its loader) next to the generated ones.
+fn copy_static_files(web: &Path, dist: &Path) -> anyhow::Result<()> {
+    let entries =
+        std::fs::read_dir(web).with_context(|| format!("cannot read {}", web.display()))?;
+    let mut copied = 0;
+    for entry in entries {
+        let path = entry?.path();
+        if path.is_file() {
+            let name = path.file_name().context("file without a name")?;
+            std::fs::copy(&path, dist.join(name))
+                .with_context(|| format!("cannot copy {}", path.display()))?;
+            copied += 1;
+        }
+    }
+    if !dist.join("index.html").is_file() {
+        bail!("web/index.html is missing: the bundle would have no page");
+    }
+    println!(
+        "xtask: copied {copied} static file(s) from {}",
+        web.display()
+    );
+    Ok(())
+}
