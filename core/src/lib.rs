@@ -15,6 +15,8 @@ pub mod control;
 pub mod driver;
 pub mod kinematics;
 pub mod protocol;
+pub mod rng;
 pub mod robot;
 pub mod sim;
+pub mod statics;
 pub mod supervisor;

@@ -2,6 +2,10 @@
 //!
 //! Parsed from TOML (see `assets/robots/vca-delta.toml`), validated once at load time, and after that
 //! trusted by every model. SI units throughout.
+//!
+//! A TOML file with a field this version does not know is refused (a typo must not silently fall back
+//! to a default), but the serde derive itself tolerates unknown fields, so a client reading the
+//! description from a newer server over the wire still can.
 
 use serde::{Deserialize, Serialize};
 
@@ -10,7 +14,6 @@ use super::validate;
 
 /// A complete, validated robot description.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct RobotDescription {
     /// Short name, as used by `--robot NAME`.
     pub name: String,
@@ -38,7 +41,6 @@ pub struct RobotDescription {
 
 /// Delta geometry in the VCA paper's terms (§2.4, Fig. 2).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct Geometry {
     /// Edge of the equilateral base triangle B1 B2 B3, m.
     pub b: f64,
@@ -95,7 +97,6 @@ impl Mounting {
 
 /// Moving masses, kg.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct Masses {
     /// Each upper link with its hub; centre of mass at l1/2.
     pub upper_link: f64,
@@ -110,7 +111,6 @@ pub struct Masses {
 
 /// The arc voice coil actuator of one joint.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct Actuator {
     /// Part number, for people.
     #[serde(default)]
@@ -130,7 +130,6 @@ pub struct Actuator {
 
 /// The tension spring of one leg (VCA paper §2.3, eqs. 5-7).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct Spring {
     /// Stiffness k, N/m.
     pub stiffness: f64,
@@ -144,7 +143,6 @@ pub struct Spring {
 
 /// Motor driver and supply.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct Electronics {
     /// H-bridge supply, V.
     pub supply_voltage: f64,
@@ -156,7 +154,6 @@ pub struct Electronics {
 
 /// Position and current sensing.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct Sensors {
     /// Encoder lines per revolution.
     pub encoder_ppr: u32,
@@ -173,7 +170,6 @@ impl Sensors {
 
 /// Joint controller gains.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct ControlGains {
     /// Proportional gain, V/rad.
     pub kp: f64,
@@ -190,20 +186,33 @@ const BUILTIN: &[(&str, &str)] = &[(
 )];
 
 impl RobotDescription {
-    /// Parses and validates a description from TOML text.
+    /// Parses and validates a description from TOML text. Unknown fields are errors.
     pub fn from_toml(text: &str) -> Result<Self, DescriptionError> {
-        let raw: toml::Table =
-            text.parse()
-                .map_err(|e: toml::de::Error| DescriptionError::Parse {
-                    message: e.to_string(),
-                })?;
-        let description: RobotDescription =
-            toml::from_str(text).map_err(|e| DescriptionError::Parse {
-                message: e.to_string(),
-            })?;
+        let parse_error = |e: toml::de::Error| DescriptionError::Parse {
+            message: e.to_string(),
+        };
+        let raw: toml::Table = text.parse().map_err(parse_error)?;
+        let mut unknown = Vec::new();
+        let description: RobotDescription = serde_ignored::deserialize(
+            toml::Deserializer::parse(text).map_err(parse_error)?,
+            |path| unknown.push(path.to_string()),
+        )
+        .map_err(parse_error)?;
+        if let Some(field) = unknown.into_iter().next() {
+            return Err(DescriptionError::invalid(
+                field,
+                "is not a field of a robot description (a typo?)",
+            ));
+        }
         validate::assumed_paths_exist(&raw, &description.assumed)?;
-        validate::description(&description)?;
+        description.validate()?;
         Ok(description)
+    }
+
+    /// Checks every physical constraint, as loading does: for descriptions that arrive by other means
+    /// (over the wire, or built in code).
+    pub fn validate(&self) -> Result<(), DescriptionError> {
+        validate::description(self)
     }
 
     /// The robot shipped under `name`, if there is one.
@@ -255,6 +264,17 @@ mod tests {
             ["vca-delta"]
         );
         assert!(RobotDescription::builtin("nope").is_none());
+    }
+
+    #[test]
+    fn the_wire_form_tolerates_fields_from_newer_servers() {
+        let robot = RobotDescription::vca_delta();
+        let mut json = serde_json::to_value(&robot).expect("to json");
+        json["geometry"]["added_later"] = serde_json::json!(1.0);
+        json["added_later"] = serde_json::json!("x");
+        let back: RobotDescription = serde_json::from_value(json).expect("from json");
+        assert_eq!(back, robot);
+        back.validate().expect("still valid");
     }
 
     #[test]

@@ -225,9 +225,10 @@ mod tests {
 
     #[test]
     fn unknown_and_missing_fields_are_named() {
+        let e = with("l2 =", "l2 = 0.2\nl3 = 0.2");
+        assert_eq!(e.field(), Some("geometry.l3"), "{e}");
         let e = with("l2 =", "l3 = 0.2");
-        let msg = e.to_string();
-        assert!(msg.contains("l3") || msg.contains("l2"), "{msg}");
+        assert!(e.to_string().contains("l2"), "missing l2: {e}");
         let e = with("torque_constant", "torque_constant = \"big\"");
         assert!(e.to_string().contains("torque_constant"), "{e}");
     }

@@ -13,27 +13,43 @@ use crate::robot::RobotDescription;
 pub const GRAVITY: f64 = 9.806_65;
 
 /// ∂V/∂θ of gravity: the torque each actuator needs to hold the pose against the weight of the
-/// links and platform, N·m.
-///
-/// Lumped masses: each upper link at l1/2, half of each lower link at its elbow, and the platform
-/// with payload and the other halves at the platform centre. The elbow terms act through ∂M_i/∂θ_i,
-/// the platform through Jᵀ (virtual work).
+/// links and platform, N·m. The sum of [`arm_gravity_torques`] and [`platform_gravity_torques`].
 pub fn gravity_torques(
     robot: &RobotDescription,
     kinematics: &DeltaKinematics,
     pose: &Pose,
 ) -> Result<Vector3<f64>, KinematicsError> {
-    let down = Vector3::from(robot.geometry.mounting.gravity_direction());
-    let weight = GRAVITY * down;
-    let platform = kinematics.joint_torques(pose, &(robot.platform_mass() * weight))?;
+    Ok(arm_gravity_torques(robot, kinematics, pose)
+        + platform_gravity_torques(robot, kinematics, pose)?)
+}
+
+/// The weight of each leg's own links, N·m: the upper link at l1/2 and half of the lower link lumped
+/// at the elbow (the other half rides on the platform). Both move with θ1 alone, so each acts on its
+/// own joint through ∂M_i/∂θ_i.
+pub fn arm_gravity_torques(
+    robot: &RobotDescription,
+    kinematics: &DeltaKinematics,
+    pose: &Pose,
+) -> Vector3<f64> {
+    let weight = GRAVITY * Vector3::from(robot.geometry.mounting.gravity_direction());
     let arm_mass = 0.5 * robot.masses.upper_link + 0.5 * robot.masses.lower_link;
     let l1 = robot.geometry.l1;
-    let arms = Vector3::from_fn(|i, _| {
-        let rate = kinematics.legs()[i].elbow_rate(l1, pose.legs[i].theta1);
-        arm_mass * weight.dot(&rate)
-    });
     // The weight does work F·δp; holding against it needs the opposite torque.
-    Ok(-(platform + arms))
+    Vector3::from_fn(|i, _| {
+        let rate = kinematics.legs()[i].elbow_rate(l1, pose.legs[i].theta1);
+        -arm_mass * weight.dot(&rate)
+    })
+}
+
+/// The weight carried by the platform (platform, payload, the platform halves of the lower links),
+/// N·m, through τ = −Jᵀ m g (virtual work).
+pub fn platform_gravity_torques(
+    robot: &RobotDescription,
+    kinematics: &DeltaKinematics,
+    pose: &Pose,
+) -> Result<Vector3<f64>, KinematicsError> {
+    let weight = GRAVITY * Vector3::from(robot.geometry.mounting.gravity_direction());
+    Ok(-kinematics.joint_torques(pose, &(robot.platform_mass() * weight))?)
 }
 
 /// One leg's spring, in the leg plane: where its ends are and what it does at angle θ1.
