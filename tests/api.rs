@@ -10,7 +10,16 @@ use common::{Server, distance, vec3};
 fn state_has_the_documented_fields() {
     let server = Server::start();
     let state = server.state();
-    for key in ["seq", "t", "mode", "ee", "target", "estop", "joints"] {
+    for key in [
+        "seq",
+        "t",
+        "mode",
+        "ee",
+        "target",
+        "estop",
+        "joints",
+        "force_ext",
+    ] {
         assert!(state.get(key).is_some(), "missing {key}: {state}");
     }
     assert_eq!(state["mode"], "position");
@@ -27,6 +36,7 @@ fn state_has_the_documented_fields() {
             assert!(j.get(key).is_some(), "missing joints[].{key}: {j}");
         }
     }
+    std::thread::sleep(Duration::from_millis(20));
     let later = server.state();
     assert!(
         later["seq"].as_u64() > state["seq"].as_u64(),
@@ -149,7 +159,8 @@ fn estop_latches_until_reset() {
     assert_eq!(state["estop"], true);
     for j in state["joints"].as_array().expect("joints") {
         assert_eq!(j["status"], "estop");
-        assert!(j["current"].as_f64().expect("current").abs() < 0.01, "{j}");
+        // No current flows; the sensor reads its noise, a few ADC counts (26 mA each) around zero.
+        assert!(j["current"].as_f64().expect("current").abs() < 0.1, "{j}");
     }
     let (status, reply) = server.post("/api/jog", r#"{"dz": 0.001}"#);
     assert_eq!(status, 409, "{reply}");
@@ -173,4 +184,55 @@ fn the_page_says_how_to_build_the_front_end_when_it_is_missing() {
     let (status, body) = server.get("/");
     assert_eq!(status, 200);
     assert!(body.contains("cargo xtask web"), "{body}");
+}
+
+#[test]
+fn a_push_deflects_the_platform_and_shows_in_the_state() {
+    let server = Server::start();
+    let settled = server.wait_settled(0.1e-3, Duration::from_secs(5));
+    let expected_before: Vec<f64> = settled["joints"]
+        .as_array()
+        .expect("joints")
+        .iter()
+        .map(|j| j["current_expected"].as_f64().expect("current_expected"))
+        .collect();
+    assert!(
+        expected_before.iter().all(|i| *i > 0.5 && *i < 2.0),
+        "{expected_before:?}"
+    );
+
+    let (status, reply) = server.post("/api/push", r#"{"fx": 2.0}"#);
+    assert_eq!(status, 200, "{reply}");
+    std::thread::sleep(Duration::from_millis(500));
+    let pushed = server.state();
+    assert_eq!(vec3(&pushed["force_ext"]), [2.0, 0.0, 0.0]);
+    // The joints work harder against the push: measured current departs from the model's, which
+    // knows nothing of the hand.
+    let departed = pushed["joints"]
+        .as_array()
+        .expect("joints")
+        .iter()
+        .map(|j| {
+            (j["current"].as_f64().expect("i") - j["current_expected"].as_f64().expect("e")).abs()
+        })
+        .fold(0.0, f64::max);
+    assert!(departed > 0.1, "currents follow the push: {pushed}");
+
+    for bad in [
+        r#"{"fx": 1e999}"#,
+        r#"{"fx": 500}"#,
+        r#"{"fx": "hard"}"#,
+        r#"{"f": 1}"#,
+    ] {
+        let (status, reply) = server.post("/api/push", bad);
+        assert!(status == 400 || status == 422, "{bad}: {status} {reply}");
+        assert_eq!(
+            vec3(&server.state()["force_ext"]),
+            [2.0, 0.0, 0.0],
+            "{bad} changed the push"
+        );
+    }
+    let (status, _) = server.post("/api/push", r#"{"fx": 0, "fy": 0, "fz": 0}"#);
+    assert_eq!(status, 200);
+    assert_eq!(vec3(&server.state()["force_ext"]), [0.0; 3]);
 }

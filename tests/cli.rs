@@ -203,3 +203,54 @@ fn robots_load_by_name_or_path_and_bad_files_name_the_field() {
         "lists the known robots"
     );
 }
+
+#[test]
+fn statics_splits_the_torque_of_each_joint() {
+    let h = home();
+    let out = one(&run(&["statics", "0", "0", &h[2].to_string()]));
+    let joints = out["joints"].as_array().expect("joints");
+    assert_eq!(joints.len(), 3);
+    let m = out["torque_constant"].as_f64().expect("M");
+    for j in joints {
+        let get = |k: &str| j[k].as_f64().unwrap_or_else(|| panic!("{k}: {j}"));
+        assert!(
+            (get("link") + get("spring") + get("load") - get("torque")).abs() < 1e-12,
+            "{j}"
+        );
+        assert!(
+            (get("current") - get("torque") / m).abs() < 1e-12,
+            "i = τ/M: {j}"
+        );
+        assert!(
+            get("spring") > 0.0 && get("load") > 0.0 && get("link") > 0.0,
+            "{j}"
+        );
+    }
+    let output = run(&["statics", "0", "0", "5"]);
+    assert!(!output.status.success(), "unreachable");
+}
+
+#[test]
+fn report_writes_the_figures_and_a_summary() {
+    let dir = std::env::temp_dir().join(format!("delta-report-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let output = run(&["report", "--out", dir.to_str().expect("utf-8")]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary"))
+            .expect("summary JSON");
+    assert!(
+        summary["fig7"]["linear_fit"]["r2"]
+            .as_f64()
+            .is_some_and(|r2| r2 > 0.99),
+        "{summary}"
+    );
+    let csv = std::fs::read_to_string(dir.join("fig7.csv")).expect("csv");
+    assert_eq!(csv.lines().count(), 16, "header and 15 points");
+    let png = std::fs::read(dir.join("fig7.png")).expect("png");
+    assert_eq!(&png[1..4], b"PNG");
+}

@@ -1,15 +1,15 @@
 //! The eframe app: the side panel on the left, the 3D view filling the rest, and the link to the
 //! server underneath. Every frame: take in what arrived, draw, send what the person asked for.
 
-use delta_core::kinematics::DeltaKinematics;
 use delta_core::protocol::{self, ClientMessage, ServerMessage, State};
 use delta_core::robot::RobotDescription;
 
 use crate::connection::{Connection, Incoming, LinkStatus};
 use crate::jog;
-use crate::panel::{self, Note, PanelModel};
+use crate::panel::{self, Controls, Note, PanelModel};
 use crate::view3d::View3d;
 use crate::view3d::renderer;
+use crate::view3d::scene::RobotModel;
 
 /// Width of the side panel, points.
 const PANEL_WIDTH: f32 = 360.0;
@@ -18,7 +18,7 @@ const PANEL_WIDTH: f32 = 360.0;
 struct Robot {
     name: String,
     driver: String,
-    kin: DeltaKinematics,
+    model: RobotModel,
 }
 
 /// The delta-teleop front end.
@@ -27,7 +27,7 @@ pub struct DeltaApp {
     snapshot: bool,
     robot: Option<Robot>,
     state: Option<State>,
-    step_mm: f64,
+    controls: Controls,
     note: Option<Note>,
     view: View3d,
     /// The status last shown in the window or tab title.
@@ -82,7 +82,7 @@ impl DeltaApp {
             snapshot,
             robot: None,
             state: None,
-            step_mm: jog::DEFAULT_STEP_MM,
+            controls: Controls::default(),
             note: None,
             view: View3d::new(gpu, !snapshot),
             titled: None,
@@ -101,7 +101,35 @@ impl DeltaApp {
 
     /// The selected jog step, mm.
     pub fn step_mm(&self) -> f64 {
-        self.step_mm
+        self.controls.step_mm
+    }
+
+    /// The force the push panel's `Push` button sends, N.
+    pub fn push_force(&self) -> [f64; 3] {
+        self.controls.push_n
+    }
+
+    /// Sets the push panel's force, N, as if typed in (each axis clamped to the panel's range;
+    /// anything not finite reads as 0).
+    pub fn set_push_force(&mut self, force: [f64; 3]) {
+        let range = crate::push::PANEL_RANGE_N;
+        self.controls.push_n = force.map(|f| {
+            if f.is_finite() {
+                f.clamp(-range, range)
+            } else {
+                0.0
+            }
+        });
+    }
+
+    /// The 3D view's camera, as the next frame will use it.
+    pub fn camera(&self) -> &crate::view3d::camera::OrbitCamera {
+        self.view.camera()
+    }
+
+    /// The push by hand (shift+drag on the 3D view) in progress, N, if any.
+    pub fn hand_push(&self) -> Option<[f64; 3]> {
+        self.view.hand_force()
     }
 
     /// The link's status.
@@ -137,6 +165,13 @@ impl DeltaApp {
                 }
             }
             ServerMessage::State(state) => self.state = Some(state),
+            // A push does not move the target, so its ack says only that it was taken.
+            ServerMessage::Ack(ack) if ack.command == "push" => {
+                self.note = Some(Note {
+                    text: "push accepted".to_owned(),
+                    is_error: false,
+                });
+            }
             ServerMessage::Ack(ack) => {
                 let [x, y, z] = ack.target.map(|c| panel::fixed(c * 1e3, 2));
                 let clamped = if ack.clamped {
@@ -163,19 +198,19 @@ impl DeltaApp {
     }
 
     fn set_robot(&mut self, robot: &RobotDescription, driver: &str) {
-        let kin = DeltaKinematics::new(&robot.geometry);
+        let model = RobotModel::new(robot);
         // Reframe only for a different robot, so a reconnect keeps the view the person chose.
         if self
             .robot
             .as_ref()
-            .is_none_or(|r| r.kin.geometry() != &robot.geometry)
+            .is_none_or(|r| r.model.kin.geometry() != &robot.geometry)
         {
-            self.view.frame(&kin);
+            self.view.frame(&model.kin);
         }
         self.robot = Some(Robot {
             name: robot.name.clone(),
             driver: driver.to_owned(),
-            kin,
+            model,
         });
     }
 
@@ -240,7 +275,7 @@ impl eframe::App for DeltaApp {
     }
 
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
-        let mut commands = jog::from_keys(ui.ctx(), self.step_mm);
+        let mut commands = jog::from_keys(ui.ctx(), self.controls.step_mm);
         let model = PanelModel {
             status: self.connection.status(),
             snapshot: self.snapshot,
@@ -252,16 +287,21 @@ impl eframe::App for DeltaApp {
             state: self.state.as_ref(),
             note: self.note.as_ref(),
         };
-        let step_mm = &mut self.step_mm;
+        let controls = &mut self.controls;
         egui::Panel::left("panel")
             .resizable(false)
             .exact_size(PANEL_WIDTH)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical()
-                    .show(ui, |ui| commands.extend(panel::show(ui, &model, step_mm)));
+                    .show(ui, |ui| commands.extend(panel::show(ui, &model, controls)));
             });
-        let kin = self.robot.as_ref().map(|r| &r.kin);
-        egui::CentralPanel::no_frame().show(ui, |ui| self.view.show(ui, kin, self.state.as_ref()));
+        let robot = self.robot.as_ref().map(|r| &r.model);
+        let view = &mut self.view;
+        let state = self.state.as_ref();
+        let pushes = egui::CentralPanel::no_frame()
+            .show(ui, |ui| view.show(ui, robot, state))
+            .inner;
+        commands.extend(pushes);
         for command in commands {
             self.send(command);
         }

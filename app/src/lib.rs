@@ -4,6 +4,7 @@
 //! - [`app`]: [`DeltaApp`], the eframe app: side panel, 3D view, link;
 //! - [`connection`]: the WebSocket to the server (ewebsock on both targets), or an offline outbox;
 //! - [`panel`]: readouts and controls; [`jog`]: jog directions, keys and steps;
+//! - [`push`]: pushing the platform, from the push panel or by shift+drag on the 3D view;
 //! - [`view3d`]: the robot drawn with wgpu through an egui paint callback;
 //! - `snapshot` (native): one frame of the UI to a PNG, with no window (`--snapshot`);
 //! - `web` (wasm32): the `start(canvas_id)` entry point the page calls.
@@ -12,6 +13,7 @@ pub mod app;
 pub mod connection;
 pub mod jog;
 pub mod panel;
+pub mod push;
 pub mod view3d;
 
 #[cfg(not(target_arch = "wasm32"))]

@@ -1,13 +1,15 @@
 //! The side panel: link, readouts and controls, top to bottom. It shows what it is given and
 //! returns the commands the person asked for; sending them is the app's business.
 //!
-//! Units: the protocol is SI; the panel shows millimetres, degrees and amperes.
+//! Units: the protocol is SI; the panel shows millimetres, degrees, amperes and newtons.
 
 use delta_core::protocol::{ClientMessage, JointStatus, State};
-use egui::{Button, Color32, Grid, RichText, Ui};
+use egui::{Button, Color32, DragValue, Grid, RichText, Ui};
 
 use crate::connection::LinkStatus;
 use crate::jog::{self, DIRECTIONS, STEPS_MM};
+use crate::push::{self, PANEL_RANGE_N, PANEL_STEP_N};
+use crate::view3d::forces::MIN_ARROW_FORCE_N;
 use crate::view3d::scene::status_color;
 
 /// What the panel shows.
@@ -26,6 +28,24 @@ pub struct PanelModel<'a> {
     pub note: Option<&'a Note>,
 }
 
+/// What the person has set in the panel, kept between frames.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Controls {
+    /// The selected jog step, mm.
+    pub step_mm: f64,
+    /// The force the `Push` button sends, N, robot frame.
+    pub push_n: [f64; 3],
+}
+
+impl Default for Controls {
+    fn default() -> Self {
+        Self {
+            step_mm: jog::DEFAULT_STEP_MM,
+            push_n: [0.0; 3],
+        }
+    }
+}
+
 /// The outcome of the last command or a notice from the server.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Note {
@@ -39,9 +59,9 @@ const AMBER: Color32 = Color32::from_rgb(255, 176, 0);
 const RED: Color32 = Color32::from_rgb(232, 56, 56);
 const GREEN: Color32 = Color32::from_rgb(110, 200, 120);
 
-/// Draws the panel into `ui`; `step_mm` is the selected jog step, which the selector may change.
-/// Returns the commands to send, in the order they were asked for.
-pub fn show(ui: &mut Ui, model: &PanelModel<'_>, step_mm: &mut f64) -> Vec<ClientMessage> {
+/// Draws the panel into `ui`; `controls` are the jog step and push force, which the panel's
+/// selectors change. Returns the commands to send, in the order they were asked for.
+pub fn show(ui: &mut Ui, model: &PanelModel<'_>, controls: &mut Controls) -> Vec<ClientMessage> {
     let mut commands = Vec::new();
     ui.heading("delta-teleop");
     link(ui, model);
@@ -51,6 +71,8 @@ pub fn show(ui: &mut Ui, model: &PanelModel<'_>, step_mm: &mut f64) -> Vec<Clien
             positions(ui, state);
             ui.add_space(6.0);
             joints(ui, state);
+            ui.add_space(6.0);
+            drive(ui, state);
             alarms(ui, state);
         }
         None => {
@@ -59,7 +81,15 @@ pub fn show(ui: &mut Ui, model: &PanelModel<'_>, step_mm: &mut f64) -> Vec<Clien
     }
     ui.separator();
     let can_send = matches!(model.status, LinkStatus::Connected | LinkStatus::Offline);
-    jogging(ui, can_send, step_mm, &mut commands);
+    jogging(ui, can_send, &mut controls.step_mm, &mut commands);
+    ui.separator();
+    pushing(
+        ui,
+        can_send,
+        &mut controls.push_n,
+        model.state,
+        &mut commands,
+    );
     ui.separator();
     actions(ui, can_send, &mut commands);
     if let Some(note) = model.note {
@@ -115,12 +145,13 @@ fn positions(ui: &mut Ui, state: &State) {
         });
 }
 
+/// Where each joint is and what it is doing: angle, target, encoder counts, status.
 fn joints(ui: &mut Ui, state: &State) {
     Grid::new("joints")
         .num_columns(5)
         .striped(true)
         .show(ui, |ui| {
-            for title in ["Joint", "θ (°)", "θ target (°)", "I / limit (A)", "Status"] {
+            for title in ["Joint", "θ (°)", "θ target (°)", "Encoder", "Status"] {
                 ui.label(RichText::new(title).strong());
             }
             ui.end_row();
@@ -128,14 +159,47 @@ fn joints(ui: &mut Ui, state: &State) {
                 ui.label(format!("{}", i + 1));
                 ui.monospace(fixed(joint.theta.to_degrees(), 2));
                 ui.monospace(fixed(joint.theta_target.to_degrees(), 2));
-                ui.monospace(format!(
-                    "{} / {}",
-                    fixed(joint.current, 2),
-                    fixed(joint.current_limit, 1)
-                ));
+                ui.monospace(format!("{:>6}", joint.encoder_counts));
                 ui.label(
                     RichText::new(status_label(joint.status)).color(status_color(joint.status)),
                 );
+                ui.end_row();
+            }
+        });
+}
+
+/// What each joint's drive does: the measured current beside the one the static model expects
+/// for the measured pose (a gap between them is an external load, or a push), the limit, the
+/// signed PWM duty and the leg spring's tension. A grid of its own so the panel stays 360 pt wide.
+fn drive(ui: &mut Ui, state: &State) {
+    Grid::new("drive")
+        .num_columns(6)
+        .striped(true)
+        .show(ui, |ui| {
+            for (title, hover) in [
+                ("Joint", ""),
+                ("I (A)", "measured coil current"),
+                (
+                    "expected",
+                    "the current the static model needs to hold this pose, A",
+                ),
+                ("limit", "the current this joint may draw now, A"),
+                ("PWM", "signed duty, ±255"),
+                ("Spring (N)", "tension of the leg spring"),
+            ] {
+                let label = ui.label(RichText::new(title).strong());
+                if !hover.is_empty() {
+                    label.on_hover_text(hover);
+                }
+            }
+            ui.end_row();
+            for (i, joint) in state.joints.iter().enumerate() {
+                ui.label(format!("{}", i + 1));
+                ui.monospace(fixed(joint.current, 2));
+                ui.monospace(fixed(joint.current_expected, 2));
+                ui.monospace(fixed(joint.current_limit, 1));
+                ui.monospace(format!("{:>4}", joint.pwm));
+                ui.monospace(fixed(joint.spring_force, 2));
                 ui.end_row();
             }
         });
@@ -180,6 +244,70 @@ fn jogging(ui: &mut Ui, enabled: bool, step_mm: &mut f64, commands: &mut Vec<Cli
     });
     ui.label(
         RichText::new("Keys: arrows jog X and Y, Page Up / Page Down jog Z")
+            .small()
+            .color(Color32::GRAY),
+    );
+}
+
+/// The push panel: a force per axis, `Push` to hold it on the platform, `Release` to let go,
+/// and the force the server reports applied (amber while there is one).
+fn pushing(
+    ui: &mut Ui,
+    enabled: bool,
+    push_n: &mut [f64; 3],
+    state: Option<&State>,
+    commands: &mut Vec<ClientMessage>,
+) {
+    ui.horizontal(|ui| {
+        ui.label(RichText::new("Push (N)").strong());
+        ui.label(RichText::new("simulator only").small().color(Color32::GRAY));
+    });
+    ui.horizontal(|ui| {
+        for (value, axis) in push_n.iter_mut().zip(["Fx", "Fy", "Fz"]) {
+            // The prefix names the widget (for people and for accessibility alike).
+            let drag = DragValue::new(value)
+                .prefix(format!("{axis} "))
+                .range(-PANEL_RANGE_N..=PANEL_RANGE_N)
+                .speed(PANEL_STEP_N)
+                .fixed_decimals(1);
+            ui.add_sized([72.0, 22.0], drag);
+        }
+    });
+    ui.horizontal(|ui| {
+        let size = egui::vec2(72.0, 28.0);
+        if ui
+            .add_enabled(enabled, Button::new("Push").min_size(size))
+            .on_hover_text("Hold this force on the platform until released")
+            .clicked()
+        {
+            commands.push(push::push(*push_n));
+        }
+        if ui
+            .add_enabled(enabled, Button::new("Release").min_size(size))
+            .clicked()
+        {
+            commands.push(push::release());
+        }
+    });
+    if let Some(state) = state {
+        let f = state.force_ext;
+        let magnitude = f.iter().map(|c| c * c).sum::<f64>().sqrt();
+        let pushed = magnitude > MIN_ARROW_FORCE_N;
+        let colour = if pushed { AMBER } else { Color32::GRAY };
+        ui.horizontal(|ui| {
+            ui.label(RichText::new("Applied").color(colour));
+            let vector = format!(
+                "({}, {}, {}) N",
+                fixed(f[0], 2),
+                fixed(f[1], 2),
+                fixed(f[2], 2)
+            );
+            ui.label(RichText::new(vector).monospace().color(colour));
+            ui.label(RichText::new(format!("|F| {magnitude:.2} N")).color(colour));
+        });
+    }
+    ui.label(
+        RichText::new("Or shift+drag the 3D view to push by hand")
             .small()
             .color(Color32::GRAY),
     );

@@ -4,7 +4,7 @@
 mod common;
 
 use delta_app::DeltaApp;
-use delta_core::protocol::{ClientMessage, Jog, JointStatus, ServerMessage};
+use delta_core::protocol::{Ack, ClientMessage, Jog, JointStatus, Push, ServerMessage};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
 
@@ -16,6 +16,22 @@ fn harness() -> Harness<'static, DeltaApp> {
 
 fn jog(dx: f64, dy: f64, dz: f64) -> ClientMessage {
     ClientMessage::Jog(Jog { dx, dy, dz })
+}
+
+fn push(fx: f64, fy: f64, fz: f64) -> ClientMessage {
+    ClientMessage::Push(Push { fx, fy, fz })
+}
+
+/// The pushes sent so far.
+fn pushes(h: &Harness<'_, DeltaApp>) -> Vec<Push> {
+    h.state()
+        .sent()
+        .iter()
+        .filter_map(|m| match m {
+            ClientMessage::Push(p) => Some(*p),
+            _ => None,
+        })
+        .collect()
 }
 
 #[test]
@@ -101,5 +117,110 @@ fn server_frames_update_the_panel() {
             .joints
             .iter()
             .all(|j| j.status == JointStatus::Estop)
+    );
+}
+
+#[test]
+fn the_push_panel_sends_what_was_set_and_release_sends_zeros() {
+    let mut h = harness();
+    // Set as a person (or a screen reader) would: the drag values take a value each.
+    h.get_by_label("Fx").set_value_accesskit(3.0);
+    h.run();
+    h.get_by_label("Fz").set_value_accesskit(-2.5);
+    h.run();
+    assert_eq!(h.state().push_force(), [3.0, 0.0, -2.5]);
+    h.get_by_label("Push").click();
+    h.run();
+    h.get_by_label("Release").click();
+    h.run();
+    assert_eq!(
+        h.state().sent(),
+        [push(3.0, 0.0, -2.5), push(0.0, 0.0, 0.0)]
+    );
+}
+
+#[test]
+fn the_push_panel_keeps_to_its_range() {
+    let mut h = harness();
+    h.get_by_label("Fy").set_value_accesskit(40.0);
+    h.run();
+    h.state_mut().set_push_force([f64::NAN, -99.0, 1.5]);
+    h.run();
+    assert_eq!(h.state().push_force(), [0.0, -10.0, 1.5]);
+    h.get_by_label("Push").click();
+    h.run();
+    assert_eq!(h.state().sent(), [push(0.0, -10.0, 1.5)]);
+}
+
+#[test]
+fn the_panel_shows_the_applied_push_and_the_drive() {
+    let mut h = harness();
+    h.state_mut()
+        .receive(ServerMessage::State(common::pushed()));
+    h.run();
+    h.get_by_label("( 3.00,  0.00, -2.00) N");
+    h.get_by_label("|F| 3.61 N");
+    h.get_by_label("-212");
+    h.get_by_label(" 0.38");
+    h.state_mut().receive(ServerMessage::Ack(Ack {
+        command: "push".into(),
+        target: [0.0, 0.0, 0.16],
+        clamped: false,
+    }));
+    h.run();
+    h.get_by_label("push accepted");
+}
+
+#[test]
+fn shift_drag_pushes_by_hand_and_lets_go_on_release() {
+    let mut h = harness();
+    let yaw = h.state().camera().yaw;
+    let start = egui::pos2(800.0, 400.0);
+    h.event(egui::Event::ModifiersChanged(egui::Modifiers::SHIFT));
+    h.event(egui::Event::PointerMoved(start));
+    h.drag_at(start);
+    h.run();
+    for step in 1..=4 {
+        h.event(egui::Event::PointerMoved(
+            start + egui::vec2(25.0 * step as f32, 0.0),
+        ));
+        h.run();
+    }
+    let held = h.state().hand_push().expect("pushing by hand");
+    // 100 points to the right: 5 N along the screen's right, in the horizontal plane.
+    let magnitude = held.iter().map(|c| c * c).sum::<f64>().sqrt();
+    assert!((magnitude - 5.0).abs() < 0.02, "{held:?}");
+    assert!(held[2].abs() < 1e-9, "{held:?}");
+    h.drop_at(start + egui::vec2(100.0, 0.0));
+    h.run();
+    assert_eq!(h.state().hand_push(), None);
+    let sent = pushes(&h);
+    assert!(sent.len() >= 2, "{sent:?}");
+    let last_held = sent[sent.len() - 2];
+    assert_eq!([last_held.fx, last_held.fy, last_held.fz], held);
+    assert_eq!(sent.last(), Some(&Push::default()), "released on mouse-up");
+    assert_eq!(h.state().camera().yaw, yaw, "a push does not orbit");
+}
+
+#[test]
+fn a_plain_drag_orbits_and_pushes_nothing() {
+    let mut h = harness();
+    let yaw = h.state().camera().yaw;
+    let start = egui::pos2(800.0, 400.0);
+    h.event(egui::Event::PointerMoved(start));
+    h.drag_at(start);
+    h.run();
+    for step in 1..=4 {
+        h.event(egui::Event::PointerMoved(
+            start + egui::vec2(25.0 * step as f32, 0.0),
+        ));
+        h.run();
+    }
+    h.drop_at(start + egui::vec2(100.0, 0.0));
+    h.run();
+    assert!(h.state().sent().is_empty(), "{:?}", h.state().sent());
+    assert!(
+        h.state().camera().yaw < yaw,
+        "dragging right turns the view"
     );
 }

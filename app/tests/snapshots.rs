@@ -2,7 +2,8 @@
 //! `delta-app --snapshot` renders them (software Vulkan, lavapipe, here and in CI).
 //!
 //! Regenerate after an intended change with
-//! `UPDATE_SNAPSHOTS=1 cargo test -p delta-app --test snapshots`, look at the PNGs, commit them.
+//! `UPDATE_SNAPSHOTS=1 cargo test -p delta-app --test snapshots`, look at the PNGs (springs, push
+//! arrow, panel), commit them.
 //! A failing run leaves `<name>.new.png` and `<name>.diff.png` next to the golden image.
 
 mod common;
@@ -19,7 +20,8 @@ const THRESHOLD: f32 = 0.6;
 /// Pixels allowed over [`THRESHOLD`]: a few antialiased edge pixels whose MSAA coverage can
 /// resolve differently on another rasteriser build. Real changes are far above it (measured on
 /// lavapipe): one panel digit changed (a current of 0.00 → 0.01 A) fails 32 pixels, one joint
-/// moved by 0.1° fails 4170; the same state rendered again fails none.
+/// moved by 0.1° fails 4170, a push 0.05 N stronger (its arrow) fails 505; the same state
+/// rendered again fails none.
 const MAX_FAILED_PIXELS: usize = 16;
 
 /// Renders `state` at the default size and compares it with `tests/snapshots/<name>.png`.
@@ -42,6 +44,12 @@ fn home() {
 #[test]
 fn jogged() {
     check("jogged", &common::jogged());
+}
+
+/// Springs stretched differently per leg, the push arrow at the platform, the push readouts.
+#[test]
+fn pushed() {
+    check("pushed", &common::pushed());
 }
 
 #[test]

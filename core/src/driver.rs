@@ -2,13 +2,17 @@
 //! commands; a controller turns one into the other; a loop owns both and times them. The simulator
 //! is a driver like any other, so the loop cannot tell it from the bench robot.
 
-/// What the robot's sensors report in one cycle.
+/// What the robot's sensors report in one cycle, raw and converted as the board's firmware does.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Measurement {
-    /// θ1 of each leg, rad, as the encoders resolve it.
+    /// θ1 of each leg, rad: the encoder count turned into an angle.
     pub theta: [f64; 3],
-    /// Coil current of each actuator, A, as the current sensors read it.
+    /// Coil current of each actuator, A: the ADC reading turned into a current.
     pub current: [f64; 3],
+    /// Quadrature encoder counts since power-on (whole counts: the resolution of `theta`).
+    pub encoder_counts: [i32; 3],
+    /// Raw ADC readings of the current sensors (whole counts: the resolution of `current`).
+    pub current_counts: [u16; 3],
 }
 
 /// What the motor drivers are told in one cycle: the H-bridge direction pins and 8-bit PWM of each
@@ -46,6 +50,14 @@ pub enum DriverError {
         /// What was wrong.
         message: String,
     },
+    /// The driver cannot do what was asked (e.g. apply an external force to real hardware).
+    #[error("the {driver} driver cannot {what}")]
+    Unsupported {
+        /// The driver's name.
+        driver: &'static str,
+        /// What it cannot do.
+        what: &'static str,
+    },
 }
 
 /// A robot, real or simulated.
@@ -59,4 +71,14 @@ pub trait Driver: Send {
 
     /// Commands the actuators until the next `write`.
     fn write(&mut self, command: &ActuatorCommand) -> Result<(), DriverError>;
+
+    /// Applies a force (N, robot frame) to the platform until changed: the hand of a person pushing
+    /// the robot. Only a simulator can; hardware is pushed by real hands.
+    fn set_external_force(&mut self, force: [f64; 3]) -> Result<(), DriverError> {
+        let _ = force;
+        Err(DriverError::Unsupported {
+            driver: self.name(),
+            what: "apply an external force",
+        })
+    }
 }

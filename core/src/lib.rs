@@ -17,6 +17,7 @@ pub mod kinematics;
 pub mod protocol;
 pub mod rng;
 pub mod robot;
+pub mod scenarios;
 pub mod sim;
 pub mod statics;
 pub mod supervisor;

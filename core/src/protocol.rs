@@ -29,6 +29,9 @@ pub struct State {
     /// Why the driver faulted, while a fault is latched.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fault: Option<String>,
+    /// External force applied to the platform by `push` (simulator only), N.
+    #[serde(default)]
+    pub force_ext: [f64; 3],
     /// The three legs, in leg order (0 along +X, then +120°, +240°).
     pub joints: [JointState; 3],
 }
@@ -46,6 +49,18 @@ pub struct JointState {
     pub current_limit: f64,
     /// What the joint is doing.
     pub status: JointStatus,
+    /// The current the static model (VCA paper eq. 10) expects to hold the measured pose, A.
+    #[serde(default)]
+    pub current_expected: f64,
+    /// Signed PWM duty written this cycle (the sign is the H-bridge direction).
+    #[serde(default)]
+    pub pwm: i16,
+    /// Encoder counts since power-on.
+    #[serde(default)]
+    pub encoder_counts: i32,
+    /// Tension of the leg's spring at the measured angle (model), N.
+    #[serde(default)]
+    pub spring_force: f64,
 }
 
 /// What a joint is doing.
@@ -100,6 +115,22 @@ pub struct Target {
     pub z: f64,
 }
 
+/// `POST /api/push` and `{"type": "push"}`: hold this force on the platform, N, until changed;
+/// zeros release it. Only the simulator can push.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Push {
+    /// Along X, N.
+    #[serde(default)]
+    pub fx: f64,
+    /// Along Y, N.
+    #[serde(default)]
+    pub fy: f64,
+    /// Along Z, N.
+    #[serde(default)]
+    pub fz: f64,
+}
+
 /// A message from a client over the WebSocket.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
@@ -114,6 +145,8 @@ pub enum ClientMessage {
     Estop,
     /// Clear a latched e-stop or fault and hold where the robot is.
     Reset,
+    /// Push the platform (simulator only).
+    Push(Push),
 }
 
 impl ClientMessage {
@@ -125,6 +158,7 @@ impl ClientMessage {
             ClientMessage::Home => "home",
             ClientMessage::Estop => "estop",
             ClientMessage::Reset => "reset",
+            ClientMessage::Push(_) => "push",
         }
     }
 }
@@ -229,6 +263,10 @@ mod tests {
             current: 1.0,
             current_limit: 6.0,
             status: JointStatus::Tracking,
+            current_expected: 1.0,
+            pwm: 100,
+            encoder_counts: 127,
+            spring_force: 1.5,
         };
         let state = State {
             seq: 7,
@@ -238,6 +276,7 @@ mod tests {
             target: [0.0, 0.0, 0.16],
             estop: false,
             fault: None,
+            force_ext: [0.0; 3],
             joints: [joint; 3],
         };
         let v: serde_json::Value =

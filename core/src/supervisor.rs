@@ -12,6 +12,12 @@ use crate::driver::{ActuatorCommand, Driver, Measurement};
 use crate::kinematics::{DeltaKinematics, KinematicsError};
 use crate::protocol::{ClientMessage, JointState, JointStatus, Mode, State};
 use crate::robot::RobotDescription;
+use crate::sim::loads::spring;
+use crate::statics::StaticModel;
+
+/// Largest push accepted, N. The actuators can hold a few newtons at the platform (the stall torque
+/// through J⁻ᵀ); 50 N is a person leaning on the robot, and more is a typo, not a test.
+pub const MAX_PUSH_FORCE: f64 = 50.0;
 
 /// A validated request to change what the robot does.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,6 +32,8 @@ pub enum Command {
     Estop,
     /// Clear the e-stop and fault latches and hold where the robot is.
     Reset,
+    /// Hold this force on the platform, N (simulator only).
+    Push(Vector3<f64>),
 }
 
 impl TryFrom<&ClientMessage> for Command {
@@ -42,6 +50,16 @@ impl TryFrom<&ClientMessage> for Command {
             ClientMessage::Home => Command::Home,
             ClientMessage::Estop => Command::Estop,
             ClientMessage::Reset => Command::Reset,
+            ClientMessage::Push(f) => {
+                let force = finite_vector(["fx", "fy", "fz"], [f.fx, f.fy, f.fz])?;
+                if force.norm() > MAX_PUSH_FORCE {
+                    return Err(CommandError::ForceTooLarge {
+                        magnitude: force.norm(),
+                        limit: MAX_PUSH_FORCE,
+                    });
+                }
+                Command::Push(force)
+            }
         })
     }
 }
@@ -77,6 +95,17 @@ pub enum CommandError {
         /// The fault.
         reason: String,
     },
+    /// A push beyond [`MAX_PUSH_FORCE`].
+    #[error("a push of {magnitude:.1} N is beyond the {limit} N accepted")]
+    ForceTooLarge {
+        /// The requested force's magnitude, N.
+        magnitude: f64,
+        /// The largest accepted, N.
+        limit: f64,
+    },
+    /// The driver cannot do this (e.g. real hardware cannot be pushed by the server).
+    #[error("{0}")]
+    Unsupported(String),
 }
 
 /// What an accepted command did.
@@ -93,6 +122,7 @@ pub struct Outcome {
 pub struct Supervisor {
     robot: RobotDescription,
     kinematics: DeltaKinematics,
+    statics: StaticModel,
     controller: JointPid,
     home: Vector3<f64>,
     target: Vector3<f64>,
@@ -102,6 +132,7 @@ pub struct Supervisor {
     t: f64,
     last: Measurement,
     ee: Vector3<f64>,
+    force_ext: Vector3<f64>,
 }
 
 impl Supervisor {
@@ -114,6 +145,7 @@ impl Supervisor {
         Ok(Self {
             robot: robot.clone(),
             kinematics,
+            statics: StaticModel::new(robot),
             controller,
             home: home.p,
             target: home.p,
@@ -123,6 +155,7 @@ impl Supervisor {
             t: 0.0,
             last: Measurement::default(),
             ee: home.p,
+            force_ext: Vector3::zeros(),
         })
     }
 
@@ -146,10 +179,21 @@ impl Supervisor {
         self.target
     }
 
-    /// Applies a command between cycles. On error nothing changed.
-    pub fn apply(&mut self, command: Command) -> Result<Outcome, CommandError> {
+    /// Applies a command between cycles; `driver` is the robot the loop drives (only a push talks to
+    /// it). On error nothing changed.
+    pub fn apply(
+        &mut self,
+        command: Command,
+        driver: &mut dyn Driver,
+    ) -> Result<Outcome, CommandError> {
         let mut clamped = false;
         match command {
+            Command::Push(force) => {
+                driver
+                    .set_external_force(force.into())
+                    .map_err(|e| CommandError::Unsupported(e.to_string()))?;
+                self.force_ext = force;
+            }
             Command::Estop => {
                 self.estop = true;
                 self.controller.reset();
@@ -226,9 +270,14 @@ impl Supervisor {
             Ok(_) => self.latch_fault("driver reported a non-finite measurement".into()),
             Err(e) => self.latch_fault(e.to_string()),
         }
-        if let Ok(pose) = self.kinematics.assemble(&self.last.theta) {
+        let pose = self.kinematics.assemble(&self.last.theta);
+        if let Ok(pose) = &pose {
             self.ee = pose.p;
         }
+        // The static model at the measured pose: what holding it should cost (VCA paper eq. 10).
+        let expected = pose
+            .and_then(|p| self.statics.at_pose(&p))
+            .map_or([0.0; 3], |s| s.map(|j| j.current));
         let command = if self.estop || self.fault.is_some() {
             ActuatorCommand::OFF
         } else {
@@ -239,7 +288,7 @@ impl Supervisor {
             // Best effort: the link just failed, but try to leave the coils unpowered.
             let _ = driver.write(&ActuatorCommand::OFF);
         }
-        self.state(&command)
+        self.state(&command, expected)
     }
 
     fn latch_fault(&mut self, reason: String) {
@@ -250,7 +299,7 @@ impl Supervisor {
     }
 
     /// The snapshot for the last cycle.
-    fn state(&self, command: &ActuatorCommand) -> State {
+    fn state(&self, command: &ActuatorCommand, expected: [f64; 3]) -> State {
         let saturated = self.controller.saturated();
         let clamp = self.robot.electronics.current_clamp;
         let pwm_max = i32::from(self.robot.electronics.pwm_max);
@@ -275,6 +324,10 @@ impl Supervisor {
                 current,
                 current_limit: clamp,
                 status,
+                current_expected: expected[i],
+                pwm: command.pwm[i],
+                encoder_counts: self.last.encoder_counts[i],
+                spring_force: spring(&self.robot, self.last.theta[i]).force,
             }
         });
         State {
@@ -285,6 +338,7 @@ impl Supervisor {
             target: self.target.into(),
             estop: self.estop,
             fault: self.fault.clone(),
+            force_ext: self.force_ext.into(),
             joints,
         }
     }

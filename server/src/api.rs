@@ -5,7 +5,7 @@ use axum::Json;
 use axum::extract::State as AppState;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
-use delta_core::protocol::{ClientMessage, Jog, State, Target};
+use delta_core::protocol::{ClientMessage, Jog, Push, State, Target};
 use delta_core::supervisor::{Command, CommandError, Outcome};
 use serde_json::json;
 
@@ -43,7 +43,9 @@ impl IntoResponse for ApiError {
 impl From<CommandError> for ApiError {
     fn from(e: CommandError) -> Self {
         let status = match e {
-            CommandError::EstopLatched | CommandError::Faulted { .. } => StatusCode::CONFLICT,
+            CommandError::EstopLatched
+            | CommandError::Faulted { .. }
+            | CommandError::Unsupported(_) => StatusCode::CONFLICT,
             _ => StatusCode::UNPROCESSABLE_ENTITY,
         };
         Self::new(status, e.to_string())
@@ -101,6 +103,14 @@ pub async fn target(
     submit(&shared, &ClientMessage::Target(target))
         .await
         .map(reply)
+}
+
+/// `POST /api/push {"fx", "fy", "fz"}`: hold a force on the platform (simulator only).
+pub async fn push(
+    AppState(shared): AppState<Shared>,
+    JsonBody(push): JsonBody<Push>,
+) -> Result<impl IntoResponse, ApiError> {
+    submit(&shared, &ClientMessage::Push(push)).await.map(reply)
 }
 
 /// `POST /api/home`.

@@ -26,6 +26,20 @@ pub enum Command {
     Ik(KinematicsArgs),
     /// Forward kinematics: platform position for joint angles T1 T2 T3 (or one triple per stdin line).
     Fk(KinematicsArgs),
+    /// Static torque model: torque and current each joint needs to hold platform position X Y Z.
+    Statics(KinematicsArgs),
+    /// Run the papers' experiments in simulation and write CSV, PNG plots and summary.json.
+    Report(ReportArgs),
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct ReportArgs {
+    /// Directory to write into (created if missing).
+    #[arg(long, default_value = "report")]
+    pub out: PathBuf,
+
+    #[command(flatten)]
+    pub robot: RobotArg,
 }
 
 #[derive(Debug, Clone, Args)]

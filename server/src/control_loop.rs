@@ -170,7 +170,9 @@ fn run(
         }
         for request in inbox.try_iter().take(COMMANDS_PER_CYCLE) {
             // The requester may have given up waiting; the command still took effect.
-            let _ = request.reply.send(supervisor.apply(request.command));
+            let _ = request
+                .reply
+                .send(supervisor.apply(request.command, driver));
         }
         let dt = period.as_secs_f64() * f64::from(cycles_since_last);
         let state = supervisor.cycle(driver, dt);

@@ -1,10 +1,13 @@
-//! `delta-server info | ik | fk`: the kinematics for people and scripts, as JSON lines.
+//! `delta-server info | ik | fk | statics`: the kinematics and the static torque model for people and
+//! scripts, as JSON lines.
 
 use std::io::{BufRead, Write};
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use delta_core::kinematics::{DeltaKinematics, Pose};
+use delta_core::robot::RobotDescription;
+use delta_core::statics::StaticModel;
 use nalgebra::Vector3;
 use serde_json::{Value, json};
 
@@ -18,6 +21,8 @@ pub enum Direction {
     Inverse,
     /// Angles → position.
     Forward,
+    /// Position → the torque and current each joint needs to hold it.
+    Statics,
 }
 
 /// `delta-server info`.
@@ -59,12 +64,17 @@ impl Units {
 /// `delta-server ik|fk`, with three numbers or one triple per stdin line.
 pub fn run(direction: Direction, args: &KinematicsArgs) -> anyhow::Result<ExitCode> {
     let robot = robot_source::load(&args.robot.robot)?;
-    let kinematics = DeltaKinematics::new(&robot.geometry);
-    let units = Units::of(args);
+    let solver = Solver {
+        kinematics: DeltaKinematics::new(&robot.geometry),
+        statics: StaticModel::new(&robot),
+        robot,
+        direction,
+        units: Units::of(args),
+    };
     match args.values.len() {
         3 => {
             let triple = parse_triple(&args.values.join(" "))?;
-            let answer = solve(&kinematics, direction, &units, triple)?;
+            let answer = solver.solve(triple)?;
             println!("{answer}");
             Ok(ExitCode::SUCCESS)
         }
@@ -78,7 +88,7 @@ pub fn run(direction: Direction, args: &KinematicsArgs) -> anyhow::Result<ExitCo
                     continue;
                 }
                 let answer = parse_triple(line)
-                    .and_then(|t| solve(&kinematics, direction, &units, t))
+                    .and_then(|t| solver.solve(t))
                     .unwrap_or_else(|e| json!({"ok": false, "error": format!("{e:#}")}));
                 writeln!(out, "{answer}").context("writing stdout")?;
             }
@@ -109,17 +119,52 @@ fn parse_triple(text: &str) -> anyhow::Result<[f64; 3]> {
     Ok([parse(a)?, parse(b)?, parse(c)?])
 }
 
-fn solve(
-    kinematics: &DeltaKinematics,
+/// Everything one answer needs.
+struct Solver {
+    robot: RobotDescription,
+    kinematics: DeltaKinematics,
+    statics: StaticModel,
     direction: Direction,
-    units: &Units,
-    input: [f64; 3],
-) -> anyhow::Result<Value> {
-    let pose = match direction {
-        Direction::Inverse => kinematics.inverse(&(Vector3::from(input) / units.length))?,
-        Direction::Forward => kinematics.forward(&input.map(|a| a / units.angle))?,
-    };
-    Ok(pose_json(&pose, units))
+    units: Units,
+}
+
+impl Solver {
+    fn solve(&self, input: [f64; 3]) -> anyhow::Result<Value> {
+        let units = &self.units;
+        let pose = match self.direction {
+            Direction::Inverse | Direction::Statics => self
+                .kinematics
+                .inverse(&(Vector3::from(input) / units.length))?,
+            Direction::Forward => self.kinematics.forward(&input.map(|a| a / units.angle))?,
+        };
+        let answer = pose_json(&pose, units);
+        if !matches!(self.direction, Direction::Statics) {
+            return Ok(answer);
+        }
+        let joints: Vec<Value> = self
+            .statics
+            .at_pose(&pose)?
+            .iter()
+            .zip(&pose.legs)
+            .map(|(s, leg)| {
+                json!({
+                    "theta1": leg.theta1 * units.angle,
+                    "torque": s.torque,
+                    "current": s.current,
+                    "link": s.link,
+                    "spring": s.spring,
+                    "load": s.load,
+                })
+            })
+            .collect();
+        Ok(json!({
+            "ok": true,
+            "p": answer["p"],
+            "theta": answer["theta"],
+            "torque_constant": self.robot.actuator.torque_constant,
+            "joints": joints,
+        }))
+    }
 }
 
 fn pose_json(pose: &Pose, units: &Units) -> Value {

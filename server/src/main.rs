@@ -5,6 +5,7 @@ mod cli;
 mod control_loop;
 mod json_body;
 mod kinematics_cli;
+mod report;
 mod robot_source;
 mod serve;
 mod web;
@@ -22,6 +23,10 @@ fn main() -> std::process::ExitCode {
         Some(Command::Info(robot)) => kinematics_cli::info(&robot),
         Some(Command::Ik(args)) => kinematics_cli::run(kinematics_cli::Direction::Inverse, &args),
         Some(Command::Fk(args)) => kinematics_cli::run(kinematics_cli::Direction::Forward, &args),
+        Some(Command::Statics(args)) => {
+            kinematics_cli::run(kinematics_cli::Direction::Statics, &args)
+        }
+        Some(Command::Report(args)) => report::run(&args.robot.robot, &args.out),
     };
     match result {
         Ok(code) => code,

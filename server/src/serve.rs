@@ -102,6 +102,7 @@ fn router(shared: Shared, web_dir: &std::path::Path) -> Router {
         .route("/jog", post(api::jog))
         .route("/target", post(api::target))
         .route("/home", post(api::home))
+        .route("/push", post(api::push))
         .route("/estop", post(api::estop))
         .route("/reset", post(api::reset))
         .fallback(any(api::not_found));

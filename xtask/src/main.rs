@@ -5,6 +5,7 @@
 //! - `cargo xtask web [--debug]`: build `delta-app` for wasm32 and bindgen it into `web/dist/`.
 //! - `cargo xtask test`: install what is missing (wasm32 target, Mesa's CPU Vulkan, Chromium and
 //!   ChromeDriver), build the web bundle, then run formatting, lints and every test.
+//! - `cargo xtask bench`: the benchmarks, each printing its table.
 
 mod cmd;
 mod deps;
@@ -14,7 +15,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 
-const USAGE: &str = "usage: cargo xtask <run [SERVER ARGS] | web [--debug] | test>";
+const USAGE: &str = "usage: cargo xtask <run [SERVER ARGS] | web [--debug] | test | bench>";
 
 fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
@@ -30,6 +31,12 @@ fn main() -> anyhow::Result<()> {
                 _ => bail!("{USAGE}"),
             };
             web::build(&root, profile)
+        }
+        Some("bench") => {
+            if !rest.is_empty() {
+                bail!("{USAGE}");
+            }
+            cmd::run(cmd::cargo(&root).args(["bench", "--package", "delta-core", "--bench", "sim"]))
         }
         Some("test") => {
             if !rest.is_empty() {
@@ -69,6 +76,23 @@ fn run(root: &std::path::Path, server_args: &[String]) -> anyhow::Result<()> {
     cmd::run(&mut command)
 }
 
+/// Mesa's Vulkan device-select layer complains on every device creation when there is no
+/// `XDG_RUNTIME_DIR` (as in CI containers); give it a private one so test logs stay readable.
+fn quiet_mesa(root: &std::path::Path, command: &mut std::process::Command) -> anyhow::Result<()> {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        let dir = root.join("target/xdg-runtime");
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700))?;
+        }
+        command.env("XDG_RUNTIME_DIR", dir);
+    }
+    Ok(())
+}
+
 fn test(root: &std::path::Path) -> anyhow::Result<()> {
     let started = std::time::Instant::now();
     deps::ensure_all()?;
@@ -82,7 +106,10 @@ fn test(root: &std::path::Path) -> anyhow::Result<()> {
         "-D",
         "warnings",
     ]))?;
-    cmd::run(cmd::cargo(root).args(["test", "--workspace", "--all-targets"]))?;
+    let mut tests = cmd::cargo(root);
+    tests.args(["test", "--workspace", "--all-targets"]);
+    quiet_mesa(root, &mut tests)?;
+    cmd::run(&mut tests)?;
     println!(
         "xtask: all tests passed in {:.0} s",
         started.elapsed().as_secs_f64()

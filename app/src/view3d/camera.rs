@@ -64,6 +64,20 @@ impl OrbitCamera {
         Point3::new(x, y, z) + self.distance * Vector3::new(cp * cy, cp * sy, sp)
     }
 
+    /// The screen's right and up directions in the world, unit vectors: what a drag across the
+    /// view means in the robot frame.
+    pub fn screen_axes(&self) -> (Vector3<f32>, Vector3<f32>) {
+        let [x, y, z] = self.target;
+        let forward = (Point3::new(x, y, z) - self.eye())
+            .try_normalize(1e-9)
+            .unwrap_or_else(|| -Vector3::z());
+        let right = forward
+            .cross(&Vector3::z())
+            .try_normalize(1e-6)
+            .unwrap_or_else(Vector3::x);
+        (right, right.cross(&forward))
+    }
+
     /// Clip-from-world for a viewport of aspect `width / height` (wgpu depth range 0..1).
     pub fn view_proj(&self, aspect: f32) -> Matrix4<f32> {
         let [x, y, z] = self.target;
@@ -120,6 +134,22 @@ mod tests {
         let [x, y, z] = camera.target;
         let clip = camera.view_proj(1.0) * nalgebra::Vector4::new(x, y, z + 0.05, 1.0);
         assert!(clip.y / clip.w > 0.0);
+    }
+
+    #[test]
+    fn screen_axes_match_the_projection() {
+        let camera = OrbitCamera::framing(0.16, 0.2);
+        let [x, y, z] = camera.target;
+        let (right, up) = camera.screen_axes();
+        assert!((right.norm() - 1.0).abs() < 1e-5 && right.dot(&up).abs() < 1e-5);
+        let project = |d: Vector3<f32>| {
+            let p = Vector3::new(x, y, z) + 0.01 * d;
+            let clip = camera.view_proj(1.0) * p.push(1.0);
+            clip.xy() / clip.w
+        };
+        let (r, u) = (project(right), project(up));
+        assert!(r.x > 0.0 && r.y.abs() < 1e-5, "{r:?}");
+        assert!(u.y > 0.0 && u.x.abs() < 1e-5, "{u:?}");
     }
 
     #[test]

@@ -1,4 +1,5 @@
-//! Triangle meshes for the 3D view, built on the CPU every frame.
+//! Triangle meshes for the 3D view, built on the CPU every frame: cylinders, cones, spheres,
+//! boxes, slabs and tubes along polylines.
 //!
 //! The whole robot is a few thousand triangles, so one vertex buffer rebuilt from the state each
 //! frame is simpler than instanced unit meshes and needs nothing beyond WebGL2. Every primitive
@@ -115,6 +116,96 @@ impl Mesh {
                 let i1 = i0 + row;
                 self.indices
                     .extend_from_slice(&[i0, i1, i1 + 1, i0, i1 + 1, i0 + 1]);
+            }
+        }
+    }
+
+    /// A cone with a disc of `radius` about `base` and its apex at `tip` (an arrow head).
+    pub fn cone(&mut self, base: Vec3, tip: Vec3, radius: f32, color: [f32; 4]) {
+        let axis = tip - base;
+        let height = axis.norm();
+        let Some(dir) = axis.try_normalize(1e-9) else {
+            return;
+        };
+        if !(finite(&base) && finite(&tip) && radius.is_finite() && radius > 0.0) {
+            return;
+        }
+        let (e1, e2) = orthonormal_pair(&dir);
+        let ring = |i: u32| {
+            let phi = std::f32::consts::TAU * i as f32 / CYLINDER_SEGMENTS as f32;
+            phi.cos() * e1 + phi.sin() * e2
+        };
+        // Side: the slant normal tilts the radial direction towards the tip by the half-angle.
+        let side = self.next_index();
+        for i in 0..CYLINDER_SEGMENTS {
+            let radial = ring(i);
+            let normal = (height * radial + radius * dir).normalize();
+            self.push(base + radius * radial, normal, color);
+            self.push(tip, normal, color);
+        }
+        for i in 0..CYLINDER_SEGMENTS {
+            let j = (i + 1) % CYLINDER_SEGMENTS;
+            self.indices
+                .extend_from_slice(&[side + 2 * i, side + 2 * j, side + 2 * i + 1]);
+        }
+        let hub = self.next_index();
+        self.push(base, -dir, color);
+        for i in 0..CYLINDER_SEGMENTS {
+            self.push(base + radius * ring(i), -dir, color);
+        }
+        for i in 0..CYLINDER_SEGMENTS {
+            let j = (i + 1) % CYLINDER_SEGMENTS;
+            self.indices
+                .extend_from_slice(&[hub, hub + 1 + j, hub + 1 + i]);
+        }
+    }
+
+    /// A tube of `radius` along the polyline `points` (a coil spring), `segments` around.
+    ///
+    /// One ring per point, oriented by a rotation-minimising frame (the previous ring's frame
+    /// projected onto the plane across the local direction), so a helix does not twist and pinch.
+    /// Points that repeat their predecessor are dropped; any non-finite point skips the whole tube.
+    pub fn tube(&mut self, points: &[Vec3], radius: f32, segments: u32, color: [f32; 4]) {
+        if !(points.iter().all(finite) && radius.is_finite() && radius > 0.0 && segments >= 3) {
+            return;
+        }
+        let mut path: Vec<Vec3> = Vec::with_capacity(points.len());
+        for &p in points {
+            if path.last().is_none_or(|last| (p - last).norm() > 1e-7) {
+                path.push(p);
+            }
+        }
+        if path.len() < 2 {
+            return;
+        }
+        let tangent = |i: usize| {
+            let prev = path[i.saturating_sub(1)];
+            let next = path[(i + 1).min(path.len() - 1)];
+            (next - prev).try_normalize(1e-12)
+        };
+        let Some(t0) = tangent(0) else {
+            return;
+        };
+        let first = self.next_index();
+        let (mut e1, _) = orthonormal_pair(&t0);
+        for (i, &centre) in path.iter().enumerate() {
+            let t = tangent(i).unwrap_or(t0);
+            e1 = (e1 - e1.dot(&t) * t)
+                .try_normalize(1e-6)
+                .unwrap_or_else(|| orthonormal_pair(&t).0);
+            let e2 = t.cross(&e1);
+            for k in 0..segments {
+                let phi = std::f32::consts::TAU * k as f32 / segments as f32;
+                let n = phi.cos() * e1 + phi.sin() * e2;
+                self.push(centre + radius * n, n, color);
+            }
+        }
+        for i in 0..path.len() as u32 - 1 {
+            for k in 0..segments {
+                let j = (k + 1) % segments;
+                let (a0, a1) = (first + i * segments + k, first + i * segments + j);
+                let (b0, b1) = (a0 + segments, a1 + segments);
+                self.indices.extend_from_slice(&[a0, a1, b1, a0, b1, b0]);
             }
         }
     }
@@ -245,6 +336,14 @@ mod tests {
             WHITE,
         );
         mesh.slab([Vec3::zeros(), Vec3::x(), Vec3::y()], 0.002, WHITE);
+        mesh.cone(Vec3::zeros(), Vec3::new(0.0, 0.0, 0.02), 0.005, WHITE);
+        let helix: Vec<Vec3> = (0..=48)
+            .map(|i| {
+                let a = i as f32 * 0.5;
+                Vec3::new(0.003 * a.cos(), 0.003 * a.sin(), 0.001 * a)
+            })
+            .collect();
+        mesh.tube(&helix, 0.0006, 8, WHITE);
         assert_eq!(mesh.indices.len() % 3, 0);
         assert!(indices_in_range(&mesh));
         for v in &mesh.vertices {
@@ -261,6 +360,16 @@ mod tests {
         mesh.sphere(Vec3::new(f32::INFINITY, 0.0, 0.0), 0.01, WHITE);
         mesh.sphere(Vec3::zeros(), -1.0, WHITE);
         mesh.slab([Vec3::zeros(), Vec3::x(), 2.0 * Vec3::x()], 0.002, WHITE);
+        mesh.cone(Vec3::zeros(), Vec3::zeros(), 0.01, WHITE);
+        mesh.cone(Vec3::zeros(), Vec3::x(), f32::NAN, WHITE);
+        mesh.tube(&[Vec3::zeros(), Vec3::zeros()], 0.001, 8, WHITE);
+        mesh.tube(
+            &[Vec3::zeros(), Vec3::new(0.0, f32::NAN, 0.0)],
+            0.001,
+            8,
+            WHITE,
+        );
+        mesh.tube(&[], 0.001, 8, WHITE);
         assert!(mesh.is_empty());
         assert!(mesh.vertices.is_empty());
     }

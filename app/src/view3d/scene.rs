@@ -2,13 +2,17 @@
 //!
 //! Positions come from delta-core's kinematics of the measured joint angles, so the drawing is the
 //! model the server uses. When the pose cannot be assembled (angles far out of range, a bad robot
-//! description) the parts that depend only on θ1 (base, actuators, upper links) are still drawn.
+//! description) the parts that depend only on θ1 (base, actuators, upper links, springs) are
+//! still drawn. The springs and the push arrow are in [`super::forces`].
 
 use delta_core::kinematics::{DeltaKinematics, Pose};
 use delta_core::protocol::{JointStatus, State};
+use delta_core::robot::{RobotDescription, Spring};
+use delta_core::sim::loads;
 use egui::{Color32, Rgba};
 use nalgebra::Vector3;
 
+use super::forces;
 use super::mesh::{Mesh, Vec3};
 
 /// Half the spacing of the two rods of a lower parallelogram, along the actuator axis, m.
@@ -57,6 +61,38 @@ fn actuator_color(status: JointStatus) -> Color32 {
     }
 }
 
+/// Tension the spring tint saturates at when the robot's own full-stroke tension is unusable, N.
+const FALLBACK_SPRING_FULL_SCALE_N: f64 = 5.0;
+
+/// What the view needs of a robot description: its kinematics and its leg springs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotModel {
+    /// Kinematics of the robot's geometry.
+    pub kin: DeltaKinematics,
+    /// The leg spring (the same on every leg).
+    pub spring: Spring,
+    /// Spring tension drawn in the full tint: the model's tension at the top of the stroke, so
+    /// the colour spans what this robot can actually reach, N.
+    pub spring_full_scale_n: f64,
+}
+
+impl RobotModel {
+    /// The model of `robot`.
+    pub fn new(robot: &RobotDescription) -> Self {
+        let top = loads::spring(robot, robot.geometry.joint_range[1]).force;
+        let spring_full_scale_n = if top.is_finite() && top > 0.1 {
+            top
+        } else {
+            FALLBACK_SPRING_FULL_SCALE_N
+        };
+        Self {
+            kin: DeltaKinematics::new(&robot.geometry),
+            spring: robot.spring,
+            spring_full_scale_n,
+        }
+    }
+}
+
 /// The drawn scene and how much of it could be built.
 #[derive(Debug, Clone, Default)]
 pub struct Scene {
@@ -66,8 +102,9 @@ pub struct Scene {
     pub problem: Option<String>,
 }
 
-/// Builds the meshes for `state` on the robot of `kin`.
-pub fn build(kin: &DeltaKinematics, state: &State) -> Scene {
+/// Builds the meshes for `state` on the robot of `model`.
+pub fn build(model: &RobotModel, state: &State) -> Scene {
+    let kin = &model.kin;
     let mut mesh = Mesh::default();
     let theta = state.joints.map(|j| j.theta);
     let pose = kin.assemble(&theta);
@@ -75,6 +112,7 @@ pub fn build(kin: &DeltaKinematics, state: &State) -> Scene {
     axes(&mut mesh);
     base(&mut mesh, kin, state);
     upper_links(&mut mesh, kin, &theta);
+    forces::springs(&mut mesh, model, state);
     let problem = match &pose {
         Ok(pose) => {
             lower_links_and_platform(&mut mesh, kin, pose);
@@ -84,6 +122,7 @@ pub fn build(kin: &DeltaKinematics, state: &State) -> Scene {
     };
     let [x, y, z] = state.target;
     mesh.sphere(v(&Vector3::new(x, y, z)), TARGET_RADIUS, lin(TARGET));
+    forces::push_arrow(&mut mesh, state);
     Scene { mesh, problem }
 }
 
@@ -176,12 +215,13 @@ pub fn extent(kin: &DeltaKinematics) -> (f32, f32) {
     (reach, height)
 }
 
-fn v(p: &Vector3<f64>) -> Vec3 {
+/// A robot-frame point in the view's precision.
+pub(super) fn v(p: &Vector3<f64>) -> Vec3 {
     p.cast::<f32>()
 }
 
 /// Linear RGBA of an sRGB colour, as the shader shades in linear light.
-fn lin(c: Color32) -> [f32; 4] {
+pub(super) fn lin(c: Color32) -> [f32; 4] {
     Rgba::from(c).to_array()
 }
 
@@ -199,6 +239,10 @@ mod tests {
             current: 0.0,
             current_limit: 6.0,
             status: JointStatus::Tracking,
+            current_expected: 0.0,
+            pwm: 0,
+            encoder_counts: 0,
+            spring_force: 0.0,
         };
         State {
             seq: 0,
@@ -208,24 +252,25 @@ mod tests {
             target: [0.0, 0.0, 0.16],
             estop: false,
             fault: None,
+            force_ext: [0.0; 3],
             joints: theta.map(joint),
         }
     }
 
     #[test]
     fn home_builds_everything() {
-        let kin = DeltaKinematics::new(&RobotDescription::vca_delta().geometry);
-        let scene = build(&kin, &state([0.13; 3]));
+        let model = RobotModel::new(&RobotDescription::vca_delta());
+        let scene = build(&model, &state([0.13; 3]));
         assert!(scene.problem.is_none());
         assert!(!scene.mesh.is_empty());
     }
 
     #[test]
     fn unreachable_angles_draw_what_they_can() {
-        let kin = DeltaKinematics::new(&RobotDescription::vca_delta().geometry);
-        let full = build(&kin, &state([0.13; 3])).mesh.indices.len();
+        let model = RobotModel::new(&RobotDescription::vca_delta());
+        let full = build(&model, &state([0.13; 3])).mesh.indices.len();
         for theta in [[f64::NAN; 3], [0.1, f64::INFINITY, 0.1]] {
-            let scene = build(&kin, &state(theta));
+            let scene = build(&model, &state(theta));
             assert!(scene.mesh.indices.len() < full, "{theta:?}");
             assert!(
                 scene

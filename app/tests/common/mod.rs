@@ -6,6 +6,7 @@
 use delta_core::kinematics::DeltaKinematics;
 use delta_core::protocol::{JointState, JointStatus, Mode, State};
 use delta_core::robot::RobotDescription;
+use delta_core::sim::loads;
 
 /// The robot every test draws.
 pub fn robot() -> RobotDescription {
@@ -17,7 +18,10 @@ fn kin() -> DeltaKinematics {
 }
 
 /// A state with the measured angles `theta` and the controller heading for `theta_target`;
-/// `ee` and `target` are the forward kinematics of those.
+/// `ee` and `target` are the forward kinematics of those. The drive readouts are made up but
+/// consistent: the expected current is the measured one less a tenth, the PWM follows the
+/// current, the encoder counts are θ in counts (2000 lines ×4) and the spring tension is the
+/// model's.
 pub fn state(
     theta: [f64; 3],
     theta_target: [f64; 3],
@@ -30,12 +34,18 @@ pub fn state(
         .forward(&theta_target)
         .expect("target inside the stroke")
         .p;
+    let robot = robot();
+    let counts_per_rad = 8000.0 / std::f64::consts::TAU;
     let joints = [0, 1, 2].map(|i| JointState {
         theta: theta[i],
         theta_target: theta_target[i],
         current: current[i],
         current_limit: 6.0,
         status: status[i],
+        current_expected: (current[i] - 0.1).max(0.0),
+        pwm: (current[i] * 85.0).round() as i16,
+        encoder_counts: (theta[i] * counts_per_rad).round() as i32,
+        spring_force: loads::spring(&robot, theta[i]).force,
     });
     State {
         seq: 1000,
@@ -45,6 +55,7 @@ pub fn state(
         target: target.into(),
         estop: false,
         fault: None,
+        force_ext: [0.0; 3],
         joints,
     }
 }
@@ -78,5 +89,23 @@ pub fn estopped() -> State {
     let theta = [9.0f64, 5.0, 8.0].map(f64::to_radians);
     let mut state = state(theta, theta, [0.0; 3], [JointStatus::Estop; 3]);
     state.estop = true;
+    state
+}
+
+/// Pushed off centre by 3 N along +X and 2 N down: the legs deflect (the first most, the push
+/// being along its radial), their currents differ from what the model expects, and one joint is
+/// held back by its current limit.
+pub fn pushed() -> State {
+    let theta = [4.0f64, 9.5, 8.5].map(f64::to_radians);
+    let mid = robot().geometry.mid_stroke();
+    let status = [
+        JointStatus::Limiting,
+        JointStatus::Tracking,
+        JointStatus::Tracking,
+    ];
+    let mut state = state(theta, [mid; 3], [2.4, 0.9, 1.1], status);
+    state.force_ext = [3.0, 0.0, -2.0];
+    state.joints[0].pwm = -212;
+    state.joints[0].current_expected = 0.38;
     state
 }

@@ -24,11 +24,32 @@ impl DeltaKinematics {
     /// joint pressing into its end stop still has a pose).
     pub fn assemble(&self, theta: &[f64; 3]) -> Result<Pose, KinematicsError> {
         require_finite("joint angles", theta)?;
+        let (p, elbows) = self.platform_and_elbows(theta)?;
+        let legs = [0, 1, 2].map(|i| self.leg_from_points(i, theta[i], elbows[i], &p));
+        self.check_parallel(&legs)?;
+        Ok(Pose { p, legs })
+    }
+
+    /// Just the platform centre and the elbows for `theta`: the part of [`assemble`](Self::assemble)
+    /// without the angles θ2, θ3 or the singularity check.
+    pub fn platform_and_elbows(
+        &self,
+        theta: &[f64; 3],
+    ) -> Result<(Vector3<f64>, [Vector3<f64>; 3]), KinematicsError> {
+        let l1 = self.geometry().l1;
+        let elbows = [0, 1, 2].map(|i| self.legs()[i].elbow(l1, theta[i]));
+        Ok((self.platform_from_elbows(&elbows)?, elbows))
+    }
+
+    /// The platform centre for elbows already placed: the three-sphere intersection itself, for
+    /// callers (the simulator) that computed the elbows anyway.
+    pub fn platform_from_elbows(
+        &self,
+        elbows: &[Vector3<f64>; 3],
+    ) -> Result<Vector3<f64>, KinematicsError> {
         let g = self.geometry();
         let r_t = g.platform_radius();
-        let elbows = [0, 1, 2].map(|i| self.legs()[i].elbow(g.l1, theta[i]));
         let c = [0, 1, 2].map(|i| elbows[i] - r_t * self.legs()[i].u);
-
         let a = c[1] - c[0];
         let b = c[2] - c[0];
         let normal = a.cross(&b);
@@ -52,11 +73,7 @@ impl DeltaKinematics {
             });
         }
         let up = if normal.z < 0.0 { -normal } else { normal } / normal_sq.sqrt();
-        let p = circumcentre + h_sq.sqrt() * up;
-
-        let legs = [0, 1, 2].map(|i| self.leg_from_points(i, theta[i], elbows[i], &p));
-        self.check_parallel(&legs)?;
-        Ok(Pose { p, legs })
+        Ok(circumcentre + h_sq.sqrt() * up)
     }
 
     /// The paper's θ2 and θ3 for a leg whose elbow and platform are known.

@@ -37,6 +37,9 @@ pub struct RobotDescription {
     pub sensors: Sensors,
     /// Joint controller gains.
     pub control: ControlGains,
+    /// How the simulator runs this robot.
+    #[serde(default)]
+    pub simulation: Simulation,
 }
 
 /// Delta geometry in the VCA paper's terms (§2.4, Fig. 2).
@@ -126,6 +129,13 @@ pub struct Actuator {
     /// Viscous friction, N·m·s/rad.
     #[serde(default)]
     pub viscous_friction: f64,
+    /// Dry (Coulomb) friction, N·m.
+    #[serde(default)]
+    pub coulomb_friction: f64,
+    /// Stiffness of the end stops at the ends of the stroke, N·m/rad.
+    pub end_stop_stiffness: f64,
+    /// Damping of the end stops, N·m·s/rad.
+    pub end_stop_damping: f64,
 }
 
 /// The tension spring of one leg (VCA paper §2.3, eqs. 5-7).
@@ -159,6 +169,20 @@ pub struct Sensors {
     pub encoder_ppr: u32,
     /// Quadrature decoding factor: 1, 2 or 4.
     pub encoder_decoding: u32,
+    /// Nominal current sensor sensitivity, V/A (what the firmware divides by).
+    pub current_sensitivity: f64,
+    /// This sensor's actual sensitivity error, as a fraction of nominal.
+    pub current_gain_error: f64,
+    /// This sensor's zero-current output offset from half the supply, V.
+    pub current_offset: f64,
+    /// Output noise, V peak to peak (taken as 6σ of a Gaussian).
+    pub current_noise_pp: f64,
+    /// Output bandwidth (first-order), Hz.
+    pub current_bandwidth: f64,
+    /// ADC resolution, bits.
+    pub adc_bits: u32,
+    /// ADC reference voltage, V; the sensor sits at half of it with no current.
+    pub adc_reference: f64,
 }
 
 impl Sensors {
@@ -177,6 +201,27 @@ pub struct ControlGains {
     pub ki: f64,
     /// Derivative gain, V·s/rad.
     pub kd: f64,
+}
+
+/// How the simulator runs: physics rate and sensor noise.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Simulation {
+    /// Physics substeps per second.
+    pub physics_rate: f64,
+    /// Sensor noise on or off.
+    pub noise: bool,
+    /// Seed of the noise; the same seed gives the same run.
+    pub seed: u64,
+}
+
+impl Default for Simulation {
+    fn default() -> Self {
+        Self {
+            physics_rate: 10_000.0,
+            noise: true,
+            seed: 1,
+        }
+    }
 }
 
 /// Robots that ship inside the binaries, so `--robot vca-delta` works from any directory.
@@ -238,9 +283,16 @@ impl RobotDescription {
         }
     }
 
-    /// Stall torque: the torque with the full supply across a coil at rest, N·m.
+    /// Stall current: the current with the full supply across a coil at rest, limited by the
+    /// driver's clamp, A.
+    pub fn stall_current(&self) -> f64 {
+        (self.electronics.supply_voltage / self.actuator.resistance)
+            .min(self.electronics.current_clamp)
+    }
+
+    /// Stall torque: the torque at the stall current, N·m.
     pub fn stall_torque(&self) -> f64 {
-        self.actuator.torque_constant * self.electronics.supply_voltage / self.actuator.resistance
+        self.actuator.torque_constant * self.stall_current()
     }
 
     /// Mass carried by the platform: platform, payload and half of each lower link, kg.

@@ -6,6 +6,6 @@ mod validate;
 
 pub use description::{
     Actuator, ControlGains, Electronics, Geometry, Masses, Mounting, RobotDescription, Sensors,
-    Spring,
+    Simulation, Spring,
 };
 pub use error::DescriptionError;

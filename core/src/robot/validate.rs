@@ -95,6 +95,13 @@ pub(super) fn description(d: &RobotDescription) -> Result {
     positive("actuator.inductance", a.inductance, "H")?;
     positive("actuator.rotor_inertia", a.rotor_inertia, "kg·m²")?;
     non_negative("actuator.viscous_friction", a.viscous_friction, "N·m·s/rad")?;
+    non_negative("actuator.coulomb_friction", a.coulomb_friction, "N·m")?;
+    positive(
+        "actuator.end_stop_stiffness",
+        a.end_stop_stiffness,
+        "N·m/rad",
+    )?;
+    non_negative("actuator.end_stop_damping", a.end_stop_damping, "N·m·s/rad")?;
 
     let s = &d.spring;
     non_negative("spring.stiffness", s.stiffness, "N/m")?;
@@ -138,6 +145,40 @@ pub(super) fn description(d: &RobotDescription) -> Result {
             ),
         ));
     }
+
+    positive("sensors.current_sensitivity", se.current_sensitivity, "V/A")?;
+    finite("sensors.current_gain_error", se.current_gain_error)?;
+    if se.current_gain_error.abs() >= 0.5 {
+        return Err(DescriptionError::invalid(
+            "sensors.current_gain_error",
+            format!(
+                "{} is not a plausible sensitivity error (a fraction, e.g. 0.015)",
+                se.current_gain_error
+            ),
+        ));
+    }
+    finite("sensors.current_offset", se.current_offset)?;
+    non_negative("sensors.current_noise_pp", se.current_noise_pp, "V")?;
+    positive("sensors.current_bandwidth", se.current_bandwidth, "Hz")?;
+    if !(1..=16).contains(&se.adc_bits) {
+        return Err(DescriptionError::invalid(
+            "sensors.adc_bits",
+            format!("must be between 1 and 16, got {}", se.adc_bits),
+        ));
+    }
+    positive("sensors.adc_reference", se.adc_reference, "V")?;
+    if se.current_offset.abs() >= 0.5 * se.adc_reference {
+        return Err(DescriptionError::invalid(
+            "sensors.current_offset",
+            format!(
+                "{} V puts the zero-current output outside the ADC range",
+                se.current_offset
+            ),
+        ));
+    }
+
+    let sim = &d.simulation;
+    positive("simulation.physics_rate", sim.physics_rate, "Hz")?;
 
     let c = &d.control;
     non_negative("control.kp", c.kp, "V/rad")?;

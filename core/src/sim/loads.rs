@@ -66,13 +66,20 @@ pub struct SpringState {
 /// The spring of one leg at upper-link angle `theta1` (VCA paper eqs. 5-7: force k·Δx along the
 /// unit vector f1 from the link mount r to the base mount s1, torque (r × F)·k̂).
 pub fn spring(robot: &RobotDescription, theta1: f64) -> SpringState {
+    let (sin, cos) = theta1.sin_cos();
+    spring_at(robot, sin, cos)
+}
+
+/// [`spring`] for a known sin θ1 and cos θ1 (the simulator has them already).
+pub fn spring_at(robot: &RobotDescription, sin: f64, cos: f64) -> SpringState {
     let s = &robot.spring;
-    let link = s.link_mount * nalgebra::Vector2::new(theta1.cos(), theta1.sin());
-    let base = nalgebra::Vector2::from(s.base_mount);
-    let span = link - base;
-    let length = span.norm();
-    let extension = (length - s.rest_length).max(0.0);
-    if extension == 0.0 || length == 0.0 {
+    let span = [
+        s.link_mount * cos - s.base_mount[0],
+        s.link_mount * sin - s.base_mount[1],
+    ];
+    let length = span[0].hypot(span[1]);
+    let extension = length - s.rest_length;
+    if extension <= 0.0 || length == 0.0 {
         return SpringState {
             extension: 0.0,
             force: 0.0,
@@ -80,9 +87,8 @@ pub fn spring(robot: &RobotDescription, theta1: f64) -> SpringState {
         };
     }
     let force = s.stiffness * extension;
-    let link_rate = s.link_mount * nalgebra::Vector2::new(-theta1.sin(), theta1.cos());
-    // dV/dθ = k·Δx·∂|span|/∂θ.
-    let torque = force * span.dot(&link_rate) / length;
+    // dV/dθ = k·Δx·∂|span|/∂θ, with ∂(link mount)/∂θ = r (−sin θ, cos θ).
+    let torque = force * s.link_mount * (cos * span[1] - sin * span[0]) / length;
     SpringState {
         extension,
         force,

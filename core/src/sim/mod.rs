@@ -1,33 +1,60 @@
-//! The simulated robot: physics behind the same [`Driver`] interface as the bench hardware.
+//! The simulated robot: physics and sensors behind the same [`Driver`] interface as the bench
+//! hardware.
 
+mod dynamics;
 pub mod loads;
 mod plant;
+pub mod sensors;
 
+pub use dynamics::{Dynamics, Energy};
 pub use plant::Plant;
 
+use nalgebra::Vector3;
+
 use crate::driver::{ActuatorCommand, Driver, DriverError, Measurement};
+use crate::rng::Rng;
 use crate::robot::RobotDescription;
+use sensors::{CurrentSensor, Encoder};
 
-/// Longest physics substep, s: 10 kHz physics under a 1 kHz control loop.
-pub const MAX_SUBSTEP: f64 = 1e-4;
-
-/// A [`Driver`] whose robot is a [`Plant`].
+/// A [`Driver`] whose robot is a [`Plant`], read through simulated encoders and current sensors.
 #[derive(Debug, Clone)]
 pub struct SimDriver {
     plant: Plant,
+    encoders: [Encoder; 3],
+    current_sensors: [CurrentSensor; 3],
+    rng: Rng,
 }
 
 impl SimDriver {
-    /// A simulated `robot`, at rest on its lower end stops.
+    /// A simulated `robot`, at rest on its lower end stops, powered on: the encoders count from
+    /// here and the current sensors are calibrated with the coils off. Noise and seed come from the
+    /// description's `[simulation]`.
     pub fn new(robot: &RobotDescription) -> Self {
+        Self::with_plant(Plant::new(robot))
+    }
+
+    /// A simulator around `plant`, powered on where the plant is.
+    pub fn with_plant(plant: Plant) -> Self {
+        let robot = plant.robot().clone();
+        let mut rng = Rng::new(robot.simulation.seed);
+        let noise = robot.simulation.noise;
+        let theta = plant.theta();
         Self {
-            plant: Plant::new(robot),
+            encoders: [0, 1, 2].map(|i| Encoder::new(&robot, theta[i])),
+            current_sensors: [0, 1, 2].map(|_| CurrentSensor::new(&robot, noise, &mut rng)),
+            plant,
+            rng,
         }
     }
 
     /// The physics, for tests and tools that want more than a driver shows.
     pub fn plant(&self) -> &Plant {
         &self.plant
+    }
+
+    /// The physics, mutably (for tests that set up a motion).
+    pub fn plant_mut(&mut self) -> &mut Plant {
+        &mut self.plant
     }
 }
 
@@ -38,22 +65,37 @@ impl Driver for SimDriver {
 
     fn read(&mut self, period: f64) -> Result<Measurement, DriverError> {
         if period.is_finite() && period > 0.0 {
-            let steps = (period / MAX_SUBSTEP).ceil().max(1.0);
+            let rate = self.plant.robot().simulation.physics_rate;
+            let steps = (period * rate).ceil().clamp(1.0, 1e6);
             let h = period / steps;
-            // `steps` is a small positive whole number (10 at 1 kHz).
+            // `steps` is a whole number between 1 and a million.
             for _ in 0..steps as u32 {
                 self.plant.step(h);
             }
         }
+        let theta = self.plant.theta();
+        let sensed = self.plant.sensed_current();
+        let encoder_counts = [0, 1, 2].map(|i| self.encoders[i].count(theta[i]));
+        let current_counts =
+            [0, 1, 2].map(|i| self.current_sensors[i].sample(sensed[i], &mut self.rng));
         Ok(Measurement {
-            theta: self.plant.theta,
-            current: self.plant.current,
+            theta: [0, 1, 2].map(|i| self.encoders[i].angle(encoder_counts[i])),
+            current: [0, 1, 2].map(|i| self.current_sensors[i].current(current_counts[i])),
+            encoder_counts,
+            current_counts,
         })
     }
 
     fn write(&mut self, command: &ActuatorCommand) -> Result<(), DriverError> {
-        let max = i16::try_from(self.plant.robot().electronics.pwm_max).unwrap_or(i16::MAX);
-        self.plant.pwm = command.pwm.map(|d| d.clamp(-max, max));
+        self.plant.set_pwm(command.pwm);
+        Ok(())
+    }
+
+    fn set_external_force(&mut self, force: [f64; 3]) -> Result<(), DriverError> {
+        self.plant.set_external_force(Vector3::from(force));
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests;

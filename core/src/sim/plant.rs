@@ -1,146 +1,200 @@
-//! The simulated robot's physics: three voice coil actuators driving the delta's legs.
+//! The simulated robot's physics: three arc voice coil actuators driving the delta's legs.
 //!
-//! Per substep h (10 kHz or finer under a 1 kHz loop):
+//! Per substep h (10 kHz under a 1 kHz loop):
 //!
-//! - Coil: L di/dt = V − R i − K_e ω (force-feedback paper eq. 1, gear ratio 1 for a direct drive),
-//!   integrated exactly over the step for constant V and ω, and clamped to the driver's current
-//!   limit. V is the supply times the signed PWM duty.
-//! - Mechanics: (I + Jᵀ m_p J) θ̈ = M·i − G(θ) − τ_spring(θ) − b ω + τ_stop, a lumped-mass model:
-//!   rotor, upper link (about its end) and the half lower link at the elbow on each axis, the platform
-//!   mass reflected through the Jacobian. Semi-implicit Euler, stable at the stiff end stops for
-//!   h ≤ 1e-4 s. The velocity-product (J̇) terms are left out of this first plant.
+//! - **Coil** (force-feedback paper eq. 1, gear ratio n = 1 for a direct drive, K_v = M in SI units):
+//!   L di/dt = V − R i − M ω, integrated exactly over the step for constant V and ω, and clamped to
+//!   the driver's current limit. V is the supply times the signed PWM duty (H-bridge direction pins
+//!   and 8-bit PWM). Open coils carry no current.
+//! - **Mechanics**: the lumped-mass delta model (see [`super::dynamics`]),
+//!   M(θ) θ̈ + m_p Jᵀ J̇θ̇ = M_t i − G(θ) − τ_spring(θ) − τ_friction(ω) + τ_stop(θ, ω) + Jᵀ F_ext.
+//! - **Integrator**: velocity Verlet (kick, drift, kick) with one evaluation of the dynamics per step,
+//!   second order, so energy is kept to (hω)² between stops, and stable at the stiff end stops for
+//!   h·√(k_stop / I) ≪ 2. Velocity-dependent terms are evaluated at the half-step velocity.
+//! - **Sensor bandwidth**: the current the sensor sees follows the coil current through the
+//!   sensor's first-order filter.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
-use super::loads::{gravity_torques, spring};
-use crate::kinematics::{DeltaKinematics, Pose};
+use super::dynamics::{Dynamics, Energy};
+use crate::kinematics::{DeltaKinematics, KinematicsError, Pose};
 use crate::robot::RobotDescription;
-
-/// End-stop stiffness, N·m/rad: a few hundred times the spring's, so penetration stays well below
-/// an encoder count's worth of angle at the forces the actuator can make.
-const STOP_STIFFNESS: f64 = 50.0;
-/// End-stop damping, N·m·s/rad: near critical for the stop stiffness and the joint inertia.
-const STOP_DAMPING: f64 = 0.3;
 
 /// The simulated robot's state.
 #[derive(Debug, Clone)]
 pub struct Plant {
-    robot: RobotDescription,
-    kinematics: DeltaKinematics,
+    dynamics: Dynamics,
     /// θ1 per leg, rad.
-    pub theta: [f64; 3],
+    theta: [f64; 3],
     /// dθ1/dt per leg, rad/s.
-    pub omega: [f64; 3],
+    omega: [f64; 3],
     /// Coil current per actuator, A.
-    pub current: [f64; 3],
+    current: [f64; 3],
+    /// The current as the sensor's bandwidth passes it, A.
+    sensed: [f64; 3],
     /// Signed PWM duty being applied.
-    pub pwm: [i16; 3],
-    /// The last pose that assembled, used if a step lands somewhere that does not.
-    pose: Pose,
+    pwm: [i16; 3],
+    /// Force of a hand on the platform, N.
+    external_force: Vector3<f64>,
+    /// Coils disconnected: no current flows whatever the PWM.
+    coils_open: bool,
+    /// θ̈ from the last evaluation (the first kick of the next step).
+    accel: Vector3<f64>,
+    /// Time simulated so far, s.
+    time: f64,
 }
 
 impl Plant {
     /// The robot at rest on its lower end stops with the coils off, as it is at power-on.
     pub fn new(robot: &RobotDescription) -> Self {
-        let kinematics = DeltaKinematics::new(&robot.geometry);
-        let theta = [robot.geometry.joint_range[0]; 3];
-        // A validated description has a home, so some pose always exists.
-        let pose = kinematics
-            .assemble(&theta)
-            .or_else(|_| kinematics.home())
-            .unwrap_or_else(|_| unreachable_pose());
-        Self {
-            robot: robot.clone(),
-            kinematics,
+        Self::at_rest(robot, [robot.geometry.joint_range[0]; 3])
+    }
+
+    /// The robot at rest at `theta` with the coils off.
+    pub fn at_rest(robot: &RobotDescription, theta: [f64; 3]) -> Self {
+        let mut plant = Self {
+            dynamics: Dynamics::new(robot),
             theta,
             omega: [0.0; 3],
             current: [0.0; 3],
+            sensed: [0.0; 3],
             pwm: [0; 3],
-            pose,
-        }
+            external_force: Vector3::zeros(),
+            coils_open: false,
+            accel: Vector3::zeros(),
+            time: 0.0,
+        };
+        plant.accel = plant.evaluate(&plant.omega.clone());
+        plant
     }
 
     /// The robot being simulated.
     pub fn robot(&self) -> &RobotDescription {
-        &self.robot
+        self.dynamics.robot()
     }
 
-    /// The current pose (platform and every joint).
-    pub fn pose(&self) -> &Pose {
-        &self.pose
+    /// Its kinematics.
+    pub fn kinematics(&self) -> &DeltaKinematics {
+        self.dynamics.kinematics()
+    }
+
+    /// θ1 per leg, rad.
+    pub fn theta(&self) -> [f64; 3] {
+        self.theta
+    }
+
+    /// dθ1/dt per leg, rad/s.
+    pub fn omega(&self) -> [f64; 3] {
+        self.omega
+    }
+
+    /// Coil current per actuator, A.
+    pub fn current(&self) -> [f64; 3] {
+        self.current
+    }
+
+    /// The current after the sensor's bandwidth, A.
+    pub fn sensed_current(&self) -> [f64; 3] {
+        self.sensed
+    }
+
+    /// Time simulated so far, s.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The applied PWM.
+    pub fn pwm(&self) -> [i16; 3] {
+        self.pwm
+    }
+
+    /// Sets the signed PWM duty, clamped to the driver's range.
+    pub fn set_pwm(&mut self, pwm: [i16; 3]) {
+        let max = i16::try_from(self.robot().electronics.pwm_max).unwrap_or(i16::MAX);
+        self.pwm = pwm.map(|d| d.clamp(-max, max));
+    }
+
+    /// The force of a hand on the platform, N.
+    pub fn external_force(&self) -> Vector3<f64> {
+        self.external_force
+    }
+
+    /// Sets the force of a hand on the platform, N (non-finite components count as zero).
+    pub fn set_external_force(&mut self, force: Vector3<f64>) {
+        self.external_force = force.map(|f| if f.is_finite() { f } else { 0.0 });
+    }
+
+    /// Disconnects (or reconnects) the coils: open coils carry no current, so no back-EMF brakes.
+    pub fn set_coils_open(&mut self, open: bool) {
+        self.coils_open = open;
+        if open {
+            self.current = [0.0; 3];
+        }
+    }
+
+    /// Sets the joint velocities, rad/s (for tests that start a free motion).
+    pub fn set_omega(&mut self, omega: [f64; 3]) {
+        self.omega = omega;
+        self.accel = self.evaluate(&omega);
+    }
+
+    /// The full pose, for drawing and reporting.
+    pub fn pose(&self) -> Result<Pose, KinematicsError> {
+        self.kinematics().assemble(&self.theta)
+    }
+
+    /// Kinetic and potential energies now, J.
+    pub fn energy(&self) -> Energy {
+        self.dynamics
+            .energy(&self.theta, &self.omega)
+            .unwrap_or_default()
+    }
+
+    /// θ̈ at the present angles and `omega`, or zero where the legs cannot assemble (never reached
+    /// within the stroke and stops; zero keeps the state finite if it were).
+    fn evaluate(&self, omega: &[f64; 3]) -> Vector3<f64> {
+        let torque = Vector3::from(self.current) * self.robot().actuator.torque_constant;
+        self.dynamics
+            .acceleration(&self.theta, omega, &torque, &self.external_force)
+            .unwrap_or_default()
     }
 
     /// Advances the physics by `h` seconds under the present PWM.
     pub fn step(&mut self, h: f64) {
-        let a = &self.robot.actuator;
-        let e = &self.robot.electronics;
-        let pwm_max = f64::from(e.pwm_max);
+        if !(h.is_finite() && h > 0.0) {
+            return;
+        }
+        self.step_coils(h);
+        let half: [f64; 3] = [0, 1, 2].map(|i| self.omega[i] + 0.5 * h * self.accel[i]);
+        for i in 0..3 {
+            self.theta[i] += h * half[i];
+        }
+        self.accel = self.evaluate(&half);
+        for i in 0..3 {
+            self.omega[i] = half[i] + 0.5 * h * self.accel[i];
+        }
+        let pass =
+            1.0 - (-std::f64::consts::TAU * self.robot().sensors.current_bandwidth * h).exp();
+        for i in 0..3 {
+            self.sensed[i] += pass * (self.current[i] - self.sensed[i]);
+        }
+        self.time += h;
+    }
+
+    fn step_coils(&mut self, h: f64) {
+        if self.coils_open {
+            self.current = [0.0; 3];
+            return;
+        }
+        let a = self.robot().actuator.clone();
+        let e = self.robot().electronics;
         let decay = (-a.resistance * h / a.inductance).exp();
+        let pwm_max = f64::from(e.pwm_max);
         for i in 0..3 {
             let volts = e.supply_voltage * f64::from(self.pwm[i]) / pwm_max;
             let steady = (volts - a.torque_constant * self.omega[i]) / a.resistance;
             let current = steady + (self.current[i] - steady) * decay;
             self.current[i] = current.clamp(-e.current_clamp, e.current_clamp);
         }
-
-        if let Ok(pose) = self.kinematics.assemble(&self.theta) {
-            self.pose = pose;
-        }
-        let jacobian = self
-            .kinematics
-            .jacobian(&self.pose)
-            .unwrap_or_else(|_| Matrix3::zeros());
-        let gravity =
-            gravity_torques(&self.robot, &self.kinematics, &self.pose).unwrap_or_default();
-
-        let mut mass = self.robot.platform_mass() * jacobian.transpose() * jacobian;
-        let m = &self.robot.masses;
-        let l1 = self.robot.geometry.l1;
-        let axis_inertia =
-            a.rotor_inertia + m.upper_link * l1 * l1 / 3.0 + 0.5 * m.lower_link * l1 * l1;
-        let [lo, hi] = self.robot.geometry.joint_range;
-        let mut torque = Vector3::zeros();
-        for i in 0..3 {
-            mass[(i, i)] += axis_inertia;
-            let (theta, omega) = (self.theta[i], self.omega[i]);
-            let stop = if theta < lo {
-                STOP_STIFFNESS * (lo - theta) - STOP_DAMPING * omega.min(0.0)
-            } else if theta > hi {
-                -STOP_STIFFNESS * (theta - hi) - STOP_DAMPING * omega.max(0.0)
-            } else {
-                0.0
-            };
-            torque[i] = a.torque_constant * self.current[i]
-                - gravity[i]
-                - spring(&self.robot, theta).torque
-                - a.viscous_friction * omega
-                + stop;
-        }
-        let accel = mass
-            .cholesky()
-            .map(|c| c.solve(&torque))
-            .unwrap_or_default();
-        for i in 0..3 {
-            if accel[i].is_finite() {
-                self.omega[i] += h * accel[i];
-            }
-            self.theta[i] += h * self.omega[i];
-        }
-    }
-}
-
-/// A placeholder pose for a description without one; validation makes this unreachable.
-fn unreachable_pose() -> Pose {
-    let zero = crate::kinematics::LegSolution {
-        theta1: 0.0,
-        theta2: 0.0,
-        theta3: 0.0,
-        base: Vector3::zeros(),
-        elbow: Vector3::zeros(),
-        platform: Vector3::zeros(),
-    };
-    Pose {
-        p: Vector3::zeros(),
-        legs: [zero; 3],
     }
 }

@@ -76,7 +76,7 @@ fn a_1mm_jog_settles_within_0_2mm_in_2s_on_every_axis() {
             run(&mut sup, &mut sim, 1.0);
             let mut delta = Vector3::zeros();
             delta[axis] = sign * 1e-3;
-            let outcome = sup.apply(Command::Jog(delta)).expect("jog");
+            let outcome = sup.apply(Command::Jog(delta), &mut sim).expect("jog");
             assert!(!outcome.clamped);
             let state = run(&mut sup, &mut sim, 2.0);
             let error = distance(state.ee, outcome.target.into());
@@ -102,7 +102,7 @@ fn currents_follow_the_load() {
         );
     }
     // Up by 3 mm stretches the springs further: more current.
-    sup.apply(Command::Jog(Vector3::new(0.0, 0.0, 3e-3)))
+    sup.apply(Command::Jog(Vector3::new(0.0, 0.0, 3e-3)), &mut sim)
         .expect("jog");
     let higher = run(&mut sup, &mut sim, 1.5);
     for (a, b) in at_home.joints.iter().zip(&higher.joints) {
@@ -117,30 +117,40 @@ fn currents_follow_the_load() {
 fn estop_unpowers_and_latches_until_reset() {
     let (mut sup, mut sim) = rig();
     run(&mut sup, &mut sim, 1.0);
-    sup.apply(Command::Estop).expect("estop");
+    sup.apply(Command::Estop, &mut sim).expect("estop");
     let state = run(&mut sup, &mut sim, 0.5);
     assert!(state.estop);
+    // The coils carry nothing; the sensors read noise of a few ADC counts around zero.
+    assert!(
+        sim.plant().current().iter().all(|i| i.abs() < 1e-6),
+        "{:?}",
+        sim.plant().current()
+    );
     assert!(
         state
             .joints
             .iter()
-            .all(|j| j.status == JointStatus::Estop && j.current.abs() < 1e-3)
+            .all(|j| j.status == JointStatus::Estop && j.current.abs() < 0.1)
     );
     assert_eq!(
-        sup.apply(Command::Jog(Vector3::x() * 1e-3)),
+        sup.apply(Command::Jog(Vector3::x() * 1e-3), &mut sim),
         Err(CommandError::EstopLatched)
     );
-    assert_eq!(sup.apply(Command::Home), Err(CommandError::EstopLatched));
+    assert_eq!(
+        sup.apply(Command::Home, &mut sim),
+        Err(CommandError::EstopLatched)
+    );
 
     let dropped = state.ee;
-    let outcome = sup.apply(Command::Reset).expect("reset");
+    let outcome = sup.apply(Command::Reset, &mut sim).expect("reset");
     assert!(
         distance(outcome.target.into(), dropped) < 1e-3,
         "reset holds where it dropped"
     );
     let state = run(&mut sup, &mut sim, 0.2);
     assert!(!state.estop);
-    sup.apply(Command::Home).expect("home after reset");
+    sup.apply(Command::Home, &mut sim)
+        .expect("home after reset");
     let state = run(&mut sup, &mut sim, 1.5);
     assert!(distance(state.ee, sup.home().into()) < 0.2e-3);
 }
@@ -152,7 +162,7 @@ fn refused_commands_change_nothing() {
     let before = sup.target();
     let far = before + Vector3::new(0.0, 0.0, 0.5);
     assert!(matches!(
-        sup.apply(Command::Target(far)),
+        sup.apply(Command::Target(far), &mut sim),
         Err(CommandError::Unreachable(_))
     ));
     let nan = ClientMessage::Jog(crate::protocol::Jog {
@@ -169,9 +179,9 @@ fn refused_commands_change_nothing() {
 
 #[test]
 fn jogs_past_the_edge_are_clamped_to_it() {
-    let (mut sup, _) = rig();
+    let (mut sup, mut sim) = rig();
     let outcome = sup
-        .apply(Command::Jog(Vector3::new(0.1, 0.0, 0.0)))
+        .apply(Command::Jog(Vector3::new(0.1, 0.0, 0.0)), &mut sim)
         .expect("jog");
     assert!(outcome.clamped);
     assert!(sup.kinematics().is_reachable(&outcome.target));
@@ -181,7 +191,7 @@ fn jogs_past_the_edge_are_clamped_to_it() {
     );
     // Further jogs the same way stay on the edge.
     let again = sup
-        .apply(Command::Jog(Vector3::new(1e-3, 0.0, 0.0)))
+        .apply(Command::Jog(Vector3::new(1e-3, 0.0, 0.0)), &mut sim)
         .expect("jog");
     assert!(again.clamped && (again.target - outcome.target).norm() < 1e-9);
 }
@@ -231,7 +241,34 @@ fn a_driver_error_latches_a_fault_and_unpowers() {
     assert!(state.joints.iter().all(|j| j.status == JointStatus::Fault));
     assert_eq!(driver.last_write, Some(ActuatorCommand::OFF));
     assert!(matches!(
-        sup.apply(Command::Home),
+        sup.apply(Command::Home, &mut driver),
         Err(CommandError::Faulted { .. })
+    ));
+}
+
+#[test]
+fn pushes_are_refused_by_drivers_that_cannot_push() {
+    let robot = RobotDescription::vca_delta();
+    let mut sup = Supervisor::new(&robot).expect("supervisor");
+    let mut hardware_like = Breaking {
+        inner: SimDriver::new(&robot),
+        reads_left: u32::MAX,
+        last_write: None,
+    };
+    match sup.apply(Command::Push(Vector3::x()), &mut hardware_like) {
+        Err(CommandError::Unsupported(why)) => assert!(why.contains("external force"), "{why}"),
+        other => panic!("expected Unsupported, got {other:?}"),
+    }
+    let state = sup.cycle(&mut hardware_like, DT);
+    assert_eq!(state.force_ext, [0.0; 3], "nothing changed");
+
+    let too_hard = ClientMessage::Push(crate::protocol::Push {
+        fx: 60.0,
+        fy: 0.0,
+        fz: 0.0,
+    });
+    assert!(matches!(
+        Command::try_from(&too_hard),
+        Err(CommandError::ForceTooLarge { .. })
     ));
 }

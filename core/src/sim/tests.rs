@@ -1,0 +1,129 @@
+//! The plant on its own: at rest, free motion, sensors through the driver.
+
+use super::*;
+use crate::robot::Mounting;
+
+#[test]
+fn at_power_on_it_rests_on_its_lower_stops() {
+    let robot = RobotDescription::vca_delta();
+    let mut sim = SimDriver::new(&robot);
+    let mut m = sim.read(1e-3).expect("read");
+    for _ in 0..500 {
+        m = sim.read(1e-3).expect("read");
+    }
+    assert_eq!(m.encoder_counts, [0; 3], "resting where it powered on");
+    let sinks = sim
+        .plant()
+        .theta()
+        .map(|t| robot.geometry.joint_range[0] - t);
+    let per_count = std::f64::consts::TAU / 8000.0;
+    assert!(
+        sinks.iter().all(|s| *s >= 0.0 && *s < 0.25 * per_count),
+        "stop penetration {sinks:?}"
+    );
+    assert!(
+        m.current.iter().all(|i| i.abs() < 0.1),
+        "coils off, {:?}",
+        m.current
+    );
+}
+
+#[test]
+fn measurements_are_whole_counts() {
+    let robot = RobotDescription::vca_delta();
+    let mut sim = SimDriver::new(&robot);
+    sim.write(&ActuatorCommand { pwm: [120, 90, 60] })
+        .expect("write");
+    let per_count = std::f64::consts::TAU / 8000.0;
+    for _ in 0..300 {
+        let m = sim.read(1e-3).expect("read");
+        for i in 0..3 {
+            let counts = (m.theta[i] - robot.geometry.joint_range[0]) / per_count;
+            assert!(
+                (counts - f64::from(m.encoder_counts[i])).abs() < 1e-6,
+                "{counts}"
+            );
+        }
+        assert!(m.current_counts.iter().all(|&c| c < 1024));
+    }
+    let m = sim.read(1e-3).expect("read");
+    assert!(
+        m.encoder_counts[0] > m.encoder_counts[2],
+        "more PWM lifts further"
+    );
+}
+
+/// A hanging robot (base above) whose springs and weight balance inside the stroke, with every loss
+/// removed: a free, conservative oscillation.
+fn lossless() -> Plant {
+    let mut robot = RobotDescription::vca_delta();
+    robot.geometry.mounting = Mounting::BaseAbove;
+    robot.actuator.viscous_friction = 0.0;
+    robot.actuator.coulomb_friction = 0.0;
+    robot.actuator.end_stop_damping = 0.0;
+    let mut plant = Plant::at_rest(
+        &robot,
+        [4f64.to_radians(), 6f64.to_radians(), 2.5f64.to_radians()],
+    );
+    plant.set_coils_open(true);
+    plant
+}
+
+#[test]
+fn free_motion_keeps_its_energy() {
+    let mut plant = lossless();
+    plant.set_omega([0.3, -0.2, 0.1]);
+    let start = plant.energy().total();
+    let (mut worst, mut kinetic_max) = (0.0f64, 0.0f64);
+    let [lo, hi] = plant.robot().geometry.joint_range;
+    for _ in 0..100_000 {
+        plant.step(1e-4);
+        let e = plant.energy();
+        worst = worst.max((e.total() - start).abs());
+        kinetic_max = kinetic_max.max(e.kinetic);
+        assert!(
+            plant.theta().iter().all(|t| (lo..=hi).contains(t)),
+            "stayed off the stops"
+        );
+    }
+    assert!((plant.time() - 10.0).abs() < 1e-9);
+    // The energy's zero is arbitrary (gravity from the base plane); measure the drift against the
+    // energy that actually moves: the largest kinetic energy of the motion.
+    assert!(kinetic_max > 1e-5, "it moved: {kinetic_max} J");
+    assert!(
+        worst < 1e-3 * kinetic_max,
+        "drift {worst:e} J of {kinetic_max:e} J"
+    );
+}
+
+#[test]
+fn losses_take_energy_out() {
+    let mut plant = lossless();
+    let mut robot = plant.robot().clone();
+    robot.actuator.viscous_friction = 1e-3;
+    let mut lossy = Plant::at_rest(&robot, plant.theta());
+    lossy.set_coils_open(true);
+    for p in [&mut plant, &mut lossy] {
+        p.set_omega([0.3, -0.2, 0.1]);
+    }
+    let (e0, l0) = (plant.energy().total(), lossy.energy().total());
+    for _ in 0..20_000 {
+        plant.step(1e-4);
+        lossy.step(1e-4);
+    }
+    assert!(lossy.energy().total() < l0 - 0.5 * (e0 - plant.energy().total()).abs() - 1e-6);
+}
+
+#[test]
+fn same_seed_same_run() {
+    let robot = RobotDescription::vca_delta();
+    let run = || {
+        let mut sim = SimDriver::new(&robot);
+        sim.write(&ActuatorCommand { pwm: [100; 3] })
+            .expect("write");
+        (0..200)
+            .map(|_| sim.read(1e-3).expect("read"))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(run(), run());
+}

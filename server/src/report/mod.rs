@@ -1,0 +1,43 @@
+//! `delta-server report --out DIR`: the papers' experiments, run on the simulator far faster than
+//! real time, written as CSV (the numbers), PNG (the figures) and `summary.json` (the headline
+//! figures that the tests and notes quote).
+
+mod fig7;
+mod plot;
+
+use std::path::Path;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use serde_json::{Map, Value};
+
+use crate::robot_source;
+
+/// Runs every scenario for the robot `robot` and writes the results into `out`.
+pub fn run(robot: &str, out: &Path) -> anyhow::Result<ExitCode> {
+    let robot = robot_source::load(robot)?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let mut summary = Map::new();
+    summary.insert("robot".into(), Value::from(robot.name.clone()));
+    summary.insert("fig7".into(), fig7::write(&robot, out)?);
+    let path = out.join("summary.json");
+    let text = serde_json::to_string_pretty(&Value::Object(summary))?;
+    std::fs::write(&path, text + "\n")
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    println!("report written to {}", out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Writes rows of numbers as CSV with a header.
+fn write_csv(
+    path: &Path,
+    header: &[&str],
+    rows: impl Iterator<Item = Vec<f64>>,
+) -> anyhow::Result<()> {
+    let mut text = header.join(",") + "\n";
+    for row in rows {
+        let cells: Vec<String> = row.iter().map(|v| format!("{v:.9}")).collect();
+        text += &(cells.join(",") + "\n");
+    }
+    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
+}
