@@ -49,6 +49,9 @@ impl Server {
         let agent = ureq::Agent::config_builder()
             .http_status_as_error(false)
             .timeout_global(Some(Duration::from_secs(10)))
+            // A fresh connection per request: the server closes a connection after refusing an
+            // oversized body (413), and a pooled client would reuse the closed socket.
+            .max_idle_connections(0)
             .build()
             .into();
         Self { child, base, agent }
