@@ -23,8 +23,8 @@ use super::loads::{GRAVITY, spring_at};
 use crate::kinematics::{DeltaKinematics, KinematicsError, Singularity};
 use crate::robot::RobotDescription;
 
-/// Velocity over which Coulomb friction ramps from zero to full, rad/s: a smooth sign function keeps
-/// the integrator from chattering at rest.
+/// Velocity over which Coulomb friction ramps from zero to full, rad/s: a linear ramp through zero
+/// (a steep viscous band) keeps the integrator from chattering at rest.
 const COULOMB_RAMP: f64 = 0.01;
 
 /// The mechanical energy of the whole robot, J.
@@ -176,8 +176,8 @@ impl Dynamics {
         for i in 0..3 {
             mass[(i, i)] += self.axis_inertia;
             let arm_weight = self.arm_mass * self.gravity.dot(&legs.rates[i]);
-            let friction =
-                a.viscous_friction * w[i] + a.coulomb_friction * (w[i] / COULOMB_RAMP).tanh();
+            let friction = a.viscous_friction * w[i]
+                + a.coulomb_friction * (w[i] / COULOMB_RAMP).clamp(-1.0, 1.0);
             let stop = if theta[i] < lo {
                 (a.end_stop_stiffness * (lo - theta[i]) - a.end_stop_damping * w[i]).max(0.0)
             } else if theta[i] > hi {
@@ -188,9 +188,9 @@ impl Dynamics {
             let (sin, cos) = legs.sin_cos[i];
             torque[i] += arm_weight - spring_at(&self.robot, sin, cos).torque - friction + stop;
         }
-        mass.cholesky()
-            .map(|c| c.solve(&torque))
-            .ok_or_else(singular)
+        // A 3×3 inverse by cofactors: cheaper than a general Cholesky at this size; M is symmetric
+        // positive definite whenever the legs assemble.
+        mass.try_inverse().map(|m| m * torque).ok_or_else(singular)
     }
 
     /// The mechanical energy at `theta`, `omega`.

@@ -77,7 +77,7 @@ pub fn spring_at(robot: &RobotDescription, sin: f64, cos: f64) -> SpringState {
         s.link_mount * cos - s.base_mount[0],
         s.link_mount * sin - s.base_mount[1],
     ];
-    let length = span[0].hypot(span[1]);
+    let length = (span[0] * span[0] + span[1] * span[1]).sqrt();
     let extension = length - s.rest_length;
     if extension <= 0.0 || length == 0.0 {
         return SpringState {

@@ -16,6 +16,9 @@ use crate::rng::Rng;
 use crate::robot::RobotDescription;
 use sensors::{CurrentSensor, Encoder};
 
+/// The substep the simulator is built around, s (10 kHz physics).
+pub const DEFAULT_SUBSTEP: f64 = 1e-4;
+
 /// A [`Driver`] whose robot is a [`Plant`], read through simulated encoders and current sensors.
 #[derive(Debug, Clone)]
 pub struct SimDriver {

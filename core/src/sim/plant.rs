@@ -42,6 +42,29 @@ pub struct Plant {
     accel: Vector3<f64>,
     /// Time simulated so far, s.
     time: f64,
+    /// The step-dependent decay factors, for the last step length used.
+    factors: StepFactors,
+}
+
+/// exp() factors that depend only on the step length: computed once per length, not per step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct StepFactors {
+    h: f64,
+    /// e^(−R h / L): how much of the coil's transient survives a step.
+    coil_decay: f64,
+    /// 1 − e^(−2π f_c h): how far the sensor's filtered current moves towards the coil current.
+    sensor_pass: f64,
+}
+
+impl StepFactors {
+    fn new(robot: &RobotDescription, h: f64) -> Self {
+        let a = &robot.actuator;
+        Self {
+            h,
+            coil_decay: (-a.resistance * h / a.inductance).exp(),
+            sensor_pass: 1.0 - (-std::f64::consts::TAU * robot.sensors.current_bandwidth * h).exp(),
+        }
+    }
 }
 
 impl Plant {
@@ -63,6 +86,7 @@ impl Plant {
             coils_open: false,
             accel: Vector3::zeros(),
             time: 0.0,
+            factors: StepFactors::new(robot, super::DEFAULT_SUBSTEP),
         };
         plant.accel = plant.evaluate(&plant.omega.clone());
         plant
@@ -164,7 +188,10 @@ impl Plant {
         if !(h.is_finite() && h > 0.0) {
             return;
         }
-        self.step_coils(h);
+        if self.factors.h != h {
+            self.factors = StepFactors::new(self.robot(), h);
+        }
+        self.step_coils();
         let half: [f64; 3] = [0, 1, 2].map(|i| self.omega[i] + 0.5 * h * self.accel[i]);
         for i in 0..3 {
             self.theta[i] += h * half[i];
@@ -173,26 +200,26 @@ impl Plant {
         for i in 0..3 {
             self.omega[i] = half[i] + 0.5 * h * self.accel[i];
         }
-        let pass =
-            1.0 - (-std::f64::consts::TAU * self.robot().sensors.current_bandwidth * h).exp();
+        let pass = self.factors.sensor_pass;
         for i in 0..3 {
             self.sensed[i] += pass * (self.current[i] - self.sensed[i]);
         }
         self.time += h;
     }
 
-    fn step_coils(&mut self, h: f64) {
+    fn step_coils(&mut self) {
         if self.coils_open {
             self.current = [0.0; 3];
             return;
         }
-        let a = self.robot().actuator.clone();
-        let e = self.robot().electronics;
-        let decay = (-a.resistance * h / a.inductance).exp();
+        let robot = self.dynamics.robot();
+        let (m, r) = (robot.actuator.torque_constant, robot.actuator.resistance);
+        let e = robot.electronics;
+        let decay = self.factors.coil_decay;
         let pwm_max = f64::from(e.pwm_max);
         for i in 0..3 {
             let volts = e.supply_voltage * f64::from(self.pwm[i]) / pwm_max;
-            let steady = (volts - a.torque_constant * self.omega[i]) / a.resistance;
+            let steady = (volts - m * self.omega[i]) / r;
             let current = steady + (self.current[i] - steady) * decay;
             self.current[i] = current.clamp(-e.current_clamp, e.current_clamp);
         }

@@ -92,25 +92,40 @@ fn a_1mm_jog_settles_within_0_2mm_in_2s_on_every_axis() {
 #[test]
 fn currents_follow_the_load() {
     let (mut sup, mut sim) = rig();
-    let at_home = run(&mut sup, &mut sim, 1.5);
+    run(&mut sup, &mut sim, 1.5);
+    let (home_theta, home_current) = mean(&mut sup, &mut sim, 0.3);
     // Holding home takes current against spring and gravity.
-    for j in &at_home.joints {
-        assert!(
-            j.current > 0.2 && j.current < 3.0,
-            "hold current {} A",
-            j.current
-        );
+    for i in home_current {
+        assert!(i > 0.2 && i < 3.0, "hold current {i} A");
     }
     // Up by 3 mm stretches the springs further: more current.
     sup.apply(Command::Jog(Vector3::new(0.0, 0.0, 3e-3)), &mut sim)
         .expect("jog");
-    let higher = run(&mut sup, &mut sim, 1.5);
-    for (a, b) in at_home.joints.iter().zip(&higher.joints) {
+    run(&mut sup, &mut sim, 1.5);
+    let (theta, current) = mean(&mut sup, &mut sim, 0.3);
+    for k in 0..3 {
+        assert!(theta[k] > home_theta[k], "joint {k} rose");
         assert!(
-            b.theta > a.theta && b.current > a.current + 0.02,
-            "{a:?} -> {b:?}"
+            current[k] > home_current[k] + 0.05,
+            "joint {k}: {} -> {} A",
+            home_current[k],
+            current[k]
         );
     }
+}
+
+/// Mean measured angles and currents over `seconds`.
+fn mean(sup: &mut Supervisor, driver: &mut dyn Driver, seconds: f64) -> ([f64; 3], [f64; 3]) {
+    let n = (seconds / DT).round() as usize;
+    let (mut theta, mut current) = ([0.0; 3], [0.0; 3]);
+    for _ in 0..n {
+        let s = sup.cycle(driver, DT);
+        for k in 0..3 {
+            theta[k] += s.joints[k].theta / n as f64;
+            current[k] += s.joints[k].current / n as f64;
+        }
+    }
+    (theta, current)
 }
 
 #[test]
