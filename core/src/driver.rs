@@ -13,6 +13,9 @@ pub struct Measurement {
     pub encoder_counts: [i32; 3],
     /// Raw ADC readings of the current sensors (whole counts: the resolution of `current`).
     pub current_counts: [u16; 3],
+    /// The platform force sensor's reading, N, where one is fitted (the force the hand passes into the
+    /// platform).
+    pub force: Option<[f64; 3]>,
 }
 
 /// What the motor drivers are told in one cycle: the H-bridge direction pins and 8-bit PWM of each

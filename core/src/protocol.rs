@@ -6,13 +6,14 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::control::haptics::Wall;
 use crate::robot::RobotDescription;
 
 /// Bumped when a change would break an existing client.
 pub const PROTOCOL_VERSION: u32 = 1;
 
 /// One snapshot of the robot, as the control loop took it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct State {
     /// Increases by one every control cycle.
     pub seq: u64,
@@ -32,12 +33,28 @@ pub struct State {
     /// External force applied to the platform by `push` (simulator only), N.
     #[serde(default)]
     pub force_ext: [f64; 3],
+    /// The point the joint loops track now (the target, shaped by the speed and acceleration
+    /// limits, or the virtual position in admittance mode), m.
+    #[serde(default)]
+    pub setpoint: [f64; 3],
+    /// The platform force sensor's reading, N, where one is fitted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force_sensor: Option<[f64; 3]>,
+    /// The current limit.
+    #[serde(default)]
+    pub compliance: Compliance,
+    /// The virtual wall.
+    #[serde(default)]
+    pub wall: Wall,
+    /// The trajectory being followed.
+    #[serde(default)]
+    pub trajectory: TrajectoryState,
     /// The three legs, in leg order (0 along +X, then +120°, +240°).
     pub joints: [JointState; 3],
 }
 
 /// One actuated joint.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct JointState {
     /// Measured θ1, rad.
     pub theta: f64,
@@ -61,13 +78,44 @@ pub struct JointState {
     /// Tension of the leg's spring at the measured angle (model), N.
     #[serde(default)]
     pub spring_force: f64,
+    /// The current limit has paused this joint's PID.
+    #[serde(default)]
+    pub paused: bool,
+}
+
+/// The current limit's settings.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Compliance {
+    /// On or off.
+    pub enabled: bool,
+    /// A joint whose measured current leaves expected ± margin pauses, A.
+    pub margin: f64,
+}
+
+/// The trajectory being followed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrajectoryState {
+    /// `none`, `circle`, `waypoints` or `velocity` (a continuous jog).
+    pub kind: String,
+    /// Seconds since it started.
+    pub elapsed: f64,
+}
+
+impl Default for TrajectoryState {
+    fn default() -> Self {
+        Self {
+            kind: "none".into(),
+            elapsed: 0.0,
+        }
+    }
 }
 
 /// What a joint is doing.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum JointStatus {
     /// Following its target.
+    #[default]
     Tracking,
     /// Paused by the current limit: yielding to an external force.
     Limiting,
@@ -79,13 +127,28 @@ pub enum JointStatus {
     Fault,
 }
 
-/// Control modes. Position control is the first; others follow.
+/// Control modes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Mode {
-    /// Joint PID on the angles from inverse kinematics of the target.
+    /// The VCA paper's joint PIDs on the angles from inverse kinematics of the setpoint.
     #[default]
     Position,
+    /// The measured force drives a virtual mass-damper whose position the joint PIDs track.
+    Admittance,
+    /// The measured position drives a virtual spring-damper whose force the actuators display.
+    Impedance,
+}
+
+impl Mode {
+    /// The mode's name in the API.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Position => "position",
+            Mode::Admittance => "admittance",
+            Mode::Impedance => "impedance",
+        }
+    }
 }
 
 /// `POST /api/jog` and `{"type": "jog"}`: move the target by this much, m. Missing axes are 0.
@@ -131,6 +194,139 @@ pub struct Push {
     pub fz: f64,
 }
 
+/// `POST /api/mode` and `{"type": "mode"}`: switch control mode, optionally with its virtual dynamics.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModeRequest {
+    /// The mode.
+    pub mode: Mode,
+    /// Admittance: virtual mass, kg.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass: Option<f64>,
+    /// Admittance or impedance: virtual damping, N·s/m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping: Option<f64>,
+    /// Impedance: virtual stiffness towards where the mode was entered, N/m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<f64>,
+}
+
+/// `POST /api/compliance` and `{"type": "compliance"}`: the current limit. Missing fields stay.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ComplianceRequest {
+    /// On or off.
+    #[serde(default)]
+    pub enabled: Option<bool>,
+    /// Margin, A.
+    #[serde(default)]
+    pub margin: Option<f64>,
+}
+
+/// `POST /api/gains` and `{"type": "gains"}`: joint PID gains (PWM counts per encoder count). `joint`
+/// picks one joint (0-2); without it every joint. Missing fields stay.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GainsRequest {
+    /// Which joint, 0-2; all when missing.
+    #[serde(default)]
+    pub joint: Option<usize>,
+    /// PWM/count.
+    #[serde(default)]
+    pub kp: Option<f64>,
+    /// PWM/(count·s).
+    #[serde(default)]
+    pub ki: Option<f64>,
+    /// PWM·s/count.
+    #[serde(default)]
+    pub kd: Option<f64>,
+    /// Counts (eq. 12), for every joint.
+    #[serde(default)]
+    pub dead_band: Option<u32>,
+    /// Static-model feedforward on or off, for every joint.
+    #[serde(default)]
+    pub feedforward: Option<bool>,
+}
+
+/// `POST /api/wall` and `{"type": "wall"}`. Missing numbers stay as they were.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallRequest {
+    /// On or off.
+    pub enabled: bool,
+    /// Height of the surface, m.
+    #[serde(default)]
+    pub z: Option<f64>,
+    /// N/m.
+    #[serde(default)]
+    pub stiffness: Option<f64>,
+    /// N·s/m.
+    #[serde(default)]
+    pub damping: Option<f64>,
+    /// kg.
+    #[serde(default)]
+    pub inertia: Option<f64>,
+}
+
+/// `POST /api/trajectory` and `{"type": "trajectory"}`, tagged by `"kind"`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TrajectoryRequest {
+    /// A horizontal circle (the VCA paper's Fig. 8: radius 4 mm).
+    Circle {
+        /// Centre, m; home when missing.
+        #[serde(default)]
+        center: Option<[f64; 3]>,
+        /// Radius, m.
+        radius: f64,
+        /// Seconds per revolution.
+        period: f64,
+        /// How many revolutions; until `stop` when missing.
+        #[serde(default)]
+        revolutions: Option<f64>,
+    },
+    /// A straight line to a point.
+    Line {
+        /// The end, m.
+        to: [f64; 3],
+        /// Cruise speed, m/s; the speed limit when missing.
+        #[serde(default)]
+        speed: Option<f64>,
+    },
+    /// Straight lines through points in turn.
+    Waypoints {
+        /// The points, m.
+        points: Vec<[f64; 3]>,
+        /// Cruise speed, m/s; the speed limit when missing.
+        #[serde(default)]
+        speed: Option<f64>,
+    },
+    /// A straight line home.
+    Home {
+        /// Cruise speed, m/s.
+        #[serde(default)]
+        speed: Option<f64>,
+    },
+    /// Stop where the setpoint is.
+    Stop,
+}
+
+/// `POST /api/jog_velocity` and `{"type": "jog_velocity"}`: a continuous jog, m/s, which stops unless
+/// refreshed within the deadman time (200 ms).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JogVelocity {
+    /// m/s.
+    #[serde(default)]
+    pub vx: f64,
+    /// m/s.
+    #[serde(default)]
+    pub vy: f64,
+    /// m/s.
+    #[serde(default)]
+    pub vz: f64,
+}
+
 /// A message from a client over the WebSocket.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
@@ -147,6 +343,18 @@ pub enum ClientMessage {
     Reset,
     /// Push the platform (simulator only).
     Push(Push),
+    /// Switch control mode.
+    Mode(ModeRequest),
+    /// Set the current limit.
+    Compliance(ComplianceRequest),
+    /// Set joint gains.
+    Gains(GainsRequest),
+    /// Set the virtual wall.
+    Wall(WallRequest),
+    /// Start or stop a trajectory.
+    Trajectory(TrajectoryRequest),
+    /// Continuous jog.
+    JogVelocity(JogVelocity),
 }
 
 impl ClientMessage {
@@ -159,6 +367,12 @@ impl ClientMessage {
             ClientMessage::Estop => "estop",
             ClientMessage::Reset => "reset",
             ClientMessage::Push(_) => "push",
+            ClientMessage::Mode(_) => "mode",
+            ClientMessage::Compliance(_) => "compliance",
+            ClientMessage::Gains(_) => "gains",
+            ClientMessage::Wall(_) => "wall",
+            ClientMessage::Trajectory(_) => "trajectory",
+            ClientMessage::JogVelocity(_) => "jog_velocity",
         }
     }
 }
@@ -240,6 +454,41 @@ mod tests {
     }
 
     #[test]
+    fn nested_trajectory_messages() {
+        let m: ClientMessage = serde_json::from_str(
+            r#"{"type":"trajectory","kind":"circle","radius":0.004,"period":4}"#,
+        )
+        .expect("circle");
+        assert_eq!(
+            m,
+            ClientMessage::Trajectory(TrajectoryRequest::Circle {
+                center: None,
+                radius: 0.004,
+                period: 4.0,
+                revolutions: None
+            })
+        );
+        let m: ClientMessage =
+            serde_json::from_str(r#"{"type":"trajectory","kind":"stop"}"#).expect("stop");
+        assert_eq!(m, ClientMessage::Trajectory(TrajectoryRequest::Stop));
+        assert!(
+            serde_json::from_str::<ClientMessage>(
+                r#"{"type":"trajectory","kind":"circle","radius":1,"period":1,"spin":2}"#
+            )
+            .is_err()
+        );
+        let m: ClientMessage =
+            serde_json::from_str(r#"{"type":"mode","mode":"impedance"}"#).expect("mode");
+        assert!(matches!(
+            m,
+            ClientMessage::Mode(ModeRequest {
+                mode: Mode::Impedance,
+                ..
+            })
+        ));
+    }
+
+    #[test]
     fn mistakes_are_refused() {
         for bad in [
             r#"{"type":"jog","dX":0.001}"#,
@@ -267,6 +516,7 @@ mod tests {
             pwm: 100,
             encoder_counts: 127,
             spring_force: 1.5,
+            paused: false,
         };
         let state = State {
             seq: 7,
@@ -277,6 +527,14 @@ mod tests {
             estop: false,
             fault: None,
             force_ext: [0.0; 3],
+            setpoint: [0.0, 0.0, 0.16],
+            force_sensor: None,
+            compliance: Compliance {
+                enabled: true,
+                margin: 0.3,
+            },
+            wall: Wall::disabled(0.15),
+            trajectory: TrajectoryState::default(),
             joints: [joint; 3],
         };
         let v: serde_json::Value =

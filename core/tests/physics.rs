@@ -123,7 +123,9 @@ fn fig7_required_and_applied_torque_are_linear_in_theta_and_agree() {
 fn a_held_push_costs_the_current_that_j_transpose_says() {
     // Pressing on the platform with F, the joints must add −Jᵀ F to hold: the current rises by
     // −Jᵀ F / M. Checked against the Jacobian by the simulated measurement, not by algebra.
-    let robot = quiet();
+    // The current limit is off: this is about the physics, not about yielding.
+    let mut robot = quiet();
+    robot.control.compliance = false;
     let mut rig = Rig::new(&robot, 1000.0).expect("rig");
     rig.run(1.5);
     let before = rig.mean_currents(0.3).measured;

@@ -163,6 +163,7 @@ mod tests {
             pwm: 0,
             encoder_counts: 0,
             spring_force: 1.0,
+            ..JointState::default()
         };
         State {
             seq: 0,
@@ -174,6 +175,7 @@ mod tests {
             fault: None,
             force_ext,
             joints: [joint; 3],
+            ..State::default()
         }
     }
 

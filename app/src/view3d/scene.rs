@@ -243,6 +243,7 @@ mod tests {
             pwm: 0,
             encoder_counts: 0,
             spring_force: 0.0,
+            ..JointState::default()
         };
         State {
             seq: 0,
@@ -254,6 +255,7 @@ mod tests {
             fault: None,
             force_ext: [0.0; 3],
             joints: theta.map(joint),
+            ..State::default()
         }
     }
 

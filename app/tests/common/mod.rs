@@ -4,7 +4,9 @@
 #![allow(dead_code)] // Each test file uses its own subset.
 
 use delta_core::kinematics::DeltaKinematics;
-use delta_core::protocol::{JointState, JointStatus, Mode, State};
+use delta_core::protocol::{
+    Compliance, JointState, JointStatus, Mode, State, TrajectoryState, Wall,
+};
 use delta_core::robot::RobotDescription;
 use delta_core::sim::loads;
 
@@ -46,6 +48,7 @@ pub fn state(
         pwm: (current[i] * 85.0).round() as i16,
         encoder_counts: (theta[i] * counts_per_rad).round() as i32,
         spring_force: loads::spring(&robot, theta[i]).force,
+        paused: status[i] == JointStatus::Limiting,
     });
     State {
         seq: 1000,
@@ -56,6 +59,14 @@ pub fn state(
         estop: false,
         fault: None,
         force_ext: [0.0; 3],
+        setpoint: target.into(),
+        force_sensor: Some([0.0; 3]),
+        compliance: Compliance {
+            enabled: true,
+            margin: 0.3,
+        },
+        wall: Wall::disabled(target.z - 2e-3),
+        trajectory: TrajectoryState::default(),
         joints,
     }
 }

@@ -1,16 +1,11 @@
-//! Controllers: pure `update(&measurement, dt) -> command`, with no clocks and no I/O.
+//! Controllers: pure `update(&measurement, ..., dt) -> command`, with no clocks and no I/O.
+//!
+//! - [`JointLoops`]: the VCA paper's incremental PID per joint with the current limit (position mode,
+//!   and the inner loop of admittance);
+//! - [`haptics`]: the force-feedback paper's admittance and impedance per Cartesian axis, and the
+//!   virtual wall with its stability guard.
 
-mod joint_pid;
+pub mod haptics;
+mod incremental_pid;
 
-pub use joint_pid::JointPid;
-
-use crate::driver::{ActuatorCommand, Measurement};
-
-/// A controller turns one cycle's measurement into that cycle's command.
-pub trait Controller {
-    /// One control cycle, `dt` seconds after the previous one.
-    fn update(&mut self, measurement: &Measurement, dt: f64) -> ActuatorCommand;
-
-    /// Forgets history (integrators, previous samples), as after an e-stop.
-    fn reset(&mut self);
-}
+pub use incremental_pid::{JointLoops, JointTargets};

@@ -35,8 +35,14 @@ pub struct RobotDescription {
     pub electronics: Electronics,
     /// Encoders and current sensors.
     pub sensors: Sensors,
-    /// Joint controller gains.
-    pub control: ControlGains,
+    /// The joint controller.
+    pub control: Control,
+    /// Haptic (admittance and impedance) parameters.
+    pub haptics: Haptics,
+    /// The force sensor on the platform.
+    pub force_sensor: ForceSensor,
+    /// Limits on how fast the setpoint moves.
+    pub motion: Motion,
     /// How the simulator runs this robot.
     #[serde(default)]
     pub simulation: Simulation,
@@ -192,15 +198,64 @@ impl Sensors {
     }
 }
 
-/// Joint controller gains.
+/// The joint controller: the VCA paper's incremental PID per joint (eqs. 11-12) and its current limit.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct ControlGains {
-    /// Proportional gain, V/rad.
-    pub kp: f64,
-    /// Integral gain, V/(rad·s).
-    pub ki: f64,
-    /// Derivative gain, V·s/rad.
-    pub kd: f64,
+pub struct Control {
+    /// Proportional gain per joint, PWM counts per encoder count.
+    pub kp: [f64; 3],
+    /// Integral gain per joint, PWM counts per (encoder count · s).
+    pub ki: [f64; 3],
+    /// Derivative gain per joint, PWM counts · s per encoder count.
+    pub kd: [f64; 3],
+    /// Errors smaller than this many counts hold the PWM (eq. 12's threshold).
+    pub dead_band: u32,
+    /// Time constant of the derivative's low-pass filter, s.
+    pub derivative_filter: f64,
+    /// Add the static model's holding voltage to the PID's output.
+    pub feedforward: bool,
+    /// The current limit on at start.
+    pub compliance: bool,
+    /// A joint whose measured current leaves expected ± this pauses its PID, A.
+    pub compliance_margin: f64,
+}
+
+/// Virtual dynamics of the haptic modes, per Cartesian axis.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Haptics {
+    /// Admittance: virtual mass, kg.
+    pub admittance_mass: f64,
+    /// Admittance: virtual damping, N·s/m.
+    pub admittance_damping: f64,
+    /// Impedance: virtual spring to the anchor, N/m.
+    pub impedance_stiffness: f64,
+    /// Impedance: virtual damping, N·s/m.
+    pub impedance_damping: f64,
+}
+
+/// The force sensor between the hand and the platform (force-feedback paper eq. 4).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ForceSensor {
+    /// Fitted (the simulator models it) or not.
+    pub enabled: bool,
+    /// The sensor's moving mass, kg.
+    pub mass: f64,
+    /// Its stiffness, N/m.
+    pub stiffness: f64,
+    /// Its damping, N·s/m.
+    pub damping: f64,
+    /// Reading noise, N (standard deviation per axis).
+    pub noise: f64,
+}
+
+/// Limits on the setpoint's motion.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Motion {
+    /// Fastest setpoint speed, m/s.
+    pub max_speed: f64,
+    /// Largest setpoint acceleration, m/s².
+    pub max_acceleration: f64,
+    /// A continuous jog not refreshed within this stops, s.
+    pub deadman: f64,
 }
 
 /// How the simulator runs: physics rate and sensor noise.

@@ -5,7 +5,7 @@ mod error;
 mod validate;
 
 pub use description::{
-    Actuator, ControlGains, Electronics, Geometry, Masses, Mounting, RobotDescription, Sensors,
-    Simulation, Spring,
+    Actuator, Control, Electronics, ForceSensor, Geometry, Haptics, Masses, Motion, Mounting,
+    RobotDescription, Sensors, Simulation, Spring,
 };
 pub use error::DescriptionError;

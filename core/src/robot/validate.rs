@@ -181,9 +181,34 @@ pub(super) fn description(d: &RobotDescription) -> Result {
     positive("simulation.physics_rate", sim.physics_rate, "Hz")?;
 
     let c = &d.control;
-    non_negative("control.kp", c.kp, "V/rad")?;
-    non_negative("control.ki", c.ki, "V/(rad·s)")?;
-    non_negative("control.kd", c.kd, "V·s/rad")?;
+    for (name, gains, unit) in [
+        ("control.kp", c.kp, "PWM/count"),
+        ("control.ki", c.ki, "PWM/(count·s)"),
+        ("control.kd", c.kd, "PWM·s/count"),
+    ] {
+        for g in gains {
+            non_negative(name, g, unit)?;
+        }
+    }
+    non_negative("control.derivative_filter", c.derivative_filter, "s")?;
+    positive("control.compliance_margin", c.compliance_margin, "A")?;
+
+    let h = &d.haptics;
+    positive("haptics.admittance_mass", h.admittance_mass, "kg")?;
+    positive("haptics.admittance_damping", h.admittance_damping, "N·s/m")?;
+    non_negative("haptics.impedance_stiffness", h.impedance_stiffness, "N/m")?;
+    non_negative("haptics.impedance_damping", h.impedance_damping, "N·s/m")?;
+
+    let f = &d.force_sensor;
+    positive("force_sensor.mass", f.mass, "kg")?;
+    positive("force_sensor.stiffness", f.stiffness, "N/m")?;
+    non_negative("force_sensor.damping", f.damping, "N·s/m")?;
+    non_negative("force_sensor.noise", f.noise, "N")?;
+
+    let mo = &d.motion;
+    positive("motion.max_speed", mo.max_speed, "m/s")?;
+    positive("motion.max_acceleration", mo.max_acceleration, "m/s²")?;
+    positive("motion.deadman", mo.deadman, "s")?;
 
     // Finally the whole chain: home must be an assembled, non-singular pose inside the stroke.
     let kinematics = DeltaKinematics::new(g);

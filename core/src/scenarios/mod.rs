@@ -3,6 +3,8 @@
 //! papers report.
 
 pub mod fig7;
+pub mod fig8;
+pub mod tune;
 
 use crate::driver::Driver;
 use crate::protocol::State;

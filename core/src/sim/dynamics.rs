@@ -144,19 +144,20 @@ impl Dynamics {
         })
     }
 
-    /// θ̈ for angles `theta`, rates `omega`, motor torques `motor` (M·i) and a platform force
-    /// `external` (N).
+    /// θ̈ for angles `theta`, rates `omega` and motor torques `motor` (M·i). `external` gives the force
+    /// on the platform (N) from its position and velocity (a force sensor's spring needs both).
     pub fn acceleration(
         &self,
         theta: &[f64; 3],
         omega: &[f64; 3],
         motor: &Vector3<f64>,
-        external: &Vector3<f64>,
+        external: impl FnOnce(&Vector3<f64>, &Vector3<f64>) -> Vector3<f64>,
     ) -> Result<Vector3<f64>, KinematicsError> {
         let legs = self.legs(theta)?;
         let j = &legs.jacobian;
         let w = Vector3::from(*omega);
         let p_dot = j * w;
+        let external = external(&legs.p, &p_dot);
 
         // J̇θ̇ = A⁻¹(Ḃθ̇ − Ȧṗ); ∂²M_i/∂θ_i² = −(M_i − B_i).
         let mut rhs = Vector3::zeros();
@@ -193,7 +194,17 @@ impl Dynamics {
         mass.try_inverse().map(|m| m * torque).ok_or_else(singular)
     }
 
-    /// The mechanical energy at `theta`, `omega`.
+    /// The platform's position and velocity at `theta`, `omega`.
+    pub fn platform(
+        &self,
+        theta: &[f64; 3],
+        omega: &[f64; 3],
+    ) -> Result<(Vector3<f64>, Vector3<f64>), KinematicsError> {
+        let legs = self.legs(theta)?;
+        Ok((legs.p, legs.jacobian * Vector3::from(*omega)))
+    }
+
+    /// The mechanical energy at `theta`, `omega` (the robot's own; a force sensor adds its share).
     pub fn energy(&self, theta: &[f64; 3], omega: &[f64; 3]) -> Result<Energy, KinematicsError> {
         let legs = self.legs(theta)?;
         let w = Vector3::from(*omega);

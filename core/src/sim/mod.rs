@@ -81,11 +81,27 @@ impl Driver for SimDriver {
         let encoder_counts = [0, 1, 2].map(|i| self.encoders[i].count(theta[i]));
         let current_counts =
             [0, 1, 2].map(|i| self.current_sensors[i].sample(sensed[i], &mut self.rng));
+        let sigma = if self.plant.robot().simulation.noise {
+            self.plant.robot().force_sensor.noise
+        } else {
+            0.0
+        };
+        let force = self.plant.sensor_force().map(|f| {
+            let rng = &mut self.rng;
+            [0, 1, 2].map(|i| {
+                f[i] + if sigma > 0.0 {
+                    sigma * rng.normal()
+                } else {
+                    0.0
+                }
+            })
+        });
         Ok(Measurement {
             theta: [0, 1, 2].map(|i| self.encoders[i].angle(encoder_counts[i])),
             current: [0, 1, 2].map(|i| self.current_sensors[i].current(current_counts[i])),
             encoder_counts,
             current_counts,
+            force,
         })
     }
 

@@ -34,8 +34,10 @@ pub struct Plant {
     sensed: [f64; 3],
     /// Signed PWM duty being applied.
     pwm: [i16; 3],
-    /// Force of a hand on the platform, N.
+    /// Force of a hand, N: on the force sensor when one is fitted, else on the platform.
     external_force: Vector3<f64>,
+    /// The force sensor's moving part (force-feedback paper eq. 4): position and velocity.
+    sensor: Option<ForceSensorState>,
     /// Coils disconnected: no current flows whatever the PWM.
     coils_open: bool,
     /// θ̈ from the last evaluation (the first kick of the next step).
@@ -44,6 +46,16 @@ pub struct Plant {
     time: f64,
     /// The step-dependent decay factors, for the last step length used.
     factors: StepFactors,
+}
+
+/// The force sensor's moving mass, between the hand and the platform.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ForceSensorState {
+    position: Vector3<f64>,
+    velocity: Vector3<f64>,
+    acceleration: Vector3<f64>,
+    /// The force it passes to the platform (what it measures), N.
+    transmitted: Vector3<f64>,
 }
 
 /// exp() factors that depend only on the step length: computed once per length, not per step.
@@ -83,13 +95,32 @@ impl Plant {
             sensed: [0.0; 3],
             pwm: [0; 3],
             external_force: Vector3::zeros(),
+            sensor: None,
             coils_open: false,
             accel: Vector3::zeros(),
             time: 0.0,
             factors: StepFactors::new(robot, super::DEFAULT_SUBSTEP),
         };
-        plant.accel = plant.evaluate(&plant.omega.clone());
+        if robot.force_sensor.enabled {
+            let (p, _) = plant
+                .dynamics
+                .platform(&theta, &[0.0; 3])
+                .unwrap_or_default();
+            plant.sensor = Some(ForceSensorState {
+                position: p,
+                velocity: Vector3::zeros(),
+                acceleration: Vector3::zeros(),
+                transmitted: Vector3::zeros(),
+            });
+        }
+        let omega = plant.omega;
+        plant.accel = plant.evaluate(&omega);
         plant
+    }
+
+    /// The force the force sensor passes to the platform now, N, if one is fitted.
+    pub fn sensor_force(&self) -> Option<Vector3<f64>> {
+        self.sensor.map(|s| s.transmitted)
     }
 
     /// The robot being simulated.
@@ -159,6 +190,12 @@ impl Plant {
     /// Sets the joint velocities, rad/s (for tests that start a free motion).
     pub fn set_omega(&mut self, omega: [f64; 3]) {
         self.omega = omega;
+        if let (Some(s), Ok((_, v))) = (
+            &mut self.sensor,
+            self.dynamics.platform(&self.theta, &omega),
+        ) {
+            s.velocity = v;
+        }
         self.accel = self.evaluate(&omega);
     }
 
@@ -167,20 +204,45 @@ impl Plant {
         self.kinematics().assemble(&self.theta)
     }
 
-    /// Kinetic and potential energies now, J.
+    /// Kinetic and potential energies now, the force sensor's included, J.
     pub fn energy(&self) -> Energy {
-        self.dynamics
+        let mut e = self
+            .dynamics
             .energy(&self.theta, &self.omega)
-            .unwrap_or_default()
+            .unwrap_or_default();
+        if let (Some(s), Ok((p, _))) = (
+            &self.sensor,
+            self.dynamics.platform(&self.theta, &self.omega),
+        ) {
+            let fs = self.robot().force_sensor;
+            e.kinetic += 0.5 * fs.mass * s.velocity.norm_squared();
+            e.spring += 0.5 * fs.stiffness * (s.position - p).norm_squared();
+        }
+        e
     }
 
-    /// θ̈ at the present angles and `omega`, or zero where the legs cannot assemble (never reached
-    /// within the stroke and stops; zero keeps the state finite if it were).
-    fn evaluate(&self, omega: &[f64; 3]) -> Vector3<f64> {
+    /// θ̈ at the present angles and `omega` (and, with a force sensor, its acceleration and the force
+    /// it transmits), or zero where the legs cannot assemble (never reached within the stroke and
+    /// stops; zero keeps the state finite if it were).
+    fn evaluate(&mut self, omega: &[f64; 3]) -> Vector3<f64> {
         let torque = Vector3::from(self.current) * self.robot().actuator.torque_constant;
-        self.dynamics
-            .acceleration(&self.theta, omega, &torque, &self.external_force)
-            .unwrap_or_default()
+        let hand = self.external_force;
+        let fs = self.dynamics.robot().force_sensor;
+        let mut sensor = self.sensor;
+        let accel = self
+            .dynamics
+            .acceleration(&self.theta, omega, &torque, |p, p_dot| match &mut sensor {
+                // Eq. 4: M_s q̈_s = F_ext − F_S, with F_S = k (q_s − p) + c (q̇_s − ṗ) pushed into the platform.
+                Some(s) => {
+                    s.transmitted =
+                        fs.stiffness * (s.position - p) + fs.damping * (s.velocity - p_dot);
+                    s.acceleration = (hand - s.transmitted) / fs.mass;
+                    s.transmitted
+                }
+                None => hand,
+            });
+        self.sensor = sensor;
+        accel.unwrap_or_default()
     }
 
     /// Advances the physics by `h` seconds under the present PWM.
@@ -196,9 +258,16 @@ impl Plant {
         for i in 0..3 {
             self.theta[i] += h * half[i];
         }
+        if let Some(s) = &mut self.sensor {
+            s.velocity += 0.5 * h * s.acceleration;
+            s.position += h * s.velocity;
+        }
         self.accel = self.evaluate(&half);
         for i in 0..3 {
             self.omega[i] = half[i] + 0.5 * h * self.accel[i];
+        }
+        if let Some(s) = &mut self.sensor {
+            s.velocity += 0.5 * h * s.acceleration;
         }
         let pass = self.factors.sensor_pass;
         for i in 0..3 {

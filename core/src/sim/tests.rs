@@ -61,6 +61,7 @@ fn lossless() -> Plant {
     robot.actuator.viscous_friction = 0.0;
     robot.actuator.coulomb_friction = 0.0;
     robot.actuator.end_stop_damping = 0.0;
+    robot.force_sensor.damping = 0.0;
     let mut plant = Plant::at_rest(
         &robot,
         [4f64.to_radians(), 6f64.to_radians(), 2.5f64.to_radians()],

@@ -4,6 +4,7 @@ use nalgebra::Vector3;
 
 use super::*;
 use crate::driver::DriverError;
+use crate::protocol::{ClientMessage, JointStatus, State};
 use crate::sim::SimDriver;
 
 const DT: f64 = 1e-3;

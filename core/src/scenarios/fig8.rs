@@ -1,0 +1,126 @@
+//! The VCA paper's Fig. 8: the delta following a horizontal circle of radius 4 mm, desired against
+//! actual path. The paper filmed a marker on the end-effector; here the "camera" is the simulator's
+//! true platform position, and the encoder-based estimate is recorded beside it.
+
+use nalgebra::Vector3;
+use serde::Serialize;
+
+use super::Rig;
+use crate::kinematics::KinematicsError;
+use crate::protocol::TrajectoryRequest;
+use crate::robot::RobotDescription;
+use crate::supervisor::Command;
+
+/// The circle and how long to watch it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Options {
+    /// Radius, m.
+    pub radius: f64,
+    /// Seconds per revolution.
+    pub period: f64,
+    /// Revolutions run before measuring (the approach and the first lap's transient).
+    pub warm_up: f64,
+    /// Revolutions measured.
+    pub measured: f64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            radius: 4e-3,
+            period: 4.0,
+            warm_up: 1.0,
+            measured: 2.0,
+        }
+    }
+}
+
+/// One sample of the measured laps.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Sample {
+    /// Time on the circle, s.
+    pub t: f64,
+    /// Desired position (the setpoint), m.
+    pub desired: [f64; 3],
+    /// True platform position, m.
+    pub actual: [f64; 3],
+    /// Platform position from the encoders, m.
+    pub measured: [f64; 3],
+}
+
+/// The run's results.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Fig8 {
+    /// Circle centre, m.
+    pub centre: [f64; 3],
+    /// Radius, m.
+    pub radius: f64,
+    /// The measured laps, every control cycle.
+    pub samples: Vec<Sample>,
+}
+
+impl Fig8 {
+    /// Radial error of each true sample, |p − c|_xy − r, m.
+    pub fn radial_errors(&self) -> impl Iterator<Item = f64> + '_ {
+        self.samples.iter().map(|s| {
+            let (dx, dy) = (s.actual[0] - self.centre[0], s.actual[1] - self.centre[1]);
+            (dx * dx + dy * dy).sqrt() - self.radius
+        })
+    }
+
+    /// RMS and largest absolute radial error, m.
+    pub fn radial_error_stats(&self) -> (f64, f64) {
+        let (mut sum, mut max, mut n) = (0.0, 0.0f64, 0usize);
+        for e in self.radial_errors() {
+            sum += e * e;
+            max = max.max(e.abs());
+            n += 1;
+        }
+        ((sum / n.max(1) as f64).sqrt(), max)
+    }
+}
+
+/// Runs the circle on a fresh simulated `robot` in position mode.
+pub fn run(robot: &RobotDescription, options: &Options) -> Result<Fig8, KinematicsError> {
+    let mut rig = Rig::new(robot, 1000.0)?;
+    rig.run(1.0);
+    let centre = rig.supervisor.home();
+    let request = TrajectoryRequest::Circle {
+        center: Some(centre.into()),
+        radius: options.radius,
+        period: options.period,
+        revolutions: None,
+    };
+    rig.apply(Command::Trajectory(request))
+        .map_err(|e| KinematicsError::Unreachable {
+            leg: None,
+            reason: e.to_string(),
+        })?;
+    // The approach to the circle's start takes well under a second.
+    rig.run(1.0 + options.warm_up * options.period);
+    let mut samples = Vec::new();
+    let start = rig.state.as_ref().map_or(0.0, |s| s.t);
+    let cycles = (options.measured * options.period / rig.dt).round() as usize;
+    for _ in 0..cycles {
+        rig.run(rig.dt);
+        let (Some(state), Ok(pose)) = (rig.state.as_ref(), rig.sim.plant().pose()) else {
+            continue;
+        };
+        samples.push(Sample {
+            t: state.t - start,
+            desired: state.setpoint,
+            actual: pose.p.into(),
+            measured: state.ee,
+        });
+    }
+    Ok(Fig8 {
+        centre: centre.into(),
+        radius: options.radius,
+        samples,
+    })
+}
+
+/// The true position, as a vector, of a sample (for plots).
+pub fn actual(sample: &Sample) -> Vector3<f64> {
+    Vector3::from(sample.actual)
+}

@@ -1,0 +1,286 @@
+//! One control cycle: read the sensors, run the mode's controller, write the actuators, and describe
+//! what happened as a [`State`].
+
+use nalgebra::Vector3;
+
+use super::{Motion, Supervisor};
+use crate::control::JointTargets;
+use crate::driver::{ActuatorCommand, Driver, Measurement};
+use crate::kinematics::Pose;
+use crate::protocol::{Compliance, JointState, JointStatus, Mode, State, TrajectoryState};
+use crate::sim::loads::spring;
+
+/// Time constant of the joint-rate estimate, s.
+const RATE_FILTER: f64 = 2e-3;
+
+impl Supervisor {
+    /// One control cycle `dt` seconds after the last: read, update, write. A driver error latches a
+    /// fault and unpowers the coils; the returned state is always finite.
+    pub fn cycle(&mut self, driver: &mut dyn Driver, dt: f64) -> State {
+        let dt = if dt.is_finite() && dt > 0.0 {
+            dt
+        } else {
+            self.period
+        };
+        self.seq += 1;
+        self.t += dt;
+        let previous = self.last.theta;
+        match driver.read(dt) {
+            Ok(m) if measurement_is_finite(&m) => self.last = m,
+            Ok(_) => self.latch_fault("driver reported a non-finite measurement".into()),
+            Err(e) => self.latch_fault(e.to_string()),
+        }
+        let alpha = dt / (dt + RATE_FILTER);
+        for i in 0..3 {
+            self.joint_rate[i] +=
+                alpha * ((self.last.theta[i] - previous[i]) / dt - self.joint_rate[i]);
+        }
+        let pose = self.kinematics.assemble(&self.last.theta).ok();
+        if let Some(pose) = &pose {
+            self.ee = pose.p;
+        }
+        if !self.started && self.fault.is_none() {
+            // Power-on: the robot rests wherever it is (on its stops); start the setpoint there, so
+            // it travels to the target within the motion limits instead of stepping.
+            let here = self
+                .kinematics
+                .clamp_towards(&self.home, &self.ee)
+                .map_or(self.home, |c| c.p);
+            self.shaper.hold_at(here);
+            self.started = true;
+        }
+        // The static model at the measured pose: what holding it should cost (VCA paper eq. 10).
+        let expected = pose
+            .as_ref()
+            .and_then(|p| self.statics.at_pose(p).ok())
+            .map_or([0.0; 3], |s| s.map(|j| j.current));
+
+        let command = if self.estop || self.fault.is_some() {
+            self.loops.reset();
+            ActuatorCommand::OFF
+        } else {
+            match self.mode {
+                Mode::Position => {
+                    let setpoint = self.position_setpoint(dt);
+                    self.joint_command(setpoint, expected, dt)
+                }
+                Mode::Admittance => {
+                    let setpoint = self.admittance_setpoint(dt);
+                    self.joint_command(setpoint, expected, dt)
+                }
+                Mode::Impedance => self.impedance_command(pose.as_ref()),
+            }
+        };
+        self.command = command;
+        if let Err(e) = driver.write(&command) {
+            self.latch_fault(e.to_string());
+            // Best effort: the link just failed, but try to leave the coils unpowered.
+            let _ = driver.write(&ActuatorCommand::OFF);
+            self.command = ActuatorCommand::OFF;
+        }
+        self.state(expected)
+    }
+
+    /// The position-mode setpoint: the shaper towards the target, a trajectory, or a continuous jog;
+    /// always inside the workspace.
+    fn position_setpoint(&mut self, dt: f64) -> Vector3<f64> {
+        let before = self.shaper.position();
+        let next = match &mut self.motion {
+            Motion::ToTarget => self
+                .shaper
+                .toward(&self.target, self.robot.motion.max_speed, dt),
+            Motion::Path(path) => {
+                let p = path.step(&mut self.shaper, dt);
+                self.target = p;
+                if path.done() {
+                    self.motion = Motion::ToTarget;
+                }
+                p
+            }
+            Motion::Velocity {
+                velocity,
+                refreshed,
+            } => {
+                // The deadman: a continuous jog not refreshed in time commands zero velocity.
+                let live = self.t - *refreshed <= self.robot.motion.deadman;
+                let wanted = if live { *velocity } else { Vector3::zeros() };
+                let p = self.shaper.at_velocity(&wanted, dt);
+                if !live && self.shaper.velocity() == Vector3::zeros() {
+                    self.motion = Motion::ToTarget;
+                }
+                self.target = p;
+                p
+            }
+        };
+        if self.kinematics.is_reachable(&next) {
+            return next;
+        }
+        // Only a continuous jog can run into the edge: stop on it.
+        let edge = self
+            .kinematics
+            .clamp_towards(&before, &next)
+            .map_or(before, |c| c.p);
+        self.shaper.hold_at(edge);
+        self.target = edge;
+        edge
+    }
+
+    /// The admittance-mode setpoint: the virtual mass-damper driven by the force sensor (and the
+    /// wall), held at the workspace's edge.
+    fn admittance_setpoint(&mut self, dt: f64) -> Vector3<f64> {
+        let force = self.last.force.map_or(Vector3::zeros(), Vector3::from);
+        let before = self.admittance.position();
+        let next = self.admittance.update(&force, &self.wall, dt);
+        let setpoint = if self.kinematics.is_reachable(&next) {
+            next
+        } else {
+            let edge = self
+                .kinematics
+                .clamp_towards(&before, &next)
+                .map_or(before, |c| c.p);
+            self.admittance.hold_at(edge);
+            edge
+        };
+        self.shaper.hold_at(setpoint);
+        self.target = setpoint;
+        setpoint
+    }
+
+    /// The joint loops driving towards `setpoint`.
+    fn joint_command(
+        &mut self,
+        setpoint: Vector3<f64>,
+        expected: [f64; 3],
+        dt: f64,
+    ) -> ActuatorCommand {
+        let pose = self.kinematics.inverse(&setpoint).ok();
+        if let Some(pose) = &pose {
+            self.theta_target = pose.theta();
+        }
+        let feedforward = pose
+            .as_ref()
+            .and_then(|p| self.statics.at_pose(p).ok())
+            .map_or(expected, |s| s.map(|j| j.current));
+        let targets = JointTargets {
+            theta: self.theta_target,
+            expected_current: expected,
+            feedforward_current: feedforward,
+        };
+        self.loops.update(&self.last, &targets, dt)
+    }
+
+    /// Impedance mode: F = virtual spring-damper + wall at the measured platform, τ = Jᵀ F plus the
+    /// static model's holding torque, i = τ / M, V = R i.
+    fn impedance_command(&mut self, pose: Option<&Pose>) -> ActuatorCommand {
+        let Some(pose) = pose else {
+            return ActuatorCommand::OFF;
+        };
+        let Ok(jacobian) = self.kinematics.jacobian(pose) else {
+            return ActuatorCommand::OFF;
+        };
+        let velocity = jacobian * Vector3::from(self.joint_rate);
+        // There is no setpoint to shape in this mode: it is wherever the platform is.
+        self.shaper.hold_at(pose.p);
+        self.target = self.impedance.anchor;
+        let force = self.impedance.force(&pose.p, &velocity, &self.wall);
+        let holding = self
+            .statics
+            .at_pose(pose)
+            .map_or([0.0; 3], |s| s.map(|j| j.torque));
+        let torque = jacobian.transpose() * force + Vector3::from(holding);
+        let a = &self.robot.actuator;
+        let e = &self.robot.electronics;
+        let pwm_max = f64::from(e.pwm_max);
+        self.theta_target = self.last.theta;
+        let pwm = [0, 1, 2].map(|i| {
+            let volts = torque[i] / a.torque_constant * a.resistance;
+            let duty = (volts / e.supply_voltage * pwm_max).round();
+            if duty.is_finite() {
+                duty.clamp(-pwm_max, pwm_max) as i16
+            } else {
+                0
+            }
+        });
+        ActuatorCommand { pwm }
+    }
+
+    /// The snapshot for the last cycle.
+    fn state(&self, expected: [f64; 3]) -> State {
+        let clamp = self.robot.electronics.current_clamp;
+        let (compliance, margin) = self.loops.compliance();
+        let limited = compliance && self.mode != Mode::Impedance;
+        let statuses = self.loops.status(&self.command);
+        let paused = self.loops.paused();
+        let pwm_max = i32::from(self.robot.electronics.pwm_max);
+        let joints = [0, 1, 2].map(|i| {
+            let status = if self.fault.is_some() {
+                JointStatus::Fault
+            } else if self.estop {
+                JointStatus::Estop
+            } else if self.mode == Mode::Impedance {
+                if i32::from(self.command.pwm[i]).abs() >= pwm_max {
+                    JointStatus::Saturated
+                } else {
+                    JointStatus::Tracking
+                }
+            } else {
+                statuses[i]
+            };
+            JointState {
+                theta: self.last.theta[i],
+                theta_target: self.theta_target[i],
+                current: self.last.current[i],
+                current_limit: if limited {
+                    expected[i].abs() + margin
+                } else {
+                    clamp
+                },
+                status,
+                current_expected: expected[i],
+                pwm: self.command.pwm[i],
+                encoder_counts: self.last.encoder_counts[i],
+                spring_force: spring(&self.robot, self.last.theta[i]).force,
+                paused: paused[i] && self.mode != Mode::Impedance,
+            }
+        });
+        let trajectory = match &self.motion {
+            Motion::Path(p) => TrajectoryState {
+                kind: p.kind().into(),
+                elapsed: p.elapsed(),
+            },
+            Motion::Velocity { refreshed, .. } => TrajectoryState {
+                kind: "velocity".into(),
+                elapsed: self.t - refreshed,
+            },
+            Motion::ToTarget => TrajectoryState::default(),
+        };
+        State {
+            seq: self.seq,
+            t: self.t,
+            mode: self.mode,
+            ee: self.ee.into(),
+            target: self.target.into(),
+            estop: self.estop,
+            fault: self.fault.clone(),
+            force_ext: self.force_ext.into(),
+            setpoint: self.shaper.position().into(),
+            force_sensor: self.last.force,
+            compliance: Compliance {
+                enabled: compliance,
+                margin,
+            },
+            wall: self.wall,
+            trajectory,
+            joints,
+        }
+    }
+}
+
+fn measurement_is_finite(m: &Measurement) -> bool {
+    let force = m.force.unwrap_or_default();
+    m.theta
+        .iter()
+        .chain(&m.current)
+        .chain(&force)
+        .all(|v| v.is_finite())
+}

@@ -1,0 +1,328 @@
+//! The supervisor: everything around the controllers that decides what the robot should do.
+//!
+//! It owns the control mode, the Cartesian target (always reachable) and the setpoint shaped towards
+//! it, trajectories, the virtual wall, the e-stop and fault latches, and the controllers, and runs one
+//! control cycle at a time against any [`Driver`]. It has no clock: the server's loop thread calls
+//! [`Supervisor::cycle`] on its deadlines, tests call it as fast as they like. Commands are applied
+//! between cycles; a refused command changes nothing.
+
+mod command;
+mod cycle;
+mod settings;
+
+use nalgebra::{Matrix3, Vector3};
+
+pub use command::{Command, CommandError, MAX_PUSH_FORCE};
+
+use crate::control::JointLoops;
+use crate::control::haptics::{Admittance, Impedance, Wall};
+use crate::driver::{ActuatorCommand, Driver, Measurement};
+use crate::kinematics::{DeltaKinematics, KinematicsError};
+use crate::motion::{Shaper, Trajectory};
+use crate::protocol::Mode;
+use crate::robot::RobotDescription;
+use crate::statics::StaticModel;
+
+/// The control period the supervisor assumes for stability bounds until told otherwise, s.
+pub const DEFAULT_PERIOD: f64 = 1e-3;
+
+/// What an accepted command did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outcome {
+    /// The target afterwards, m.
+    pub target: Vector3<f64>,
+    /// True when a jog was cut short at the edge of the workspace.
+    pub clamped: bool,
+}
+
+/// How the setpoint moves in position mode.
+#[derive(Debug, Clone, PartialEq)]
+enum Motion {
+    /// Towards the target, through the shaper.
+    ToTarget,
+    /// Along a trajectory.
+    Path(Trajectory),
+    /// At a commanded velocity, until the deadman runs out.
+    Velocity {
+        velocity: Vector3<f64>,
+        refreshed: f64,
+    },
+}
+
+/// Modes, targets, latches and controllers of one robot.
+#[derive(Debug, Clone)]
+pub struct Supervisor {
+    robot: RobotDescription,
+    kinematics: DeltaKinematics,
+    statics: StaticModel,
+    loops: JointLoops,
+    period: f64,
+    /// Damping the device itself has along Z at home, N·s/m: what the wall's stability bound uses.
+    device_damping: f64,
+    mode: Mode,
+    admittance: Admittance,
+    impedance: Impedance,
+    wall: Wall,
+    home: Vector3<f64>,
+    target: Vector3<f64>,
+    shaper: Shaper,
+    motion: Motion,
+    theta_target: [f64; 3],
+    estop: bool,
+    fault: Option<String>,
+    seq: u64,
+    t: f64,
+    last: Measurement,
+    ee: Vector3<f64>,
+    joint_rate: [f64; 3],
+    force_ext: Vector3<f64>,
+    command: ActuatorCommand,
+    /// A first good measurement has placed the setpoint where the robot is.
+    started: bool,
+}
+
+impl Supervisor {
+    /// A supervisor for `robot`, in position mode, targeting home.
+    pub fn new(robot: &RobotDescription) -> Result<Self, KinematicsError> {
+        let kinematics = DeltaKinematics::new(&robot.geometry);
+        let home = kinematics.home()?;
+        let h = &robot.haptics;
+        let m = &robot.motion;
+        let device_damping = device_damping_along_z(robot, &kinematics, &home)?;
+        Ok(Self {
+            robot: robot.clone(),
+            statics: StaticModel::new(robot),
+            loops: JointLoops::new(robot),
+            period: DEFAULT_PERIOD,
+            device_damping,
+            mode: Mode::Position,
+            admittance: Admittance::new(h.admittance_mass, h.admittance_damping, home.p),
+            impedance: Impedance {
+                stiffness: h.impedance_stiffness,
+                damping: h.impedance_damping,
+                anchor: home.p,
+            },
+            wall: Wall {
+                enabled: false,
+                z: home.p.z - 2e-3,
+                stiffness: 1000.0,
+                damping: 0.0,
+                inertia: 0.0,
+            },
+            home: home.p,
+            target: home.p,
+            shaper: Shaper::new(m.max_speed, m.max_acceleration, home.p),
+            motion: Motion::ToTarget,
+            theta_target: home.theta(),
+            estop: false,
+            fault: None,
+            seq: 0,
+            t: 0.0,
+            last: Measurement::default(),
+            ee: home.p,
+            joint_rate: [0.0; 3],
+            force_ext: Vector3::zeros(),
+            command: ActuatorCommand::OFF,
+            started: false,
+            kinematics,
+        })
+    }
+
+    /// Tells the supervisor its control period, s, which the wall's stability bound depends on.
+    pub fn with_period(mut self, period: f64) -> Self {
+        if period.is_finite() && period > 0.0 {
+            self.period = period;
+        }
+        self
+    }
+
+    /// The robot being supervised.
+    pub fn robot(&self) -> &RobotDescription {
+        &self.robot
+    }
+
+    /// Its kinematics.
+    pub fn kinematics(&self) -> &DeltaKinematics {
+        &self.kinematics
+    }
+
+    /// The home position, m.
+    pub fn home(&self) -> Vector3<f64> {
+        self.home
+    }
+
+    /// The present target, m.
+    pub fn target(&self) -> Vector3<f64> {
+        self.target
+    }
+
+    /// The control mode.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// The joint loops (gains, compliance).
+    pub fn joint_loops(&self) -> &JointLoops {
+        &self.loops
+    }
+
+    /// The device's own damping along Z, N·s/m (viscous friction and back-EMF through the Jacobian).
+    pub fn device_damping(&self) -> f64 {
+        self.device_damping
+    }
+
+    /// The largest wall (or impedance) stiffness accepted with virtual damping `damping`, N/m.
+    pub fn stiffness_limit(&self, damping: f64) -> f64 {
+        crate::control::haptics::passive_stiffness_limit(
+            self.device_damping,
+            damping,
+            self.period,
+            WALL_SAFETY,
+        )
+    }
+
+    /// Applies a command between cycles; `driver` is the robot the loop drives (only a push talks to
+    /// it). On error nothing changed.
+    pub fn apply(
+        &mut self,
+        command: Command,
+        driver: &mut dyn Driver,
+    ) -> Result<Outcome, CommandError> {
+        let mut clamped = false;
+        match command {
+            Command::Estop => {
+                self.estop = true;
+                self.loops.reset();
+            }
+            Command::Reset => self.reset()?,
+            Command::Push(force) => {
+                driver
+                    .set_external_force(force.into())
+                    .map_err(|e| CommandError::Unsupported(e.to_string()))?;
+                self.force_ext = force;
+            }
+            Command::Home => {
+                self.require_position("home")?;
+                self.set_target(self.home)?;
+            }
+            Command::Target(p) => {
+                self.require_position("target")?;
+                self.set_target(p)?;
+            }
+            Command::Jog(delta) => {
+                self.require_position("jog")?;
+                let moved = self
+                    .kinematics
+                    .clamp_towards(&self.target, &(self.target + delta))
+                    .map_err(CommandError::Unreachable)?;
+                clamped = moved.clamped;
+                self.set_target(moved.p)?;
+            }
+            Command::JogVelocity(v) => {
+                self.require_position("jog_velocity")?;
+                let max = self.robot.motion.max_speed;
+                command::in_range("speed", v.norm(), 0.0, max, "m/s")?;
+                self.motion = Motion::Velocity {
+                    velocity: v,
+                    refreshed: self.t,
+                };
+            }
+            Command::Trajectory(request) => {
+                self.require_position("trajectory")?;
+                self.start_trajectory(&request)?;
+            }
+            Command::Mode(request) => self.set_mode(&request)?,
+            Command::Compliance(request) => self.set_compliance(&request)?,
+            Command::Gains(request) => self.set_gains(&request)?,
+            Command::Wall(request) => self.set_wall(&request)?,
+        }
+        Ok(Outcome {
+            target: self.target,
+            clamped,
+        })
+    }
+
+    fn require_armed(&self) -> Result<(), CommandError> {
+        if self.estop {
+            return Err(CommandError::EstopLatched);
+        }
+        if let Some(reason) = &self.fault {
+            return Err(CommandError::Faulted {
+                reason: reason.clone(),
+            });
+        }
+        Ok(())
+    }
+
+    fn require_position(&self, command: &'static str) -> Result<(), CommandError> {
+        self.require_armed()?;
+        if self.mode != Mode::Position {
+            return Err(CommandError::wrong_mode(command, self.mode));
+        }
+        Ok(())
+    }
+
+    /// Sets a target after checking it; on error the old target stays. Any trajectory or continuous
+    /// jog ends: the setpoint heads for the new target.
+    fn set_target(&mut self, p: Vector3<f64>) -> Result<(), CommandError> {
+        self.kinematics
+            .inverse(&p)
+            .map_err(CommandError::Unreachable)?;
+        self.target = p;
+        self.motion = Motion::ToTarget;
+        Ok(())
+    }
+
+    /// Clears the latches and holds where the robot is, in position mode.
+    fn reset(&mut self) -> Result<(), CommandError> {
+        if self.estop || self.fault.is_some() {
+            let hold = self
+                .kinematics
+                .clamp_towards(&self.home, &self.ee)
+                .map_err(CommandError::Unreachable)?;
+            self.estop = false;
+            self.fault = None;
+            self.loops.reset();
+            self.mode = Mode::Position;
+            self.target = hold.p;
+            self.shaper.hold_at(hold.p);
+            self.motion = Motion::ToTarget;
+        }
+        Ok(())
+    }
+
+    fn latch_fault(&mut self, reason: String) {
+        if self.fault.is_none() {
+            self.fault = Some(reason);
+            self.loops.reset();
+        }
+    }
+}
+
+/// The wall's stability bound is scaled by this for what the sampled-data criterion leaves out (the
+/// coil's electrical lag, encoder quantisation); see `docs/CONTROL.md`.
+pub const WALL_SAFETY: f64 = 0.5;
+
+/// The device's physical damping along Z at `pose`, N·s/m: each joint's viscous friction plus the
+/// back-EMF damping of a voltage-driven coil, M²/R, seen at the platform through the Jacobian,
+/// D = J⁻ᵀ diag(b) J⁻¹, of which the ZZ element resists vertical motion.
+fn device_damping_along_z(
+    robot: &RobotDescription,
+    kinematics: &DeltaKinematics,
+    pose: &crate::kinematics::Pose,
+) -> Result<f64, KinematicsError> {
+    let a = &robot.actuator;
+    let b = a.viscous_friction + a.torque_constant * a.torque_constant / a.resistance;
+    let j = kinematics.jacobian(pose)?;
+    let j_inv = j.try_inverse().ok_or(KinematicsError::NearSingular {
+        kind: crate::kinematics::Singularity::Parallel,
+        leg: None,
+        measure: 0.0,
+        limit: crate::kinematics::PARALLEL_LIMIT,
+    })?;
+    let damping = j_inv.transpose() * Matrix3::from_diagonal_element(b) * j_inv;
+    Ok(damping[(2, 2)])
+}
+
+#[cfg(test)]
+mod tests;
