@@ -59,6 +59,9 @@ pub struct JointTargets {
     pub expected_current: [f64; 3],
     /// Current the static model expects at the desired pose, A (the feedforward).
     pub feedforward_current: [f64; 3],
+    /// Whether the current limit may act this cycle (it is for position mode's unmeasured contacts;
+    /// admittance measures the hand's force and must hold the platform stiffly where it says).
+    pub limit: bool,
 }
 
 /// The three joint loops.
@@ -208,7 +211,7 @@ impl JointLoops {
             // How far the current is outside expected ± margin, signed; zero inside.
             let deviation = current - targets.expected_current[i];
             let excess = deviation - self.margin * deviation.signum();
-            let outside = self.compliance && deviation.abs() > self.margin;
+            let outside = self.compliance && targets.limit && deviation.abs() > self.margin;
             joint.limiting = outside && increment * deviation > 0.0;
             if joint.limiting {
                 // Paused: no PID increment; step the PWM back towards the band's edge instead.

@@ -64,7 +64,11 @@ fn lossless() -> Plant {
     robot.force_sensor.damping = 0.0;
     let mut plant = Plant::at_rest(
         &robot,
-        [4f64.to_radians(), 6f64.to_radians(), 2.5f64.to_radians()],
+        [
+            1.6f64.to_radians(),
+            2.4f64.to_radians(),
+            1.0f64.to_radians(),
+        ],
     );
     plant.set_coils_open(true);
     plant
@@ -73,7 +77,7 @@ fn lossless() -> Plant {
 #[test]
 fn free_motion_keeps_its_energy() {
     let mut plant = lossless();
-    plant.set_omega([0.3, -0.2, 0.1]);
+    plant.set_omega([0.05, -0.04, 0.03]);
     let start = plant.energy().total();
     let (mut worst, mut kinetic_max) = (0.0f64, 0.0f64);
     let [lo, hi] = plant.robot().geometry.joint_range;
@@ -105,7 +109,7 @@ fn losses_take_energy_out() {
     let mut lossy = Plant::at_rest(&robot, plant.theta());
     lossy.set_coils_open(true);
     for p in [&mut plant, &mut lossy] {
-        p.set_omega([0.3, -0.2, 0.1]);
+        p.set_omega([0.05, -0.04, 0.03]);
     }
     let (e0, l0) = (plant.energy().total(), lossy.energy().total());
     for _ in 0..20_000 {

@@ -165,6 +165,7 @@ impl Supervisor {
             theta: self.theta_target,
             expected_current: expected,
             feedforward_current: feedforward,
+            limit: self.mode == Mode::Position,
         };
         self.loops.update(&self.last, &targets, dt)
     }
@@ -208,7 +209,7 @@ impl Supervisor {
     fn state(&self, expected: [f64; 3]) -> State {
         let clamp = self.robot.electronics.current_clamp;
         let (compliance, margin) = self.loops.compliance();
-        let limited = compliance && self.mode != Mode::Impedance;
+        let limited = compliance && self.mode == Mode::Position;
         let statuses = self.loops.status(&self.command);
         let paused = self.loops.paused();
         let pwm_max = i32::from(self.robot.electronics.pwm_max);
@@ -240,7 +241,7 @@ impl Supervisor {
                 pwm: self.command.pwm[i],
                 encoder_counts: self.last.encoder_counts[i],
                 spring_force: spring(&self.robot, self.last.theta[i]).force,
-                paused: paused[i] && self.mode != Mode::Impedance,
+                paused: paused[i] && self.mode == Mode::Position,
             }
         });
         let trajectory = match &self.motion {

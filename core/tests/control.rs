@@ -1,0 +1,250 @@
+//! The papers' control, against the acceptance numbers: the circle, the push with and without the
+//! current limit, the wall in impedance mode, admittance's velocity, the deadman, and tuning.
+
+use delta_core::protocol::{JogVelocity, Mode, ModeRequest, WallRequest};
+use delta_core::robot::RobotDescription;
+use delta_core::scenarios::{Rig, fig8, fig9, haptic, tune};
+use delta_core::supervisor::{Command, CommandError};
+use nalgebra::Vector3;
+
+fn robot() -> RobotDescription {
+    RobotDescription::vca_delta()
+}
+
+#[test]
+fn the_4mm_circle_is_followed_within_0_15mm_rms_and_0_3mm_max() {
+    let robot = robot();
+    assert!(
+        robot.simulation.noise,
+        "with the encoders and sensor noise on"
+    );
+    let fig = fig8::run(&robot, &fig8::Options::default()).expect("circle");
+    assert!(fig.samples.len() >= 7000, "two laps at 1 kHz");
+    let (rms, max) = fig.radial_error_stats();
+    assert!(rms <= 0.15e-3, "RMS radial error {:.3} mm", rms * 1e3);
+    assert!(max <= 0.3e-3, "max radial error {:.3} mm", max * 1e3);
+}
+
+#[test]
+fn the_current_limit_yields_to_a_push_and_returns_after_it() {
+    let robot = robot();
+    let options = fig9::Options::default();
+    assert_eq!(options.force.norm(), 10.0, "a 10 N sideways push");
+    assert_eq!(options.force.z, 0.0);
+    let on = fig9::run(&robot, true, &options)
+        .expect("limit on")
+        .summary(1e-3);
+    let off = fig9::run(&robot, false, &options)
+        .expect("limit off")
+        .summary(1e-3);
+
+    // With the limit: the current stays in its band (never 10% over for more than 20 ms) ...
+    assert!(
+        on.longest_over_limit <= 0.020,
+        "over the limit for {:.3} s",
+        on.longest_over_limit
+    );
+    // ... the platform yields, and comes back.
+    assert!(
+        on.held_deflection > 5e-3,
+        "yields: {:.2} mm",
+        on.held_deflection * 1e3
+    );
+    assert!(
+        on.return_error < 0.2e-3,
+        "back within {:.3} mm",
+        on.return_error * 1e3
+    );
+
+    // Without it: the current rises towards the driver's limit while the platform barely moves.
+    let stall = robot.stall_current();
+    assert!(
+        off.peak_current > 0.6 * stall,
+        "peak {:.2} A of {stall:.1} A",
+        off.peak_current
+    );
+    assert!(
+        off.peak_current > on.peak_current + 0.3,
+        "{:.2} vs {:.2} A",
+        off.peak_current,
+        on.peak_current
+    );
+    assert!(
+        off.longest_over_limit > 1.0,
+        "well above the band for the whole push"
+    );
+    assert!(
+        off.held_deflection < 0.5e-3,
+        "barely moves: {:.3} mm",
+        off.held_deflection * 1e3
+    );
+}
+
+#[test]
+fn impedance_wall_of_2_n_per_mm_under_5_n_sinks_f_over_k() {
+    let robot = robot();
+    let options = haptic::Options {
+        stiffness: 2000.0,
+        force: 5.0,
+        ..Default::default()
+    };
+    let run = haptic::run(&robot, Mode::Impedance, &options).expect("impedance");
+    let penetration = run.held_penetration(&options);
+    let expected = options.force / options.stiffness;
+    assert!(
+        (penetration - expected).abs() <= 0.1 * expected,
+        "{:.3} mm vs {:.3} mm",
+        penetration * 1e3,
+        expected * 1e3
+    );
+    // Flat against the wall while pressed.
+    assert!(run.z_swing(options.ramp + 0.5, options.ramp + options.hold) < 0.1e-3);
+}
+
+#[test]
+fn every_wall_the_guard_accepts_stays_bounded() {
+    let robot = robot();
+    let rig = Rig::new(&robot, 1000.0).expect("rig");
+    let b = rig.supervisor.device_damping();
+    for damping in [0.0, 0.5 * b] {
+        let k_max = rig.supervisor.stiffness_limit(damping);
+        assert!(
+            k_max > 2000.0,
+            "the 2 N/mm wall is accepted with damping {damping}"
+        );
+        for fraction in [0.25, 0.5, 0.75, 1.0] {
+            let options = haptic::Options {
+                stiffness: fraction * k_max,
+                damping,
+                force: 5.0,
+                ..Default::default()
+            };
+            let run = haptic::run(&robot, Mode::Impedance, &options).expect("impedance");
+            let early = run.z_swing(options.ramp + 0.1, options.ramp + 0.4);
+            let late = run.z_swing(
+                options.ramp + options.hold - 0.3,
+                options.ramp + options.hold,
+            );
+            // No growing oscillation: the late swing is no bigger than the early one (or negligible).
+            assert!(
+                late <= early.max(0.05e-3) * 1.05,
+                "K = {:.0} N/m, B = {damping}: swing {:.4} → {:.4} mm",
+                options.stiffness,
+                early * 1e3,
+                late * 1e3
+            );
+            // Bounded: never deeper than twice the static penetration (plus a millimetre).
+            let floor = run.wall_z - 2.0 * options.force / options.stiffness - 1e-3;
+            assert!(
+                run.samples.iter().all(|s| s.z > floor),
+                "K = {:.0} N/m: sank through the wall",
+                options.stiffness
+            );
+        }
+    }
+}
+
+#[test]
+fn walls_beyond_the_passivity_bound_are_refused() {
+    let robot = robot();
+    let mut rig = Rig::new(&robot, 1000.0).expect("rig");
+    let k_max = rig.supervisor.stiffness_limit(0.0);
+    let wall = |stiffness| {
+        Command::Wall(WallRequest {
+            enabled: true,
+            z: None,
+            stiffness: Some(stiffness),
+            damping: Some(0.0),
+            inertia: None,
+        })
+    };
+    match rig.apply(wall(1.01 * k_max)) {
+        Err(CommandError::OutOfRange {
+            field: "stiffness",
+            max,
+            ..
+        }) => assert!((max - k_max).abs() < 1e-9),
+        other => panic!("expected a refusal naming stiffness, got {other:?}"),
+    }
+    rig.apply(wall(0.99 * k_max))
+        .expect("just inside the bound");
+}
+
+#[test]
+fn admittance_moves_at_force_over_damping() {
+    let robot = robot();
+    let mut rig = Rig::new(&robot, 1000.0).expect("rig");
+    rig.run(1.5);
+    let start = rig.supervisor.home() - Vector3::new(6e-3, 0.0, 0.0);
+    rig.apply(Command::Target(start)).expect("start");
+    rig.run(1.5);
+    rig.apply(Command::Mode(ModeRequest {
+        mode: Mode::Admittance,
+        mass: None,
+        damping: None,
+        stiffness: None,
+    }))
+    .expect("admittance");
+    let force = 2.0;
+    rig.apply(Command::Push(Vector3::new(force, 0.0, 0.0)))
+        .expect("push");
+    rig.run(0.3);
+    let x0 = rig.sim.plant().pose().expect("pose").p.x;
+    rig.run(0.5);
+    let x1 = rig.sim.plant().pose().expect("pose").p.x;
+    let v = (x1 - x0) / 0.5;
+    let expected = force / robot.haptics.admittance_damping;
+    assert!(
+        (v - expected).abs() <= 0.1 * expected,
+        "{:.2} mm/s vs F/B = {:.2} mm/s",
+        v * 1e3,
+        expected * 1e3
+    );
+}
+
+#[test]
+fn a_continuous_jog_stops_when_not_refreshed() {
+    let robot = robot();
+    let mut rig = Rig::new(&robot, 1000.0).expect("rig");
+    rig.run(1.5);
+    let jog = Command::JogVelocity(Vector3::new(0.01, 0.0, 0.0));
+    for _ in 0..5 {
+        rig.apply(jog.clone()).expect("jog");
+        rig.run(0.1);
+    }
+    let moving = rig.sim.plant().pose().expect("pose").p;
+    assert!((moving - rig.supervisor.home()).norm() > 3e-3, "it moved");
+    // No more refreshes: within the 200 ms deadman (and the deceleration) it stops.
+    rig.run(0.3);
+    let a = rig.state.clone().expect("state");
+    rig.run(0.2);
+    let b = rig.state.clone().expect("state");
+    assert_eq!(a.setpoint, b.setpoint, "the setpoint stopped");
+    assert_eq!(b.trajectory.kind, "none");
+    let drift = (Vector3::from(b.ee) - Vector3::from(a.ee)).norm();
+    assert!(
+        drift < 0.1e-3,
+        "the platform stopped: {:.3} mm",
+        drift * 1e3
+    );
+    // Faster than the limit is refused.
+    let fast = Command::JogVelocity(Vector3::new(1.0, 0.0, 0.0));
+    assert!(matches!(
+        rig.apply(fast),
+        Err(CommandError::OutOfRange { field: "speed", .. })
+    ));
+    let _ = JogVelocity::default();
+}
+
+#[test]
+fn the_relay_test_finds_an_ultimate_gain_and_period() {
+    let u = tune::ultimate(&robot()).expect("relay");
+    for j in &u {
+        assert!(j.gain > 0.5 && j.gain < 50.0, "{j:?}");
+        assert!(j.period > 0.005 && j.period < 1.0, "{j:?}");
+    }
+    // The legs are alike at home.
+    assert!((u[0].gain - u[1].gain).abs() < 0.2 * u[0].gain);
+    let (kp, ki, kd) = tune::RULES[0].gains(&u[0]);
+    assert!((kp - 0.6 * u[0].gain).abs() < 1e-12 && ki > 0.0 && kd > 0.0);
+}
