@@ -148,8 +148,10 @@ fn estop_home_and_reset_over_the_websocket() {
         let ack = next_of(&mut socket, "ack");
         assert_eq!(ack["command"], kind, "{ack}");
         if kind == "estop" {
-            let state = next_of(&mut socket, "state");
-            assert_eq!(state["estop"], true, "{state}");
+            // The frame already on its way may predate the command by a cycle; one of the next few
+            // shows the latch.
+            let latched = (0..10).any(|_| next_of(&mut socket, "state")["estop"] == true);
+            assert!(latched, "no state frame shows the e-stop");
         }
     }
     send(&mut socket, r#"{"type": "estop"}"#);

@@ -49,6 +49,9 @@ pub struct State {
     /// The trajectory being followed.
     #[serde(default)]
     pub trajectory: TrajectoryState,
+    /// The joint PIDs' gains.
+    #[serde(default)]
+    pub gains: Gains,
     /// The three legs, in leg order (0 along +X, then +120°, +240°).
     pub joints: [JointState; 3],
 }
@@ -90,6 +93,21 @@ pub struct Compliance {
     pub enabled: bool,
     /// A joint whose measured current leaves expected ± margin pauses, A.
     pub margin: f64,
+}
+
+/// The joint PIDs' gains (the VCA paper's eq. 11), PWM counts per encoder count.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Gains {
+    /// PWM/count, per joint.
+    pub kp: [f64; 3],
+    /// PWM/(count·s), per joint.
+    pub ki: [f64; 3],
+    /// PWM·s/count, per joint.
+    pub kd: [f64; 3],
+    /// Eq. 12's threshold, counts.
+    pub dead_band: u32,
+    /// Static-model feedforward on.
+    pub feedforward: bool,
 }
 
 /// The trajectory being followed.

@@ -1,12 +1,16 @@
-//! The REST API: state, jog, target, home, e-stop, reset. Handlers only translate between HTTP and
-//! the control loop's command channel; all decisions are the supervisor's.
+//! The REST API: state, commands, settings. Handlers only translate between HTTP and the control
+//! loop's command channel; all decisions are the supervisor's.
 
 use axum::Json;
 use axum::extract::State as AppState;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
-use delta_core::protocol::{ClientMessage, Jog, Push, State, Target};
+use delta_core::protocol::{
+    ClientMessage, ComplianceRequest, GainsRequest, Jog, JogVelocity, ModeRequest, Push, State,
+    Target, TrajectoryRequest, WallRequest,
+};
 use delta_core::supervisor::{Command, CommandError, Outcome};
+use serde::de::DeserializeOwned;
 use serde_json::json;
 
 use crate::control_loop::SubmitError;
@@ -45,7 +49,8 @@ impl From<CommandError> for ApiError {
         let status = match e {
             CommandError::EstopLatched
             | CommandError::Faulted { .. }
-            | CommandError::Unsupported(_) => StatusCode::CONFLICT,
+            | CommandError::Unsupported(_)
+            | CommandError::WrongMode { .. } => StatusCode::CONFLICT,
             _ => StatusCode::UNPROCESSABLE_ENTITY,
         };
         Self::new(status, e.to_string())
@@ -87,30 +92,46 @@ pub async fn robot(AppState(shared): AppState<Shared>) -> Response {
     Json(&shared.hello.robot).into_response()
 }
 
-/// `POST /api/jog {"dx", "dy", "dz"}`.
-pub async fn jog(
-    AppState(shared): AppState<Shared>,
-    JsonBody(jog): JsonBody<Jog>,
-) -> Result<impl IntoResponse, ApiError> {
-    submit(&shared, &ClientMessage::Jog(jog)).await.map(reply)
+/// A request body that is one command.
+pub trait IntoMessage: DeserializeOwned + Send {
+    /// The command as a protocol message.
+    fn into_message(self) -> ClientMessage;
 }
 
-/// `POST /api/target {"x", "y", "z"}`.
-pub async fn target(
-    AppState(shared): AppState<Shared>,
-    JsonBody(target): JsonBody<Target>,
-) -> Result<impl IntoResponse, ApiError> {
-    submit(&shared, &ClientMessage::Target(target))
-        .await
-        .map(reply)
+macro_rules! into_message {
+    ($($body:ty => $variant:ident),* $(,)?) => {
+        $(impl IntoMessage for $body {
+            fn into_message(self) -> ClientMessage {
+                ClientMessage::$variant(self)
+            }
+        })*
+    };
 }
 
-/// `POST /api/push {"fx", "fy", "fz"}`: hold a force on the platform (simulator only).
-pub async fn push(
+into_message! {
+    Jog => Jog,
+    Target => Target,
+    Push => Push,
+    ModeRequest => Mode,
+    ComplianceRequest => Compliance,
+    GainsRequest => Gains,
+    WallRequest => Wall,
+    TrajectoryRequest => Trajectory,
+    JogVelocity => JogVelocity,
+}
+
+/// `POST /api/jog`, `/api/target`, `/api/push`, `/api/mode`, `/api/compliance`, `/api/gains`,
+/// `/api/wall`, `/api/trajectory`, `/api/jog_velocity`: a JSON body that is one command.
+pub async fn command<T: IntoMessage>(
     AppState(shared): AppState<Shared>,
-    JsonBody(push): JsonBody<Push>,
+    JsonBody(body): JsonBody<T>,
 ) -> Result<impl IntoResponse, ApiError> {
-    submit(&shared, &ClientMessage::Push(push)).await.map(reply)
+    submit(&shared, &body.into_message()).await.map(reply)
+}
+
+/// `GET /api/gains`: the joint PIDs' gains now.
+pub async fn gains(AppState(shared): AppState<Shared>) -> Response {
+    Json(shared.control.state().gains).into_response()
 }
 
 /// `POST /api/home`.

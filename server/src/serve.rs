@@ -10,7 +10,10 @@ use axum::extract::DefaultBodyLimit;
 use axum::routing::{any, get, post};
 use axum::serve::ListenerExt;
 use delta_core::driver::Driver;
-use delta_core::protocol::{Hello, PROTOCOL_VERSION};
+use delta_core::protocol::{
+    ComplianceRequest, GainsRequest, Hello, Jog, JogVelocity, ModeRequest, PROTOCOL_VERSION, Push,
+    Target, TrajectoryRequest, WallRequest,
+};
 use delta_core::sim::SimDriver;
 use delta_core::supervisor::Supervisor;
 
@@ -38,7 +41,9 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         .init();
 
     let robot = robot_source::load(&args.robot.robot)?;
-    let supervisor = Supervisor::new(&robot).context("the robot has no usable home pose")?;
+    let supervisor = Supervisor::new(&robot)
+        .context("the robot has no usable home pose")?
+        .with_period(1.0 / args.rate);
     let driver: Box<dyn Driver> = match args.driver {
         DriverKind::Sim => Box::new(SimDriver::new(&robot)),
     };
@@ -99,10 +104,16 @@ fn router(shared: Shared, web_dir: &std::path::Path) -> Router {
     let api = Router::new()
         .route("/state", get(api::state))
         .route("/robot", get(api::robot))
-        .route("/jog", post(api::jog))
-        .route("/target", post(api::target))
+        .route("/gains", get(api::gains).post(api::command::<GainsRequest>))
+        .route("/jog", post(api::command::<Jog>))
+        .route("/target", post(api::command::<Target>))
+        .route("/push", post(api::command::<Push>))
+        .route("/mode", post(api::command::<ModeRequest>))
+        .route("/compliance", post(api::command::<ComplianceRequest>))
+        .route("/wall", post(api::command::<WallRequest>))
+        .route("/trajectory", post(api::command::<TrajectoryRequest>))
+        .route("/jog_velocity", post(api::command::<JogVelocity>))
         .route("/home", post(api::home))
-        .route("/push", post(api::push))
         .route("/estop", post(api::estop))
         .route("/reset", post(api::reset))
         .fallback(any(api::not_found));

@@ -7,7 +7,7 @@ use super::{Motion, Supervisor};
 use crate::control::JointTargets;
 use crate::driver::{ActuatorCommand, Driver, Measurement};
 use crate::kinematics::Pose;
-use crate::protocol::{Compliance, JointState, JointStatus, Mode, State, TrajectoryState};
+use crate::protocol::{Compliance, Gains, JointState, JointStatus, Mode, State, TrajectoryState};
 use crate::sim::loads::spring;
 
 /// Time constant of the joint-rate estimate, s.
@@ -272,6 +272,16 @@ impl Supervisor {
             },
             wall: self.wall,
             trajectory,
+            gains: {
+                let c = self.loops.control();
+                Gains {
+                    kp: c.kp,
+                    ki: c.ki,
+                    kd: c.kd,
+                    dead_band: c.dead_band,
+                    feedforward: c.feedforward,
+                }
+            },
             joints,
         }
     }
