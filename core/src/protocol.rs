@@ -553,6 +553,7 @@ mod tests {
             },
             wall: Wall::disabled(0.15),
             trajectory: TrajectoryState::default(),
+            gains: Gains::default(),
             joints: [joint; 3],
         };
         let v: serde_json::Value =
