@@ -110,6 +110,18 @@ pub struct Gains {
     pub feedforward: bool,
 }
 
+impl From<&crate::robot::Control> for Gains {
+    fn from(c: &crate::robot::Control) -> Self {
+        Self {
+            kp: c.kp,
+            ki: c.ki,
+            kd: c.kd,
+            dead_band: c.dead_band,
+            feedforward: c.feedforward,
+        }
+    }
+}
+
 /// The trajectory being followed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrajectoryState {

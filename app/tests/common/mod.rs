@@ -5,7 +5,7 @@
 
 use delta_core::kinematics::DeltaKinematics;
 use delta_core::protocol::{
-    Compliance, JointState, JointStatus, Mode, State, TrajectoryState, Wall,
+    Compliance, Gains, JointState, JointStatus, Mode, State, TrajectoryState, Wall,
 };
 use delta_core::robot::RobotDescription;
 use delta_core::sim::loads;
@@ -67,6 +67,7 @@ pub fn state(
         },
         wall: Wall::disabled(target.z - 2e-3),
         trajectory: TrajectoryState::default(),
+        gains: Gains::from(&robot.control),
         joints,
     }
 }

@@ -272,16 +272,7 @@ impl Supervisor {
             },
             wall: self.wall,
             trajectory,
-            gains: {
-                let c = self.loops.control();
-                Gains {
-                    kp: c.kp,
-                    ki: c.ki,
-                    kd: c.kd,
-                    dead_band: c.dead_band,
-                    feedforward: c.feedforward,
-                }
-            },
+            gains: Gains::from(self.loops.control()),
             joints,
         }
     }
