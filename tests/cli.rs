@@ -251,6 +251,120 @@ fn report_writes_the_figures_and_a_summary() {
     );
     let csv = std::fs::read_to_string(dir.join("fig7.csv")).expect("csv");
     assert_eq!(csv.lines().count(), 16, "header and 15 points");
-    let png = std::fs::read(dir.join("fig7.png")).expect("png");
-    assert_eq!(&png[1..4], b"PNG");
+    for name in [
+        "fig7",
+        "fig8",
+        "fig9",
+        "fig9_deflection",
+        "ff14",
+        "ff15",
+        "ff16",
+        "ff17",
+    ] {
+        let png = std::fs::read(dir.join(format!("{name}.png")))
+            .unwrap_or_else(|e| panic!("{name}.png: {e}"));
+        assert_eq!(&png[1..4], b"PNG", "{name}");
+    }
+    for name in [
+        "fig8.csv",
+        "fig9.csv",
+        "haptic_admittance.csv",
+        "haptic_impedance.csv",
+    ] {
+        assert!(
+            std::fs::read_to_string(dir.join(name))
+                .expect(name)
+                .lines()
+                .count()
+                > 1000,
+            "{name}"
+        );
+    }
+    // The acceptance numbers, as the summary reports them.
+    let fig8 = &summary["fig8"];
+    assert!(
+        fig8["radial_error_rms_mm"]
+            .as_f64()
+            .is_some_and(|v| v <= 0.15),
+        "{fig8}"
+    );
+    assert!(
+        fig8["radial_error_max_mm"]
+            .as_f64()
+            .is_some_and(|v| v <= 0.3),
+        "{fig8}"
+    );
+    let fig9 = &summary["fig9"];
+    assert!(
+        fig9["with_limit"]["longest_over_limit_s"]
+            .as_f64()
+            .is_some_and(|v| v <= 0.02),
+        "{fig9}"
+    );
+    assert!(
+        fig9["with_limit"]["return_error_after_2s_mm"]
+            .as_f64()
+            .is_some_and(|v| v < 0.2),
+        "{fig9}"
+    );
+    let h = &summary["haptics"];
+    let f_over_k = h["f_over_k_mm"].as_f64().expect("F/k");
+    for mode in ["admittance", "impedance"] {
+        let p = h[format!("{mode}_penetration_mm")]
+            .as_f64()
+            .expect("penetration");
+        assert!(
+            (p - f_over_k).abs() <= 0.1 * f_over_k,
+            "{mode}: {p} mm vs {f_over_k} mm"
+        );
+    }
+}
+
+#[test]
+fn tune_prints_the_ziegler_nichols_table_and_writes_gains_back() {
+    let shipped = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../assets/robots/vca-delta.toml"
+    );
+    let copy = std::env::temp_dir().join(format!("delta-tune-{}.toml", std::process::id()));
+    std::fs::copy(shipped, &copy).expect("copy");
+    let path = copy.to_str().expect("utf-8");
+    let output = run(&[
+        "tune",
+        "--quick",
+        "--rule",
+        "no-overshoot",
+        "--write",
+        "--robot",
+        path,
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let text = String::from_utf8_lossy(&output.stdout);
+    for word in [
+        "K_u",
+        "T_u",
+        "classic",
+        "some-overshoot",
+        "no-overshoot",
+        "circle RMS",
+    ] {
+        assert!(text.contains(word), "missing {word}: {text}");
+    }
+    let written = std::fs::read_to_string(&copy).expect("written");
+    assert!(
+        written.contains("# The VCA paper's incremental PID"),
+        "comments kept"
+    );
+    assert_ne!(
+        written,
+        std::fs::read_to_string(shipped).expect("shipped"),
+        "gains changed"
+    );
+    // It still loads, with the no-overshoot gains (0.2 K_u).
+    let info = one(&run(&["info", "--robot", path]));
+    assert_eq!(info["robot"], "vca-delta");
 }

@@ -30,6 +30,28 @@ pub enum Command {
     Statics(KinematicsArgs),
     /// Run the papers' experiments in simulation and write CSV, PNG plots and summary.json.
     Report(ReportArgs),
+    /// Tune the joint PIDs in simulation (Ziegler-Nichols from a relay test), print the table and
+    /// optionally write the gains back into the robot's TOML.
+    Tune(TuneArgs),
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct TuneArgs {
+    /// Which gains to write with --write: a Ziegler-Nichols rule, or `refined` (the best rule
+    /// adjusted on the circle and the jog, as the paper adjusted by hand).
+    #[arg(long, default_value = "refined", value_parser = ["classic", "some-overshoot", "no-overshoot", "refined"])]
+    pub rule: String,
+
+    /// Write the chosen gains into the robot description file (comments and layout kept).
+    #[arg(long)]
+    pub write: bool,
+
+    /// Skip the refinement (quicker: the relay test and the rules only).
+    #[arg(long)]
+    pub quick: bool,
+
+    #[command(flatten)]
+    pub robot: RobotArg,
 }
 
 #[derive(Debug, Clone, Args)]

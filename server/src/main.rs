@@ -8,6 +8,7 @@ mod kinematics_cli;
 mod report;
 mod robot_source;
 mod serve;
+mod tune;
 mod web;
 mod ws;
 
@@ -27,6 +28,7 @@ fn main() -> std::process::ExitCode {
             kinematics_cli::run(kinematics_cli::Direction::Statics, &args)
         }
         Some(Command::Report(args)) => report::run(&args.robot.robot, &args.out),
+        Some(Command::Tune(args)) => tune::run(&args),
     };
     match result {
         Ok(code) => code,

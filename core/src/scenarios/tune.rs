@@ -196,3 +196,86 @@ fn limit_cycle(counts: &[f64], dt: f64) -> Ultimate {
         amplitude,
     }
 }
+
+/// How well a set of gains does on the tasks that matter: the paper's circle and a 1 mm jog.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Score {
+    /// RMS radial error on the 4 mm circle, m.
+    pub circle_rms: f64,
+    /// Largest radial error on the circle, m.
+    pub circle_max: f64,
+    /// Largest distance from target 2 s after a 1 mm jog along ±X, ±Y, ±Z, m.
+    pub jog_error: f64,
+    /// Largest distance from target 0.5 s after the same jogs, m: how briskly the joints settle.
+    pub jog_settle: f64,
+}
+
+impl Score {
+    /// One number to minimise: the circle's worst error, with gains ruled out whose jogs miss
+    /// 0.2 mm after 2 s or are not within it after 0.5 s (too soft to hold against a hand).
+    fn cost(&self) -> f64 {
+        let penalty = |miss: bool| if miss { 1.0 } else { 0.0 };
+        self.circle_max + penalty(self.jog_error > 0.2e-3) + penalty(self.jog_settle > 0.2e-3)
+    }
+}
+
+/// Scores `control` on `robot`.
+pub fn score(robot: &RobotDescription, control: &Control) -> Result<Score, KinematicsError> {
+    let mut r = robot.clone();
+    r.control = *control;
+    let (circle_rms, circle_max) =
+        super::fig8::run(&r, &super::fig8::Options::default())?.radial_error_stats();
+    let (mut jog_error, mut jog_settle) = (0.0f64, 0.0f64);
+    for axis in 0..3 {
+        for sign in [1.0, -1.0] {
+            let mut rig = Rig::new(&r, 1000.0)?;
+            rig.run(1.0);
+            let mut step = nalgebra::Vector3::zeros();
+            step[axis] = sign * 1e-3;
+            if rig.apply(crate::supervisor::Command::Jog(step)).is_err() {
+                return Err(KinematicsError::Unreachable {
+                    leg: None,
+                    reason: "1 mm jog from home".into(),
+                });
+            }
+            rig.run(0.5);
+            jog_settle =
+                jog_settle.max((rig.sim.plant().pose()?.p - rig.supervisor.target()).norm());
+            rig.run(1.5);
+            jog_error = jog_error.max((rig.sim.plant().pose()?.p - rig.supervisor.target()).norm());
+        }
+    }
+    Ok(Score {
+        circle_rms,
+        circle_max,
+        jog_error,
+        jog_settle,
+    })
+}
+
+/// The paper's second step: starting from a Ziegler-Nichols rule, adjust K_p, K_i and K_d "till
+/// optimum motion was achieved". Here: a small grid of multiples of the start, scored on the circle
+/// and the jog; the best is returned with its score.
+pub fn refine(
+    robot: &RobotDescription,
+    start: &Control,
+) -> Result<(Control, Score), KinematicsError> {
+    let mut best = (*start, score(robot, start)?);
+    for kp in [0.5, 0.75, 1.0, 1.5] {
+        for ki in [0.25, 0.5, 1.0] {
+            for kd in [0.5, 1.0] {
+                let mut c = *start;
+                for j in 0..3 {
+                    c.kp[j] = start.kp[j] * kp;
+                    c.ki[j] = start.ki[j] * ki;
+                    c.kd[j] = start.kd[j] * kd;
+                }
+                let s = score(robot, &c)?;
+                if s.cost() < best.1.cost() {
+                    best = (c, s);
+                }
+            }
+        }
+    }
+    Ok(best)
+}

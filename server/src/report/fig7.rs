@@ -46,30 +46,15 @@ pub fn write(robot: &RobotDescription, out: &Path) -> anyhow::Result<Value> {
         "θ1 (°)",
         "torque (mN·m)",
         &[
-            Series {
-                name: "required (static model)",
-                points: deg(|p| p.required),
-                color: plot::BLUE,
-                markers: false,
-            },
-            Series {
-                name: "applied (measured current × M)",
-                points: deg(|p| p.applied),
-                color: plot::ORANGE,
-                markers: true,
-            },
-            Series {
-                name: "spring part",
-                points: deg(|p| p.spring),
-                color: plot::GREEN,
-                markers: false,
-            },
-            Series {
-                name: "links + load part",
-                points: deg(|p| p.link + p.load),
-                color: plot::GREY,
-                markers: false,
-            },
+            Series::line("required (static model)", deg(|p| p.required), plot::BLUE),
+            Series::line(
+                "applied (measured current × M)",
+                deg(|p| p.applied),
+                plot::ORANGE,
+            )
+            .with_markers(),
+            Series::line("spring part", deg(|p| p.spring), plot::GREEN),
+            Series::line("links + load part", deg(|p| p.link + p.load), plot::GREY),
         ],
     )?;
     let (slope, intercept, r2) = fig.applied_fit();

@@ -3,6 +3,9 @@
 //! figures that the tests and notes quote).
 
 mod fig7;
+mod fig8;
+mod fig9;
+mod haptic;
 mod plot;
 
 use std::path::Path;
@@ -20,6 +23,9 @@ pub fn run(robot: &str, out: &Path) -> anyhow::Result<ExitCode> {
     let mut summary = Map::new();
     summary.insert("robot".into(), Value::from(robot.name.clone()));
     summary.insert("fig7".into(), fig7::write(&robot, out)?);
+    summary.insert("fig8".into(), fig8::write(&robot, out)?);
+    summary.insert("fig9".into(), fig9::write(&robot, out)?);
+    summary.insert("haptics".into(), haptic::write(&robot, out)?);
     let path = out.join("summary.json");
     let text = serde_json::to_string_pretty(&Value::Object(summary))?;
     std::fs::write(&path, text + "\n")

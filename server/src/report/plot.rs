@@ -20,6 +20,33 @@ pub struct Series<'a> {
     pub color: RGBColor,
     /// Draw markers at the points as well.
     pub markers: bool,
+    /// Dashed rather than solid.
+    pub dashed: bool,
+}
+
+impl<'a> Series<'a> {
+    /// A solid line.
+    pub fn line(name: &'a str, points: Vec<(f64, f64)>, color: RGBColor) -> Self {
+        Self {
+            name,
+            points,
+            color,
+            markers: false,
+            dashed: false,
+        }
+    }
+
+    /// The same with markers at the points.
+    pub fn with_markers(mut self) -> Self {
+        self.markers = true;
+        self
+    }
+
+    /// The same, dashed.
+    pub fn dashed(mut self) -> Self {
+        self.dashed = true;
+        self
+    }
 }
 
 /// Colours the figures share.
@@ -27,6 +54,7 @@ pub const BLUE: RGBColor = RGBColor(31, 119, 180);
 pub const ORANGE: RGBColor = RGBColor(255, 127, 14);
 pub const GREEN: RGBColor = RGBColor(44, 160, 44);
 pub const GREY: RGBColor = RGBColor(127, 127, 127);
+pub const RED: RGBColor = RGBColor(214, 39, 40);
 
 fn register_font() -> anyhow::Result<()> {
     static REGISTER: Once = Once::new();
@@ -94,8 +122,13 @@ pub fn lines(
         .map_err(|e| draw(&e))?;
     for s in series {
         let style = ShapeStyle::from(&s.color).stroke_width(2);
-        chart
-            .draw_series(LineSeries::new(s.points.iter().copied(), style))
+        let points = s.points.iter().copied();
+        let drawn = if s.dashed {
+            chart.draw_series(DashedLineSeries::new(points, 8, 6, style))
+        } else {
+            chart.draw_series(LineSeries::new(points, style))
+        };
+        drawn
             .map_err(|e| draw(&e))?
             .label(s.name)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
