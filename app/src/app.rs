@@ -1,12 +1,16 @@
-//! The eframe app: the side panel on the left, the 3D view filling the rest, and the link to the
-//! server underneath. Every frame: take in what arrived, draw, send what the person asked for.
+//! The eframe app: the side panel on the left, the current plots along the bottom, the 3D view
+//! filling the rest, and the link to the server underneath. Every frame: take in what arrived,
+//! draw, send what the person asked for.
 
+use delta_core::kinematics::DeltaKinematics;
 use delta_core::protocol::{self, ClientMessage, ServerMessage, State};
 use delta_core::robot::RobotDescription;
 
 use crate::connection::{Connection, Incoming, LinkStatus};
-use crate::jog;
-use crate::panel::{self, Controls, Note, PanelModel};
+use crate::history::History;
+use crate::jog::{self, ContinuousJog};
+use crate::panel::{self, Controls, Note, PanelModel, RobotFacts};
+use crate::plot;
 use crate::view3d::View3d;
 use crate::view3d::renderer;
 use crate::view3d::scene::RobotModel;
@@ -19,6 +23,21 @@ struct Robot {
     name: String,
     driver: String,
     model: RobotModel,
+    facts: Option<RobotFacts>,
+}
+
+/// What the panel needs to know of `robot`: home, the wall's range (as the server works it out:
+/// the platform's height with every joint at either end of its stroke) and the speed limit.
+/// None when the robot has no home pose, which a validated description always has.
+fn facts(robot: &RobotDescription, kin: &DeltaKinematics) -> Option<RobotFacts> {
+    let home = kin.home().ok()?.p;
+    let z = |theta: f64| kin.forward(&[theta; 3]).map_or(home.z, |pose| pose.p.z);
+    let [low, high] = robot.geometry.joint_range;
+    Some(RobotFacts {
+        home: home.into(),
+        wall_range: [z(low), z(high)],
+        max_speed: robot.motion.max_speed,
+    })
 }
 
 /// The delta-teleop front end.
@@ -27,7 +46,11 @@ pub struct DeltaApp {
     snapshot: bool,
     robot: Option<Robot>,
     state: Option<State>,
+    /// The recent currents, for the plots.
+    history: History,
     controls: Controls,
+    /// The continuous jog (Shift + jog key, or a held jog button).
+    continuous: ContinuousJog,
     note: Option<Note>,
     view: View3d,
     /// The status last shown in the window or tab title.
@@ -51,11 +74,14 @@ impl DeltaApp {
     ) -> Self {
         let mut app = Self::new(cc, Connection::offline(), false);
         app.set_robot(robot, "offline");
-        app.state = state;
+        if let Some(state) = state {
+            app.take_state(state);
+        }
         app
     }
 
     /// One still frame of `robot` in `state`: fixed camera, no server, the panel says "snapshot".
+    /// The plots show `state` alone; [`Self::receive`] more states first for a history.
     pub fn snapshot(
         cc: &eframe::CreationContext<'_>,
         robot: &RobotDescription,
@@ -63,7 +89,7 @@ impl DeltaApp {
     ) -> Self {
         let mut app = Self::new(cc, Connection::offline(), true);
         app.set_robot(robot, "snapshot");
-        app.state = Some(state);
+        app.take_state(state);
         app
     }
 
@@ -82,7 +108,9 @@ impl DeltaApp {
             snapshot,
             robot: None,
             state: None,
+            history: History::default(),
             controls: Controls::default(),
+            continuous: ContinuousJog::default(),
             note: None,
             view: View3d::new(gpu, !snapshot),
             titled: None,
@@ -97,6 +125,16 @@ impl DeltaApp {
     /// The latest state.
     pub fn state(&self) -> Option<&State> {
         self.state.as_ref()
+    }
+
+    /// The recent currents the plots show.
+    pub fn history(&self) -> &History {
+        &self.history
+    }
+
+    /// What the person has set in the panel.
+    pub fn controls(&self) -> &Controls {
+        &self.controls
     }
 
     /// The selected jog step, mm.
@@ -164,11 +202,16 @@ impl DeltaApp {
                     }
                 }
             }
-            ServerMessage::State(state) => self.state = Some(state),
-            // A push does not move the target, so its ack says only that it was taken.
-            ServerMessage::Ack(ack) if ack.command == "push" => {
+            ServerMessage::State(state) => self.take_state(state),
+            // Ten a second while a continuous jog is held: a note would only flicker.
+            ServerMessage::Ack(ack) if ack.command == "jog_velocity" => {}
+            // Only the commands that set the target say where it went; the rest say they were
+            // taken, and the panel shows what changed.
+            ServerMessage::Ack(ack)
+                if !matches!(ack.command.as_str(), "jog" | "target" | "home" | "reset") =>
+            {
                 self.note = Some(Note {
-                    text: "push accepted".to_owned(),
+                    text: format!("{} accepted", ack.command),
                     is_error: false,
                 });
             }
@@ -187,7 +230,15 @@ impl DeltaApp {
                     is_error: false,
                 });
             }
+            ServerMessage::Dropped(dropped) => {
+                log::debug!("the server dropped {} state frames", dropped.frames);
+            }
+            // Not asked for: the plots take the state frames.
+            ServerMessage::Trace(_) => {}
             ServerMessage::Error(error) => {
+                if let Some(command) = &error.command {
+                    self.controls.refused(command);
+                }
                 let command = error.command.map(|c| format!("{c} ")).unwrap_or_default();
                 self.note = Some(Note {
                     text: format!("{command}refused: {}", error.message),
@@ -197,8 +248,15 @@ impl DeltaApp {
         }
     }
 
+    fn take_state(&mut self, state: State) {
+        self.history.push(&state);
+        self.state = Some(state);
+    }
+
     fn set_robot(&mut self, robot: &RobotDescription, driver: &str) {
         let model = RobotModel::new(robot);
+        self.controls.haptics.follow(&robot.haptics);
+        self.continuous.set_deadman(robot.motion.deadman);
         // Reframe only for a different robot, so a reconnect keeps the view the person chose.
         if self
             .robot
@@ -210,6 +268,7 @@ impl DeltaApp {
         self.robot = Some(Robot {
             name: robot.name.clone(),
             driver: driver.to_owned(),
+            facts: facts(robot, &model.kin),
             model,
         });
     }
@@ -251,6 +310,7 @@ impl eframe::App for DeltaApp {
                     if status != LinkStatus::Connected {
                         // What we knew may be stale; the next hello and state replace it.
                         self.state = None;
+                        self.history.clear();
                     }
                 }
                 Incoming::Message(message) => self.receive(*message),
@@ -275,7 +335,9 @@ impl eframe::App for DeltaApp {
     }
 
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let now = ui.input(|i| i.time);
         let mut commands = jog::from_keys(ui.ctx(), self.controls.step_mm);
+        let held_keys = jog::held_keys(ui.ctx());
         let model = PanelModel {
             status: self.connection.status(),
             snapshot: self.snapshot,
@@ -284,6 +346,7 @@ impl eframe::App for DeltaApp {
                 .robot
                 .as_ref()
                 .map(|r| (r.name.as_str(), r.driver.as_str())),
+            facts: self.robot.as_ref().and_then(|r| r.facts.as_ref()),
             state: self.state.as_ref(),
             note: self.note.as_ref(),
         };
@@ -295,6 +358,12 @@ impl eframe::App for DeltaApp {
                 egui::ScrollArea::vertical()
                     .show(ui, |ui| commands.extend(panel::show(ui, &model, controls)));
             });
+        let [low, high] = plot::PANEL_HEIGHT_RANGE;
+        egui::Panel::bottom("currents")
+            .resizable(true)
+            .default_size(plot::PANEL_HEIGHT)
+            .size_range(low..=high)
+            .show(ui, |ui| plot::show(ui, &self.history, self.state.as_ref()));
         let robot = self.robot.as_ref().map(|r| &r.model);
         let view = &mut self.view;
         let state = self.state.as_ref();
@@ -302,8 +371,34 @@ impl eframe::App for DeltaApp {
             .show(ui, |ui| view.show(ui, robot, state))
             .inner;
         commands.extend(pushes);
+        commands.extend(self.continuous_jog(ui.ctx(), held_keys, now));
         for command in commands {
             self.send(command);
         }
+    }
+}
+
+impl DeltaApp {
+    /// The continuous jog's command this frame, if one is due: the held jog keys (with Shift)
+    /// and held jog buttons together, at the panel's speed. While moving, the app wakes itself
+    /// for the next refresh, as a held key sends no events of its own.
+    fn continuous_jog(
+        &mut self,
+        ctx: &egui::Context,
+        held_keys: [bool; 6],
+        now: f64,
+    ) -> Option<ClientMessage> {
+        let buttons = self.controls.held_buttons;
+        let held = std::array::from_fn(|i| held_keys[i] || buttons[i]);
+        let wanted = if self.snapshot {
+            [0.0; 3]
+        } else {
+            jog::velocity(&held, self.controls.jog_speed_mm_s)
+        };
+        let command = self.continuous.update(wanted, now);
+        if let Some(wait) = self.continuous.due_in(now) {
+            ctx.request_repaint_after_secs(wait as f32);
+        }
+        command
     }
 }

@@ -1,9 +1,11 @@
 //! `delta-app`: the egui + wgpu front end of delta-teleop, as a native window, in the browser
 //! (WASM, served by `delta-server` at `/`), and as an offscreen renderer of single frames.
 //!
-//! - [`app`]: [`DeltaApp`], the eframe app: side panel, 3D view, link;
+//! - [`app`]: [`DeltaApp`], the eframe app: side panel, 3D view, current plots, link;
 //! - [`connection`]: the WebSocket to the server (ewebsock on both targets), or an offline outbox;
-//! - [`panel`]: readouts and controls; [`jog`]: jog directions, keys and steps;
+//! - [`panel`]: readouts and controls; [`jog`]: jog directions, keys, steps, continuous jogs;
+//! - [`status`]: a joint's status word and colour, shared by the panel, plots and 3D view;
+//! - [`history`] and [`plot`]: the last 10 s of coil currents, plotted per joint;
 //! - [`push`]: pushing the platform, from the push panel or by shift+drag on the 3D view;
 //! - [`view3d`]: the robot drawn with wgpu through an egui paint callback;
 //! - `snapshot` (native): one frame of the UI to a PNG, with no window (`--snapshot`);
@@ -11,9 +13,12 @@
 
 pub mod app;
 pub mod connection;
+pub mod history;
 pub mod jog;
 pub mod panel;
+pub mod plot;
 pub mod push;
+pub mod status;
 pub mod view3d;
 
 #[cfg(not(target_arch = "wasm32"))]

@@ -7,7 +7,7 @@
 use std::path::Path;
 
 use anyhow::{Context as _, anyhow, bail};
-use delta_core::protocol::State;
+use delta_core::protocol::{ServerMessage, State};
 use delta_core::robot::RobotDescription;
 use egui_kittest::Harness;
 use egui_kittest::wgpu::WgpuTestRenderer;
@@ -25,24 +25,63 @@ pub fn render(
     state: &State,
     size: [u32; 2],
 ) -> anyhow::Result<image::RgbaImage> {
+    render_history(robot, std::slice::from_ref(state), size)
+}
+
+/// Renders `robot` after the app has taken in `states` in turn, oldest first: the panel and the
+/// 3D view show the last, the current plots all of them.
+pub fn render_history(
+    robot: &RobotDescription,
+    states: &[State],
+    size: [u32; 2],
+) -> anyhow::Result<image::RgbaImage> {
+    let mut harness = harness(robot, states, size)?;
+    finish(&mut harness, size)
+}
+
+/// The offscreen app of [`render_history`], settled but not yet rendered, for a caller that
+/// clicks something first (open a panel section, say) and then calls [`finish`].
+pub fn harness(
+    robot: &RobotDescription,
+    states: &[State],
+    size: [u32; 2],
+) -> anyhow::Result<Harness<'static, DeltaApp>> {
     let [width, height] = size;
     if !(1..=MAX_EDGE).contains(&width) || !(1..=MAX_EDGE).contains(&height) {
         bail!("snapshot size {width}x{height} is outside 1..={MAX_EDGE} pixels per edge");
     }
+    let Some((first, rest)) = states.split_first() else {
+        bail!("no state to render");
+    };
     let renderer = WgpuTestRenderer::from_render_state(render_state()?);
-    let (robot, state) = (robot.clone(), state.clone());
+    let (robot, first) = (robot.clone(), first.clone());
     let mut harness = Harness::builder()
         .with_size(egui::vec2(width as f32, height as f32))
         .with_pixels_per_point(1.0)
+        // A snapshot must not panic over a widget's accessible name; the interaction tests
+        // check those on the same UI.
+        .with_accessibility_check(false)
         .renderer(renderer)
-        .build_eframe(move |cc| DeltaApp::snapshot(cc, &robot, state));
-    // A few passes let egui settle its layout (grids measure their columns on the first one).
-    if let Err(e) = harness.try_run() {
-        log::warn!("the UI did not settle: {e}");
+        .build_eframe(move |cc| DeltaApp::snapshot(cc, &robot, first));
+    for state in rest {
+        harness
+            .state_mut()
+            .receive(ServerMessage::State(state.clone()));
     }
+    settle(&mut harness);
+    Ok(harness)
+}
+
+/// Lets the UI settle and renders it, checking the image is `size` pixels.
+pub fn finish(
+    harness: &mut Harness<'static, DeltaApp>,
+    size: [u32; 2],
+) -> anyhow::Result<image::RgbaImage> {
+    settle(harness);
     let image = harness
         .render()
         .map_err(|e| anyhow!("rendering failed: {e}"))?;
+    let [width, height] = size;
     if image.dimensions() != (width, height) {
         bail!(
             "rendered {:?} pixels instead of {width}x{height}",
@@ -50,6 +89,13 @@ pub fn render(
         );
     }
     Ok(image)
+}
+
+/// A few passes let egui settle its layout (grids measure their columns on the first one).
+fn settle(harness: &mut Harness<'static, DeltaApp>) {
+    if let Err(e) = harness.try_run() {
+        log::warn!("the UI did not settle: {e}");
+    }
 }
 
 /// A wgpu device for offscreen rendering, as egui_kittest sets it up (software adapters first),

@@ -1,10 +1,14 @@
 //! Clicks and key presses on the app, checked against the exact commands it would send.
 //! No server and no GPU: the app runs offline and collects its commands in an outbox.
+//! (The Control, Wall and Trajectory sections are in `controls.rs`.)
 
 mod common;
 
 use delta_app::DeltaApp;
-use delta_core::protocol::{Ack, ClientMessage, Jog, JointStatus, Push, ServerMessage};
+use delta_core::protocol::{
+    Ack, ClientMessage, Jog, JogVelocity, JointStatus, Push, ServerMessage,
+};
+use egui::accesskit::Role;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
 
@@ -12,6 +16,19 @@ fn harness() -> Harness<'static, DeltaApp> {
     Harness::builder()
         .with_size(egui::vec2(1280.0, 800.0))
         .build_eframe(|cc| DeltaApp::offline(cc, &common::robot(), Some(common::home())))
+}
+
+/// Opens (or closes) the panel section `title`.
+fn toggle_section(h: &mut Harness<'_, DeltaApp>, title: &str) {
+    h.get_by_role_and_label(Role::DisclosureTriangle, title)
+        .click();
+    h.run();
+}
+
+/// Clicks the button `label` (a section header may share its name).
+fn click_button(h: &mut Harness<'_, DeltaApp>, label: &str) {
+    h.get_by_role_and_label(Role::Button, label).click();
+    h.run();
 }
 
 fn jog(dx: f64, dy: f64, dz: f64) -> ClientMessage {
@@ -123,14 +140,14 @@ fn server_frames_update_the_panel() {
 #[test]
 fn the_push_panel_sends_what_was_set_and_release_sends_zeros() {
     let mut h = harness();
+    toggle_section(&mut h, "Push");
     // Set as a person (or a screen reader) would: the drag values take a value each.
     h.get_by_label("Fx").set_value_accesskit(3.0);
     h.run();
     h.get_by_label("Fz").set_value_accesskit(-2.5);
     h.run();
     assert_eq!(h.state().push_force(), [3.0, 0.0, -2.5]);
-    h.get_by_label("Push").click();
-    h.run();
+    click_button(&mut h, "Push");
     h.get_by_label("Release").click();
     h.run();
     assert_eq!(
@@ -142,13 +159,13 @@ fn the_push_panel_sends_what_was_set_and_release_sends_zeros() {
 #[test]
 fn the_push_panel_keeps_to_its_range() {
     let mut h = harness();
+    toggle_section(&mut h, "Push");
     h.get_by_label("Fy").set_value_accesskit(40.0);
     h.run();
     h.state_mut().set_push_force([f64::NAN, -99.0, 1.5]);
     h.run();
     assert_eq!(h.state().push_force(), [0.0, -10.0, 1.5]);
-    h.get_by_label("Push").click();
-    h.run();
+    click_button(&mut h, "Push");
     assert_eq!(h.state().sent(), [push(0.0, -10.0, 1.5)]);
 }
 
@@ -158,6 +175,8 @@ fn the_panel_shows_the_applied_push_and_the_drive() {
     h.state_mut()
         .receive(ServerMessage::State(common::pushed()));
     h.run();
+    h.get_by_label("3.61 N");
+    toggle_section(&mut h, "Push");
     h.get_by_label("( 3.00,  0.00, -2.00) N");
     h.get_by_label("|F| 3.61 N");
     h.get_by_label("-212");
@@ -222,5 +241,117 @@ fn a_plain_drag_orbits_and_pushes_nothing() {
     assert!(
         h.state().camera().yaw < yaw,
         "dragging right turns the view"
+    );
+}
+
+/// The continuous jogs sent so far.
+fn velocities(h: &Harness<'_, DeltaApp>) -> Vec<[f64; 3]> {
+    h.state()
+        .sent()
+        .iter()
+        .filter_map(|m| match m {
+            ClientMessage::JogVelocity(v) => Some([v.vx, v.vy, v.vz]),
+            _ => None,
+        })
+        .collect()
+}
+
+/// A harness whose frames are 50 ms apart, so the 100 ms refresh of a held jog can be counted.
+fn fast_harness() -> Harness<'static, DeltaApp> {
+    Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .with_step_dt(0.05)
+        .build_eframe(|cc| DeltaApp::offline(cc, &common::robot(), Some(common::home())))
+}
+
+#[test]
+fn shift_and_a_held_key_jog_continuously_until_let_go() {
+    let mut h = fast_harness();
+    let key = |pressed| egui::Event::Key {
+        key: egui::Key::ArrowRight,
+        physical_key: None,
+        pressed,
+        repeat: false,
+        modifiers: egui::Modifiers::SHIFT,
+    };
+    h.event(egui::Event::ModifiersChanged(egui::Modifiers::SHIFT));
+    h.event(key(true));
+    h.step();
+    h.step();
+    // Held for a second with no key events at all: the app refreshes on its own.
+    h.run_steps(20);
+    let held = velocities(&h);
+    assert!(
+        (9..=12).contains(&held.len()),
+        "about one refresh per 100 ms for a second: {held:?}"
+    );
+    assert!(held.iter().all(|v| *v == [0.01, 0.0, 0.0]), "{held:?}");
+    assert!(
+        !h.state()
+            .sent()
+            .iter()
+            .any(|m| matches!(m, ClientMessage::Jog(_))),
+        "no step jog with Shift"
+    );
+    h.event(key(false));
+    h.event(egui::Event::ModifiersChanged(egui::Modifiers::NONE));
+    h.run_steps(10);
+    let all = velocities(&h);
+    assert_eq!(all.len(), held.len() + 1, "exactly one stop: {all:?}");
+    assert_eq!(all.last(), Some(&[0.0; 3]));
+    assert_eq!(
+        h.state().sent().last(),
+        Some(&ClientMessage::JogVelocity(JogVelocity::default()))
+    );
+}
+
+#[test]
+fn a_window_that_loses_focus_stops_a_continuous_jog() {
+    let mut h = fast_harness();
+    h.event(egui::Event::ModifiersChanged(egui::Modifiers::SHIFT));
+    h.event(egui::Event::Key {
+        key: egui::Key::PageUp,
+        physical_key: None,
+        pressed: true,
+        repeat: false,
+        modifiers: egui::Modifiers::SHIFT,
+    });
+    h.run_steps(4);
+    assert!(velocities(&h).iter().all(|v| *v == [0.0, 0.0, 0.01]));
+    // No key-up ever comes: the window went away with the key still down.
+    h.event(egui::Event::WindowFocused(false));
+    h.run_steps(4);
+    assert_eq!(velocities(&h).last(), Some(&[0.0; 3]));
+    let before = velocities(&h).len();
+    h.run_steps(4);
+    assert_eq!(velocities(&h).len(), before, "and nothing after");
+}
+
+#[test]
+fn hold_to_move_makes_the_jog_buttons_continuous() {
+    let mut h = fast_harness();
+    h.get_by_label("hold to move").click();
+    h.run();
+    h.get_by_label("speed mm/s").set_value_accesskit(5.0);
+    h.run();
+    let button = h.get_by_label("-Z").rect().center();
+    h.hover_at(button);
+    h.drag_at(button);
+    h.run_steps(10);
+    let held = velocities(&h);
+    assert!((4..=7).contains(&held.len()), "{held:?}");
+    assert!(held.iter().all(|v| *v == [0.0, 0.0, -0.005]), "{held:?}");
+    h.drop_at(button);
+    h.run_steps(4);
+    let all = velocities(&h);
+    assert_eq!(all.len(), held.len() + 1, "{all:?}");
+    assert_eq!(all.last(), Some(&[0.0; 3]));
+    assert!(
+        !h.state()
+            .sent()
+            .iter()
+            .any(|m| matches!(m, ClientMessage::Jog(_))),
+        "a held button does not also step: {:?}",
+        h.state().sent()
     );
 }

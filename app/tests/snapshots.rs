@@ -3,14 +3,16 @@
 //!
 //! Regenerate after an intended change with
 //! `UPDATE_SNAPSHOTS=1 cargo test -p delta-app --test snapshots`, look at the PNGs (springs, push
-//! arrow, panel), commit them.
+//! arrow, wall, panel, current plots), commit them.
 //! A failing run leaves `<name>.new.png` and `<name>.diff.png` next to the golden image.
 
 mod common;
 
 use delta_app::snapshot;
 use delta_core::protocol::State;
+use egui::accesskit::Role;
 use egui_kittest::SnapshotOptions;
+use egui_kittest::kittest::Queryable as _;
 
 /// Per-pixel colour tolerance (dify's weighted YIQ distance, egui_kittest's default). It absorbs
 /// last-bit rounding differences between Mesa releases in blending and MSAA resolve, which are
@@ -27,11 +29,16 @@ const MAX_FAILED_PIXELS: usize = 16;
 /// Renders `state` at the default size and compares it with `tests/snapshots/<name>.png`.
 fn check(name: &str, state: &State) {
     let image = snapshot::render(&common::robot(), state, snapshot::DEFAULT_SIZE).expect("render");
+    compare(name, &image);
+}
+
+/// Compares `image` with `tests/snapshots/<name>.png`.
+fn compare(name: &str, image: &image::RgbaImage) {
     let options = SnapshotOptions::new()
         .threshold(THRESHOLD)
         .max_failed_pixels(MAX_FAILED_PIXELS)
         .output_path(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/snapshots"));
-    if let Err(e) = egui_kittest::try_image_snapshot_options(&image, name, &options) {
+    if let Err(e) = egui_kittest::try_image_snapshot_options(image, name, &options) {
         panic!("{e}");
     }
 }
@@ -55,4 +62,32 @@ fn pushed() {
 #[test]
 fn estop() {
     check("estop", &common::estopped());
+}
+
+/// Ten seconds of joint 2 yielding to a push: its measured current climbs to the band edge and
+/// the line turns amber where the limit takes hold; its badge and actuator are amber.
+#[test]
+fn limiting() {
+    let history = common::limiting_history();
+    let image = snapshot::render_history(&common::robot(), &history, snapshot::DEFAULT_SIZE)
+        .expect("render");
+    compare("limiting", &image);
+}
+
+/// The Control, Wall and Trajectory sections open (Jog closed) while following the circle with
+/// the wall on: the wall's surface and the setpoint marker in the 3D view. Taller than the
+/// default, so the whole panel shows.
+#[test]
+fn controls() {
+    let size = [1280, 1100];
+    let mut h = snapshot::harness(&common::robot(), &[common::circling_with_wall()], size)
+        .expect("harness");
+    for title in ["Jog", "Control", "Wall", "Trajectory"] {
+        h.get_by_role_and_label(Role::DisclosureTriangle, title)
+            .click();
+        h.run();
+    }
+    h.remove_cursor();
+    let image = snapshot::finish(&mut h, size).expect("render");
+    compare("controls", &image);
 }

@@ -63,6 +63,16 @@ pub enum DriverError {
     },
 }
 
+/// A fault a simulator can be told to act out, to exercise the watchdog and the safe states.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SimFault {
+    /// The link goes silent: every read times out, as a pulled cable would.
+    Stall,
+    /// The link answers again.
+    Recover,
+}
+
 /// A robot, real or simulated.
 pub trait Driver: Send {
     /// Short name for logs and the API (`sim`, `serial`).
@@ -82,6 +92,15 @@ pub trait Driver: Send {
         Err(DriverError::Unsupported {
             driver: self.name(),
             what: "apply an external force",
+        })
+    }
+
+    /// Acts out a fault (simulators only).
+    fn inject_fault(&mut self, fault: SimFault) -> Result<(), DriverError> {
+        let _ = fault;
+        Err(DriverError::Unsupported {
+            driver: self.name(),
+            what: "act out faults",
         })
     }
 }

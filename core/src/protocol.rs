@@ -4,6 +4,7 @@
 //! tagged by a `"type"` field ([`ClientMessage`], [`ServerMessage`]). All quantities are SI: metres,
 //! radians, amperes, seconds. Fields are only ever added, so clients ignore the ones they do not know.
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 pub use crate::control::haptics::Wall;
@@ -13,12 +14,16 @@ use crate::robot::RobotDescription;
 pub const PROTOCOL_VERSION: u32 = 1;
 
 /// One snapshot of the robot, as the control loop took it.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 pub struct State {
     /// Increases by one every control cycle.
     pub seq: u64,
     /// Seconds since the control loop started.
     pub t: f64,
+    /// Wall-clock time at which the loop took this sample, ns since the Unix epoch (0 where no clock
+    /// was read, as in simulations run faster than real time).
+    #[serde(default)]
+    pub t_ns: u64,
     /// The active control mode.
     pub mode: Mode,
     /// End-effector (platform centre) position from the measured joint angles, m.
@@ -52,12 +57,18 @@ pub struct State {
     /// The joint PIDs' gains.
     #[serde(default)]
     pub gains: Gains,
+    /// Who holds control (filled in by the server), if anyone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub operator: Option<String>,
+    /// Where a replay is (filled in by `delta-server replay`); absent when live.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub replay: Option<ReplayStatus>,
     /// The three legs, in leg order (0 along +X, then +120°, +240°).
     pub joints: [JointState; 3],
 }
 
 /// One actuated joint.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 pub struct JointState {
     /// Measured θ1, rad.
     pub theta: f64,
@@ -87,7 +98,7 @@ pub struct JointState {
 }
 
 /// The current limit's settings.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 pub struct Compliance {
     /// On or off.
     pub enabled: bool,
@@ -95,8 +106,21 @@ pub struct Compliance {
     pub margin: f64,
 }
 
+/// Where a replay is.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct ReplayStatus {
+    /// Position in the recording, s from its start.
+    pub position: f64,
+    /// Length of the recording, s.
+    pub duration: f64,
+    /// Playback speed (1 is real time).
+    pub speed: f64,
+    /// Paused.
+    pub paused: bool,
+}
+
 /// The joint PIDs' gains (the VCA paper's eq. 11), PWM counts per encoder count.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 pub struct Gains {
     /// PWM/count, per joint.
     pub kp: [f64; 3],
@@ -123,7 +147,7 @@ impl From<&crate::robot::Control> for Gains {
 }
 
 /// The trajectory being followed.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct TrajectoryState {
     /// `none`, `circle`, `waypoints` or `velocity` (a continuous jog).
     pub kind: String,
@@ -141,7 +165,7 @@ impl Default for TrajectoryState {
 }
 
 /// What a joint is doing.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum JointStatus {
     /// Following its target.
@@ -158,7 +182,7 @@ pub enum JointStatus {
 }
 
 /// Control modes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Mode {
     /// The VCA paper's joint PIDs on the angles from inverse kinematics of the setpoint.
@@ -182,7 +206,7 @@ impl Mode {
 }
 
 /// `POST /api/jog` and `{"type": "jog"}`: move the target by this much, m. Missing axes are 0.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Jog {
     /// Along X, m.
@@ -197,7 +221,7 @@ pub struct Jog {
 }
 
 /// `POST /api/target` and `{"type": "target"}`: go to this position, m.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Target {
     /// X, m.
@@ -210,7 +234,7 @@ pub struct Target {
 
 /// `POST /api/push` and `{"type": "push"}`: hold this force on the platform, N, until changed;
 /// zeros release it. Only the simulator can push.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Push {
     /// Along X, N.
@@ -225,7 +249,7 @@ pub struct Push {
 }
 
 /// `POST /api/mode` and `{"type": "mode"}`: switch control mode, optionally with its virtual dynamics.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ModeRequest {
     /// The mode.
@@ -242,7 +266,7 @@ pub struct ModeRequest {
 }
 
 /// `POST /api/compliance` and `{"type": "compliance"}`: the current limit. Missing fields stay.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ComplianceRequest {
     /// On or off.
@@ -255,7 +279,7 @@ pub struct ComplianceRequest {
 
 /// `POST /api/gains` and `{"type": "gains"}`: joint PID gains (PWM counts per encoder count). `joint`
 /// picks one joint (0-2); without it every joint. Missing fields stay.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GainsRequest {
     /// Which joint, 0-2; all when missing.
@@ -279,7 +303,7 @@ pub struct GainsRequest {
 }
 
 /// `POST /api/wall` and `{"type": "wall"}`. Missing numbers stay as they were.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct WallRequest {
     /// On or off.
@@ -299,7 +323,7 @@ pub struct WallRequest {
 }
 
 /// `POST /api/trajectory` and `{"type": "trajectory"}`, tagged by `"kind"`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum TrajectoryRequest {
     /// A horizontal circle (the VCA paper's Fig. 8: radius 4 mm).
@@ -343,7 +367,7 @@ pub enum TrajectoryRequest {
 
 /// `POST /api/jog_velocity` and `{"type": "jog_velocity"}`: a continuous jog, m/s, which stops unless
 /// refreshed within the deadman time (200 ms).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct JogVelocity {
     /// m/s.
@@ -357,8 +381,44 @@ pub struct JogVelocity {
     pub vz: f64,
 }
 
+/// `POST /api/claim` and `{"type": "claim"}`: take control (one operator at a time).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Claim {
+    /// A name for others to see ("control is held by ...").
+    #[serde(default)]
+    pub name: Option<String>,
+}
+
+/// `POST /api/replay` and `{"type": "replay"}`: steer a replay.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "action", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ReplayControl {
+    /// Play (at `speed`, when given).
+    Play {
+        /// Playback speed, 0.05..20.
+        #[serde(default)]
+        speed: Option<f64>,
+    },
+    /// Pause.
+    Pause,
+    /// Jump to a position, s from the start.
+    Seek {
+        /// s from the start.
+        position: f64,
+    },
+}
+
+/// `{"type": "traces"}`: every loop sample, in batches (about 30 a second).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TracesRequest {
+    /// On or off.
+    pub enabled: bool,
+}
+
 /// A message from a client over the WebSocket.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum ClientMessage {
     /// Relative move of the target.
@@ -385,6 +445,14 @@ pub enum ClientMessage {
     Trajectory(TrajectoryRequest),
     /// Continuous jog.
     JogVelocity(JogVelocity),
+    /// Take control.
+    Claim(Claim),
+    /// Give control back.
+    Release,
+    /// Steer a replay.
+    Replay(ReplayControl),
+    /// Subscribe to (or leave) the full-rate traces.
+    Traces(TracesRequest),
 }
 
 impl ClientMessage {
@@ -403,6 +471,10 @@ impl ClientMessage {
             ClientMessage::Wall(_) => "wall",
             ClientMessage::Trajectory(_) => "trajectory",
             ClientMessage::JogVelocity(_) => "jog_velocity",
+            ClientMessage::Claim(_) => "claim",
+            ClientMessage::Release => "release",
+            ClientMessage::Replay(_) => "replay",
+            ClientMessage::Traces(_) => "traces",
         }
     }
 }
@@ -419,6 +491,61 @@ pub enum ServerMessage {
     Ack(Ack),
     /// A message was refused; nothing changed.
     Error(ErrorFrame),
+    /// State frames this client was too slow to take were dropped.
+    Dropped(Dropped),
+    /// A batch of full-rate loop samples (after `{"type": "traces", "enabled": true}`).
+    Trace(TraceBatch),
+}
+
+/// Frames dropped for a slow client.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Dropped {
+    /// Dropped since the last notice.
+    pub frames: u64,
+    /// Dropped on this connection in all.
+    pub total: u64,
+}
+
+/// A batch of loop samples.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TraceBatch {
+    /// The samples, oldest first.
+    pub samples: Vec<TraceSample>,
+    /// Samples lost since the last batch (the client fell behind).
+    pub lost: u64,
+}
+
+/// One loop sample, trimmed to what a plot needs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TraceSample {
+    /// Loop cycle.
+    pub seq: u64,
+    /// s since the loop started.
+    pub t: f64,
+    /// Wall clock, ns since the Unix epoch.
+    pub t_ns: u64,
+    /// Measured current per joint, A.
+    pub current: [f64; 3],
+    /// Expected current per joint, A.
+    pub current_expected: [f64; 3],
+    /// θ1 per joint, rad.
+    pub theta: [f64; 3],
+    /// PWM per joint.
+    pub pwm: [i16; 3],
+}
+
+impl From<&State> for TraceSample {
+    fn from(s: &State) -> Self {
+        Self {
+            seq: s.seq,
+            t: s.t,
+            t_ns: s.t_ns,
+            current: s.joints.map(|j| j.current),
+            current_expected: s.joints.map(|j| j.current_expected),
+            theta: s.joints.map(|j| j.theta),
+            pwm: s.joints.map(|j| j.pwm),
+        }
+    }
 }
 
 /// What the server drives, sent once per connection.
@@ -551,6 +678,7 @@ mod tests {
         let state = State {
             seq: 7,
             t: 0.007,
+            t_ns: 1_700_000_000_000_000_000,
             mode: Mode::Position,
             ee: [0.0, 0.0, 0.16],
             target: [0.0, 0.0, 0.16],
@@ -566,6 +694,8 @@ mod tests {
             wall: Wall::disabled(0.15),
             trajectory: TrajectoryState::default(),
             gains: Gains::default(),
+            operator: None,
+            replay: None,
             joints: [joint; 3],
         };
         let v: serde_json::Value =

@@ -1,5 +1,5 @@
 //! Triangle meshes for the 3D view, built on the CPU every frame: cylinders, cones, spheres,
-//! boxes, slabs and tubes along polylines.
+//! boxes, slabs, rectangles and tubes along polylines.
 //!
 //! The whole robot is a few thousand triangles, so one vertex buffer rebuilt from the state each
 //! frame is simpler than instanced unit meshes and needs nothing beyond WebGL2. Every primitive
@@ -265,6 +265,29 @@ impl Mesh {
         }
     }
 
+    /// A flat quadrilateral with no thickness, `corners` in order around it, facing the way
+    /// their winding says (it is seen from both sides: the scene does not cull).
+    pub fn rectangle(&mut self, corners: [Vec3; 4], color: [f32; 4]) {
+        if !corners.iter().all(finite) {
+            return;
+        }
+        let Some(normal) = (corners[1] - corners[0])
+            .cross(&(corners[3] - corners[0]))
+            .try_normalize(1e-12)
+        else {
+            return;
+        };
+        self.quad(corners, normal, color);
+    }
+
+    /// Adds all of `other` after what is here.
+    pub fn append(&mut self, other: &Mesh) {
+        let offset = self.next_index();
+        self.vertices.extend_from_slice(&other.vertices);
+        self.indices
+            .extend(other.indices.iter().map(|i| i.saturating_add(offset)));
+    }
+
     fn triangle(&mut self, corners: [Vec3; 3], normal: Vec3, color: [f32; 4]) {
         let first = self.next_index();
         for c in corners {
@@ -344,6 +367,13 @@ mod tests {
             })
             .collect();
         mesh.tube(&helix, 0.0006, 8, WHITE);
+        mesh.rectangle(
+            [Vec3::zeros(), Vec3::x(), Vec3::x() + Vec3::y(), Vec3::y()],
+            WHITE,
+        );
+        let copy = mesh.clone();
+        mesh.append(&copy);
+        assert_eq!(mesh.vertices.len(), 2 * copy.vertices.len());
         assert_eq!(mesh.indices.len() % 3, 0);
         assert!(indices_in_range(&mesh));
         for v in &mesh.vertices {
@@ -370,6 +400,11 @@ mod tests {
             WHITE,
         );
         mesh.tube(&[], 0.001, 8, WHITE);
+        mesh.rectangle(
+            [Vec3::zeros(), Vec3::x(), 2.0 * Vec3::x(), 3.0 * Vec3::x()],
+            WHITE,
+        );
+        mesh.rectangle([Vec3::new(f32::NAN, 0.0, 0.0); 4], WHITE);
         assert!(mesh.is_empty());
         assert!(mesh.vertices.is_empty());
     }

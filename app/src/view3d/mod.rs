@@ -5,11 +5,13 @@
 //! - [`mesh`]: cylinders, cones, spheres, boxes, slabs and tubes as one vertex buffer;
 //! - [`scene`]: which parts of the robot go where, from delta-core's kinematics;
 //! - [`forces`]: the leg springs and the arrow of the push on the platform;
+//! - [`overlay`]: the setpoint and the virtual wall;
 //! - [`renderer`]: the paint callback and its GPU resources (pipelines in `pipelines.rs`).
 
 pub mod camera;
 pub mod forces;
 pub mod mesh;
+pub mod overlay;
 mod pipelines;
 pub mod renderer;
 pub mod scene;
@@ -88,11 +90,17 @@ impl View3d {
 
         let painter = ui.painter_at(rect);
         if self.gpu {
-            let mesh = scene.map(|s| s.mesh).unwrap_or_default();
+            let (mesh, translucent_from) = scene.map_or_else(Default::default, |s| {
+                let mut mesh = s.mesh;
+                let from = mesh.indices.len();
+                mesh.append(&s.translucent);
+                (mesh, from)
+            });
             let callback = SceneCallback {
                 rect,
                 camera: self.camera,
                 mesh,
+                translucent_from,
             };
             painter.add(egui_wgpu::Callback::new_paint_callback(rect, callback));
         } else {

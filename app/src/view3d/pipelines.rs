@@ -1,6 +1,8 @@
 //! The 3D view's two render pipelines, and the interface they share with their shaders.
 //!
-//! - scene (`scene.wgsl`): the meshes into the offscreen colour + depth targets;
+//! - scene (`scene.wgsl`): the opaque meshes into the offscreen colour + depth targets;
+//! - translucent (the same shader): see-through meshes over them, blended, testing depth but
+//!   not writing it, so they hide nothing behind them;
 //! - copy (`blit.wgsl`): the resolved offscreen colour into egui's render pass.
 
 use std::borrow::Cow;
@@ -32,8 +34,10 @@ pub struct Uniforms {
 
 /// Both pipelines and the layouts their bind groups are made with.
 pub struct Pipelines {
-    /// Draws the meshes offscreen.
+    /// Draws the opaque meshes offscreen.
     pub scene: wgpu::RenderPipeline,
+    /// Draws the see-through meshes offscreen, after the opaque ones.
+    pub translucent: wgpu::RenderPipeline,
     /// Copies the offscreen colour into egui's pass.
     pub blit: wgpu::RenderPipeline,
     /// Group 0 of the scene pipeline: the uniform buffer.
@@ -81,7 +85,8 @@ impl Pipelines {
             ],
         });
         Self {
-            scene: scene_pipeline(device, &uniform_layout, color_format, samples),
+            scene: scene_pipeline(device, &uniform_layout, color_format, samples, false),
+            translucent: scene_pipeline(device, &uniform_layout, color_format, samples, true),
             blit: blit_pipeline(device, &blit_layout, color_format),
             uniform_layout,
             blit_layout,
@@ -96,20 +101,37 @@ fn shader(device: &wgpu::Device, label: &str, source: &'static str) -> wgpu::Sha
     })
 }
 
+/// Blends colour by the fragment's alpha, and keeps the target's alpha at 1 (the copy ignores it,
+/// but a snapshot's readback should not be see-through).
+const TRANSLUCENT_BLEND: wgpu::BlendState = wgpu::BlendState {
+    color: wgpu::BlendComponent {
+        src_factor: wgpu::BlendFactor::SrcAlpha,
+        dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+        operation: wgpu::BlendOperation::Add,
+    },
+    alpha: wgpu::BlendComponent::OVER,
+};
+
 fn scene_pipeline(
     device: &wgpu::Device,
     layout: &wgpu::BindGroupLayout,
     format: wgpu::TextureFormat,
     samples: u32,
+    translucent: bool,
 ) -> wgpu::RenderPipeline {
     let module = shader(device, "delta scene", include_str!("scene.wgsl"));
+    let label = if translucent {
+        "delta scene translucent"
+    } else {
+        "delta scene"
+    };
     let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-        label: Some("delta scene"),
+        label: Some(label),
         bind_group_layouts: &[Some(layout)],
         immediate_size: 0,
     });
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some("delta scene"),
+        label: Some(label),
         layout: Some(&layout),
         vertex: wgpu::VertexState {
             module: &module,
@@ -126,7 +148,7 @@ fn scene_pipeline(
         primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
         depth_stencil: Some(wgpu::DepthStencilState {
             format: DEPTH_FORMAT,
-            depth_write_enabled: Some(true),
+            depth_write_enabled: Some(!translucent),
             depth_compare: Some(wgpu::CompareFunction::Less),
             stencil: wgpu::StencilState::default(),
             bias: wgpu::DepthBiasState::default(),
@@ -136,7 +158,11 @@ fn scene_pipeline(
             module: &module,
             entry_point: Some("fs_main"),
             compilation_options: wgpu::PipelineCompilationOptions::default(),
-            targets: &[Some(format.into())],
+            targets: &[Some(wgpu::ColorTargetState {
+                format,
+                blend: translucent.then_some(TRANSLUCENT_BLEND),
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
         }),
         multiview_mask: None,
         cache: None,

@@ -36,8 +36,10 @@ pub struct SceneCallback {
     pub rect: egui::Rect,
     /// The camera for this frame.
     pub camera: OrbitCamera,
-    /// The meshes for this frame.
+    /// The meshes for this frame: the opaque ones, then the see-through ones.
     pub mesh: Mesh,
+    /// Where the see-through meshes start in `mesh.indices`.
+    pub translucent_from: usize,
 }
 
 /// Pipelines, buffers and the offscreen targets, kept in egui's `callback_resources`.
@@ -49,6 +51,8 @@ struct SceneRenderer {
     vertices: GrowingBuffer,
     indices: GrowingBuffer,
     index_count: u32,
+    /// Where the see-through triangles start, in indices.
+    translucent_from: u32,
     color_format: wgpu::TextureFormat,
     samples: u32,
     max_size: u32,
@@ -158,6 +162,7 @@ impl SceneRenderer {
             ),
             indices: GrowingBuffer::new(device, "delta scene indices", wgpu::BufferUsages::INDEX),
             index_count: 0,
+            translucent_from: 0,
             color_format,
             samples,
             max_size: device.limits().max_texture_dimension_2d,
@@ -292,6 +297,9 @@ impl CallbackTrait for SceneCallback {
             .indices
             .write(device, queue, bytemuck::cast_slice(&self.mesh.indices));
         renderer.index_count = u32::try_from(self.mesh.indices.len()).unwrap_or(0);
+        renderer.translucent_from = u32::try_from(self.translucent_from)
+            .unwrap_or(u32::MAX)
+            .min(renderer.index_count);
 
         let background = renderer.background();
         renderer.ensure_target(device, [width, height]);
@@ -324,11 +332,21 @@ impl CallbackTrait for SceneCallback {
             ..Default::default()
         });
         if renderer.index_count > 0 {
-            pass.set_pipeline(&renderer.pipelines.scene);
+            let (opaque, clear) = (
+                0..renderer.translucent_from,
+                renderer.translucent_from..renderer.index_count,
+            );
             pass.set_bind_group(0, &renderer.uniform_bind_group, &[]);
             pass.set_vertex_buffer(0, renderer.vertices.buffer.slice(..));
             pass.set_index_buffer(renderer.indices.buffer.slice(..), wgpu::IndexFormat::Uint32);
-            pass.draw_indexed(0..renderer.index_count, 0, 0..1);
+            if !opaque.is_empty() {
+                pass.set_pipeline(&renderer.pipelines.scene);
+                pass.draw_indexed(opaque, 0, 0..1);
+            }
+            if !clear.is_empty() {
+                pass.set_pipeline(&renderer.pipelines.translucent);
+                pass.draw_indexed(clear, 0, 0..1);
+            }
         }
         Vec::new()
     }

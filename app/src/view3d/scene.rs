@@ -3,17 +3,19 @@
 //! Positions come from delta-core's kinematics of the measured joint angles, so the drawing is the
 //! model the server uses. When the pose cannot be assembled (angles far out of range, a bad robot
 //! description) the parts that depend only on θ1 (base, actuators, upper links, springs) are
-//! still drawn. The springs and the push arrow are in [`super::forces`].
+//! still drawn. The springs and the push arrow are in [`super::forces`], the setpoint and the
+//! virtual wall in [`super::overlay`].
 
 use delta_core::kinematics::{DeltaKinematics, Pose};
-use delta_core::protocol::{JointStatus, State};
+use delta_core::protocol::{JointState, JointStatus, State};
 use delta_core::robot::{RobotDescription, Spring};
 use delta_core::sim::loads;
 use egui::{Color32, Rgba};
 use nalgebra::Vector3;
 
-use super::forces;
 use super::mesh::{Mesh, Vec3};
+use super::{forces, overlay};
+use crate::status::joint_look;
 
 /// Half the spacing of the two rods of a lower parallelogram, along the actuator axis, m.
 pub const ROD_OFFSET: f32 = 0.008;
@@ -43,21 +45,14 @@ const PLATFORM: Color32 = Color32::from_rgb(80, 176, 112);
 const EFFECTOR: Color32 = Color32::from_rgb(240, 240, 240);
 const TARGET: Color32 = Color32::from_rgb(236, 64, 208);
 
-/// The colour of a joint in this status, shared with the panel so a joint reads the same in both.
-pub fn status_color(status: JointStatus) -> Color32 {
-    match status {
-        JointStatus::Tracking => Color32::from_rgb(110, 200, 120),
-        JointStatus::Limiting => Color32::from_rgb(255, 176, 0),
-        JointStatus::Saturated => Color32::from_rgb(240, 120, 40),
-        JointStatus::Estop | JointStatus::Fault => Color32::from_rgb(232, 56, 56),
-    }
-}
-
-/// The actuator housing: neutral while tracking, the status colour otherwise.
-fn actuator_color(status: JointStatus) -> Color32 {
-    match status {
-        JointStatus::Tracking => Color32::from_rgb(52, 54, 62),
-        other => status_color(other),
+/// The actuator housing: neutral while tracking, otherwise the joint's colour as the panel's
+/// badge shows it (amber while the current limit holds it), so a joint reads the same in both.
+fn actuator_color(joint: &JointState) -> Color32 {
+    let look = joint_look(joint);
+    if joint.status == JointStatus::Tracking && !look.limiting {
+        Color32::from_rgb(52, 54, 62)
+    } else {
+        look.colour
     }
 }
 
@@ -96,8 +91,10 @@ impl RobotModel {
 /// The drawn scene and how much of it could be built.
 #[derive(Debug, Clone, Default)]
 pub struct Scene {
-    /// Everything to draw.
+    /// Everything opaque.
     pub mesh: Mesh,
+    /// See-through parts (the wall), drawn after the opaque ones.
+    pub translucent: Mesh,
     /// Why the lower links and platform are missing, when they are.
     pub problem: Option<String>,
 }
@@ -122,8 +119,15 @@ pub fn build(model: &RobotModel, state: &State) -> Scene {
     };
     let [x, y, z] = state.target;
     mesh.sphere(v(&Vector3::new(x, y, z)), TARGET_RADIUS, lin(TARGET));
+    overlay::setpoint(&mut mesh, state);
     forces::push_arrow(&mut mesh, state);
-    Scene { mesh, problem }
+    let mut translucent = Mesh::default();
+    overlay::wall(&mut translucent, &mut mesh, kin, state);
+    Scene {
+        mesh,
+        translucent,
+        problem,
+    }
 }
 
 /// Small X/Y/Z axes at the base centre (red, green, blue), so the frame reads at a glance.
@@ -159,7 +163,7 @@ fn base(mesh: &mut Mesh, kin: &DeltaKinematics, state: &State) {
             v(&leg.base),
             axes,
             ACTUATOR_HALF,
-            lin(actuator_color(joint.status)),
+            lin(actuator_color(joint)),
         );
     }
 }

@@ -1,4 +1,5 @@
-// The robot: Lambert + ambient shading of per-vertex colours, into the offscreen target.
+// The robot: Lambert + ambient shading of per-vertex colours, into the offscreen target, opaque
+// or (the translucent pipeline) blended by the vertex alpha.
 // WebGL2-safe: one uniform buffer (16-byte aligned members), plain vertex attributes.
 
 struct Uniforms {
@@ -50,5 +51,6 @@ fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
     if (u.params.y > 0.5) {
         rgb = srgb_from_linear(rgb);
     }
-    return vec4<f32>(rgb, 1.0);
+    // Opaque meshes carry alpha 1; the translucent pipeline blends by it.
+    return vec4<f32>(rgb, in.color.a);
 }

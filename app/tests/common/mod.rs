@@ -53,6 +53,7 @@ pub fn state(
     State {
         seq: 1000,
         t: 1.0,
+        t_ns: 0,
         mode: Mode::Position,
         ee: ee.into(),
         target: target.into(),
@@ -68,6 +69,8 @@ pub fn state(
         wall: Wall::disabled(target.z - 2e-3),
         trajectory: TrajectoryState::default(),
         gains: Gains::from(&robot.control),
+        operator: None,
+        replay: None,
         joints,
     }
 }
@@ -120,4 +123,80 @@ pub fn pushed() -> State {
     state.joints[0].pwm = -212;
     state.joints[0].current_expected = 0.38;
     state
+}
+
+/// Ten seconds at 60 Hz of a push that joint 2's current limit yields to: from t = 4 s a push
+/// builds up, joint 2's current climbs from what the static model expects towards the edge of
+/// the band (expected + margin), reaches it at t = 6 s and the joint goes limiting (paused),
+/// giving way by about 1.5° while its current stays at the edge. Joints 1 and 3 track, with a
+/// little ripple. Oldest first; the last state is the one the panel and the 3D view show.
+pub fn limiting_history() -> Vec<State> {
+    let mid = robot().geometry.mid_stroke();
+    let margin = 0.3;
+    (0..=600)
+        .map(|i| {
+            let t = f64::from(i) / 60.0;
+            let ramp = ((t - 4.0) / 2.0).clamp(0.0, 1.0);
+            let rise = ramp * ramp * (3.0 - 2.0 * ramp);
+            let limiting = t >= 6.0;
+            let give = ((t - 6.0) / 3.0).clamp(0.0, 1.0) * 1.5f64.to_radians();
+            let theta = [mid, mid - give, mid];
+            let expected = [0.42, 0.42 + 0.05 * rise, 0.42];
+            let ripple = |k: f64| 0.012 * (7.0 * t + k).sin();
+            let current = [
+                expected[0] + ripple(0.0),
+                expected[1]
+                    + margin * rise
+                    + if limiting {
+                        0.004 * (9.0 * t).sin()
+                    } else {
+                        ripple(1.0)
+                    },
+                expected[2] + ripple(2.0),
+            ];
+            let status = [
+                JointStatus::Tracking,
+                if limiting {
+                    JointStatus::Limiting
+                } else {
+                    JointStatus::Tracking
+                },
+                JointStatus::Tracking,
+            ];
+            let mut s = state(theta, [mid; 3], current, status);
+            for j in 0..3 {
+                s.joints[j].current_expected = expected[j];
+            }
+            s.t = 100.0 + t;
+            s.seq = 100_000 + u64::try_from(i).expect("small");
+            s.compliance.margin = margin;
+            s.force_ext = [0.0, -2.0 * rise, 0.0];
+            s
+        })
+        .collect()
+}
+
+/// Following the paper's circle (4 mm, 4 s) 3.2 s in, with the wall on 2 mm below home
+/// (1.5 N/mm, 2 N·s/m): the setpoint is on the circle, off the target at home.
+pub fn circling_with_wall() -> State {
+    let mut s = home();
+    let home = s.target;
+    let phase = std::f64::consts::TAU * 3.2 / 4.0;
+    s.setpoint = [
+        home[0] + 4e-3 * phase.cos(),
+        home[1] + 4e-3 * phase.sin(),
+        home[2],
+    ];
+    s.trajectory = TrajectoryState {
+        kind: "circle".into(),
+        elapsed: 3.2,
+    };
+    s.wall = Wall {
+        enabled: true,
+        z: home[2] - 2e-3,
+        stiffness: 1500.0,
+        damping: 2.0,
+        inertia: 0.0,
+    };
+    s
 }

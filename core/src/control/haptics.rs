@@ -14,10 +14,11 @@
 //! the eye is under the tool): penetration δ = z_w − z > 0 pushes back with k_w δ − b_w ż, never pulling.
 
 use nalgebra::Vector3;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// The virtual wall.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Wall {
     /// Rendered (in the haptic modes) or not.
     pub enabled: bool,

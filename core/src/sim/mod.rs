@@ -11,7 +11,7 @@ pub use plant::Plant;
 
 use nalgebra::Vector3;
 
-use crate::driver::{ActuatorCommand, Driver, DriverError, Measurement};
+use crate::driver::{ActuatorCommand, Driver, DriverError, Measurement, SimFault};
 use crate::rng::Rng;
 use crate::robot::RobotDescription;
 use sensors::{CurrentSensor, Encoder};
@@ -26,7 +26,14 @@ pub struct SimDriver {
     encoders: [Encoder; 3],
     current_sensors: [CurrentSensor; 3],
     rng: Rng,
+    /// Acting out a silent link: reads time out (the physics goes on, unpowered once the supervisor
+    /// has written zero).
+    stalled: bool,
 }
+
+/// How long a simulated silent link makes a read wait before timing out, ms (reported, not slept:
+/// the simulator has no clock).
+pub const READ_TIMEOUT_MS: u64 = 5;
 
 impl SimDriver {
     /// A simulated `robot`, at rest on its lower end stops, powered on: the encoders count from
@@ -47,6 +54,7 @@ impl SimDriver {
             current_sensors: [0, 1, 2].map(|_| CurrentSensor::new(&robot, noise, &mut rng)),
             plant,
             rng,
+            stalled: false,
         }
     }
 
@@ -75,6 +83,11 @@ impl Driver for SimDriver {
             for _ in 0..steps as u32 {
                 self.plant.step(h);
             }
+        }
+        if self.stalled {
+            return Err(DriverError::Timeout {
+                after_ms: READ_TIMEOUT_MS,
+            });
         }
         let theta = self.plant.theta();
         let sensed = self.plant.sensed_current();
@@ -112,6 +125,11 @@ impl Driver for SimDriver {
 
     fn set_external_force(&mut self, force: [f64; 3]) -> Result<(), DriverError> {
         self.plant.set_external_force(Vector3::from(force));
+        Ok(())
+    }
+
+    fn inject_fault(&mut self, fault: SimFault) -> Result<(), DriverError> {
+        self.stalled = fault == SimFault::Stall;
         Ok(())
     }
 }

@@ -41,6 +41,10 @@ pub enum Command {
     Trajectory(TrajectoryRequest),
     /// Continuous jog, m/s.
     JogVelocity(Vector3<f64>),
+    /// Stop moving and hold where the robot is, in position mode (the operator went away).
+    Hold,
+    /// Act out a driver fault (simulator only).
+    Fault(crate::driver::SimFault),
 }
 
 impl TryFrom<&ClientMessage> for Command {
@@ -98,6 +102,15 @@ impl TryFrom<&ClientMessage> for Command {
             }
             ClientMessage::JogVelocity(v) => {
                 Command::JogVelocity(finite_vector(["vx", "vy", "vz"], [v.vx, v.vy, v.vz])?)
+            }
+            ClientMessage::Claim(_)
+            | ClientMessage::Release
+            | ClientMessage::Replay(_)
+            | ClientMessage::Traces(_) => {
+                return Err(CommandError::Unsupported(format!(
+                    "{} is for the server, not the robot",
+                    message.kind()
+                )));
             }
         })
     }

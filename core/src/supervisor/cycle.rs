@@ -258,6 +258,8 @@ impl Supervisor {
         State {
             seq: self.seq,
             t: self.t,
+            // The supervisor has no clock; the loop that times it stamps the sample.
+            t_ns: 0,
             mode: self.mode,
             ee: self.ee.into(),
             target: self.target.into(),
@@ -273,6 +275,8 @@ impl Supervisor {
             wall: self.wall,
             trajectory,
             gains: Gains::from(self.loops.control()),
+            operator: None,
+            replay: None,
             joints,
         }
     }

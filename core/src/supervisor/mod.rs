@@ -231,6 +231,10 @@ impl Supervisor {
                 self.require_position("trajectory")?;
                 self.start_trajectory(&request)?;
             }
+            Command::Hold => self.hold(),
+            Command::Fault(fault) => driver
+                .inject_fault(fault)
+                .map_err(|e| CommandError::Unsupported(e.to_string()))?,
             Command::Mode(request) => self.set_mode(&request)?,
             Command::Compliance(request) => self.set_compliance(&request)?,
             Command::Gains(request) => self.set_gains(&request)?,
@@ -289,6 +293,35 @@ impl Supervisor {
             self.motion = Motion::ToTarget;
         }
         Ok(())
+    }
+
+    /// Stops any motion and holds: trajectories and continuous jogs end, the setpoint brakes to a stop
+    /// where it is, and a haptic mode gives way to position mode holding the platform where it is.
+    fn hold(&mut self) {
+        if self.mode != Mode::Position {
+            let here = self
+                .kinematics
+                .clamp_towards(&self.home, &self.ee)
+                .map_or(self.home, |c| c.p);
+            self.target = here;
+            self.shaper.hold_at(here);
+            self.loops.adopt(
+                self.command.pwm,
+                self.statics
+                    .at_position(&here)
+                    .map_or([0.0; 3], |s| s.map(|j| j.current)),
+            );
+            self.mode = Mode::Position;
+        } else {
+            let v = self.shaper.velocity();
+            let stop = self.shaper.position()
+                + v * (v.norm() / (2.0 * self.robot.motion.max_acceleration));
+            self.target = self
+                .kinematics
+                .clamp_towards(&self.shaper.position(), &stop)
+                .map_or(self.shaper.position(), |c| c.p);
+        }
+        self.motion = Motion::ToTarget;
     }
 
     fn latch_fault(&mut self, reason: String) {

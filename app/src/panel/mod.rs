@@ -1,0 +1,316 @@
+//! The side panel: link and what the robot is doing at the top, always in view (the e-stop
+//! included), then the controls in collapsing sections. It shows what it is given and returns the
+//! commands the person asked for; sending them is the app's business.
+//!
+//! Units: the protocol is SI; the panel shows millimetres, degrees, amperes, newtons and N/mm.
+//!
+//! - [`readouts`]: positions, the joint table with its status badges, the drive table;
+//! - [`motion`]: the Jog, Push and Trajectory sections;
+//! - [`control`]: the Control section (mode, current limit, gains);
+//! - [`wall`]: the Wall section;
+//! - [`synced`]: fields that follow the server's value until the person edits them.
+
+pub mod control;
+pub mod motion;
+pub mod readouts;
+pub mod synced;
+pub mod wall;
+
+use delta_core::protocol::{ClientMessage, State};
+use egui::{Button, CollapsingHeader, Color32, Grid, Response, RichText, Ui};
+
+use crate::connection::LinkStatus;
+use crate::jog;
+pub use crate::status::status_label;
+use crate::status::{AMBER, GREEN, RED};
+use synced::Synced;
+
+/// What the panel shows.
+pub struct PanelModel<'a> {
+    /// The link's status.
+    pub status: LinkStatus,
+    /// True when rendering a snapshot (no server at all).
+    pub snapshot: bool,
+    /// The server URL, when live.
+    pub url: Option<&'a str>,
+    /// The robot's name and the server's driver, once known.
+    pub robot: Option<(&'a str, &'a str)>,
+    /// What the panel needs to know of the robot, once known.
+    pub facts: Option<&'a RobotFacts>,
+    /// The latest state, once known.
+    pub state: Option<&'a State>,
+    /// The outcome of the last command, for people.
+    pub note: Option<&'a Note>,
+}
+
+/// What the panel needs to know of the robot: where home is (wall heights are shown from it),
+/// the heights a wall may have and the speed limit (the fields' ranges).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotFacts {
+    /// The home position, m.
+    pub home: [f64; 3],
+    /// The lowest and highest wall the server accepts: the platform's range along Z, m.
+    pub wall_range: [f64; 2],
+    /// The fastest setpoint speed, m/s.
+    pub max_speed: f64,
+}
+
+/// What the person has set in the panel, kept between frames.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Controls {
+    /// The selected jog step, mm.
+    pub step_mm: f64,
+    /// The force the `Push` button sends, N, robot frame.
+    pub push_n: [f64; 3],
+    /// Continuous jog speed, mm/s.
+    pub jog_speed_mm_s: f64,
+    /// The jog buttons move while held instead of stepping once per click.
+    pub hold_to_move: bool,
+    /// The jog buttons held down this frame, in [`jog::DIRECTIONS`] order (the panel sets this
+    /// every frame; only while `hold_to_move`).
+    pub held_buttons: [bool; 6],
+    /// The current limit's margin, A.
+    pub margin_a: Synced<f64>,
+    /// The Wall section's fields.
+    pub wall: wall::WallFields,
+    /// The haptic modes' parameters.
+    pub haptics: control::HapticFields,
+    /// The circle trajectory's radius, mm.
+    pub circle_radius_mm: f64,
+    /// The circle trajectory's period, s.
+    pub circle_period_s: f64,
+}
+
+impl Default for Controls {
+    fn default() -> Self {
+        Self {
+            step_mm: jog::DEFAULT_STEP_MM,
+            push_n: [0.0; 3],
+            jog_speed_mm_s: jog::DEFAULT_SPEED_MM_S,
+            hold_to_move: false,
+            held_buttons: [false; 6],
+            margin_a: Synced::new(0.3),
+            wall: wall::WallFields::default(),
+            haptics: control::HapticFields::default(),
+            circle_radius_mm: motion::CIRCLE_RADIUS_MM,
+            circle_period_s: motion::CIRCLE_PERIOD_S,
+        }
+    }
+}
+
+impl Controls {
+    /// Takes the server's values into the fields that show them, where they changed.
+    pub fn follow(&mut self, state: &State, facts: Option<&RobotFacts>) {
+        self.margin_a.follow(state.compliance.margin);
+        self.wall.follow(&state.wall, facts);
+    }
+
+    /// The server refused a `command`: the fields it came from show the server's values again.
+    pub fn refused(&mut self, command: &str) {
+        match command {
+            "compliance" => self.margin_a.forget(),
+            "wall" => self.wall.forget(),
+            _ => {}
+        }
+    }
+}
+
+/// The outcome of the last command or a notice from the server.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Note {
+    /// What happened.
+    pub text: String,
+    /// True when something was refused or could not be sent.
+    pub is_error: bool,
+}
+
+/// Draws the panel into `ui`; `controls` are what the person set, which the panel's fields
+/// change. Returns the commands to send, in the order they were asked for.
+pub fn show(ui: &mut Ui, model: &PanelModel<'_>, controls: &mut Controls) -> Vec<ClientMessage> {
+    let mut commands = Vec::new();
+    controls.held_buttons = [false; 6];
+    if let Some(state) = model.state {
+        controls.follow(state, model.facts);
+    }
+    ui.heading("delta-teleop");
+    link(ui, model);
+    ui.separator();
+    match model.state {
+        Some(state) => {
+            readouts::positions(ui, state);
+            ui.add_space(6.0);
+            readouts::joints(ui, state);
+            ui.add_space(6.0);
+            readouts::drive(ui, state);
+            alarms(ui, state);
+        }
+        None => {
+            ui.label(RichText::new("no state yet").color(Color32::GRAY));
+        }
+    }
+    ui.add_space(6.0);
+    let can_send = matches!(model.status, LinkStatus::Connected | LinkStatus::Offline);
+    actions(ui, can_send, &mut commands);
+    if let Some(note) = model.note {
+        let colour = if note.is_error { RED } else { Color32::GRAY };
+        ui.label(RichText::new(&note.text).color(colour));
+    }
+    ui.separator();
+    let cmds = &mut commands;
+    section(ui, "Jog", true, |ui| {
+        motion::jogging(ui, can_send, model, controls, cmds);
+    });
+    section(ui, "Push", false, |ui| {
+        motion::pushing(ui, can_send, model, controls, cmds);
+    });
+    section(ui, "Control", false, |ui| {
+        control::show(ui, can_send, model, controls, cmds);
+    });
+    section(ui, "Wall", false, |ui| {
+        wall::show(ui, can_send, model, controls, cmds);
+    });
+    section(ui, "Trajectory", false, |ui| {
+        motion::trajectory(ui, can_send, model, controls, cmds);
+    });
+    commands
+}
+
+/// A collapsing section of the panel, open at start when `open`. Closed sections draw nothing,
+/// so what they hold is neither shown nor sent.
+fn section(ui: &mut Ui, title: &str, open: bool, body: impl FnOnce(&mut Ui)) {
+    CollapsingHeader::new(RichText::new(title).strong())
+        .id_salt(title)
+        .default_open(open)
+        .show(ui, body);
+}
+
+/// The link, and what the controller is doing in a word each: mode, limit, wall, trajectory.
+fn link(ui: &mut Ui, model: &PanelModel<'_>) {
+    Grid::new("link").num_columns(2).show(ui, |ui| {
+        ui.label("Link");
+        let (text, colour) = match (model.snapshot, model.status) {
+            (true, _) => ("snapshot", Color32::GRAY),
+            (false, LinkStatus::Connected) => ("connected", GREEN),
+            (false, LinkStatus::Connecting) => ("connecting", AMBER),
+            (false, LinkStatus::Disconnected) => ("disconnected, retrying", RED),
+            (false, LinkStatus::Offline) => ("offline", Color32::GRAY),
+        };
+        ui.label(RichText::new(text).color(colour).strong());
+        ui.end_row();
+        if let Some(url) = model.url {
+            ui.label("Server");
+            ui.label(url);
+            ui.end_row();
+        }
+        if let Some((robot, driver)) = model.robot {
+            ui.label("Robot");
+            ui.label(format!("{robot} ({driver})"));
+            ui.end_row();
+        }
+        if let Some(state) = model.state {
+            ui.label("Mode");
+            ui.label(RichText::new(state.mode.name()).strong());
+            ui.end_row();
+            ui.label("Limit");
+            ui.label(control::limit_summary(state));
+            ui.end_row();
+            ui.label("Wall");
+            ui.label(wall::summary(&state.wall, model.facts));
+            ui.end_row();
+            ui.label("Trajectory");
+            ui.label(motion::trajectory_summary(state));
+            ui.end_row();
+            // Only while pushed: a push changes every current, so say so where it is seen.
+            if let Some(magnitude) = motion::push_magnitude(state) {
+                ui.label("Push force");
+                ui.label(RichText::new(format!("{magnitude:.2} N")).color(AMBER));
+                ui.end_row();
+            }
+        }
+    });
+}
+
+fn alarms(ui: &mut Ui, state: &State) {
+    if state.estop {
+        ui.add_space(4.0);
+        ui.label(
+            RichText::new("E-STOP LATCHED: coils unpowered, Reset to resume")
+                .color(RED)
+                .strong(),
+        );
+    }
+    if let Some(fault) = &state.fault {
+        ui.add_space(4.0);
+        ui.label(RichText::new(format!("Fault: {fault}")).color(RED).strong());
+    }
+}
+
+fn actions(ui: &mut Ui, enabled: bool, commands: &mut Vec<ClientMessage>) {
+    ui.horizontal(|ui| {
+        let size = egui::vec2(72.0, 32.0);
+        if ui
+            .add_enabled(enabled, Button::new("Home").min_size(size))
+            .clicked()
+        {
+            commands.push(ClientMessage::Home);
+        }
+        // Always clickable: if it cannot be sent the note says so, rather than a greyed button.
+        let estop = Button::new(RichText::new("E-stop").strong().color(Color32::WHITE))
+            .fill(Color32::from_rgb(176, 32, 32))
+            .min_size(size);
+        if ui.add(estop).clicked() {
+            commands.push(ClientMessage::Estop);
+        }
+        let reset = Button::new("Reset").min_size(size);
+        if ui
+            .add_enabled(enabled, reset)
+            .on_hover_text("Clear a latched e-stop or fault")
+            .clicked()
+        {
+            commands.push(ClientMessage::Reset);
+        }
+    });
+}
+
+/// True when the person has finished changing a field: a drag let go, or a change made without
+/// dragging (typed and confirmed, arrow keys, a screen reader). Fields send then, not on every
+/// frame of a drag, so a drag is one command and the server sees no half-way values.
+pub fn committed(response: &Response) -> bool {
+    response.drag_stopped() || (response.changed() && !response.dragged())
+}
+
+/// A small grey line of explanation.
+pub fn hint(ui: &mut Ui, text: &str) {
+    ui.label(RichText::new(text).small().color(Color32::GRAY));
+}
+
+/// `value` with `decimals` places, without a "-0.000" for values that round to zero, and with a
+/// leading space for positive values so columns of mixed signs line up in a monospace font.
+pub fn fixed(value: f64, decimals: usize) -> String {
+    if !value.is_finite() {
+        return format!("{value}");
+    }
+    let text = format!("{value:.decimals$}");
+    let zero = text
+        .trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.');
+    if zero || !text.starts_with('-') {
+        format!(" {}", text.trim_start_matches('-'))
+    } else {
+        text
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fixed;
+
+    #[test]
+    fn fixed_has_no_negative_zero() {
+        assert_eq!(fixed(-1e-9, 3), " 0.000");
+        assert_eq!(fixed(-1.5, 1), "-1.5");
+        assert_eq!(fixed(160.0, 3), " 160.000");
+        assert_eq!(fixed(f64::NAN, 3), "NaN");
+    }
+}
