@@ -30,6 +30,8 @@ pub enum Command {
     Statics(KinematicsArgs),
     /// Run the papers' experiments in simulation and write CSV, PNG plots and summary.json.
     Report(ReportArgs),
+    /// Serve a recording to the UI as if live, with pause, speed and seek.
+    Replay(ReplayArgs),
     /// Tune the joint PIDs in simulation (Ziegler-Nichols from a relay test), print the table and
     /// optionally write the gains back into the robot's TOML.
     Tune(TuneArgs),
@@ -101,6 +103,50 @@ pub struct ServeArgs {
     /// Directory of the built web front end (default: web/dist of this checkout).
     #[arg(long = "web-dir")]
     pub web_dir: Option<PathBuf>,
+
+    #[command(flatten)]
+    pub access: AccessArgs,
+
+    /// Record every loop sample and accepted command into this new MCAP file.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct AccessArgs {
+    /// The token clients must show to control the robot (default: none on 127.0.0.1 or [::1], a
+    /// random one printed at start on any other address).
+    #[arg(long)]
+    pub token: Option<String>,
+
+    /// Require the token for viewing too.
+    #[arg(long)]
+    pub private: bool,
+
+    /// Another origin (scheme://host:port) whose pages may open the WebSocket.
+    #[arg(long = "allow-origin")]
+    pub allow_origin: Vec<String>,
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct ReplayArgs {
+    /// The recording (MCAP) to serve.
+    pub file: PathBuf,
+
+    /// Address to listen on.
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub addr: SocketAddr,
+
+    /// WebSocket state stream rate, Hz.
+    #[arg(long = "stream-hz", default_value_t = 60.0, value_parser = rate_in(1.0, 1000.0))]
+    pub stream_hz: f64,
+
+    /// Directory of the built web front end.
+    #[arg(long = "web-dir")]
+    pub web_dir: Option<PathBuf>,
+
+    #[command(flatten)]
+    pub access: AccessArgs,
 }
 
 #[derive(Debug, Clone, Args)]

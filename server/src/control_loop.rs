@@ -1,22 +1,29 @@
 //! The control loop: one named OS thread that owns the driver and the supervisor and runs them on
 //! absolute deadlines. It never waits on the network: commands arrive through a bounded channel that
-//! it drains without blocking, and state leaves through a latest-value channel that it overwrites.
+//! it drains without blocking; each sample leaves through a latest-value channel (for the streams) and
+//! a broadcast (for traces and the recorder) that never block the sender; metrics leave the same way.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use delta_core::driver::{ActuatorCommand, Driver};
 use delta_core::protocol::State;
 use delta_core::supervisor::{Command, CommandError, Outcome, Supervisor};
-use tokio::sync::{oneshot, watch};
+use tokio::sync::{broadcast, oneshot, watch};
+
+use crate::metrics::{LoopMetrics, LoopStats, PUBLISH_EVERY};
 
 /// Commands waiting for the loop at most; more than this and callers are told it is busy.
 const COMMAND_QUEUE: usize = 64;
 /// Commands applied per cycle at most, so a flood cannot stretch a cycle.
 const COMMANDS_PER_CYCLE: usize = 16;
+/// Samples buffered for each trace or recording subscriber before the oldest are lost to it.
+const SAMPLE_BUFFER: usize = 4096;
+/// Cycles run with the coils off after a stop, so the currents are seen (and recorded) at zero.
+const STOP_CYCLES: u32 = 20;
 
 /// A command and where to send its outcome.
 struct Request {
@@ -43,7 +50,8 @@ pub enum SubmitError {
 pub struct LoopHandle {
     commands: SyncSender<Request>,
     state: watch::Receiver<Arc<State>>,
-    overruns: Arc<AtomicU64>,
+    samples: broadcast::Sender<Arc<State>>,
+    stats: watch::Receiver<LoopStats>,
 }
 
 impl LoopHandle {
@@ -64,9 +72,14 @@ impl LoopHandle {
         self.state.borrow().clone()
     }
 
-    /// Control cycles skipped because a cycle ran past its deadline.
-    pub fn overruns(&self) -> u64 {
-        self.overruns.load(Ordering::Relaxed)
+    /// Every sample from now on.
+    pub fn samples(&self) -> broadcast::Receiver<Arc<State>> {
+        self.samples.subscribe()
+    }
+
+    /// The latest timing summary.
+    pub fn stats(&self) -> LoopStats {
+        *self.stats.borrow()
     }
 }
 
@@ -75,6 +88,25 @@ pub struct ControlLoop {
     handle: LoopHandle,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
+}
+
+/// What the loop thread owns.
+struct Owned {
+    supervisor: Supervisor,
+    driver: Box<dyn Driver>,
+    inbox: Receiver<Request>,
+    publish: watch::Sender<Arc<State>>,
+    samples: broadcast::Sender<Arc<State>>,
+    stats: watch::Sender<LoopStats>,
+    period: Duration,
+    stop: Arc<AtomicBool>,
+    overruns: AtomicU64,
+}
+
+fn wall_clock_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
 }
 
 impl ControlLoop {
@@ -86,36 +118,36 @@ impl ControlLoop {
     ) -> std::io::Result<Self> {
         let period = Duration::from_secs_f64(1.0 / rate_hz);
         let (commands, inbox) = mpsc::sync_channel(COMMAND_QUEUE);
-        let first = supervisor.cycle(driver.as_mut(), period.as_secs_f64());
+        let mut first = supervisor.cycle(driver.as_mut(), period.as_secs_f64());
+        first.t_ns = wall_clock_ns();
         let (publish, state) = watch::channel(Arc::new(first));
+        let (samples, _) = broadcast::channel(SAMPLE_BUFFER);
+        let (stats_tx, stats) = watch::channel(LoopStats::default());
         let stop = Arc::new(AtomicBool::new(false));
-        let overruns = Arc::new(AtomicU64::new(0));
+        let mut owned = Owned {
+            supervisor,
+            driver,
+            inbox,
+            publish,
+            samples: samples.clone(),
+            stats: stats_tx,
+            period,
+            stop: stop.clone(),
+            overruns: AtomicU64::new(0),
+        };
         let thread = std::thread::Builder::new()
             .name("delta-control".into())
-            .spawn({
-                let stop = stop.clone();
-                let overruns = overruns.clone();
-                move || {
-                    run(
-                        &mut supervisor,
-                        driver.as_mut(),
-                        &inbox,
-                        &publish,
-                        period,
-                        &stop,
-                        &overruns,
-                    );
-                    // Leaving the loop, for whatever reason, leaves the coils unpowered.
-                    if let Err(e) = driver.write(&ActuatorCommand::OFF) {
-                        tracing::error!("could not unpower the actuators on stop: {e}");
-                    }
-                }
+            .spawn(move || {
+                let granted = crate::realtime::request();
+                owned.run(granted.fifo);
+                owned.stop_safely();
             })?;
         Ok(Self {
             handle: LoopHandle {
                 commands,
                 state,
-                overruns,
+                samples,
+                stats,
             },
             stop,
             thread: Some(thread),
@@ -148,48 +180,104 @@ impl Drop for ControlLoop {
     }
 }
 
-/// The loop body: deadline-based, `next += period`; a cycle that ends past the following deadline
-/// skips the missed cycles and counts them (as ros2_control does), and the next cycle's `dt` covers
-/// the time that passed.
-fn run(
-    supervisor: &mut Supervisor,
-    driver: &mut dyn Driver,
-    inbox: &Receiver<Request>,
-    publish: &watch::Sender<Arc<State>>,
-    period: Duration,
-    stop: &AtomicBool,
-    overruns: &AtomicU64,
-) {
-    let mut next = Instant::now() + period;
-    let mut cycles_since_last = 1u32;
-    let mut last_overrun_log: Option<Instant> = None;
-    while !stop.load(Ordering::Relaxed) {
-        let now = Instant::now();
-        if next > now {
-            std::thread::sleep(next - now);
-        }
-        for request in inbox.try_iter().take(COMMANDS_PER_CYCLE) {
+impl Owned {
+    /// One timed cycle: commands, then read → update → write, then publish.
+    fn cycle(&mut self, dt: f64) {
+        for request in self.inbox.try_iter().take(COMMANDS_PER_CYCLE) {
             // The requester may have given up waiting; the command still took effect.
             let _ = request
                 .reply
-                .send(supervisor.apply(request.command, driver));
+                .send(self.supervisor.apply(request.command, self.driver.as_mut()));
         }
-        let dt = period.as_secs_f64() * f64::from(cycles_since_last);
-        let state = supervisor.cycle(driver, dt);
-        publish.send_replace(Arc::new(state));
+        let t_ns = wall_clock_ns();
+        let mut state = self.supervisor.cycle(self.driver.as_mut(), dt);
+        state.t_ns = t_ns;
+        let state = Arc::new(state);
+        // Neither blocks: the watch overwrites, the broadcast drops the oldest for a slow subscriber.
+        let _ = self.samples.send(state.clone());
+        self.publish.send_replace(state);
+    }
 
-        next += period;
-        cycles_since_last = 1;
-        let late = Instant::now().saturating_duration_since(next);
-        if late >= period {
-            let missed = (late.as_nanos() / period.as_nanos().max(1)) as u32;
-            next += period * missed;
-            cycles_since_last += missed;
-            overruns.fetch_add(u64::from(missed), Ordering::Relaxed);
-            if last_overrun_log.is_none_or(|t| t.elapsed() > Duration::from_secs(5)) {
-                tracing::warn!("control loop overran its deadline: skipped {missed} cycle(s)");
-                last_overrun_log = Some(Instant::now());
+    /// The loop body: deadline-based, `next += period`; a cycle that ends past the following deadline
+    /// skips the missed cycles and counts them (as ros2_control does), and the next cycle's `dt` covers
+    /// the time that passed.
+    fn run(&mut self, realtime: bool) {
+        let mut metrics = match LoopMetrics::new(self.period, realtime) {
+            Ok(m) => Some(m),
+            Err(e) => {
+                tracing::error!("no loop metrics: {e}");
+                None
+            }
+        };
+        let period = self.period;
+        let mut next = Instant::now() + period;
+        let mut cycles_since_last = 1u32;
+        let mut last_start: Option<Instant> = None;
+        let mut last_publish = Instant::now();
+        let mut last_overrun_log: Option<Instant> = None;
+        while !self.stop.load(Ordering::Relaxed) {
+            let now = Instant::now();
+            if next > now {
+                std::thread::sleep(next - now);
+            }
+            let start = Instant::now();
+            self.cycle(period.as_secs_f64() * f64::from(cycles_since_last));
+            let done = Instant::now();
+            if let (Some(m), Some(previous)) = (&mut metrics, last_start) {
+                m.record(start - previous, done - start);
+            }
+            last_start = Some(start);
+
+            next += period;
+            cycles_since_last = 1;
+            let late = done.saturating_duration_since(next);
+            if late >= period {
+                let missed =
+                    u32::try_from(late.as_nanos() / period.as_nanos().max(1)).unwrap_or(u32::MAX);
+                next += period * missed;
+                cycles_since_last = cycles_since_last.saturating_add(missed);
+                self.overruns
+                    .fetch_add(u64::from(missed), Ordering::Relaxed);
+                if last_overrun_log.is_none_or(|t| t.elapsed() > Duration::from_secs(5)) {
+                    tracing::warn!("control loop overran its deadline: skipped {missed} cycle(s)");
+                    last_overrun_log = Some(done);
+                }
+            }
+            if let Some(m) = &metrics
+                && done - last_publish >= PUBLISH_EVERY
+            {
+                self.stats
+                    .send_replace(m.summary(self.overruns.load(Ordering::Relaxed)));
+                last_publish = done;
             }
         }
+        if let Some(m) = &metrics {
+            let s = m.summary(self.overruns.load(Ordering::Relaxed));
+            tracing::info!(
+                "control loop: {} cycles, period p50 {:.0} µs p99 {:.0} µs max {:.0} µs, {} overrun(s)",
+                s.cycles,
+                s.period.p50_us,
+                s.period.p99_us,
+                s.period.max_us,
+                s.overruns
+            );
+            self.stats.send_replace(s);
+        }
+    }
+
+    /// Leaving the loop, for whatever reason, leaves the coils unpowered: latch the e-stop and run a
+    /// few more cycles so the currents are seen falling to zero, then write zero once more.
+    fn stop_safely(&mut self) {
+        if let Err(e) = self.supervisor.apply(Command::Estop, self.driver.as_mut()) {
+            tracing::error!("could not latch the e-stop on stop: {e}");
+        }
+        for _ in 0..STOP_CYCLES {
+            self.cycle(self.period.as_secs_f64());
+            std::thread::sleep(self.period);
+        }
+        if let Err(e) = self.driver.write(&ActuatorCommand::OFF) {
+            tracing::error!("could not unpower the actuators on stop: {e}");
+        }
+        tracing::info!("control loop stopped; actuators unpowered");
     }
 }

@@ -1,13 +1,21 @@
 //! `delta-server`: the control loop, the drivers and the HTTP/WebSocket API of delta-teleop.
 
 mod api;
+mod auth;
 mod cli;
+mod clients;
 mod control_loop;
 mod json_body;
 mod kinematics_cli;
+mod metrics;
+mod realtime;
+mod record;
+mod replay;
 mod report;
 mod robot_source;
 mod serve;
+mod source;
+mod streams;
 mod tune;
 mod web;
 mod ws;
@@ -29,6 +37,7 @@ fn main() -> std::process::ExitCode {
         }
         Some(Command::Report(args)) => report::run(&args.robot.robot, &args.out),
         Some(Command::Tune(args)) => tune::run(&args),
+        Some(Command::Replay(args)) => serve::replay(args),
     };
     match result {
         Ok(code) => code,

@@ -1,45 +1,89 @@
-//! `delta-server serve`: start the control loop, bind, serve until Ctrl-C or SIGTERM.
+//! `delta-server serve` and `delta-server replay`: start the source of states (the control loop, or
+//! a recording), bind, serve until Ctrl-C or SIGTERM, then stop safely: coils off first, close
+//! frames to every client, the recording flushed, all within two seconds.
 
 use std::io::Write;
+use std::net::SocketAddr;
 use std::process::ExitCode;
 use std::sync::Arc;
+use std::time::Duration;
 
 use anyhow::Context;
 use axum::Router;
-use axum::extract::DefaultBodyLimit;
+use axum::extract::{DefaultBodyLimit, Query, State as AppState};
+use axum::response::{IntoResponse, Redirect, Response};
 use axum::routing::{any, get, post};
 use axum::serve::ListenerExt;
 use delta_core::driver::Driver;
 use delta_core::protocol::{
-    ComplianceRequest, GainsRequest, Hello, Jog, JogVelocity, ModeRequest, PROTOCOL_VERSION, Push,
-    Target, TrajectoryRequest, WallRequest,
+    ClientMessage, ComplianceRequest, GainsRequest, Hello, Jog, JogVelocity, ModeRequest,
+    PROTOCOL_VERSION, Push, ReplayControl, Target, TrajectoryRequest, WallRequest,
 };
 use delta_core::sim::SimDriver;
-use delta_core::supervisor::Supervisor;
+use delta_core::supervisor::{Command, Supervisor};
+use serde::Deserialize;
+use tokio::sync::watch;
 
-use crate::cli::{DriverKind, ServeArgs};
-use crate::control_loop::{ControlLoop, LoopHandle};
-use crate::{api, robot_source, web, ws};
+use crate::api::{self, Caller};
+use crate::auth::{Access, COOKIE_NAME};
+use crate::cli::{AccessArgs, DriverKind, ReplayArgs, ServeArgs};
+use crate::clients::Clients;
+use crate::control_loop::ControlLoop;
+use crate::record::Recorder;
+use crate::source::Source;
+use crate::streams::Hub;
+use crate::{metrics, replay, robot_source, web, ws};
 
 /// Largest accepted request body, bytes. Commands are a few dozen bytes.
 pub const MAX_BODY: usize = 16 * 1024;
+/// How long shutdown waits for connections before giving up on them.
+const SHUTDOWN_GRACE: Duration = Duration::from_millis(1200);
 
 /// What every handler can reach.
 #[derive(Clone)]
 pub struct Shared {
-    pub control: LoopHandle,
+    pub source: Source,
+    pub hub: Arc<Hub>,
+    pub clients: Arc<Clients>,
+    pub access: Arc<Access>,
     pub hello: Arc<Hello>,
     pub stream_hz: f64,
+    /// The fastest stream a client may ask for: the loop rate.
+    pub max_hz: f64,
+    pub recorder: Option<Recorder>,
+    pub shutdown: watch::Receiver<bool>,
+    /// The web front end's files.
+    pub web_dir: Arc<std::path::PathBuf>,
 }
 
-pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
+/// Wall-clock time, ns since the Unix epoch.
+pub fn now_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+}
+
+fn logging() {
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
         )
         .with_writer(std::io::stderr)
         .init();
+}
 
+fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .thread_name("delta-http")
+        .enable_all()
+        .build()
+        .context("cannot start the async runtime")
+}
+
+/// `delta-server serve`.
+pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
+    logging();
     let robot = robot_source::load(&args.robot.robot)?;
     let supervisor = Supervisor::new(&robot)
         .context("the robot has no usable home pose")?
@@ -47,12 +91,12 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     let driver: Box<dyn Driver> = match args.driver {
         DriverKind::Sim => Box::new(SimDriver::new(&robot)),
     };
-    let hello = Arc::new(Hello {
+    let hello = Hello {
         protocol: PROTOCOL_VERSION,
         server: env!("CARGO_PKG_VERSION").to_owned(),
         driver: driver.name().to_owned(),
         robot: robot.clone(),
-    });
+    };
     let control = ControlLoop::spawn(supervisor, driver, args.rate)
         .context("cannot start the control loop thread")?;
     tracing::info!(
@@ -61,49 +105,181 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         args.rate,
         hello.driver
     );
-
-    let shared = Shared {
-        control: control.handle(),
+    let handle = control.handle();
+    let recorder = Recorder::spawn(handle.samples()).context("cannot start the recorder thread")?;
+    if let Some(path) = &args.record {
+        recorder.start(path)?;
+    }
+    let runtime = runtime()?;
+    let served = runtime.block_on(serve(
+        Source::Live(handle.clone()),
         hello,
-        stream_hz: args.stream_hz,
-    };
-    let app = router(shared, &web::locate(args.web_dir.as_deref()));
-
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .thread_name("delta-http")
-        .enable_all()
-        .build()
-        .context("cannot start the async runtime")?;
-    let served = runtime.block_on(async {
-        let listener = tokio::net::TcpListener::bind(args.addr)
-            .await
-            .with_context(|| format!("cannot listen on {}", args.addr))?;
-        let addr = listener.local_addr()?;
-        // The first line on stdout, for people and for tests that start on port 0.
-        println!("delta-server: listening on http://{addr}");
-        std::io::stdout().flush()?;
-        let listener = listener.tap_io(|tcp| {
-            // State frames are small and latency matters more than packet count.
-            if let Err(e) = tcp.set_nodelay(true) {
-                tracing::debug!("cannot set TCP_NODELAY: {e}");
-            }
-        });
-        axum::serve(listener, app)
-            .with_graceful_shutdown(shutdown_signal())
-            .await
-            .context("server failed")
-    });
-    let overruns = control.handle().overruns();
+        &args.access,
+        args.addr,
+        args.stream_hz,
+        args.rate,
+        Some(recorder.clone()),
+        args.web_dir.as_deref(),
+    ));
+    // Coils off (the loop latches the e-stop and runs its last cycles unpowered), then the recording,
+    // which so ends with the currents at zero.
     control.shutdown();
-    tracing::info!("stopped; the control loop overran {overruns} cycle(s)");
+    recorder.shutdown();
     served.map(|()| ExitCode::SUCCESS)
 }
 
+/// `delta-server replay FILE.mcap`.
+pub fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
+    logging();
+    let states = replay::load(&args.file)?;
+    let first = states.first().cloned().unwrap_or_default();
+    let last = states.last().map_or(0.0, |s| s.t);
+    tracing::info!(
+        "replaying {}: {} samples over {:.1} s",
+        args.file.display(),
+        states.len(),
+        last - first.t
+    );
+    // The recording does not hold the description; the shipped robot's is the best guess for drawing.
+    let robot = delta_core::robot::RobotDescription::vca_delta();
+    let hello = Hello {
+        protocol: PROTOCOL_VERSION,
+        server: env!("CARGO_PKG_VERSION").to_owned(),
+        driver: "replay".into(),
+        robot,
+    };
+    let runtime = runtime()?;
+    let result = runtime.block_on(async {
+        let handle = replay::spawn(states);
+        serve(
+            Source::Replay(handle),
+            hello,
+            &args.access,
+            args.addr,
+            args.stream_hz,
+            1000.0,
+            None,
+            args.web_dir.as_deref(),
+        )
+        .await
+    });
+    result.map(|()| ExitCode::SUCCESS)
+}
+
+#[allow(clippy::too_many_arguments)]
+async fn serve(
+    source: Source,
+    hello: Hello,
+    access: &AccessArgs,
+    addr: SocketAddr,
+    stream_hz: f64,
+    max_hz: f64,
+    recorder: Option<Recorder>,
+    web_dir: Option<&std::path::Path>,
+) -> anyhow::Result<()> {
+    let listener = tokio::net::TcpListener::bind(addr)
+        .await
+        .with_context(|| format!("cannot listen on {addr}"))?;
+    let bound = listener.local_addr()?;
+    let access = Access::new(
+        &bound,
+        access.token.clone(),
+        access.private,
+        access.allow_origin.clone(),
+    )?;
+    // The first line on stdout, for people and for tests that start on port 0.
+    println!("delta-server: listening on http://{bound}");
+    if let Some(token) = access.token() {
+        // Like Jupyter: the one place the token appears, so a person can open the page.
+        println!("delta-server: control needs a token; open http://{bound}/?token={token}");
+    }
+    std::io::stdout().flush()?;
+    let clients = Arc::new(Clients::default());
+    let (stop, shutdown) = watch::channel(false);
+    let shared = Shared {
+        hub: Hub::new(source.clone(), clients.clone()),
+        source,
+        clients,
+        access: Arc::new(access),
+        hello: Arc::new(hello),
+        stream_hz: stream_hz.min(max_hz),
+        max_hz,
+        recorder,
+        shutdown,
+        web_dir: Arc::new(web::locate(web_dir)),
+    };
+    let app = router(shared.clone(), &shared.web_dir.clone());
+    let listener = listener.tap_io(|tcp| {
+        // State frames are small and latency matters more than packet count.
+        if let Err(e) = tcp.set_nodelay(true) {
+            tracing::debug!("cannot set TCP_NODELAY: {e}");
+        }
+    });
+    let signalled = {
+        let shared = shared.clone();
+        async move {
+            shutdown_signal().await;
+            // Stop motion and unpower first; then tell every stream to close.
+            let _ = shared.source.submit(Command::Estop).await;
+            let _ = stop.send(true);
+        }
+    };
+    let server = axum::serve(
+        listener,
+        app.into_make_service_with_connect_info::<SocketAddr>(),
+    )
+    .with_graceful_shutdown(signalled);
+    let mut shutdown = shared.shutdown.clone();
+    let server = tokio::spawn(async move { server.await });
+    // Serve until shut down, then give the connections a moment to close before leaving anyway.
+    let _ = shutdown.wait_for(|stopped| *stopped).await;
+    match tokio::time::timeout(SHUTDOWN_GRACE, server).await {
+        Ok(Ok(result)) => result.context("server failed"),
+        Ok(Err(e)) => Err(anyhow::anyhow!("server task failed: {e}")),
+        Err(_) => {
+            tracing::warn!("some connections did not close in time; leaving anyway");
+            Ok(())
+        }
+    }
+}
+
+/// `/?token=...` for browsers: keep the token in a cookie and go to the page without it in the URL.
+#[derive(Debug, Deserialize)]
+struct TokenQuery {
+    token: Option<String>,
+}
+
+async fn landing(
+    AppState(shared): AppState<Shared>,
+    Query(q): Query<TokenQuery>,
+    request: axum::extract::Request,
+) -> Response {
+    match q.token {
+        Some(token) => {
+            let cookie = format!("{COOKIE_NAME}={token}; Path=/; HttpOnly; SameSite=Strict");
+            let mut response = Redirect::to("/").into_response();
+            if let Ok(value) = axum::http::HeaderValue::from_str(&cookie) {
+                response
+                    .headers_mut()
+                    .insert(axum::http::header::SET_COOKIE, value);
+            }
+            response
+        }
+        None => web::index(&shared, request).await,
+    }
+}
+
 fn router(shared: Shared, web_dir: &std::path::Path) -> Router {
+    let bodiless = |message: ClientMessage| {
+        move |AppState(shared): AppState<Shared>, caller: Caller| {
+            let message = message.clone();
+            async move { api::bodiless(shared, caller, message).await }
+        }
+    };
     let api = Router::new()
         .route("/state", get(api::state))
         .route("/robot", get(api::robot))
+        .route("/metrics", get(metrics::json))
         .route("/gains", get(api::gains).post(api::command::<GainsRequest>))
         .route("/jog", post(api::command::<Jog>))
         .route("/target", post(api::command::<Target>))
@@ -113,13 +289,20 @@ fn router(shared: Shared, web_dir: &std::path::Path) -> Router {
         .route("/wall", post(api::command::<WallRequest>))
         .route("/trajectory", post(api::command::<TrajectoryRequest>))
         .route("/jog_velocity", post(api::command::<JogVelocity>))
-        .route("/home", post(api::home))
-        .route("/estop", post(api::estop))
-        .route("/reset", post(api::reset))
+        .route("/replay", post(api::command::<ReplayControl>))
+        .route("/home", post(bodiless(ClientMessage::Home)))
+        .route("/estop", post(bodiless(ClientMessage::Estop)))
+        .route("/reset", post(bodiless(ClientMessage::Reset)))
+        .route("/release", post(bodiless(ClientMessage::Release)))
+        .route("/claim", post(api::claim))
+        .route("/record", post(api::record))
+        .route("/sim/fault", post(api::sim_fault))
         .fallback(any(api::not_found));
     Router::new()
         .nest("/api", api)
         .route("/ws", get(ws::upgrade))
+        .route("/metrics", get(metrics::prometheus))
+        .route("/", get(landing))
         .merge(web::routes(web_dir))
         .layer(DefaultBodyLimit::max(MAX_BODY))
         .with_state(shared)

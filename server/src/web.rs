@@ -5,9 +5,11 @@ use std::path::{Path, PathBuf};
 
 use axum::Router;
 use axum::http::StatusCode;
-use axum::response::Html;
-use axum::routing::get;
-use tower_http::services::ServeDir;
+use axum::response::{Html, IntoResponse, Response};
+use tower::ServiceExt;
+use tower_http::services::{ServeDir, ServeFile};
+
+use crate::serve::Shared;
 
 /// Where the bundle is: `--web-dir`, else `web/dist` under the working directory, else the checkout
 /// this binary was built from.
@@ -32,7 +34,23 @@ then reload this page.</p>
 <p>The API works meanwhile: <a href="/api/state">/api/state</a>.</p>
 </body></html>"#;
 
-/// Routes for the front end, served from `dir`.
+/// The page at `/`.
+pub async fn index(shared: &Shared, request: axum::extract::Request) -> Response {
+    let page = shared.web_dir.join("index.html");
+    if !page.is_file() {
+        return Html(MISSING).into_response();
+    }
+    match ServeFile::new(page).oneshot(request).await {
+        Ok(response) => response.into_response(),
+        Err(e) => (
+            StatusCode::INTERNAL_SERVER_ERROR,
+            format!("cannot serve the page: {e}"),
+        )
+            .into_response(),
+    }
+}
+
+/// Routes for the rest of the front end's files, served from `dir`.
 pub fn routes<S: Clone + Send + Sync + 'static>(dir: &Path) -> Router<S> {
     if dir.join("index.html").is_file() {
         tracing::info!("serving the web front end from {}", dir.display());
@@ -42,8 +60,6 @@ pub fn routes<S: Clone + Send + Sync + 'static>(dir: &Path) -> Router<S> {
             "no web bundle at {}: run `cargo xtask web`; serving a placeholder page",
             dir.display()
         );
-        Router::new()
-            .route("/", get(|| async { Html(MISSING) }))
-            .fallback(|| async { (StatusCode::NOT_FOUND, "not found") })
+        Router::new().fallback(|| async { (StatusCode::NOT_FOUND, "not found") })
     }
 }

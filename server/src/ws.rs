@@ -1,68 +1,188 @@
-//! `GET /ws`: one WebSocket per client. The server sends a `hello`, then `state` frames at the stream
-//! rate; the client sends the same commands as the REST API, each answered by an `ack` or an
-//! `error` frame. A refused or garbled message never closes the connection.
+//! `GET /ws[?hz=N]`: one WebSocket per client. The server sends a `hello`, then `state` frames at the
+//! client's rate (default 60 Hz, at most the loop rate) from the shared hub; the client sends the same
+//! commands as the REST API, each answered by an `ack` or an `error` frame. A refused or garbled message
+//! never closes the connection. A client too slow for its frames loses the oldest and is told
+//! (`dropped`); one whose socket stays stalled is disconnected. On shutdown every client gets a close
+//! frame.
 
+use std::net::SocketAddr;
 use std::time::Duration;
 
-use axum::extract::State as AppState;
-use axum::extract::ws::{Message, Utf8Bytes, WebSocket, WebSocketUpgrade};
-use axum::response::Response;
-use delta_core::protocol::{Ack, ClientMessage, ErrorFrame, Hello, ServerMessage, State};
+use axum::extract::ws::{CloseFrame, Message, WebSocket, WebSocketUpgrade, close_code};
+use axum::extract::{ConnectInfo, Query, State as AppState};
+use axum::http::{HeaderMap, StatusCode};
+use axum::response::{IntoResponse, Response};
+use delta_core::protocol::{
+    Ack, ClientMessage, Dropped, ErrorFrame, Hello, ServerMessage, TraceBatch, TraceSample,
+};
 use futures_util::{SinkExt, StreamExt};
-use tokio::time::MissedTickBehavior;
+use serde::Deserialize;
+use tokio::sync::broadcast::error::{RecvError, TryRecvError};
 
-use crate::api;
+use crate::api::{self, Reply};
+use crate::auth::SUBPROTOCOL_PREFIX;
+use crate::clients::Who;
 use crate::serve::Shared;
+use crate::streams::frame;
 
 /// Largest message a client may send, bytes: commands are tiny.
 pub const MAX_MESSAGE: usize = 16 * 1024;
+/// A socket that takes longer than this to accept one frame is stalled, and is closed.
+const STALL_TIMEOUT: Duration = Duration::from_secs(3);
+/// How often trace batches go out.
+const TRACE_EVERY: Duration = Duration::from_millis(33);
 
-/// The upgrade handler.
-pub async fn upgrade(upgrade: WebSocketUpgrade, AppState(shared): AppState<Shared>) -> Response {
+/// `?hz=` and `?traces=`.
+#[derive(Debug, Deserialize)]
+pub struct StreamQuery {
+    hz: Option<f64>,
+    #[serde(default)]
+    traces: bool,
+}
+
+/// The upgrade handler: checks the origin and, where viewing is private, the token.
+pub async fn upgrade(
+    upgrade: WebSocketUpgrade,
+    AppState(shared): AppState<Shared>,
+    ConnectInfo(addr): ConnectInfo<SocketAddr>,
+    headers: HeaderMap,
+    Query(query): Query<StreamQuery>,
+) -> Response {
+    if !shared.access.origin_allowed(&headers) {
+        return (
+            StatusCode::FORBIDDEN,
+            "this page's origin may not connect; see --allow-origin",
+        )
+            .into_response();
+    }
+    let authorised = shared.access.authorised(&headers);
+    if shared.access.viewing_needs_token() && !authorised {
+        return (StatusCode::UNAUTHORIZED, "a token is required").into_response();
+    }
+    let hz = query.hz.unwrap_or(shared.stream_hz);
+    if !(hz.is_finite() && (1.0..=shared.max_hz).contains(&hz)) {
+        let message = format!(
+            "hz = {hz} is outside the allowed range [1, {}]",
+            shared.max_hz
+        );
+        return (StatusCode::UNPROCESSABLE_ENTITY, message).into_response();
+    }
+    // A browser that offered the token as a subprotocol needs it chosen back.
+    let offered: Vec<String> = headers
+        .get_all(axum::http::header::SEC_WEBSOCKET_PROTOCOL)
+        .iter()
+        .filter_map(|v| v.to_str().ok())
+        .flat_map(|v| v.split(',').map(|p| p.trim().to_owned()))
+        .filter(|p| p.starts_with(SUBPROTOCOL_PREFIX))
+        .collect();
     upgrade
+        .protocols(offered)
         .max_message_size(MAX_MESSAGE)
         .max_frame_size(MAX_MESSAGE)
         .on_upgrade(move |socket| async move {
-            if let Err(e) = serve(socket, shared).await {
-                tracing::debug!("websocket closed: {e}");
+            let id = shared.clients.connect(addr, hz);
+            let who = Who::Socket { id, addr };
+            let outcome = serve(socket, &shared, &who, authorised, hz, query.traces).await;
+            if shared.clients.disconnect(id) {
+                // The operator went away: stop any motion and hold.
+                tracing::info!("operator {addr} disconnected: holding position");
+                let _ = shared
+                    .source
+                    .submit(delta_core::supervisor::Command::Hold)
+                    .await;
+            }
+            if let Err(e) = outcome {
+                tracing::debug!("websocket {addr} closed: {e}");
             }
         })
 }
 
-fn text(message: &ServerMessage) -> Message {
-    // Serialising our own protocol types cannot fail: they hold only strings, numbers and enums.
-    Message::Text(Utf8Bytes::from(
-        serde_json::to_string(message).unwrap_or_default(),
-    ))
-}
-
-async fn serve(socket: WebSocket, shared: Shared) -> Result<(), axum::Error> {
+async fn serve(
+    socket: WebSocket,
+    shared: &Shared,
+    who: &Who,
+    authorised: bool,
+    hz: f64,
+    traces: bool,
+) -> Result<(), String> {
     let (mut tx, mut rx) = socket.split();
-    tx.send(text(&ServerMessage::Hello(Hello::clone(&shared.hello))))
-        .await?;
+    let mut frames = shared.hub.subscribe(hz);
+    let mut samples = traces.then(|| shared.source.samples());
+    let mut trace_ticker = tokio::time::interval(TRACE_EVERY);
+    let mut shutdown = shared.shutdown.clone();
+    let mut dropped_total = 0u64;
+    let Who::Socket { id, .. } = *who else {
+        return Ok(());
+    };
 
-    let mut ticker = tokio::time::interval(Duration::from_secs_f64(1.0 / shared.stream_hz));
-    ticker.set_missed_tick_behavior(MissedTickBehavior::Skip);
-    let mut last_seq = None;
+    let hello = frame(&ServerMessage::Hello(Hello::clone(&shared.hello)));
+    timed_send(&mut tx, Message::Text(hello)).await?;
     loop {
         tokio::select! {
-            _ = ticker.tick() => {
-                let state = shared.control.state();
-                if last_seq != Some(state.seq) {
-                    last_seq = Some(state.seq);
-                    tx.send(text(&ServerMessage::State(State::clone(&state)))).await?;
+            _ = shutdown.changed() => {
+                let close = Message::Close(Some(CloseFrame { code: close_code::AWAY, reason: "server shutting down".into() }));
+                let _ = tokio::time::timeout(Duration::from_millis(500), tx.send(close)).await;
+                return Ok(());
+            }
+            received = frames.recv() => match received {
+                Ok(f) => timed_send(&mut tx, Message::Text(f)).await?,
+                Err(RecvError::Lagged(n)) => {
+                    dropped_total += n;
+                    shared.clients.dropped(id, n);
+                    let notice = frame(&ServerMessage::Dropped(Dropped { frames: n, total: dropped_total }));
+                    timed_send(&mut tx, Message::Text(notice)).await?;
+                }
+                Err(RecvError::Closed) => return Ok(()),
+            },
+            _ = trace_ticker.tick(), if samples.is_some() => {
+                if let Some(batch) = samples.as_mut().map(drain) {
+                    timed_send(&mut tx, Message::Text(frame(&ServerMessage::Trace(batch)))).await?;
                 }
             }
             incoming = rx.next() => {
                 let Some(incoming) = incoming else { return Ok(()) };
-                let reply = match incoming? {
-                    Message::Text(body) => answer(&shared, body.as_str()).await,
+                let reply = match incoming.map_err(|e| e.to_string())? {
+                    Message::Text(body) => {
+                        let (reply, subscribe) = answer(shared, who, authorised, body.as_str()).await;
+                        if let Some(on) = subscribe {
+                            samples = on.then(|| shared.source.samples());
+                        }
+                        reply
+                    }
                     Message::Binary(_) => error("binary frames are not accepted; send JSON text", None),
                     Message::Close(_) => return Ok(()),
                     Message::Ping(_) | Message::Pong(_) => continue,
                 };
-                tx.send(text(&reply)).await?;
+                timed_send(&mut tx, Message::Text(frame(&reply))).await?;
             }
+        }
+    }
+}
+
+/// Sends one frame, giving up on a socket that will not take it.
+async fn timed_send<S>(tx: &mut S, message: Message) -> Result<(), String>
+where
+    S: futures_util::Sink<Message, Error = axum::Error> + Unpin,
+{
+    match tokio::time::timeout(STALL_TIMEOUT, tx.send(message)).await {
+        Ok(sent) => sent.map_err(|e| e.to_string()),
+        Err(_) => Err("stalled: closing".into()),
+    }
+}
+
+/// Every sample waiting, as one trace batch.
+fn drain(
+    samples: &mut tokio::sync::broadcast::Receiver<std::sync::Arc<delta_core::protocol::State>>,
+) -> TraceBatch {
+    let mut batch = TraceBatch {
+        samples: Vec::new(),
+        lost: 0,
+    };
+    loop {
+        match samples.try_recv() {
+            Ok(state) => batch.samples.push(TraceSample::from(&*state)),
+            Err(TryRecvError::Lagged(n)) => batch.lost += n,
+            Err(TryRecvError::Empty | TryRecvError::Closed) => return batch,
         }
     }
 }
@@ -74,18 +194,38 @@ fn error(message: impl Into<String>, command: Option<&str>) -> ServerMessage {
     })
 }
 
-/// Parses one client message, runs it, and builds the reply frame.
-async fn answer(shared: &Shared, body: &str) -> ServerMessage {
+/// Parses one client message, runs it, and builds the reply frame; also says whether the client
+/// asked to start (true) or stop (false) traces.
+async fn answer(
+    shared: &Shared,
+    who: &Who,
+    authorised: bool,
+    body: &str,
+) -> (ServerMessage, Option<bool>) {
     let message: ClientMessage = match crate::json_body::parse(body.as_bytes()) {
         Ok(m) => m,
-        Err(e) => return error(e.message(), None),
+        Err(e) => return (error(e.message(), None), None),
     };
-    match api::submit(shared, &message).await {
-        Ok(outcome) => ServerMessage::Ack(Ack {
+    if let ClientMessage::Traces(t) = &message {
+        let ack = ServerMessage::Ack(Ack {
+            command: "traces".into(),
+            target: shared.source.state().target,
+            clamped: false,
+        });
+        return (ack, Some(t.enabled));
+    }
+    let reply = match api::handle(shared, who, authorised, &message).await {
+        Ok(Reply::Moved(outcome)) => ServerMessage::Ack(Ack {
             command: message.kind().to_owned(),
             target: outcome.target.into(),
             clamped: outcome.clamped,
         }),
+        Ok(_) => ServerMessage::Ack(Ack {
+            command: message.kind().to_owned(),
+            target: shared.source.state().target,
+            clamped: false,
+        }),
         Err(e) => error(e.message(), Some(message.kind())),
-    }
+    };
+    (reply, None)
 }

@@ -1,0 +1,427 @@
+//! Who is connected and who may move the robot.
+//!
+//! Any number of viewers, one operator. While nobody holds control, any authorised client may command
+//! the robot (a script on the bench just works). A client that claims control becomes the operator;
+//! then commands from anyone else are refused, naming who holds control. A WebSocket operator holds
+//! control for as long as its connection lives; an HTTP client gets a lease (send it back as
+//! `X-Delta-Lease`) that lapses after a minute unused. The e-stop is always allowed to the operator
+//! and to clients on this machine. Commands are rate-limited per client, in this shared registry
+//! rather than per connection, so reconnecting does not reset the budget.
+
+use std::collections::{BTreeMap, HashMap};
+use std::net::{IpAddr, SocketAddr};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+
+/// A connected WebSocket client.
+pub type ClientId = u64;
+
+/// An HTTP lease unused for this long lapses.
+const LEASE_IDLE: Duration = Duration::from_secs(60);
+/// Commands per second a client may send, sustained.
+pub const COMMAND_RATE: f64 = 200.0;
+/// Commands a client may send in a burst.
+const COMMAND_BURST: f64 = 100.0;
+
+/// Who sent a command.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Who {
+    /// A WebSocket connection.
+    Socket {
+        /// Its id.
+        id: ClientId,
+        /// Its peer address.
+        addr: SocketAddr,
+    },
+    /// An HTTP request, with the lease it presented, if any.
+    Http {
+        /// Its peer address.
+        addr: SocketAddr,
+        /// The `X-Delta-Lease` header.
+        lease: Option<String>,
+    },
+}
+
+impl Who {
+    fn addr(&self) -> SocketAddr {
+        match self {
+            Who::Socket { addr, .. } | Who::Http { addr, .. } => *addr,
+        }
+    }
+
+    fn rate_key(&self) -> RateKey {
+        match self {
+            Who::Socket { id, .. } => RateKey::Socket(*id),
+            Who::Http { addr, .. } => RateKey::Host(addr.ip()),
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+enum RateKey {
+    Socket(ClientId),
+    Host(IpAddr),
+}
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum Holder {
+    Socket(ClientId),
+    Lease(String),
+}
+
+#[derive(Debug, Clone)]
+struct Operator {
+    holder: Holder,
+    name: String,
+    last_used: Instant,
+}
+
+#[derive(Debug, Clone)]
+struct Entry {
+    name: String,
+    addr: SocketAddr,
+    hz: f64,
+    dropped: u64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Bucket {
+    tokens: f64,
+    at: Instant,
+}
+
+/// Why a client may not do what it asked.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Refusal {
+    /// Someone else holds control.
+    #[error("control is held by {holder}; ask them to release it")]
+    Held {
+        /// Their name.
+        holder: String,
+    },
+    /// The client is not the operator (for release).
+    #[error("you do not hold control")]
+    NotHolder,
+    /// Too many commands.
+    #[error("too many commands: at most {rate} a second")]
+    RateLimited {
+        /// The limit.
+        rate: f64,
+    },
+}
+
+/// A connected client, for the metrics.
+#[derive(Debug, Clone, Serialize)]
+pub struct ClientInfo {
+    /// Connection id.
+    pub id: ClientId,
+    /// Name (claimed, or made from the address).
+    pub name: String,
+    /// Peer address.
+    pub addr: String,
+    /// Stream rate, Hz.
+    pub hz: f64,
+    /// State frames dropped because it was too slow.
+    pub dropped: u64,
+    /// Holds control.
+    pub operator: bool,
+}
+
+#[derive(Default)]
+struct Inner {
+    next: ClientId,
+    connected: BTreeMap<ClientId, Entry>,
+    operator: Option<Operator>,
+    buckets: HashMap<RateKey, Bucket>,
+}
+
+/// The registry, shared by every handler.
+#[derive(Default)]
+pub struct Clients {
+    inner: Mutex<Inner>,
+}
+
+impl Clients {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Inner> {
+        // A panic while holding this lock cannot leave it inconsistent (every update is a single
+        // assignment), so a poisoned lock is still usable.
+        self.inner
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// Registers a WebSocket client streaming at `hz`.
+    pub fn connect(&self, addr: SocketAddr, hz: f64) -> ClientId {
+        let mut inner = self.lock();
+        inner.next += 1;
+        let id = inner.next;
+        inner.connected.insert(
+            id,
+            Entry {
+                name: format!("client {id} ({addr})"),
+                addr,
+                hz,
+                dropped: 0,
+            },
+        );
+        id
+    }
+
+    /// Forgets a client; true when it held control (which it no longer does).
+    pub fn disconnect(&self, id: ClientId) -> bool {
+        let mut inner = self.lock();
+        inner.connected.remove(&id);
+        inner.buckets.remove(&RateKey::Socket(id));
+        let held = inner
+            .operator
+            .as_ref()
+            .is_some_and(|o| o.holder == Holder::Socket(id));
+        if held {
+            inner.operator = None;
+        }
+        held
+    }
+
+    /// Counts frames dropped for a slow client.
+    pub fn dropped(&self, id: ClientId, frames: u64) {
+        if let Some(e) = self.lock().connected.get_mut(&id) {
+            e.dropped += frames;
+        }
+    }
+
+    /// The operator's name, if anyone holds control.
+    pub fn operator(&self) -> Option<String> {
+        let mut inner = self.lock();
+        expire(&mut inner);
+        inner.operator.as_ref().map(|o| o.name.clone())
+    }
+
+    /// Everyone connected.
+    pub fn list(&self) -> Vec<ClientInfo> {
+        let inner = self.lock();
+        let operator = inner.operator.as_ref().map(|o| o.holder.clone());
+        inner
+            .connected
+            .iter()
+            .map(|(&id, e)| ClientInfo {
+                id,
+                name: e.name.clone(),
+                addr: e.addr.to_string(),
+                hz: e.hz,
+                dropped: e.dropped,
+                operator: operator == Some(Holder::Socket(id)),
+            })
+            .collect()
+    }
+
+    /// Takes control for `who`; returns the lease an HTTP client must send back.
+    pub fn claim(&self, who: &Who, name: Option<&str>) -> Result<Option<String>, Refusal> {
+        let mut inner = self.lock();
+        expire(&mut inner);
+        if let Some(op) = &inner.operator
+            && !holds(op, who)
+        {
+            return Err(Refusal::Held {
+                holder: op.name.clone(),
+            });
+        }
+        let (holder, lease) = match who {
+            Who::Socket { id, .. } => (Holder::Socket(*id), None),
+            Who::Http { lease: Some(l), .. }
+                if inner
+                    .operator
+                    .as_ref()
+                    .is_some_and(|o| o.holder == Holder::Lease(l.clone())) =>
+            {
+                (Holder::Lease(l.clone()), Some(l.clone()))
+            }
+            Who::Http { .. } => {
+                let lease = crate::auth::random_token()
+                    .unwrap_or_else(|_| format!("{:x}", rand_fallback()));
+                (Holder::Lease(lease.clone()), Some(lease))
+            }
+        };
+        let default_name = match who {
+            Who::Socket { id, .. } => inner
+                .connected
+                .get(id)
+                .map_or_else(|| format!("client {id}"), |e| e.name.clone()),
+            Who::Http { addr, .. } => format!("http client ({addr})"),
+        };
+        let name = name
+            .map(str::trim)
+            .filter(|n| !n.is_empty())
+            .map_or(default_name, |n| n.chars().take(64).collect());
+        if let Who::Socket { id, .. } = who
+            && let Some(e) = inner.connected.get_mut(id)
+        {
+            e.name.clone_from(&name);
+        }
+        inner.operator = Some(Operator {
+            holder,
+            name,
+            last_used: Instant::now(),
+        });
+        Ok(lease)
+    }
+
+    /// Gives control back.
+    pub fn release(&self, who: &Who) -> Result<(), Refusal> {
+        let mut inner = self.lock();
+        expire(&mut inner);
+        match &inner.operator {
+            Some(op) if holds(op, who) => {
+                inner.operator = None;
+                Ok(())
+            }
+            Some(_) => Err(Refusal::NotHolder),
+            None => Ok(()),
+        }
+    }
+
+    /// Whether `who` may send a command now: the rate limit, then control (the e-stop is always
+    /// allowed to the operator and to clients on this machine).
+    pub fn permit(&self, who: &Who, estop: bool) -> Result<(), Refusal> {
+        let mut inner = self.lock();
+        let now = Instant::now();
+        let bucket = inner.buckets.entry(who.rate_key()).or_insert(Bucket {
+            tokens: COMMAND_BURST,
+            at: now,
+        });
+        bucket.tokens =
+            (bucket.tokens + COMMAND_RATE * (now - bucket.at).as_secs_f64()).min(COMMAND_BURST);
+        bucket.at = now;
+        if bucket.tokens < 1.0 {
+            return Err(Refusal::RateLimited { rate: COMMAND_RATE });
+        }
+        bucket.tokens -= 1.0;
+        expire(&mut inner);
+        match &mut inner.operator {
+            None => Ok(()),
+            Some(op) if holds(op, who) => {
+                op.last_used = now;
+                Ok(())
+            }
+            Some(_) if estop && who.addr().ip().is_loopback() => Ok(()),
+            Some(op) => Err(Refusal::Held {
+                holder: op.name.clone(),
+            }),
+        }
+    }
+}
+
+fn holds(op: &Operator, who: &Who) -> bool {
+    match (&op.holder, who) {
+        (Holder::Socket(a), Who::Socket { id, .. }) => a == id,
+        (Holder::Lease(a), Who::Http { lease: Some(b), .. }) => a == b,
+        _ => false,
+    }
+}
+
+/// Lapses an HTTP lease left unused.
+fn expire(inner: &mut Inner) {
+    if inner
+        .operator
+        .as_ref()
+        .is_some_and(|o| matches!(o.holder, Holder::Lease(_)) && o.last_used.elapsed() > LEASE_IDLE)
+    {
+        inner.operator = None;
+    }
+}
+
+/// Only if the operating system's generator fails: a lease that is at least unique.
+fn rand_fallback() -> u128 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn socket(clients: &Clients, port: u16) -> Who {
+        let addr: SocketAddr = format!("127.0.0.1:{port}").parse().expect("addr");
+        Who::Socket {
+            id: clients.connect(addr, 60.0),
+            addr,
+        }
+    }
+
+    #[test]
+    fn one_operator_at_a_time() {
+        let c = Clients::default();
+        let (alice, bob) = (socket(&c, 1), socket(&c, 2));
+        assert_eq!(
+            c.permit(&bob, false),
+            Ok(()),
+            "nobody holds control: anyone may command"
+        );
+        c.claim(&alice, Some("alice")).expect("claim");
+        assert_eq!(c.operator().as_deref(), Some("alice"));
+        assert_eq!(c.permit(&alice, false), Ok(()));
+        assert_eq!(
+            c.permit(&bob, false),
+            Err(Refusal::Held {
+                holder: "alice".into()
+            })
+        );
+        assert_eq!(
+            c.permit(&bob, true),
+            Ok(()),
+            "the e-stop, from this machine"
+        );
+        assert_eq!(
+            c.claim(&bob, None),
+            Err(Refusal::Held {
+                holder: "alice".into()
+            })
+        );
+        assert_eq!(c.release(&bob), Err(Refusal::NotHolder));
+        c.release(&alice).expect("release");
+        assert_eq!(c.permit(&bob, false), Ok(()));
+        let Who::Socket { id, .. } = alice else {
+            unreachable!()
+        };
+        c.claim(&alice, None).expect("claim again");
+        assert!(c.disconnect(id), "disconnecting releases");
+        assert_eq!(c.operator(), None);
+    }
+
+    #[test]
+    fn http_clients_hold_control_by_lease() {
+        let c = Clients::default();
+        let addr: SocketAddr = "10.0.0.5:4000".parse().expect("addr");
+        let anonymous = Who::Http { addr, lease: None };
+        let lease = c
+            .claim(&anonymous, Some("script"))
+            .expect("claim")
+            .expect("lease");
+        let holder = Who::Http {
+            addr,
+            lease: Some(lease),
+        };
+        assert_eq!(c.permit(&holder, false), Ok(()));
+        assert!(matches!(
+            c.permit(&anonymous, false),
+            Err(Refusal::Held { .. })
+        ));
+        assert!(
+            matches!(c.permit(&anonymous, true), Err(Refusal::Held { .. })),
+            "not on this machine"
+        );
+    }
+
+    #[test]
+    fn commands_are_rate_limited() {
+        let c = Clients::default();
+        let who = socket(&c, 3);
+        let allowed = (0..1000).filter(|_| c.permit(&who, false).is_ok()).count();
+        assert!(
+            (100..=110).contains(&allowed),
+            "a burst of about {COMMAND_BURST}: {allowed}"
+        );
+    }
+}

@@ -1,0 +1,288 @@
+//! Recording to MCAP: every loop sample (at the loop rate) on `/delta/state` and every accepted command
+//! on `/delta/command`, JSON with JSON schemas, so Foxglove and the `mcap` tools open the file.
+//!
+//! A recorder thread (never the control loop) drains the loop's sample broadcast every few
+//! milliseconds and writes zstd-compressed chunks, closing the chunk and flushing the file at least
+//! once a second: a server killed with SIGKILL leaves a file that reads back to within the last second.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{self, Receiver, SyncSender};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use delta_core::protocol::{ClientMessage, State};
+use schemars::JsonSchema;
+use serde::Serialize;
+use tokio::sync::broadcast::{self, error::TryRecvError};
+
+/// How often the recorder wakes to drain samples.
+const POLL: Duration = Duration::from_millis(5);
+/// How often the current chunk is closed and the file flushed.
+const FLUSH_EVERY: Duration = Duration::from_millis(500);
+
+/// An accepted command, as recorded.
+#[derive(Debug, Clone, Serialize, JsonSchema)]
+pub struct CommandRecord {
+    /// When it was accepted, ns since the Unix epoch.
+    pub t_ns: u64,
+    /// Who sent it.
+    pub client: String,
+    /// The command.
+    pub command: ClientMessage,
+}
+
+enum Control {
+    Start(PathBuf, SyncSender<anyhow::Result<()>>),
+    Stop(SyncSender<anyhow::Result<Option<PathBuf>>>),
+    Command(CommandRecord),
+    Quit,
+}
+
+/// The recorder's handle: start, stop, and log commands.
+#[derive(Clone)]
+pub struct Recorder {
+    tx: SyncSender<Control>,
+    active: Arc<Mutex<Option<PathBuf>>>,
+    thread: Arc<Mutex<Option<std::thread::JoinHandle<()>>>>,
+}
+
+impl Recorder {
+    /// A recorder fed by `samples` (nothing is written until [`start`](Self::start)).
+    pub fn spawn(samples: broadcast::Receiver<Arc<State>>) -> std::io::Result<Self> {
+        let (tx, rx) = mpsc::sync_channel(1024);
+        let active = Arc::new(Mutex::new(None));
+        let thread = std::thread::Builder::new()
+            .name("delta-recorder".into())
+            .spawn({
+                let active = active.clone();
+                move || run(samples, &rx, &active)
+            })?;
+        Ok(Self {
+            tx,
+            active,
+            thread: Arc::new(Mutex::new(Some(thread))),
+        })
+    }
+
+    /// The file being written, if any.
+    pub fn active(&self) -> Option<PathBuf> {
+        self.active
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .clone()
+    }
+
+    /// Starts writing `path` (a new `.mcap` file).
+    pub fn start(&self, path: &Path) -> anyhow::Result<()> {
+        let (reply, answer) = mpsc::sync_channel(1);
+        self.tx
+            .send(Control::Start(path.to_owned(), reply))
+            .context("the recorder has stopped")?;
+        answer.recv().context("the recorder has stopped")?
+    }
+
+    /// Finishes the file; returns its path.
+    pub fn stop(&self) -> anyhow::Result<Option<PathBuf>> {
+        let (reply, answer) = mpsc::sync_channel(1);
+        self.tx
+            .send(Control::Stop(reply))
+            .context("the recorder has stopped")?;
+        answer.recv().context("the recorder has stopped")?
+    }
+
+    /// Logs an accepted command (dropped, with a warning, if the recorder is flooded).
+    pub fn command(&self, record: CommandRecord) {
+        if self.active().is_some() && self.tx.try_send(Control::Command(record)).is_err() {
+            tracing::warn!("recorder busy: a command went unrecorded");
+        }
+    }
+
+    /// Finishes any file and ends the thread.
+    pub fn shutdown(&self) {
+        let _ = self.tx.send(Control::Quit);
+        if let Some(t) = self
+            .thread
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .take()
+            && t.join().is_err()
+        {
+            tracing::error!("the recorder thread panicked");
+        }
+    }
+}
+
+/// An open MCAP file.
+struct Recording {
+    path: PathBuf,
+    writer: mcap::Writer<BufWriter<File>>,
+    state_channel: u16,
+    command_channel: u16,
+    sequence: u32,
+    last_flush: Instant,
+}
+
+fn open(path: &Path) -> anyhow::Result<Recording> {
+    if path.extension().and_then(|e| e.to_str()) != Some("mcap") {
+        bail!(
+            "a recording's file name must end in .mcap, got {}",
+            path.display()
+        );
+    }
+    let file = File::options()
+        .write(true)
+        .create_new(true)
+        .open(path)
+        .with_context(|| format!("cannot create {} (it must not exist yet)", path.display()))?;
+    let mut writer = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .profile("")
+        .library(concat!("delta-server ", env!("CARGO_PKG_VERSION")))
+        .create(BufWriter::new(file))?;
+    let schema = |s: schemars::Schema| serde_json::to_vec(&s).unwrap_or_default();
+    let state_schema = writer.add_schema(
+        "delta.State",
+        "jsonschema",
+        &schema(schemars::schema_for!(State)),
+    )?;
+    let command_schema = writer.add_schema(
+        "delta.Command",
+        "jsonschema",
+        &schema(schemars::schema_for!(CommandRecord)),
+    )?;
+    let state_channel =
+        writer.add_channel(state_schema, "/delta/state", "json", &BTreeMap::new())?;
+    let command_channel =
+        writer.add_channel(command_schema, "/delta/command", "json", &BTreeMap::new())?;
+    Ok(Recording {
+        path: path.to_owned(),
+        writer,
+        state_channel,
+        command_channel,
+        sequence: 0,
+        last_flush: Instant::now(),
+    })
+}
+
+impl Recording {
+    fn write(&mut self, channel: u16, t_ns: u64, json: &[u8]) -> anyhow::Result<()> {
+        self.sequence = self.sequence.wrapping_add(1);
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: self.sequence,
+            log_time: t_ns,
+            publish_time: t_ns,
+        };
+        self.writer.write_to_known_channel(&header, json)?;
+        Ok(())
+    }
+}
+
+fn run(
+    mut samples: broadcast::Receiver<Arc<State>>,
+    control: &Receiver<Control>,
+    active: &Mutex<Option<PathBuf>>,
+) {
+    let mut file: Option<Recording> = None;
+    let mut lost = 0u64;
+    let set_active = |p: Option<PathBuf>| {
+        *active
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner) = p
+    };
+    loop {
+        std::thread::sleep(POLL);
+        loop {
+            match samples.try_recv() {
+                Ok(state) => {
+                    if let Some(f) = &mut file {
+                        let json = serde_json::to_vec(&*state).unwrap_or_default();
+                        if let Err(e) = f.write(f.state_channel, state.t_ns, &json) {
+                            tracing::error!(
+                                "recording to {} failed: {e:#}; stopped",
+                                f.path.display()
+                            );
+                            file = None;
+                            set_active(None);
+                        }
+                    }
+                }
+                Err(TryRecvError::Lagged(n)) => {
+                    if file.is_some() {
+                        lost += n;
+                        tracing::warn!("recorder fell behind: {n} samples lost ({lost} in all)");
+                    }
+                }
+                Err(TryRecvError::Empty) => break,
+                Err(TryRecvError::Closed) => {
+                    if let Err(e) = finish(&mut file, &set_active) {
+                        tracing::error!("{e:#}");
+                    }
+                    return;
+                }
+            }
+        }
+        while let Ok(message) = control.try_recv() {
+            match message {
+                Control::Start(path, reply) => {
+                    let result = if file.is_some() {
+                        Err(anyhow::anyhow!("already recording; stop first"))
+                    } else {
+                        open(&path).map(|f| {
+                            tracing::info!("recording to {}", path.display());
+                            set_active(Some(path.clone()));
+                            lost = 0;
+                            file = Some(f);
+                        })
+                    };
+                    let _ = reply.send(result);
+                }
+                Control::Stop(reply) => {
+                    let path = file.as_ref().map(|f| f.path.clone());
+                    let _ = reply.send(finish(&mut file, &set_active).map(|()| path));
+                }
+                Control::Command(record) => {
+                    if let Some(f) = &mut file {
+                        let json = serde_json::to_vec(&record).unwrap_or_default();
+                        if let Err(e) = f.write(f.command_channel, record.t_ns, &json) {
+                            tracing::error!("recording a command failed: {e:#}");
+                        }
+                    }
+                }
+                Control::Quit => {
+                    if let Err(e) = finish(&mut file, &set_active) {
+                        tracing::error!("{e:#}");
+                    }
+                    return;
+                }
+            }
+        }
+        if let Some(f) = &mut file
+            && f.last_flush.elapsed() >= FLUSH_EVERY
+        {
+            // Closes the chunk and pushes it to the file: what a SIGKILL would lose is at most this.
+            if let Err(e) = f.writer.flush() {
+                tracing::error!("flushing {} failed: {e}", f.path.display());
+            }
+            f.last_flush = Instant::now();
+        }
+    }
+}
+
+fn finish(
+    file: &mut Option<Recording>,
+    set_active: &dyn Fn(Option<PathBuf>),
+) -> anyhow::Result<()> {
+    set_active(None);
+    if let Some(mut f) = file.take() {
+        f.writer
+            .finish()
+            .with_context(|| format!("finishing {}", f.path.display()))?;
+        tracing::info!("recording {} finished", f.path.display());
+    }
+    Ok(())
+}
