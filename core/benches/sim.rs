@@ -41,6 +41,11 @@ fn row(name: &str, simulated: f64, times: &[Duration]) {
 }
 
 fn main() {
+    // `cargo test --all-targets` runs bench binaries too, without `--bench`: measure only when asked.
+    if !std::env::args().any(|a| a == "--bench") {
+        println!("benchmark: run it with `cargo bench` (or `cargo xtask bench`)");
+        return;
+    }
     let robot = RobotDescription::vca_delta();
     println!(
         "| {:<44} | {:>12} | {:>12} | {:>9} | {:>9} |",

@@ -3,6 +3,8 @@
 //! Each test file is its own crate and uses a different part of this module.
 #![allow(dead_code)]
 
+pub mod ws;
+
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -18,6 +20,8 @@ pub struct Server {
     /// `http://127.0.0.1:PORT`
     pub base: String,
     agent: ureq::Agent,
+    /// The token printed at start, off local-only addresses.
+    pub token: Option<String>,
 }
 
 impl Server {
@@ -28,8 +32,14 @@ impl Server {
 
     /// Starts with extra arguments to `serve`.
     pub fn start_with(args: &[&str]) -> Self {
+        let mut all = vec!["serve", "--addr", "127.0.0.1:0"];
+        all.extend_from_slice(args);
+        Self::spawn(&all)
+    }
+
+    /// Starts `delta-server` with exactly these arguments (a subcommand and `--addr` included).
+    pub fn spawn(args: &[&str]) -> Self {
         let mut child = Command::new(SERVER)
-            .args(["serve", "--addr", "127.0.0.1:0"])
             .args(args)
             .env("RUST_LOG", "warn")
             .stdout(Stdio::piped())
@@ -37,15 +47,23 @@ impl Server {
             .spawn()
             .expect("start delta-server");
         let stdout = child.stdout.take().expect("stdout");
+        let mut lines = BufReader::new(stdout);
         let mut line = String::new();
-        BufReader::new(stdout)
-            .read_line(&mut line)
-            .expect("read the address line");
+        lines.read_line(&mut line).expect("read the address line");
         let base = line
             .trim()
             .strip_prefix("delta-server: listening on ")
             .unwrap_or_else(|| panic!("unexpected first line: {line:?}"))
             .to_owned();
+        // Off local-only addresses a second line gives the URL with the token.
+        let mut token = None;
+        if !base.starts_with("http://127.0.0.1:") && !base.starts_with("http://[::1]:") {
+            let mut second = String::new();
+            lines.read_line(&mut second).expect("read the token line");
+            token = second.trim().split("?token=").nth(1).map(str::to_owned);
+        }
+        // Keep draining stdout so the server never blocks on a full pipe.
+        std::thread::spawn(move || for _ in lines.lines() {});
         let agent = ureq::Agent::config_builder()
             .http_status_as_error(false)
             .timeout_global(Some(Duration::from_secs(10)))
@@ -54,7 +72,71 @@ impl Server {
             .max_idle_connections(0)
             .build()
             .into();
-        Self { child, base, agent }
+        Self {
+            child,
+            base,
+            agent,
+            token,
+        }
+    }
+
+    /// The server's process id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// Sends a signal to the server (SIGTERM, SIGKILL, ...).
+    pub fn signal(&self, signal: &str) {
+        let status = Command::new("kill")
+            .args([&format!("-{signal}"), &self.pid().to_string()])
+            .status()
+            .expect("kill");
+        assert!(status.success(), "kill -{signal}");
+    }
+
+    /// Waits for the server to exit, up to `timeout`; its exit status, or None if it is still running.
+    pub fn wait_exit(&mut self, timeout: Duration) -> Option<std::process::ExitStatus> {
+        let start = Instant::now();
+        loop {
+            if let Ok(Some(status)) = self.child.try_wait() {
+                return Some(status);
+            }
+            if start.elapsed() > timeout {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    /// POST with extra headers; returns status and body parsed as JSON.
+    pub fn post_with(&self, path: &str, body: &str, headers: &[(&str, &str)]) -> (u16, Value) {
+        let mut request = self
+            .agent
+            .post(format!("{}{path}", self.base))
+            .header("content-type", "application/json");
+        for (k, v) in headers {
+            request = request.header(*k, *v);
+        }
+        let mut r = request.send(body).expect("POST");
+        let status = r.status().as_u16();
+        let text = r.body_mut().read_to_string().expect("body");
+        (
+            status,
+            serde_json::from_str(&text).unwrap_or(Value::String(text)),
+        )
+    }
+
+    /// GET with extra headers; returns status and body.
+    pub fn get_with(&self, path: &str, headers: &[(&str, &str)]) -> (u16, String) {
+        let mut request = self.agent.get(format!("{}{path}", self.base));
+        for (k, v) in headers {
+            request = request.header(*k, *v);
+        }
+        let mut r = request.call().expect("GET");
+        (
+            r.status().as_u16(),
+            r.body_mut().read_to_string().expect("body"),
+        )
     }
 
     /// `ws://127.0.0.1:PORT/ws`

@@ -36,7 +36,20 @@ fn main() -> anyhow::Result<()> {
             if !rest.is_empty() {
                 bail!("{USAGE}");
             }
-            cmd::run(cmd::cargo(&root).args(["bench", "--package", "delta-core", "--bench", "sim"]))
+            cmd::run(cmd::cargo(&root).args([
+                "bench",
+                "--package",
+                "delta-core",
+                "--bench",
+                "sim",
+            ]))?;
+            cmd::run(cmd::cargo(&root).args([
+                "bench",
+                "--package",
+                "delta-server",
+                "--bench",
+                "serve",
+            ]))
         }
         Some("test") => {
             if !rest.is_empty() {

@@ -89,6 +89,23 @@ impl Shaper {
         self.position
     }
 
+    /// One step of a quick stop: decelerate at `factor` times the acceleration limit (a deadman
+    /// that ran out should stop the robot promptly, not gracefully).
+    pub fn brake(&mut self, factor: f64, dt: f64) -> Vector3<f64> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return self.position;
+        }
+        let speed = self.velocity.norm();
+        let most = factor * self.max_acceleration * dt;
+        self.velocity = if speed > most {
+            self.velocity * (1.0 - most / speed)
+        } else {
+            Vector3::zeros()
+        };
+        self.position += self.velocity * dt;
+        self.position
+    }
+
     /// One step at `velocity` (clipped to the speed limit), reached within the acceleration limit.
     pub fn at_velocity(&mut self, velocity: &Vector3<f64>, dt: f64) -> Vector3<f64> {
         if !(dt.is_finite() && dt > 0.0) {

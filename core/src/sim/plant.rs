@@ -287,6 +287,13 @@ impl Plant {
         let decay = self.factors.coil_decay;
         let pwm_max = f64::from(e.pwm_max);
         for i in 0..3 {
+            if self.pwm[i] == 0 {
+                // Zero duty disables the bridge: the coil is disconnected, its current dies away
+                // through the freewheel path, and a back-driven coil cannot brake. This is the
+                // e-stop's "zero current".
+                self.current[i] *= decay;
+                continue;
+            }
             let volts = e.supply_voltage * f64::from(self.pwm[i]) / pwm_max;
             let steady = (volts - m * self.omega[i]) / r;
             let current = steady + (self.current[i] - steady) * decay;

@@ -10,6 +10,10 @@ use crate::kinematics::Pose;
 use crate::protocol::{Compliance, Gains, JointState, JointStatus, Mode, State, TrajectoryState};
 use crate::sim::loads::spring;
 
+/// A continuous jog whose deadman ran out brakes this many times harder than the acceleration limit:
+/// from 20 mm/s, 10 ms.
+const DEADMAN_BRAKING: f64 = 10.0;
+
 /// Time constant of the joint-rate estimate, s.
 const RATE_FILTER: f64 = 2e-3;
 
@@ -103,8 +107,11 @@ impl Supervisor {
             } => {
                 // The deadman: a continuous jog not refreshed in time commands zero velocity.
                 let live = self.t - *refreshed <= self.robot.motion.deadman;
-                let wanted = if live { *velocity } else { Vector3::zeros() };
-                let p = self.shaper.at_velocity(&wanted, dt);
+                let p = if live {
+                    self.shaper.at_velocity(velocity, dt)
+                } else {
+                    self.shaper.brake(DEADMAN_BRAKING, dt)
+                };
                 if !live && self.shaper.velocity() == Vector3::zeros() {
                     self.motion = Motion::ToTarget;
                 }

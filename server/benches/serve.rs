@@ -1,0 +1,267 @@
+//! How the server holds up with people watching: the loop's period with 0 and 50 clients, how old a
+//! state is when a client gets it, the jog-to-state round trip, and the server's CPU and memory.
+//!
+//! `cargo bench -p delta-server --bench serve` (or `cargo xtask bench`) starts the release server on
+//! loopback and prints a table. It takes about three minutes.
+
+use std::io::{BufRead, BufReader};
+use std::net::TcpStream;
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use tungstenite::stream::MaybeTlsStream;
+use tungstenite::{Message, WebSocket};
+
+const CLIENTS: usize = 50;
+
+struct Server {
+    child: Child,
+    base: String,
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn start() -> Server {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_delta-server"))
+        .args(["serve", "--addr", "127.0.0.1:0"])
+        .env("RUST_LOG", "error")
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("start delta-server");
+    let mut lines = BufReader::new(child.stdout.take().expect("stdout"));
+    let mut line = String::new();
+    lines.read_line(&mut line).expect("address");
+    let base = line
+        .trim()
+        .trim_start_matches("delta-server: listening on ")
+        .to_owned();
+    std::thread::spawn(move || for _ in lines.lines() {});
+    Server { child, base }
+}
+
+fn get(server: &Server, path: &str) -> serde_json::Value {
+    let mut r = ureq::get(format!("{}{path}", server.base))
+        .call()
+        .expect("GET");
+    serde_json::from_str(&r.body_mut().read_to_string().expect("body")).expect("json")
+}
+
+fn now_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+}
+
+/// Reads `"key":123` out of a frame without parsing the whole of it (the client must stay cheaper
+/// than the server it measures).
+fn number(text: &str, key: &str) -> Option<u64> {
+    let at = text.find(key)? + key.len();
+    let digits: String = text[at..]
+        .chars()
+        .skip_while(|c| *c == ':' || *c == ' ')
+        .take_while(char::is_ascii_digit)
+        .collect();
+    digits.parse().ok()
+}
+
+type Socket = WebSocket<MaybeTlsStream<TcpStream>>;
+
+fn connect(url: &str) -> Socket {
+    let (socket, _) = tungstenite::connect(url).expect("connect");
+    socket
+}
+
+/// `CLIENTS` viewers at `hz` for `seconds`; returns every state's age at arrival, µs.
+fn viewers(server: &Server, hz: u32, seconds: u64) -> Vec<f64> {
+    let url = format!("{}/ws?hz={hz}", server.base.replacen("http", "ws", 1));
+    let ages = Arc::new(Mutex::new(Vec::new()));
+    let done = Arc::new(AtomicBool::new(false));
+    let threads: Vec<_> = (0..CLIENTS)
+        .map(|_| {
+            let (url, ages, done) = (url.clone(), ages.clone(), done.clone());
+            std::thread::spawn(move || {
+                let mut socket = connect(&url);
+                let mut mine = Vec::new();
+                while !done.load(Ordering::Relaxed) {
+                    if let Ok(Message::Text(text)) = socket.read()
+                        && let Some(t) = number(&text, "\"t_ns\"")
+                    {
+                        mine.push(now_ns().saturating_sub(t) as f64 / 1e3);
+                    }
+                }
+                ages.lock().expect("ages").extend(mine);
+            })
+        })
+        .collect();
+    std::thread::sleep(Duration::from_secs(seconds));
+    done.store(true, Ordering::Relaxed);
+    for t in threads {
+        let _ = t.join();
+    }
+    let mut ages = std::mem::take(&mut *ages.lock().expect("ages"));
+    // The first second is connection set-up.
+    let skip = ages.len() / seconds as usize;
+    ages.drain(..skip.min(ages.len()));
+    ages
+}
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+/// CPU seconds the process has used, from /proc.
+fn cpu_seconds(pid: u32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+    let fields: Vec<&str> = stat
+        .rsplit(')')
+        .next()
+        .unwrap_or("")
+        .split_whitespace()
+        .collect();
+    let ticks = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|f| f.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    (ticks(11) + ticks(12)) / 100.0
+}
+
+fn rss_mb(pid: u32) -> f64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.split_whitespace().next()?.parse::<f64>().ok())
+        .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
+/// The loop period over a phase, from the metrics' cumulative histogram: restart the server per
+/// phase so each phase has its own.
+fn loop_row(name: &str, m: &serde_json::Value) {
+    let l = &m["loop"];
+    println!(
+        "| loop period, {name} | {:.0} | {:.0} | {:.0} | {:.0} | overruns {} |",
+        l["p50_us"].as_f64().unwrap_or(f64::NAN),
+        l["p99_us"].as_f64().unwrap_or(f64::NAN),
+        l["p999_us"].as_f64().unwrap_or(f64::NAN),
+        l["max_us"].as_f64().unwrap_or(f64::NAN),
+        l["overruns"]
+    );
+}
+
+fn main() {
+    // `cargo test --all-targets` runs bench binaries too, without `--bench`: measure only when asked.
+    if !std::env::args().any(|a| a == "--bench") {
+        println!("benchmark: run it with `cargo bench` (or `cargo xtask bench`)");
+        return;
+    }
+    let seconds = std::env::var("DELTA_BENCH_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(60);
+    println!("| measurement | p50 | p99 | p99.9 | max | notes |");
+    println!("|---|---|---|---|---|---|");
+
+    let idle = start();
+    let pid = idle.child.id();
+    std::thread::sleep(Duration::from_secs(1));
+    let cpu0 = cpu_seconds(pid);
+    std::thread::sleep(Duration::from_secs(seconds));
+    let idle_cpu = (cpu_seconds(pid) - cpu0) / seconds as f64;
+    loop_row("1 kHz, 0 clients (µs)", &get(&idle, "/api/metrics"));
+    println!(
+        "| server CPU, 0 clients | {:.1}% of a core | | | | RSS {:.1} MB |",
+        idle_cpu * 100.0,
+        rss_mb(pid)
+    );
+    drop(idle);
+
+    for (hz, phase) in [(60, seconds), (1000, seconds.min(20))] {
+        let server = start();
+        let pid = server.child.id();
+        std::thread::sleep(Duration::from_secs(1));
+        let cpu0 = cpu_seconds(pid);
+        let mut ages = viewers(&server, hz, phase);
+        let cpu = (cpu_seconds(pid) - cpu0) / phase as f64;
+        if hz == 60 {
+            loop_row(
+                &format!("1 kHz, {CLIENTS} clients at 60 Hz (µs)"),
+                &get(&server, "/api/metrics"),
+            );
+        }
+        ages.sort_by(f64::total_cmp);
+        println!(
+            "| state age at the client, {CLIENTS} × {hz} Hz (µs) | {:.0} | {:.0} | {:.0} | {:.0} | {} frames |",
+            quantile(&ages, 0.5),
+            quantile(&ages, 0.99),
+            quantile(&ages, 0.999),
+            ages.last().copied().unwrap_or(f64::NAN),
+            ages.len()
+        );
+        println!(
+            "| server CPU, {CLIENTS} × {hz} Hz | {:.1}% of a core | | | | RSS {:.1} MB |",
+            cpu * 100.0,
+            rss_mb(pid)
+        );
+    }
+
+    // Jog to state: a jog over the WebSocket, until a state frame shows the new target.
+    let server = start();
+    std::thread::sleep(Duration::from_millis(1500));
+    let mut socket = connect(&format!(
+        "{}/ws?hz=1000",
+        server.base.replacen("http", "ws", 1)
+    ));
+    let mut trips = Vec::new();
+    for k in 0..200 {
+        let dz = if k % 2 == 0 { 0.0005 } else { -0.0005 };
+        let before: u64 = loop {
+            if let Ok(Message::Text(t)) = socket.read()
+                && t.contains("\"type\":\"state\"")
+            {
+                break number(&t, "\"seq\"").unwrap_or(0);
+            }
+        };
+        let sent = Instant::now();
+        socket
+            .send(Message::text(format!(r#"{{"type":"jog","dz":{dz}}}"#)))
+            .expect("send");
+        let mut acked = false;
+        loop {
+            let Ok(Message::Text(t)) = socket.read() else {
+                continue;
+            };
+            if t.contains("\"type\":\"ack\"") {
+                acked = true;
+            } else if acked
+                && t.contains("\"type\":\"state\"")
+                && number(&t, "\"seq\"").unwrap_or(0) > before
+            {
+                // The first state after the ack carries the new target.
+                trips.push(sent.elapsed().as_secs_f64() * 1e6);
+                break;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    trips.sort_by(f64::total_cmp);
+    println!(
+        "| jog → state round trip (µs) | {:.0} | {:.0} | {:.0} | {:.0} | {} jogs |",
+        quantile(&trips, 0.5),
+        quantile(&trips, 0.99),
+        quantile(&trips, 0.999),
+        trips.last().copied().unwrap_or(f64::NAN),
+        trips.len()
+    );
+}

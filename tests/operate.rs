@@ -1,0 +1,332 @@
+//! Running a robot with people around it: one operator, tokens off loopback, origins, watchdogs,
+//! metrics, traces and the command rate limit, against the real server binary.
+
+mod common;
+
+use std::time::{Duration, Instant};
+
+use common::ws::{connect, connect_with, next, next_of, send};
+use common::{Server, vec3};
+
+#[test]
+fn one_operator_at_a_time() {
+    let server = Server::start();
+    let mut alice = connect(&server.ws_url());
+    let mut bob = connect(&server.ws_url());
+    send(&mut alice, r#"{"type": "claim", "name": "alice"}"#);
+    next_of(&mut alice, "ack");
+    std::thread::sleep(Duration::from_millis(100));
+    assert_eq!(server.state()["operator"], "alice");
+
+    send(&mut bob, r#"{"type": "jog", "dx": 0.001}"#);
+    let refused = next_of(&mut bob, "error");
+    assert!(
+        refused["message"]
+            .as_str()
+            .is_some_and(|m| m.contains("alice")),
+        "{refused}"
+    );
+    let (status, reply) = server.post("/api/jog", r#"{"dx": 0.001}"#);
+    assert_eq!(status, 403, "{reply}");
+    assert!(
+        reply["error"].as_str().is_some_and(|m| m.contains("alice")),
+        "{reply}"
+    );
+    // The e-stop stays open to clients on this machine.
+    let (status, _) = server.post("/api/estop", "");
+    assert_eq!(status, 200);
+    send(&mut alice, r#"{"type": "reset"}"#);
+    next_of(&mut alice, "ack");
+
+    send(&mut alice, r#"{"type": "release"}"#);
+    next_of(&mut alice, "ack");
+    send(&mut bob, r#"{"type": "jog", "dx": 0.001}"#);
+    next_of(&mut bob, "ack");
+
+    // An HTTP client holds control by lease.
+    let (status, claim) = server.post("/api/claim", r#"{"name": "script"}"#);
+    assert_eq!(status, 200, "{claim}");
+    let lease = claim["lease"].as_str().expect("lease").to_owned();
+    let (status, _) =
+        server.post_with("/api/jog", r#"{"dy": 0.001}"#, &[("x-delta-lease", &lease)]);
+    assert_eq!(status, 200);
+    send(&mut bob, r#"{"type": "jog", "dx": 0.001}"#);
+    assert!(
+        next_of(&mut bob, "error")["message"]
+            .as_str()
+            .is_some_and(|m| m.contains("script"))
+    );
+}
+
+#[test]
+fn the_operator_leaving_stops_the_robot() {
+    let server = Server::start();
+    server.wait_settled(0.2e-3, Duration::from_secs(5));
+    let mut alice = connect(&server.ws_url());
+    send(&mut alice, r#"{"type": "claim"}"#);
+    next_of(&mut alice, "ack");
+    send(
+        &mut alice,
+        r#"{"type": "trajectory", "kind": "circle", "radius": 0.004, "period": 4}"#,
+    );
+    next_of(&mut alice, "ack");
+    std::thread::sleep(Duration::from_millis(500));
+    assert_eq!(server.state()["trajectory"]["kind"], "circle");
+    drop(alice);
+    std::thread::sleep(Duration::from_millis(300));
+    let state = server.state();
+    assert_eq!(state["trajectory"]["kind"], "none", "motion stopped");
+    assert!(
+        state.get("operator").is_none_or(|o| o.is_null()),
+        "control released: {state}"
+    );
+    let a = vec3(&state["setpoint"]);
+    std::thread::sleep(Duration::from_millis(200));
+    assert_eq!(vec3(&server.state()["setpoint"]), a, "holding");
+}
+
+#[test]
+fn off_loopback_a_token_is_required() {
+    let server = Server::spawn(&["serve", "--addr", "127.0.0.2:0"]);
+    let token = server.token.clone().expect("a token is printed");
+    assert_eq!(token.len(), 32);
+    // Viewing is open; commanding is not.
+    assert_eq!(server.get("/api/state").0, 200);
+    let (status, reply) = server.post("/api/jog", r#"{"dx": 0.001}"#);
+    assert_eq!(status, 401, "{reply}");
+    let (status, _) = server.post_with(
+        "/api/jog",
+        r#"{"dx": 0.001}"#,
+        &[("authorization", "Bearer wrong")],
+    );
+    assert_eq!(status, 401);
+    let bearer = format!("Bearer {token}");
+    let (status, reply) = server.post_with(
+        "/api/jog",
+        r#"{"dx": 0.001}"#,
+        &[("authorization", &bearer)],
+    );
+    assert_eq!(status, 200, "{reply}");
+    // A WebSocket without the token watches but cannot command; with it as a subprotocol it can.
+    let mut viewer = connect(&server.ws_url());
+    send(&mut viewer, r#"{"type": "home"}"#);
+    assert!(
+        next_of(&mut viewer, "error")["message"]
+            .as_str()
+            .is_some_and(|m| m.contains("token"))
+    );
+    let protocol = format!("delta-token.{token}");
+    let mut operator =
+        connect_with(&server.ws_url(), &[("sec-websocket-protocol", &protocol)]).expect("connect");
+    send(&mut operator, r#"{"type": "home"}"#);
+    next_of(&mut operator, "ack");
+    // Browsers keep it in a cookie set from /?token=.
+    let (status, _) = server.get_with(&format!("/?token={token}"), &[]);
+    assert!(status == 200 || status == 303, "{status}");
+    let cookie = format!("delta_token={token}");
+    assert_eq!(
+        server.post_with("/api/home", "", &[("cookie", &cookie)]).0,
+        200
+    );
+
+    let private = Server::spawn(&[
+        "serve",
+        "--addr",
+        "127.0.0.2:0",
+        "--private",
+        "--token",
+        "letmein",
+    ]);
+    assert_eq!(private.token.as_deref(), Some("letmein"));
+    assert_eq!(private.get("/api/state").0, 401);
+    assert_eq!(
+        private
+            .get_with("/api/state", &[("authorization", "Bearer letmein")])
+            .0,
+        200
+    );
+    assert!(
+        connect_with(&private.ws_url(), &[]).is_err(),
+        "private: no stream without the token"
+    );
+}
+
+#[test]
+fn a_wrong_origin_is_refused() {
+    let server = Server::start();
+    let host = server.base.trim_start_matches("http://").to_owned();
+    let own = format!("http://{host}");
+    assert!(connect_with(&server.ws_url(), &[("origin", &own)]).is_ok());
+    let err =
+        connect_with(&server.ws_url(), &[("origin", "http://evil.example")]).expect_err("refused");
+    assert!(err.to_string().contains("403"), "{err}");
+    let allowed = Server::start_with(&["--allow-origin", "http://lab.example:3000"]);
+    assert!(connect_with(&allowed.ws_url(), &[("origin", "http://lab.example:3000")]).is_ok());
+}
+
+#[test]
+fn a_jog_stream_that_stops_stops_the_motion_within_250ms() {
+    let server = Server::start();
+    server.wait_settled(0.2e-3, Duration::from_secs(5));
+    let mut client = connect(&format!("{}?hz=500", server.ws_url()));
+    for _ in 0..6 {
+        send(&mut client, r#"{"type": "jog_velocity", "vx": 0.01}"#);
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let last_refresh = Instant::now();
+    // Follow the stream until the platform has stopped: two frames 20 ms apart that agree to 1 µm.
+    let (mut previous, mut previous_t) = (None::<[f64; 3]>, Instant::now());
+    let stopped_after = loop {
+        let frame = next(&mut client);
+        if frame["type"] != "state" {
+            continue;
+        }
+        let ee = vec3(&frame["ee"]);
+        if previous_t.elapsed() >= Duration::from_millis(20) {
+            if let Some(p) = previous
+                && (0..3).map(|i| (ee[i] - p[i]).powi(2)).sum::<f64>().sqrt() < 1e-6
+                && frame["setpoint"] == frame["target"]
+            {
+                break last_refresh.elapsed();
+            }
+            previous = Some(ee);
+            previous_t = Instant::now();
+        }
+        assert!(
+            last_refresh.elapsed() < Duration::from_secs(2),
+            "never stopped"
+        );
+    };
+    assert!(
+        stopped_after <= Duration::from_millis(250) + Duration::from_millis(40),
+        "stopped after {stopped_after:?}"
+    );
+}
+
+#[test]
+fn a_stalled_driver_faults_and_unpowers() {
+    let server = Server::start();
+    server.wait_settled(0.2e-3, Duration::from_secs(5));
+    let (status, reply) = server.post("/api/sim/fault", r#"{"kind": "stall"}"#);
+    assert_eq!(status, 200, "{reply}");
+    let start = Instant::now();
+    let state = loop {
+        let s = server.state();
+        if s["fault"].is_string() {
+            break s;
+        }
+        assert!(
+            start.elapsed() < Duration::from_millis(500),
+            "no fault: {s}"
+        );
+    };
+    assert!(
+        state["fault"]
+            .as_str()
+            .is_some_and(|f| f.contains("did not answer")),
+        "{state}"
+    );
+    for j in state["joints"].as_array().expect("joints") {
+        assert_eq!(j["status"], "fault");
+        assert_eq!(j["pwm"], 0, "zero current commanded");
+    }
+    // Latched: refused until reset, even with the link back; and the coils carry nothing.
+    let (status, _) = server.post("/api/jog", r#"{"dx": 0.001}"#);
+    assert_eq!(status, 409);
+    server.post("/api/sim/fault", r#"{"kind": "recover"}"#);
+    std::thread::sleep(Duration::from_millis(100));
+    let still = server.state();
+    assert!(still["fault"].is_string(), "latched until reset");
+    // The link answers again: the measured currents show the coils unpowered.
+    for j in still["joints"].as_array().expect("joints") {
+        assert!(
+            j["current"].as_f64().expect("current").abs() < 0.1,
+            "unpowered: {j}"
+        );
+        assert_eq!(j["pwm"], 0);
+    }
+    let (status, _) = server.post("/api/reset", "");
+    assert_eq!(status, 200);
+    assert!(server.state()["fault"].is_null());
+}
+
+#[test]
+fn metrics_json_and_prometheus() {
+    let server = Server::start();
+    let _viewer = connect(&server.ws_url());
+    std::thread::sleep(Duration::from_millis(600));
+    let (status, body) = server.get("/api/metrics");
+    assert_eq!(status, 200);
+    let m: serde_json::Value = serde_json::from_str(&body).expect("json");
+    for key in ["p50_us", "p99_us", "p999_us", "max_us", "overruns"] {
+        assert!(m["loop"][key].is_number(), "loop.{key}: {m}");
+    }
+    let p50 = m["loop"]["p50_us"].as_f64().expect("p50");
+    assert!((900.0..1100.0).contains(&p50), "a 1 kHz loop: p50 {p50} µs");
+    assert_eq!(m["clients"]["connected"], 1);
+    let (status, text) = server.get("/metrics");
+    assert_eq!(status, 200);
+    assert!(
+        text.contains("delta_loop_period_seconds{quantile=\"0.99\"}"),
+        "{text}"
+    );
+    assert!(text.contains("delta_loop_overruns_total"), "{text}");
+    assert!(text.contains("delta_clients_connected 1"), "{text}");
+}
+
+#[test]
+fn traces_carry_every_loop_sample() {
+    let server = Server::start();
+    let mut client = connect(&server.ws_url());
+    send(&mut client, r#"{"type": "traces", "enabled": true}"#);
+    next_of(&mut client, "ack");
+    let (mut seqs, start) = (Vec::new(), Instant::now());
+    while start.elapsed() < Duration::from_secs(1) {
+        let frame = next(&mut client);
+        if frame["type"] == "trace" {
+            seqs.extend(
+                frame["samples"]
+                    .as_array()
+                    .expect("samples")
+                    .iter()
+                    .map(|s| s["seq"].as_u64().expect("seq")),
+            );
+        }
+    }
+    assert!(
+        seqs.len() > 800,
+        "about 1000 samples a second, got {}",
+        seqs.len()
+    );
+    assert!(seqs.windows(2).all(|w| w[1] == w[0] + 1), "consecutive");
+}
+
+#[test]
+fn a_flood_of_commands_is_rate_limited() {
+    let server = Server::start();
+    let mut client = connect(&server.ws_url());
+    for _ in 0..400 {
+        send(&mut client, r#"{"type": "compliance", "enabled": true}"#);
+    }
+    let mut limited = 0;
+    for _ in 0..400 {
+        let reply = next_of_any(&mut client);
+        if reply["type"] == "error"
+            && reply["message"]
+                .as_str()
+                .is_some_and(|m| m.contains("too many"))
+        {
+            limited += 1;
+        }
+    }
+    assert!(limited > 100, "{limited} refused");
+}
+
+fn next_of_any(socket: &mut common::ws::Socket) -> serde_json::Value {
+    loop {
+        let frame = next(socket);
+        if frame["type"] == "ack" || frame["type"] == "error" {
+            return frame;
+        }
+    }
+}
