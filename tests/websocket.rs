@@ -2,54 +2,15 @@
 
 mod common;
 
-use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
+use common::ws::{Socket, next, next_of, send};
 use common::{Server, distance, vec3};
-use serde_json::{Value, json};
-use tungstenite::stream::MaybeTlsStream;
-use tungstenite::{Message, WebSocket};
-
-type Socket = WebSocket<MaybeTlsStream<TcpStream>>;
+use serde_json::json;
+use tungstenite::Message;
 
 fn connect(server: &Server) -> Socket {
-    let (socket, _) = tungstenite::connect(server.ws_url()).expect("connect");
-    if let MaybeTlsStream::Plain(tcp) = socket.get_ref() {
-        tcp.set_read_timeout(Some(Duration::from_secs(5)))
-            .expect("timeout");
-    }
-    socket
-}
-
-/// The next text frame, parsed.
-fn next(socket: &mut Socket) -> Value {
-    loop {
-        match socket.read().expect("read") {
-            Message::Text(text) => return serde_json::from_str(&text).expect("JSON frame"),
-            Message::Ping(_) | Message::Pong(_) => continue,
-            other => panic!("unexpected frame {other:?}"),
-        }
-    }
-}
-
-/// Frames until one of type `kind`, skipping the hello and state frames in between.
-fn next_of(socket: &mut Socket, kind: &str) -> Value {
-    let start = Instant::now();
-    loop {
-        let frame = next(socket);
-        if frame["type"] == kind {
-            return frame;
-        }
-        assert!(
-            frame["type"] == "state" || frame["type"] == "hello",
-            "unexpected {frame}"
-        );
-        assert!(start.elapsed() < Duration::from_secs(5), "no {kind} frame");
-    }
-}
-
-fn send(socket: &mut Socket, message: &str) {
-    socket.send(Message::text(message)).expect("send");
+    common::ws::connect(&server.ws_url())
 }
 
 #[test]

@@ -1,9 +1,12 @@
-//! The eframe app: the side panel on the left, the current plots along the bottom, the 3D view
-//! filling the rest, and the link to the server underneath. Every frame: take in what arrived,
-//! draw, send what the person asked for.
+//! The eframe app: the side panel on the left, the current plots along the bottom (with the
+//! replay timeline above them while the server replays a recording), the 3D view filling the rest,
+//! and the link to the server underneath. Every frame: take in what arrived (`receive.rs`), draw,
+//! send what the person asked for, less what the session's lock holds back.
+
+mod receive;
 
 use delta_core::kinematics::DeltaKinematics;
-use delta_core::protocol::{self, ClientMessage, ServerMessage, State};
+use delta_core::protocol::{ClientMessage, State};
 use delta_core::robot::RobotDescription;
 
 use crate::connection::{Connection, Incoming, LinkStatus};
@@ -11,6 +14,8 @@ use crate::history::History;
 use crate::jog::{self, ContinuousJog};
 use crate::panel::{self, Controls, Note, PanelModel, RobotFacts};
 use crate::plot;
+use crate::session::{self, Session};
+use crate::timeline;
 use crate::view3d::View3d;
 use crate::view3d::renderer;
 use crate::view3d::scene::RobotModel;
@@ -49,6 +54,10 @@ pub struct DeltaApp {
     /// The recent currents, for the plots.
     history: History,
     controls: Controls,
+    /// The claim on control and the server's notices, for this connection.
+    session: Session,
+    /// The replay timeline's slider.
+    scrub: timeline::Scrub,
     /// The continuous jog (Shift + jog key, or a held jog button).
     continuous: ContinuousJog,
     note: Option<Note>,
@@ -58,10 +67,11 @@ pub struct DeltaApp {
 }
 
 impl DeltaApp {
-    /// The live app, talking to the server at `url` (`ws://host:port/ws`).
-    pub fn live(cc: &eframe::CreationContext<'_>, url: &str) -> Self {
+    /// The live app, talking to the server at `url` (`ws://host:port/ws`), presenting `token`
+    /// where the server wants one (native; the browser carries the server's cookie).
+    pub fn live(cc: &eframe::CreationContext<'_>, url: &str, token: Option<String>) -> Self {
         let ctx = cc.egui_ctx.clone();
-        let connection = Connection::live(url, move || ctx.request_repaint());
+        let connection = Connection::live_with_token(url, token, move || ctx.request_repaint());
         Self::new(cc, connection, false)
     }
 
@@ -110,6 +120,8 @@ impl DeltaApp {
             state: None,
             history: History::default(),
             controls: Controls::default(),
+            session: Session::default(),
+            scrub: timeline::Scrub::default(),
             continuous: ContinuousJog::default(),
             note: None,
             view: View3d::new(gpu, !snapshot),
@@ -175,81 +187,14 @@ impl DeltaApp {
         self.connection.status()
     }
 
-    /// Takes in one server message, as if it had just arrived.
-    pub fn receive(&mut self, message: ServerMessage) {
-        match message {
-            ServerMessage::Hello(hello) => {
-                if hello.protocol != protocol::PROTOCOL_VERSION {
-                    log::warn!(
-                        "server speaks protocol {}, this app {}",
-                        hello.protocol,
-                        protocol::PROTOCOL_VERSION
-                    );
-                }
-                log::info!(
-                    "server {} drives {} with the {} driver",
-                    hello.server,
-                    hello.robot.name,
-                    hello.driver
-                );
-                match hello.robot.validate() {
-                    Ok(()) => self.set_robot(&hello.robot, &hello.driver),
-                    Err(e) => {
-                        self.note = Some(Note {
-                            text: format!("the server's robot description is unusable: {e}"),
-                            is_error: true,
-                        });
-                    }
-                }
-            }
-            ServerMessage::State(state) => self.take_state(state),
-            // Ten a second while a continuous jog is held: a note would only flicker.
-            ServerMessage::Ack(ack) if ack.command == "jog_velocity" => {}
-            // Only the commands that set the target say where it went; the rest say they were
-            // taken, and the panel shows what changed.
-            ServerMessage::Ack(ack)
-                if !matches!(ack.command.as_str(), "jog" | "target" | "home" | "reset") =>
-            {
-                self.note = Some(Note {
-                    text: format!("{} accepted", ack.command),
-                    is_error: false,
-                });
-            }
-            ServerMessage::Ack(ack) => {
-                let [x, y, z] = ack.target.map(|c| panel::fixed(c * 1e3, 2));
-                let clamped = if ack.clamped {
-                    ", clamped at the workspace edge"
-                } else {
-                    ""
-                };
-                self.note = Some(Note {
-                    text: format!(
-                        "{} accepted: target ({x}, {y}, {z}) mm{clamped}",
-                        ack.command
-                    ),
-                    is_error: false,
-                });
-            }
-            ServerMessage::Dropped(dropped) => {
-                log::debug!("the server dropped {} state frames", dropped.frames);
-            }
-            // Not asked for: the plots take the state frames.
-            ServerMessage::Trace(_) => {}
-            ServerMessage::Error(error) => {
-                if let Some(command) = &error.command {
-                    self.controls.refused(command);
-                }
-                let command = error.command.map(|c| format!("{c} ")).unwrap_or_default();
-                self.note = Some(Note {
-                    text: format!("{command}refused: {}", error.message),
-                    is_error: true,
-                });
-            }
-        }
+    /// The claim on control and the server's notices.
+    pub fn session(&self) -> &Session {
+        &self.session
     }
 
     fn take_state(&mut self, state: State) {
         self.history.push(&state);
+        self.session.follow(&state);
         self.state = Some(state);
     }
 
@@ -273,8 +218,20 @@ impl DeltaApp {
         });
     }
 
+    /// Sends `command`, unless the session's lock holds it back (a key jog in a replay, say):
+    /// then the note says why, as a greyed-out button would.
     fn send(&mut self, command: ClientMessage) {
         let kind = command.kind();
+        if let Some(lock) = self.session.lock(self.state.as_ref())
+            && !lock.permits(&command)
+        {
+            self.note = Some(Note {
+                text: format!("{}: {kind} not sent", lock.reason()),
+                is_error: true,
+            });
+            return;
+        }
+        self.session.sent(&command);
         if !self.connection.send(command) {
             self.note = Some(Note {
                 text: format!("not connected: {kind} not sent"),
@@ -308,9 +265,11 @@ impl eframe::App for DeltaApp {
             match incoming {
                 Incoming::Status(status) => {
                     if status != LinkStatus::Connected {
-                        // What we knew may be stale; the next hello and state replace it.
+                        // What we knew may be stale; the next hello and state replace it. The
+                        // server let go of whatever this connection held.
                         self.state = None;
                         self.history.clear();
+                        self.session.disconnected();
                     }
                 }
                 Incoming::Message(message) => self.receive(*message),
@@ -338,6 +297,7 @@ impl eframe::App for DeltaApp {
         let now = ui.input(|i| i.time);
         let mut commands = jog::from_keys(ui.ctx(), self.controls.step_mm);
         let held_keys = jog::held_keys(ui.ctx());
+        let lock = self.session.lock(self.state.as_ref());
         let model = PanelModel {
             status: self.connection.status(),
             snapshot: self.snapshot,
@@ -349,6 +309,10 @@ impl eframe::App for DeltaApp {
             facts: self.robot.as_ref().and_then(|r| r.facts.as_ref()),
             state: self.state.as_ref(),
             note: self.note.as_ref(),
+            link_error: self.connection.last_error(),
+            holder: self.session.holder(self.state.as_ref()),
+            lock: lock.as_ref(),
+            dropped: [self.session.dropped_frames(), self.session.lost_samples()],
         };
         let controls = &mut self.controls;
         egui::Panel::left("panel")
@@ -364,14 +328,40 @@ impl eframe::App for DeltaApp {
             .default_size(plot::PANEL_HEIGHT)
             .size_range(low..=high)
             .show(ui, |ui| plot::show(ui, &self.history, self.state.as_ref()));
+        if let Some(replay) = self.state.as_ref().and_then(|s| s.replay.as_ref()) {
+            // Added after the plots, so it sits above them.
+            let can_send = matches!(model.status, LinkStatus::Connected | LinkStatus::Offline);
+            // The replay's own controls stay live in a replay, unless someone else steers it.
+            let held_by = lock
+                .as_ref()
+                .and_then(|l| l.held_by.as_deref())
+                .map(session::held_by);
+            let scrub = &mut self.scrub;
+            let steer = egui::Panel::bottom("timeline")
+                .resizable(false)
+                .exact_size(timeline::HEIGHT)
+                .show(ui, |ui| {
+                    timeline::show(
+                        ui,
+                        replay,
+                        can_send && held_by.is_none(),
+                        held_by.as_deref(),
+                        scrub,
+                    )
+                })
+                .inner;
+            commands.extend(steer);
+        }
         let robot = self.robot.as_ref().map(|r| &r.model);
         let view = &mut self.view;
+        view.set_pushable(lock.is_none());
         let state = self.state.as_ref();
         let pushes = egui::CentralPanel::no_frame()
             .show(ui, |ui| view.show(ui, robot, state))
             .inner;
         commands.extend(pushes);
-        commands.extend(self.continuous_jog(ui.ctx(), held_keys, now));
+        let locked = lock.is_some();
+        commands.extend(self.continuous_jog(ui.ctx(), held_keys, now, locked));
         for command in commands {
             self.send(command);
         }
@@ -387,10 +377,12 @@ impl DeltaApp {
         ctx: &egui::Context,
         held_keys: [bool; 6],
         now: f64,
+        locked: bool,
     ) -> Option<ClientMessage> {
         let buttons = self.controls.held_buttons;
         let held = std::array::from_fn(|i| held_keys[i] || buttons[i]);
-        let wanted = if self.snapshot {
+        // Locked (a replay, another operator): nothing to hold, and a jog under way stops.
+        let wanted = if self.snapshot || locked {
             [0.0; 3]
         } else {
             jog::velocity(&held, self.controls.jog_speed_mm_s)

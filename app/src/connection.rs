@@ -72,7 +72,18 @@ impl Connection {
     /// A live connection to `url` (`ws://…/ws`); dialling starts at the first [`Self::poll`].
     /// `wake` is called from the socket's thread on every event so the UI repaints.
     pub fn live(url: impl Into<String>, wake: impl Fn() + Send + Sync + 'static) -> Self {
-        Connection::Live(Live::new(url.into(), std::sync::Arc::new(wake)))
+        Self::live_with_token(url, None, wake)
+    }
+
+    /// [`Self::live`], presenting `token` (see [`check_token`]) to a server that wants one, as
+    /// `Authorization: Bearer TOKEN`. Native only: a browser cannot set headers on a WebSocket and
+    /// carries the server's cookie instead, so there the token is ignored.
+    pub fn live_with_token(
+        url: impl Into<String>,
+        token: Option<String>,
+        wake: impl Fn() + Send + Sync + 'static,
+    ) -> Self {
+        Connection::Live(Live::new(url.into(), token, std::sync::Arc::new(wake)))
     }
 
     /// No server: sent commands are kept for inspection.
@@ -116,6 +127,21 @@ impl Connection {
         }
     }
 
+    /// Why the link last failed, while it is down (for the panel: a refused token, say).
+    pub fn last_error(&self) -> Option<&str> {
+        match self {
+            Connection::Live(live) if live.status != LinkStatus::Connected => {
+                live.last_error.as_deref()
+            }
+            _ => None,
+        }
+    }
+
+    /// True for a connection to a server (as opposed to the offline stand-in).
+    pub fn is_live(&self) -> bool {
+        matches!(self, Connection::Live(_))
+    }
+
     /// Drains socket events and (re)dials when due. `now` is any monotonic clock in seconds
     /// (egui's input time). Never blocks.
     pub fn poll(&mut self, now: f64) -> Vec<Incoming> {
@@ -129,6 +155,10 @@ impl Connection {
 /// A WebSocket that redials [`RECONNECT_DELAY_S`] after every drop.
 pub struct Live {
     url: String,
+    /// Sent as `Authorization: Bearer TOKEN` on every dial (native only).
+    token: Option<String>,
+    /// Why the last dial or socket failed; cleared when one opens.
+    last_error: Option<String>,
     wake: std::sync::Arc<dyn Fn() + Send + Sync>,
     socket: Option<(WsSender, WsReceiver)>,
     status: LinkStatus,
@@ -137,9 +167,15 @@ pub struct Live {
 }
 
 impl Live {
-    fn new(url: String, wake: std::sync::Arc<dyn Fn() + Send + Sync>) -> Self {
+    fn new(
+        url: String,
+        token: Option<String>,
+        wake: std::sync::Arc<dyn Fn() + Send + Sync>,
+    ) -> Self {
         Self {
             url,
+            token,
+            last_error: None,
             wake,
             socket: None,
             status: LinkStatus::Connecting,
@@ -173,12 +209,14 @@ impl Live {
             match event {
                 WsEvent::Opened => {
                     log::info!("connected to {}", self.url);
+                    self.last_error = None;
                     self.set_status(LinkStatus::Connected, &mut incoming);
                 }
                 WsEvent::Message(WsMessage::Text(text)) => incoming.push(parse_frame(&text)),
                 WsEvent::Message(other) => log::debug!("ignoring a non-text frame: {other:?}"),
                 WsEvent::Error(e) => {
                     log::warn!("connection to {}: {e}", self.url);
+                    self.last_error = Some(e);
                     self.drop_socket(now, &mut incoming);
                 }
                 WsEvent::Closed => {
@@ -194,14 +232,26 @@ impl Live {
         self.redial_at = None;
         self.set_status(LinkStatus::Connecting, incoming);
         let wake = self.wake.clone();
-        match ewebsock::connect_with_wakeup(&self.url, ewebsock::Options::default(), move || wake())
-        {
+        match ewebsock::connect_with_wakeup(&self.url, self.options(), move || wake()) {
             Ok(socket) => self.socket = Some(socket),
             Err(e) => {
                 log::warn!("cannot connect to {}: {e}", self.url);
+                self.last_error = Some(e);
                 self.drop_socket(now, incoming);
             }
         }
+    }
+
+    /// The socket options: the token as a bearer header, where there is one (ewebsock ignores
+    /// headers in the browser, where the cookie does the job).
+    fn options(&self) -> ewebsock::Options {
+        let mut options = ewebsock::Options::default();
+        if let Some(token) = &self.token {
+            options
+                .additional_headers
+                .push(("Authorization".to_owned(), format!("Bearer {token}")));
+        }
+        options
     }
 
     fn drop_socket(&mut self, now: f64, incoming: &mut Vec<Incoming>) {
@@ -221,6 +271,32 @@ impl Live {
     pub fn redial_in(&self, now: f64) -> Option<f64> {
         self.redial_at.map(|at| (at - now).max(0.0))
     }
+}
+
+/// Checks a token for `--token` or `DELTA_TOKEN`: it goes into an HTTP header, so it must be
+/// printable ASCII with no spaces (what `delta-server` issues). Returns it unchanged.
+pub fn check_token(token: &str) -> Result<String, String> {
+    if token.is_empty() {
+        return Err("the token is empty".to_owned());
+    }
+    if !token.bytes().all(|b| b.is_ascii_graphic()) {
+        return Err("a token is printable ASCII without spaces".to_owned());
+    }
+    Ok(token.to_owned())
+}
+
+/// True when `url` would send a token in the clear to another machine: `ws://` to a host that
+/// is not this one (the server wants a token only off loopback, where `wss://` belongs).
+pub fn exposes_token(url: &str) -> bool {
+    let Some(rest) = url.strip_prefix("ws://") else {
+        return false;
+    };
+    let authority = rest.split(['/', '?', '#']).next().unwrap_or_default();
+    let host = match authority.strip_prefix('[') {
+        Some(v6) => v6.split(']').next().unwrap_or_default(),
+        None => authority.split(':').next().unwrap_or_default(),
+    };
+    !matches!(host, "localhost" | "::1") && !host.starts_with("127.")
 }
 
 /// Parses one server text frame. Unknown fields are ignored (the protocol only ever adds fields);
@@ -298,6 +374,33 @@ mod tests {
     }
 
     #[test]
+    fn tokens_must_fit_a_header() {
+        assert_eq!(check_token("s3cret-_.~"), Ok("s3cret-_.~".to_owned()));
+        for bad in ["", "two words", "line\nbreak", "tab\t", "naïve"] {
+            assert!(check_token(bad).is_err(), "{bad:?}");
+        }
+        let live = Live::new(
+            "ws://x/ws".into(),
+            Some("abc".into()),
+            std::sync::Arc::new(|| {}),
+        );
+        assert_eq!(
+            live.options().additional_headers,
+            [("Authorization".to_owned(), "Bearer abc".to_owned())]
+        );
+        assert!(exposes_token("ws://10.0.0.2:8080/ws"));
+        assert!(exposes_token("ws://robot.local/ws"));
+        for safe in [
+            "ws://127.0.0.1:8080/ws",
+            "ws://localhost/ws",
+            "ws://[::1]:8080/ws",
+            "wss://robot.example/ws",
+        ] {
+            assert!(!exposes_token(safe), "{safe}");
+        }
+    }
+
+    #[test]
     fn a_refused_dial_schedules_a_retry() {
         // Port 9 (discard) on localhost: nothing listens, so the dial fails fast.
         let mut c = Connection::live("ws://127.0.0.1:9/ws", || {});
@@ -317,6 +420,7 @@ mod tests {
             unreachable!()
         };
         assert!(live.redial_in(0.0).is_some());
+        assert!(c.last_error().is_some(), "the panel can say why");
         assert!(
             !c.send(ClientMessage::Home),
             "nothing goes out while disconnected"

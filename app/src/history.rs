@@ -1,21 +1,33 @@
 //! The last few seconds of coil currents, for the live plots: what each joint drew, what the
 //! static model expected, and the band the current limit allowed, sample by sample.
 //!
-//! Bounded twice: by time ([`WINDOW_S`], trimmed as states arrive) and by count
-//! ([`MAX_SAMPLES`], should a server stream far faster than its 60 Hz). States arrive in order of
-//! their control-loop time `t`; one from an earlier time means the server restarted, and the
-//! history starts again rather than drawing a line back in time.
+//! Fed by the state frames (60 a second), or, once the server sends them, by the full-rate trace
+//! batches (every loop sample, about 1 kHz, in batches 30 a second), which show what a 60 Hz
+//! stream cannot: the steps and spikes in a current. A trace sample carries the currents but not
+//! the limit's margin or the joints' status, so those come from the latest state frame. While
+//! traces flow, state frames only update those; should traces stop (no sample for
+//! [`TRACE_STALE_S`] of loop time while states go on), the states feed the plots again.
+//!
+//! Bounded twice: by time ([`WINDOW_S`], trimmed as samples arrive) and by count
+//! ([`MAX_SAMPLES`]). Samples arrive in order of their control-loop time `t`; one from an earlier
+//! time means the server restarted (or a replay jumped back), and the history starts again rather
+//! than drawing a line back in time.
 
 use std::collections::VecDeque;
 
-use delta_core::protocol::State;
+use delta_core::protocol::{State, TraceBatch, TraceSample};
 
 use crate::status::joint_look;
 
 /// How much history is kept and plotted, s.
 pub const WINDOW_S: f64 = 10.0;
-/// The most samples kept: 10 s at 400 Hz.
-pub const MAX_SAMPLES: usize = 4000;
+/// The most samples kept: 10 s at 1 kHz, the loop rate the traces come at.
+pub const MAX_SAMPLES: usize = 10_000;
+/// Samples closer than this in loop time are thinned to one, s, so a faster loop still fits
+/// [`WINDOW_S`] into [`MAX_SAMPLES`].
+const MIN_SPACING_S: f64 = 0.99 * WINDOW_S / MAX_SAMPLES as f64;
+/// Traces count as stopped when the states get this far ahead of the newest trace sample, s.
+pub const TRACE_STALE_S: f64 = 1.0;
 
 /// One joint at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,6 +67,35 @@ impl Sample {
     }
 }
 
+/// What a trace sample lacks, from the latest state: the limit's margin and who is limiting.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Context {
+    margin: Option<f64>,
+    limiting: [bool; 3],
+}
+
+impl Context {
+    fn of(state: &State) -> Self {
+        let s = Sample::of(state);
+        Self {
+            margin: s.margin,
+            limiting: s.joints.map(|j| j.limiting),
+        }
+    }
+
+    fn sample(&self, trace: &TraceSample) -> Sample {
+        Sample {
+            t: trace.t,
+            margin: self.margin,
+            joints: std::array::from_fn(|i| JointSample {
+                current: trace.current[i],
+                expected: trace.current_expected[i],
+                limiting: self.limiting[i],
+            }),
+        }
+    }
+}
+
 /// One joint's history as plot series, oldest first, all the same length.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Series {
@@ -88,13 +129,53 @@ impl Series {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct History {
     samples: VecDeque<Sample>,
+    /// The loop time of the newest trace sample, while traces feed the history.
+    traced_to: Option<f64>,
+    /// The latest state's margin and statuses, for the trace samples.
+    context: Context,
 }
 
 impl History {
-    /// Takes in a state. A state with a non-finite time is ignored; one earlier than the last
-    /// starts the history again; one at the same time replaces the last.
+    /// Takes in a state: a sample of its own, unless traces feed the history (then only its
+    /// margin and statuses, for the trace samples).
     pub fn push(&mut self, state: &State) {
-        let sample = Sample::of(state);
+        self.context = Context::of(state);
+        if let Some(traced) = self.traced_to {
+            // False for a NaN time too, which must not switch the feed.
+            let stale = state.t - traced > TRACE_STALE_S;
+            if !stale {
+                return;
+            }
+            log::info!("no trace samples for {TRACE_STALE_S} s: plotting the state frames");
+            self.traced_to = None;
+        }
+        self.add(Sample::of(state));
+    }
+
+    /// Takes in a batch of trace samples. The first batch replaces what the states put in, so
+    /// the two feeds, a few milliseconds apart, never interleave.
+    pub fn push_traces(&mut self, batch: &TraceBatch) {
+        let Some(last) = batch.samples.iter().rev().find(|s| s.t.is_finite()) else {
+            return;
+        };
+        if self.traced_to.is_none() {
+            self.samples.clear();
+        }
+        self.traced_to = Some(last.t);
+        for trace in &batch.samples {
+            self.add(self.context.sample(trace));
+        }
+    }
+
+    /// True while trace batches feed the history.
+    pub fn traced(&self) -> bool {
+        self.traced_to.is_some()
+    }
+
+    /// Adds one sample. One with a non-finite time is ignored; one earlier than the last
+    /// starts the history again; one at the same time replaces the last; one closer than
+    /// [`MIN_SPACING_S`] after it is left out.
+    fn add(&mut self, sample: Sample) {
         if !sample.t.is_finite() {
             return;
         }
@@ -103,6 +184,7 @@ impl History {
             Some(last) if sample.t == last.t => {
                 self.samples.pop_back();
             }
+            Some(last) if sample.t - last.t < MIN_SPACING_S => return,
             _ => {}
         }
         self.samples.push_back(sample);
@@ -117,7 +199,7 @@ impl History {
 
     /// Forgets everything (the link dropped: what comes next may be another run).
     pub fn clear(&mut self) {
-        self.samples.clear();
+        *self = Self::default();
     }
 
     /// How many samples are kept.
@@ -279,5 +361,79 @@ mod tests {
         assert!(s.current.iter().all(|c| c.is_finite()));
         let s = h.series(1, 100);
         assert_eq!((s.t.last(), s.current.last()), (Some(&10.5), Some(&0.45)));
+    }
+
+    fn batch(from: u64, n: u64, current: f64) -> TraceBatch {
+        TraceBatch {
+            samples: (from..from + n)
+                .map(|k| TraceSample {
+                    seq: k,
+                    t: k as f64 * 1e-3,
+                    t_ns: 0,
+                    current: [current; 3],
+                    current_expected: [0.4; 3],
+                    theta: [0.0; 3],
+                    pwm: [0; 3],
+                })
+                .collect(),
+            lost: 0,
+        }
+    }
+
+    #[test]
+    fn traces_take_over_from_states_and_keep_ten_seconds_at_a_kilohertz() {
+        let mut h = History::default();
+        h.push(&state(0.5, 0.4, JointStatus::Limiting));
+        assert!(!h.traced());
+        // 12 s of 1 kHz samples in 33-sample batches, states in between at their own times.
+        let mut k = 0;
+        while k < 12_000 {
+            h.push_traces(&batch(k, 33, 0.5));
+            k += 33;
+            h.push(&state(k as f64 * 1e-3, 9.9, JointStatus::Limiting));
+        }
+        assert!(h.traced());
+        assert!(
+            (9_990..=MAX_SAMPLES).contains(&h.len()),
+            "10 s at 1 kHz: {}",
+            h.len()
+        );
+        let s = h.series(0, 100_000);
+        assert!(s.current.iter().all(|&c| c == 0.5), "only trace samples");
+        assert!(s.limiting.iter().all(|&l| l), "statuses from the states");
+        assert!((s.high[0] - 0.7).abs() < 1e-12, "the band from the states");
+        assert!(h.series(0, 400).len() <= 400, "decimated for drawing");
+        // The traces stop; the states carry on and, a second later, feed the plots again.
+        let last = h.latest_t().expect("samples");
+        h.push(&state(last + 0.5, 0.45, JointStatus::Tracking));
+        assert!(h.traced());
+        h.push(&state(last + 1.5, 0.45, JointStatus::Tracking));
+        assert!(!h.traced());
+        assert_eq!(h.series(0, 10).current.last(), Some(&0.45));
+        h.push_traces(&TraceBatch {
+            samples: Vec::new(),
+            lost: 3,
+        });
+        assert!(!h.traced(), "an empty batch changes nothing");
+    }
+
+    #[test]
+    fn a_faster_loop_is_thinned_to_fit() {
+        let mut h = History::default();
+        let one = batch(0, 1, 0.4).samples[0];
+        let fast = TraceBatch {
+            samples: (0..40_000)
+                .map(|k| TraceSample {
+                    t: f64::from(k) * 2.5e-4,
+                    ..one
+                })
+                .collect(),
+            lost: 0,
+        };
+        h.push_traces(&fast);
+        assert!(h.len() <= MAX_SAMPLES);
+        let s = h.series(0, usize::MAX);
+        let span = s.t.last().copied().unwrap_or(0.0) - s.t.first().copied().unwrap_or(0.0);
+        assert!(span >= WINDOW_S - 0.01, "{span}");
     }
 }

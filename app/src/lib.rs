@@ -7,6 +7,8 @@
 //! - [`status`]: a joint's status word and colour, shared by the panel, plots and 3D view;
 //! - [`history`] and [`plot`]: the last 10 s of coil currents, plotted per joint;
 //! - [`push`]: pushing the platform, from the push panel or by shift+drag on the 3D view;
+//! - [`session`]: who holds control, and what may be sent (a replay is read-only);
+//! - [`timeline`]: the replay's timeline (play, pause, speed, seek);
 //! - [`view3d`]: the robot drawn with wgpu through an egui paint callback;
 //! - `snapshot` (native): one frame of the UI to a PNG, with no window (`--snapshot`);
 //! - `web` (wasm32): the `start(canvas_id)` entry point the page calls.
@@ -18,7 +20,9 @@ pub mod jog;
 pub mod panel;
 pub mod plot;
 pub mod push;
+pub mod session;
 pub mod status;
+pub mod timeline;
 pub mod view3d;
 
 #[cfg(not(target_arch = "wasm32"))]

@@ -6,8 +6,12 @@ use std::process::ExitCode;
 
 use anyhow::anyhow;
 use clap::Parser;
+use delta_app::connection::{self, check_token};
 use delta_app::snapshot;
 use delta_app::{DEFAULT_SERVER, DeltaApp, LinkStatus};
+
+/// Where the token is read from when `--token` is not given.
+const TOKEN_ENV: &str = "DELTA_TOKEN";
 
 /// egui + wgpu front end of delta-teleop.
 #[derive(Debug, Parser)]
@@ -16,6 +20,11 @@ struct Cli {
     /// WebSocket URL of delta-server.
     #[arg(long, value_name = "URL", default_value = DEFAULT_SERVER)]
     server: String,
+
+    /// Token for a server reached off loopback (sent as `Authorization: Bearer TOKEN`); the
+    /// DELTA_TOKEN environment variable when not given.
+    #[arg(long, value_name = "TOKEN", value_parser = check_token)]
+    token: Option<String>,
 
     /// Render one frame of the UI to this PNG and exit, instead of opening a window.
     #[arg(long, value_name = "OUT.png", requires = "state")]
@@ -62,11 +71,35 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             log::info!("wrote {}", out.display());
             Ok(())
         }
-        _ => run_window(cli.server),
+        _ => {
+            let token = match cli.token {
+                Some(token) => Some(token),
+                None => env_token()?,
+            };
+            if token.is_some() && connection::exposes_token(&cli.server) {
+                log::warn!(
+                    "{} is plain ws:// off this machine: the token travels unencrypted",
+                    cli.server
+                );
+            }
+            run_window(cli.server, token)
+        }
     }
 }
 
-fn run_window(url: String) -> anyhow::Result<()> {
+/// The token in [`TOKEN_ENV`], if set and not empty.
+fn env_token() -> anyhow::Result<Option<String>> {
+    match std::env::var(TOKEN_ENV) {
+        Ok(token) if token.is_empty() => Ok(None),
+        Ok(token) => check_token(&token)
+            .map(Some)
+            .map_err(|e| anyhow!("{TOKEN_ENV}: {e}")),
+        Err(std::env::VarError::NotPresent) => Ok(None),
+        Err(std::env::VarError::NotUnicode(_)) => Err(anyhow!("{TOKEN_ENV} is not valid text")),
+    }
+}
+
+fn run_window(url: String, token: Option<String>) -> anyhow::Result<()> {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title(LinkStatus::Connecting.title())
@@ -80,7 +113,7 @@ fn run_window(url: String) -> anyhow::Result<()> {
     eframe::run_native(
         "delta-teleop",
         options,
-        Box::new(move |cc| Ok(Box::new(DeltaApp::live(cc, &url)))),
+        Box::new(move |cc| Ok(Box::new(DeltaApp::live(cc, &url, token)))),
     )
     .map_err(|e| anyhow!("cannot run the window: {e}"))
 }

@@ -44,7 +44,9 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
         .start(
             canvas,
             options,
-            Box::new(move |cc| Ok(Box::new(DeltaApp::live(cc, &url)))),
+            // No token here: the server's cookie (set by visiting `/?token=...`) rides along
+            // with the WebSocket to the same origin.
+            Box::new(move |cc| Ok(Box::new(DeltaApp::live(cc, &url, None)))),
         )
         .await
 }

@@ -75,6 +75,8 @@ fn bad_arguments_are_refused() {
         &["--snapshot", "x.png"][..],
         &["--snapshot", "x.png", "--state", "/nonexistent.json"],
         &["--size", "12", "--snapshot", "x.png", "--state", "s.json"],
+        &["--token", "two words"],
+        &["--token", ""],
     ] {
         let run = delta_app().args(args).output().expect("run delta-app");
         let stderr = String::from_utf8_lossy(&run.stderr);
@@ -84,4 +86,18 @@ fn bad_arguments_are_refused() {
             "{args:?}: {stderr}"
         );
     }
+}
+
+/// A token from the environment that could not go into a header is refused before any window
+/// opens (so this test needs no display).
+#[test]
+fn a_malformed_token_in_the_environment_is_refused() {
+    let run = delta_app()
+        .env("DELTA_TOKEN", "line\nbreak")
+        .output()
+        .expect("run delta-app");
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("DELTA_TOKEN"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
 }

@@ -1,14 +1,19 @@
 //! The live link against a stand-in WebSocket server: it reads the server's frames, sends
-//! commands as protocol JSON, survives junk, and redials after the server drops it.
+//! commands as protocol JSON, survives junk, and redials after the server drops it; the app on
+//! it presents its token and asks for the full-rate traces.
 
 mod common;
 
 use std::net::TcpListener;
 use std::time::{Duration, Instant};
 
+use delta_app::DeltaApp;
 use delta_app::connection::{Connection, Incoming, LinkStatus, RECONNECT_DELAY_S};
-use delta_core::protocol::{ClientMessage, Hello, Jog, PROTOCOL_VERSION, ServerMessage};
+use delta_core::protocol::{
+    ClientMessage, Hello, Jog, PROTOCOL_VERSION, ServerMessage, TracesRequest,
+};
 use tungstenite::Message;
+use tungstenite::handshake::server::{Request, Response};
 
 /// Polls `link` until `done` says so, collecting what came in; fails after a few seconds.
 fn poll_until(
@@ -110,4 +115,56 @@ fn the_link_reads_sends_and_redials() {
     let sent: ClientMessage =
         serde_json::from_str(&server.join().expect("server")).expect("protocol JSON");
     assert_eq!(sent, jog);
+}
+
+/// The app itself on a live link: the token goes out as a bearer header on the handshake, and
+/// after the hello of a live robot the app subscribes to the traces.
+#[test]
+fn the_app_presents_its_token_and_asks_for_traces() {
+    let listener = TcpListener::bind("127.0.0.1:0").expect("bind");
+    let url = format!("ws://{}/ws", listener.local_addr().expect("address"));
+    let hello = ServerMessage::Hello(Hello {
+        protocol: PROTOCOL_VERSION,
+        server: "stand-in".into(),
+        driver: "sim".into(),
+        robot: common::robot(),
+    });
+    let hello = serde_json::to_string(&hello).expect("hello");
+    let server = std::thread::spawn(move || {
+        let (stream, _) = listener.accept().expect("accept");
+        let mut authorization = None;
+        let mut ws = tungstenite::accept_hdr(stream, |request: &Request, response: Response| {
+            authorization = request
+                .headers()
+                .get("authorization")
+                .and_then(|v| v.to_str().ok())
+                .map(str::to_owned);
+            Ok(response)
+        })
+        .expect("handshake");
+        ws.send(Message::text(hello)).expect("send");
+        let command = ws.read().expect("a command");
+        ws.close(None).ok();
+        (
+            authorization,
+            command.into_text().expect("text").to_string(),
+        )
+    });
+
+    let mut h = egui_kittest::Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .build_eframe(move |cc| DeltaApp::live(cc, &url, Some("s3cret".into())));
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while !server.is_finished() {
+        assert!(Instant::now() < deadline, "the app never sent a command");
+        h.step();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let (authorization, command) = server.join().expect("server");
+    assert_eq!(authorization.as_deref(), Some("Bearer s3cret"));
+    let command: ClientMessage = serde_json::from_str(&command).expect("protocol JSON");
+    assert_eq!(
+        command,
+        ClientMessage::Traces(TracesRequest { enabled: true })
+    );
 }

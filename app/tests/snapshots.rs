@@ -91,3 +91,10 @@ fn controls() {
     let image = snapshot::finish(&mut h, size).expect("render");
     compare("controls", &image);
 }
+
+/// A recording replayed 1:23.4 into 5:00, playing at 1×: the timeline strip above the plots, the
+/// motion controls greyed out under "replay: read-only", the e-stop still red.
+#[test]
+fn replay() {
+    check("replay", &common::replaying());
+}

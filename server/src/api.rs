@@ -112,6 +112,19 @@ impl FromRequestParts<Shared> for Caller {
     }
 }
 
+impl Caller {
+    /// The checks every command passes first: the token, then the operator and the rate limit.
+    fn may_command(&self, shared: &Shared) -> Result<(), ApiError> {
+        if !self.authorised {
+            return Err(ApiError::new(
+                StatusCode::UNAUTHORIZED,
+                "a token is required to command the robot",
+            ));
+        }
+        Ok(shared.clients.permit(&self.who, false)?)
+    }
+}
+
 /// What a command did.
 pub enum Reply {
     /// A robot command: the target after it.
@@ -324,13 +337,7 @@ pub async fn record(
     caller: Caller,
     JsonBody(request): JsonBody<RecordRequest>,
 ) -> Result<impl IntoResponse, ApiError> {
-    if !caller.authorised {
-        return Err(ApiError::new(
-            StatusCode::UNAUTHORIZED,
-            "a token is required",
-        ));
-    }
-    shared.clients.permit(&caller.who, false)?;
+    caller.may_command(&shared)?;
     let recorder = shared
         .recorder
         .as_ref()
@@ -360,13 +367,7 @@ pub async fn sim_fault(
     caller: Caller,
     JsonBody(request): JsonBody<FaultRequest>,
 ) -> Result<impl IntoResponse, ApiError> {
-    if !caller.authorised {
-        return Err(ApiError::new(
-            StatusCode::UNAUTHORIZED,
-            "a token is required",
-        ));
-    }
-    shared.clients.permit(&caller.who, false)?;
+    caller.may_command(&shared)?;
     let outcome = shared.source.submit(Command::Fault(request.kind)).await?;
     Ok(reply(Reply::Moved(outcome)))
 }

@@ -81,9 +81,8 @@ pub enum DriverKind {
 
 #[derive(Debug, Clone, Args)]
 pub struct ServeArgs {
-    /// Address to listen on; port 0 picks a free port (the chosen address is printed).
-    #[arg(long, default_value = "127.0.0.1:8080")]
-    pub addr: SocketAddr,
+    #[command(flatten)]
+    pub listen: ListenArgs,
 
     #[command(flatten)]
     pub robot: RobotArg,
@@ -95,14 +94,6 @@ pub struct ServeArgs {
     /// Control loop rate, Hz.
     #[arg(long, default_value_t = 1000.0, value_parser = rate_in(10.0, 20_000.0))]
     pub rate: f64,
-
-    /// WebSocket state stream rate, Hz.
-    #[arg(long = "stream-hz", default_value_t = 60.0, value_parser = rate_in(1.0, 1000.0))]
-    pub stream_hz: f64,
-
-    /// Directory of the built web front end (default: web/dist of this checkout).
-    #[arg(long = "web-dir")]
-    pub web_dir: Option<PathBuf>,
 
     #[command(flatten)]
     pub access: AccessArgs,
@@ -133,7 +124,17 @@ pub struct ReplayArgs {
     /// The recording (MCAP) to serve.
     pub file: PathBuf,
 
-    /// Address to listen on.
+    #[command(flatten)]
+    pub listen: ListenArgs,
+
+    #[command(flatten)]
+    pub access: AccessArgs,
+}
+
+/// Where and how fast to serve, for `serve` and `replay` alike.
+#[derive(Debug, Clone, Args)]
+pub struct ListenArgs {
+    /// Address to listen on; port 0 picks a free port (the chosen address is printed).
     #[arg(long, default_value = "127.0.0.1:8080")]
     pub addr: SocketAddr,
 
@@ -141,12 +142,9 @@ pub struct ReplayArgs {
     #[arg(long = "stream-hz", default_value_t = 60.0, value_parser = rate_in(1.0, 1000.0))]
     pub stream_hz: f64,
 
-    /// Directory of the built web front end.
+    /// Directory of the built web front end (default: web/dist of this checkout).
     #[arg(long = "web-dir")]
     pub web_dir: Option<PathBuf>,
-
-    #[command(flatten)]
-    pub access: AccessArgs,
 }
 
 #[derive(Debug, Clone, Args)]

@@ -26,7 +26,7 @@ use tokio::sync::watch;
 
 use crate::api::{self, Caller};
 use crate::auth::{Access, COOKIE_NAME};
-use crate::cli::{AccessArgs, DriverKind, ReplayArgs, ServeArgs};
+use crate::cli::{AccessArgs, DriverKind, ListenArgs, ReplayArgs, ServeArgs};
 use crate::clients::Clients;
 use crate::control_loop::ControlLoop;
 use crate::record::Recorder;
@@ -114,12 +114,10 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     let served = runtime.block_on(serve(
         Source::Live(handle.clone()),
         hello,
+        &args.listen,
         &args.access,
-        args.addr,
-        args.stream_hz,
         args.rate,
         Some(recorder.clone()),
-        args.web_dir.as_deref(),
     ));
     // Coils off (the loop latches the e-stop and runs its last cycles unpowered), then the recording,
     // which so ends with the currents at zero.
@@ -154,29 +152,25 @@ pub fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         serve(
             Source::Replay(handle),
             hello,
+            &args.listen,
             &args.access,
-            args.addr,
-            args.stream_hz,
             1000.0,
             None,
-            args.web_dir.as_deref(),
         )
         .await
     });
     result.map(|()| ExitCode::SUCCESS)
 }
 
-#[allow(clippy::too_many_arguments)]
 async fn serve(
     source: Source,
     hello: Hello,
+    listen: &ListenArgs,
     access: &AccessArgs,
-    addr: SocketAddr,
-    stream_hz: f64,
     max_hz: f64,
     recorder: Option<Recorder>,
-    web_dir: Option<&std::path::Path>,
 ) -> anyhow::Result<()> {
+    let (addr, stream_hz, web_dir) = (listen.addr, listen.stream_hz, listen.web_dir.as_deref());
     let listener = tokio::net::TcpListener::bind(addr)
         .await
         .with_context(|| format!("cannot listen on {addr}"))?;

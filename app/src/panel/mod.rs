@@ -7,11 +7,13 @@
 //! - [`readouts`]: positions, the joint table with its status badges, the drive table;
 //! - [`motion`]: the Jog, Push and Trajectory sections;
 //! - [`control`]: the Control section (mode, current limit, gains);
+//! - [`operator`]: who holds control, `Take control` and `Release control`;
 //! - [`wall`]: the Wall section;
 //! - [`synced`]: fields that follow the server's value until the person edits them.
 
 pub mod control;
 pub mod motion;
+pub mod operator;
 pub mod readouts;
 pub mod synced;
 pub mod wall;
@@ -21,6 +23,7 @@ use egui::{Button, CollapsingHeader, Color32, Grid, Response, RichText, Ui};
 
 use crate::connection::LinkStatus;
 use crate::jog;
+use crate::session::{self, Holder, Lock};
 pub use crate::status::status_label;
 use crate::status::{AMBER, GREEN, RED};
 use synced::Synced;
@@ -41,6 +44,14 @@ pub struct PanelModel<'a> {
     pub state: Option<&'a State>,
     /// The outcome of the last command, for people.
     pub note: Option<&'a Note>,
+    /// Why the link last failed, while it is down.
+    pub link_error: Option<&'a str>,
+    /// Who holds control.
+    pub holder: Holder<'a>,
+    /// What holds the motion controls back, if anything.
+    pub lock: Option<&'a Lock>,
+    /// State frames the server dropped for this connection, and trace samples lost, in all.
+    pub dropped: [u64; 2],
 }
 
 /// What the panel needs to know of the robot: where home is (wall heights are shown from it),
@@ -79,6 +90,8 @@ pub struct Controls {
     pub circle_radius_mm: f64,
     /// The circle trajectory's period, s.
     pub circle_period_s: f64,
+    /// The name `Take control` claims with.
+    pub operator_name: String,
 }
 
 impl Default for Controls {
@@ -94,6 +107,7 @@ impl Default for Controls {
             haptics: control::HapticFields::default(),
             circle_radius_mm: motion::CIRCLE_RADIUS_MM,
             circle_period_s: motion::CIRCLE_PERIOD_S,
+            operator_name: session::DEFAULT_NAME.to_owned(),
         }
     }
 }
@@ -134,6 +148,8 @@ pub fn show(ui: &mut Ui, model: &PanelModel<'_>, controls: &mut Controls) -> Vec
     }
     ui.heading("delta-teleop");
     link(ui, model);
+    let can_send = matches!(model.status, LinkStatus::Connected | LinkStatus::Offline);
+    operator::show(ui, can_send, model, controls, &mut commands);
     ui.separator();
     match model.state {
         Some(state) => {
@@ -149,8 +165,13 @@ pub fn show(ui: &mut Ui, model: &PanelModel<'_>, controls: &mut Controls) -> Vec
         }
     }
     ui.add_space(6.0);
-    let can_send = matches!(model.status, LinkStatus::Connected | LinkStatus::Offline);
-    actions(ui, can_send, &mut commands);
+    // Motion controls are greyed out, not hidden, while locked: the panel keeps its shape, and
+    // the reason shows right under them.
+    let can_move = can_send && model.lock.is_none();
+    actions(ui, can_move, &mut commands);
+    if let Some(lock) = model.lock {
+        ui.label(RichText::new(lock.reason()).color(AMBER).strong());
+    }
     if let Some(note) = model.note {
         let colour = if note.is_error { RED } else { Color32::GRAY };
         ui.label(RichText::new(&note.text).color(colour));
@@ -158,19 +179,19 @@ pub fn show(ui: &mut Ui, model: &PanelModel<'_>, controls: &mut Controls) -> Vec
     ui.separator();
     let cmds = &mut commands;
     section(ui, "Jog", true, |ui| {
-        motion::jogging(ui, can_send, model, controls, cmds);
+        motion::jogging(ui, can_move, model, controls, cmds);
     });
     section(ui, "Push", false, |ui| {
-        motion::pushing(ui, can_send, model, controls, cmds);
+        motion::pushing(ui, can_move, model, controls, cmds);
     });
     section(ui, "Control", false, |ui| {
-        control::show(ui, can_send, model, controls, cmds);
+        control::show(ui, can_move, model, controls, cmds);
     });
     section(ui, "Wall", false, |ui| {
-        wall::show(ui, can_send, model, controls, cmds);
+        wall::show(ui, can_move, model, controls, cmds);
     });
     section(ui, "Trajectory", false, |ui| {
-        motion::trajectory(ui, can_send, model, controls, cmds);
+        motion::trajectory(ui, can_move, model, controls, cmds);
     });
     commands
 }
@@ -207,6 +228,12 @@ fn link(ui: &mut Ui, model: &PanelModel<'_>) {
             ui.label(format!("{robot} ({driver})"));
             ui.end_row();
         }
+        if let Some(text) = dropped(model.dropped) {
+            ui.label("Stream");
+            ui.label(RichText::new(text).color(AMBER))
+                .on_hover_text("The link is too slow for the stream: the server skipped these");
+            ui.end_row();
+        }
         if let Some(state) = model.state {
             ui.label("Mode");
             ui.label(RichText::new(state.mode.name()).strong());
@@ -228,6 +255,39 @@ fn link(ui: &mut Ui, model: &PanelModel<'_>) {
             }
         }
     });
+    // Below the grid, where a long message can wrap within the panel.
+    if let Some(error) = model.link_error {
+        ui.label(RichText::new(link_error(error)).color(RED));
+    }
+}
+
+/// "dropped 12 frames", "lost 30 trace samples", both, or nothing while nothing was lost.
+fn dropped([frames, samples]: [u64; 2]) -> Option<String> {
+    let mut parts = Vec::new();
+    if frames > 0 {
+        parts.push(format!("dropped {frames} frame{}", plural(frames)));
+    }
+    if samples > 0 {
+        parts.push(format!("lost {samples} trace sample{}", plural(samples)));
+    }
+    (!parts.is_empty()).then(|| parts.join(", "))
+}
+
+fn plural(n: u64) -> &'static str {
+    if n == 1 { "" } else { "s" }
+}
+
+/// The link's last error, with what to do about the one people meet most: a missing token.
+fn link_error(error: &str) -> String {
+    if !error.contains("401") {
+        return error.to_owned();
+    }
+    let fix = if cfg!(target_arch = "wasm32") {
+        "open the page once as /?token=TOKEN"
+    } else {
+        "start with --token TOKEN or set DELTA_TOKEN"
+    };
+    format!("{error}: the server wants a token ({fix})")
 }
 
 fn alarms(ui: &mut Ui, state: &State) {
@@ -304,7 +364,19 @@ pub fn fixed(value: f64, decimals: usize) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::fixed;
+    use super::{dropped, fixed, link_error};
+
+    #[test]
+    fn losses_and_link_errors_read_plainly() {
+        assert_eq!(dropped([0, 0]), None);
+        assert_eq!(dropped([12, 0]).as_deref(), Some("dropped 12 frames"));
+        assert_eq!(
+            dropped([1, 30]).as_deref(),
+            Some("dropped 1 frame, lost 30 trace samples")
+        );
+        assert!(link_error("Connect: HTTP error: 401 Unauthorized").contains("--token"));
+        assert_eq!(link_error("Connection refused"), "Connection refused");
+    }
 
     #[test]
     fn fixed_has_no_negative_zero() {

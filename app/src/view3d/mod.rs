@@ -33,6 +33,8 @@ pub struct View3d {
     hand: Option<HandPush>,
     gpu: bool,
     interactive: bool,
+    /// Shift+drag pushes (off while motion commands are locked: a replay, another operator).
+    pushable: bool,
 }
 
 impl View3d {
@@ -44,7 +46,13 @@ impl View3d {
             hand: None,
             gpu,
             interactive,
+            pushable: true,
         }
+    }
+
+    /// Lets shift+drag push the platform, or not; a push by hand in progress is let go.
+    pub fn set_pushable(&mut self, pushable: bool) {
+        self.pushable = pushable;
     }
 
     /// Frames the camera on the robot of `kin`, as when its description arrives.
@@ -137,10 +145,11 @@ impl View3d {
                     ),
                     Color32::from_rgb(255, 214, 60),
                 ),
-                None => (
+                None if self.pushable => (
                     "drag to orbit, scroll to zoom, shift+drag to push the platform".to_owned(),
                     Color32::GRAY,
                 ),
+                None => ("drag to orbit, scroll to zoom".to_owned(), Color32::GRAY),
             };
             painter.text(
                 rect.left_bottom() + egui::vec2(margin.x, -margin.y),
@@ -160,10 +169,10 @@ impl View3d {
     fn handle_pointer(&mut self, ui: &Ui, response: &Response, commands: &mut Vec<ClientMessage>) {
         let (now, shift, origin) =
             ui.input(|i| (i.time, i.modifiers.shift, i.pointer.press_origin()));
-        if response.drag_started() && shift {
+        if response.drag_started() && shift && self.pushable {
             self.hand = Some(HandPush::default());
         }
-        match (&mut self.hand, response.dragged()) {
+        match (&mut self.hand, response.dragged() && self.pushable) {
             (Some(hand), true) => {
                 if let (Some(origin), Some(pos)) = (origin, response.interact_pointer_pos()) {
                     let drag = pos - origin;
@@ -179,11 +188,11 @@ impl View3d {
                 self.hand = None;
                 commands.push(push::release());
             }
-            (None, true) => {
+            (None, _) if response.dragged() => {
                 let delta = response.drag_delta();
                 self.camera.drag(delta.x, delta.y);
             }
-            (None, false) => {}
+            (None, _) => {}
         }
         if response.hovered() {
             let (scroll, pinch) = ui.input(|i| (i.smooth_scroll_delta.y, i.zoom_delta()));

@@ -5,7 +5,7 @@
 
 use delta_core::kinematics::DeltaKinematics;
 use delta_core::protocol::{
-    Compliance, Gains, JointState, JointStatus, Mode, State, TrajectoryState, Wall,
+    Compliance, Gains, JointState, JointStatus, Mode, ReplayStatus, State, TrajectoryState, Wall,
 };
 use delta_core::robot::RobotDescription;
 use delta_core::sim::loads;
@@ -198,5 +198,18 @@ pub fn circling_with_wall() -> State {
         damping: 2.0,
         inertia: 0.0,
     };
+    s
+}
+
+/// A recording replayed by `delta-server replay`: the jogged pose, 1 min 23.4 s into a 5 min
+/// recording, playing at real time.
+pub fn replaying() -> State {
+    let mut s = jogged();
+    s.replay = Some(ReplayStatus {
+        position: 83.4,
+        duration: 300.0,
+        speed: 1.0,
+        paused: false,
+    });
     s
 }

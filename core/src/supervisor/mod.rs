@@ -313,14 +313,21 @@ impl Supervisor {
             );
             self.mode = Mode::Position;
         } else {
-            let v = self.shaper.velocity();
-            let stop = self.shaper.position()
-                + v * (v.norm() / (2.0 * self.robot.motion.max_acceleration));
-            self.target = self
-                .kinematics
-                .clamp_towards(&self.shaper.position(), &stop)
-                .map_or(self.shaper.position(), |c| c.p);
+            self.stop_setpoint();
         }
+        self.motion = Motion::ToTarget;
+    }
+
+    /// Ends any motion: the target becomes the setpoint's stopping point along its present velocity
+    /// (within the acceleration limit), on the workspace.
+    fn stop_setpoint(&mut self) {
+        let here = self.shaper.position();
+        let v = self.shaper.velocity();
+        let stop = here + v * (v.norm() / (2.0 * self.robot.motion.max_acceleration));
+        self.target = self
+            .kinematics
+            .clamp_towards(&here, &stop)
+            .map_or(here, |c| c.p);
         self.motion = Motion::ToTarget;
     }
 

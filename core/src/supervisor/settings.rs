@@ -215,17 +215,7 @@ impl Supervisor {
             |s: Option<f64>| in_range("speed", s.unwrap_or(max_speed), 1e-4, max_speed, "m/s");
         let path = match request {
             TrajectoryRequest::Stop => {
-                // Stop where the setpoint can: its stopping point along its present motion.
-                let v = self.shaper.velocity();
-                let stop = self.shaper.position()
-                    + v * (v.norm() / (2.0 * self.robot.motion.max_acceleration));
-                let stop = self
-                    .kinematics
-                    .clamp_towards(&self.shaper.position(), &stop)
-                    .map_err(CommandError::Unreachable)?
-                    .p;
-                self.target = stop;
-                self.motion = Motion::ToTarget;
+                self.stop_setpoint();
                 return Ok(());
             }
             TrajectoryRequest::Circle {
