@@ -27,6 +27,11 @@ use crate::streams::frame;
 
 /// Largest message a client may send, bytes: commands are tiny.
 pub const MAX_MESSAGE: usize = 16 * 1024;
+/// Bytes read from a socket at a time. Small on purpose: tungstenite zero-fills this much of its
+/// read buffer on every poll of the socket (128 KiB by default), and a client's socket is polled
+/// for every frame sent to it, which at 50 clients × 1 kHz made the zero-filling a fifth of the
+/// server's CPU. Commands are far smaller; a larger message just takes several reads.
+const READ_CHUNK: usize = 4 * 1024;
 /// A socket that takes longer than this to accept one frame is stalled, and is closed.
 const STALL_TIMEOUT: Duration = Duration::from_secs(3);
 /// How often trace batches go out.
@@ -79,6 +84,7 @@ pub async fn upgrade(
         .protocols(offered)
         .max_message_size(MAX_MESSAGE)
         .max_frame_size(MAX_MESSAGE)
+        .read_buffer_size(READ_CHUNK)
         .on_upgrade(move |socket| async move {
             let id = shared.clients.connect(addr, hz);
             let who = Who::Socket { id, addr };

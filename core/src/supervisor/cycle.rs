@@ -66,11 +66,11 @@ impl Supervisor {
             match self.mode {
                 Mode::Position => {
                     let setpoint = self.position_setpoint(dt);
-                    self.joint_command(setpoint, expected, dt)
+                    self.joint_command(setpoint.as_ref(), expected, dt)
                 }
                 Mode::Admittance => {
                     let setpoint = self.admittance_setpoint(dt);
-                    self.joint_command(setpoint, expected, dt)
+                    self.joint_command(setpoint.as_ref(), expected, dt)
                 }
                 Mode::Impedance => self.impedance_command(pose.as_ref()),
             }
@@ -86,8 +86,10 @@ impl Supervisor {
     }
 
     /// The position-mode setpoint: the shaper towards the target, a trajectory, or a continuous jog;
-    /// always inside the workspace.
-    fn position_setpoint(&mut self, dt: f64) -> Vector3<f64> {
+    /// always inside the workspace. Returned with its inverse kinematics (solved once a cycle: the
+    /// workspace check and the joint loops both need it), or `None` should even the workspace's edge
+    /// fail to solve.
+    fn position_setpoint(&mut self, dt: f64) -> Option<Pose> {
         let before = self.shaper.position();
         let next = match &mut self.motion {
             Motion::ToTarget => self
@@ -119,53 +121,53 @@ impl Supervisor {
                 p
             }
         };
-        if self.kinematics.is_reachable(&next) {
-            return next;
+        if let Ok(pose) = self.kinematics.inverse(&next) {
+            return Some(pose);
         }
         // Only a continuous jog can run into the edge: stop on it.
-        let edge = self
-            .kinematics
-            .clamp_towards(&before, &next)
-            .map_or(before, |c| c.p);
+        let edge = self.edge(&before, &next);
         self.shaper.hold_at(edge);
         self.target = edge;
-        edge
+        self.kinematics.inverse(&edge).ok()
+    }
+
+    /// The last reachable point on the way from `from` (reachable) to `to` (not).
+    fn edge(&self, from: &Vector3<f64>, to: &Vector3<f64>) -> Vector3<f64> {
+        self.kinematics
+            .clamp_towards(from, to)
+            .map_or(*from, |c| c.p)
     }
 
     /// The admittance-mode setpoint: the virtual mass-damper driven by the force sensor (and the
-    /// wall), held at the workspace's edge.
-    fn admittance_setpoint(&mut self, dt: f64) -> Vector3<f64> {
+    /// wall), held at the workspace's edge; with its inverse kinematics, as for position mode.
+    fn admittance_setpoint(&mut self, dt: f64) -> Option<Pose> {
         let force = self.last.force.map_or(Vector3::zeros(), Vector3::from);
         let before = self.admittance.position();
         let next = self.admittance.update(&force, &self.wall, dt);
-        let setpoint = if self.kinematics.is_reachable(&next) {
-            next
-        } else {
-            let edge = self
-                .kinematics
-                .clamp_towards(&before, &next)
-                .map_or(before, |c| c.p);
-            self.admittance.hold_at(edge);
-            edge
+        let (setpoint, pose) = match self.kinematics.inverse(&next) {
+            Ok(pose) => (next, Some(pose)),
+            Err(_) => {
+                let edge = self.edge(&before, &next);
+                self.admittance.hold_at(edge);
+                (edge, self.kinematics.inverse(&edge).ok())
+            }
         };
         self.shaper.hold_at(setpoint);
         self.target = setpoint;
-        setpoint
+        pose
     }
 
-    /// The joint loops driving towards `setpoint`.
+    /// The joint loops driving towards `setpoint` (where it has no pose, towards the last target).
     fn joint_command(
         &mut self,
-        setpoint: Vector3<f64>,
+        setpoint: Option<&Pose>,
         expected: [f64; 3],
         dt: f64,
     ) -> ActuatorCommand {
-        let pose = self.kinematics.inverse(&setpoint).ok();
-        if let Some(pose) = &pose {
+        if let Some(pose) = setpoint {
             self.theta_target = pose.theta();
         }
-        let feedforward = pose
-            .as_ref()
+        let feedforward = setpoint
             .and_then(|p| self.statics.at_pose(p).ok())
             .map_or(expected, |s| s.map(|j| j.current));
         let targets = JointTargets {
