@@ -79,21 +79,9 @@ impl Supervisor {
                         "impedance mode takes stiffness and damping, not mass".into(),
                     ));
                 }
-                let b_max = 0.9 * self.device_damping;
-                let damping = in_range(
-                    "damping",
-                    request.damping.unwrap_or(self.impedance.damping),
-                    0.0,
-                    b_max,
-                    "N·s/m",
-                )?;
-                let k_max = self.stiffness_limit(damping);
-                let stiffness = in_range(
-                    "stiffness",
+                let (stiffness, damping) = self.passive_spring_damper(
                     request.stiffness.unwrap_or(self.impedance.stiffness),
-                    0.0,
-                    k_max,
-                    "N/m",
+                    request.damping.unwrap_or(self.impedance.damping),
                 )?;
                 self.impedance.stiffness = stiffness;
                 self.impedance.damping = damping;
@@ -171,23 +159,26 @@ impl Supervisor {
         (z(lo), z(hi))
     }
 
+    /// A virtual spring-damper (the impedance law's or the wall's) checked against the stability
+    /// guard (docs/CONTROL.md): damping up to 0.9 of the device's own (the passivity bound leaves
+    /// no stiffness at all as it nears the device's), then stiffness up to the bound for that damping.
+    fn passive_spring_damper(
+        &self,
+        stiffness: f64,
+        damping: f64,
+    ) -> Result<(f64, f64), CommandError> {
+        let damping = in_range("damping", damping, 0.0, 0.9 * self.device_damping, "N·s/m")?;
+        let k_max = self.stiffness_limit(damping);
+        let stiffness = in_range("stiffness", stiffness, 0.0, k_max, "N/m")?;
+        Ok((stiffness, damping))
+    }
+
     pub(super) fn set_wall(&mut self, request: &WallRequest) -> Result<(), CommandError> {
         let (z_min, z_max) = self.wall_range();
         let z = in_range("z", request.z.unwrap_or(self.wall.z), z_min, z_max, "m")?;
-        let damping = in_range(
-            "damping",
-            request.damping.unwrap_or(self.wall.damping),
-            0.0,
-            0.9 * self.device_damping,
-            "N·s/m",
-        )?;
-        let k_max = self.stiffness_limit(damping);
-        let stiffness = in_range(
-            "stiffness",
+        let (stiffness, damping) = self.passive_spring_damper(
             request.stiffness.unwrap_or(self.wall.stiffness),
-            0.0,
-            k_max,
-            "N/m",
+            request.damping.unwrap_or(self.wall.damping),
         )?;
         let inertia = in_range(
             "inertia",
