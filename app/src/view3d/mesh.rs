@@ -46,22 +46,13 @@ impl Mesh {
 
     /// A closed cylinder of `radius` from `a` to `b`.
     pub fn cylinder(&mut self, a: Vec3, b: Vec3, radius: f32, color: [f32; 4]) {
-        let axis = b - a;
-        let Some(dir) = axis.try_normalize(1e-9) else {
+        let Some((dir, ring)) = Ring::along(&a, &b, radius) else {
             return;
-        };
-        if !(finite(&a) && finite(&b) && radius.is_finite() && radius > 0.0) {
-            return;
-        }
-        let (e1, e2) = orthonormal_pair(&dir);
-        let ring = |i: u32| {
-            let phi = std::f32::consts::TAU * i as f32 / CYLINDER_SEGMENTS as f32;
-            phi.cos() * e1 + phi.sin() * e2
         };
         // Side: one ring at each end, radial normals.
         let side = self.next_index();
         for i in 0..CYLINDER_SEGMENTS {
-            let n = ring(i);
+            let n = ring.at(i);
             self.push(a + radius * n, n, color);
             self.push(b + radius * n, n, color);
         }
@@ -80,7 +71,7 @@ impl Mesh {
             let hub = self.next_index();
             self.push(centre, normal, color);
             for i in 0..CYLINDER_SEGMENTS {
-                self.push(centre + radius * ring(i), normal, color);
+                self.push(centre + radius * ring.at(i), normal, color);
             }
             for i in 0..CYLINDER_SEGMENTS {
                 let j = (i + 1) % CYLINDER_SEGMENTS;
@@ -122,23 +113,14 @@ impl Mesh {
 
     /// A cone with a disc of `radius` about `base` and its apex at `tip` (an arrow head).
     pub fn cone(&mut self, base: Vec3, tip: Vec3, radius: f32, color: [f32; 4]) {
-        let axis = tip - base;
-        let height = axis.norm();
-        let Some(dir) = axis.try_normalize(1e-9) else {
+        let height = (tip - base).norm();
+        let Some((dir, ring)) = Ring::along(&base, &tip, radius) else {
             return;
-        };
-        if !(finite(&base) && finite(&tip) && radius.is_finite() && radius > 0.0) {
-            return;
-        }
-        let (e1, e2) = orthonormal_pair(&dir);
-        let ring = |i: u32| {
-            let phi = std::f32::consts::TAU * i as f32 / CYLINDER_SEGMENTS as f32;
-            phi.cos() * e1 + phi.sin() * e2
         };
         // Side: the slant normal tilts the radial direction towards the tip by the half-angle.
         let side = self.next_index();
         for i in 0..CYLINDER_SEGMENTS {
-            let radial = ring(i);
+            let radial = ring.at(i);
             let normal = (height * radial + radius * dir).normalize();
             self.push(base + radius * radial, normal, color);
             self.push(tip, normal, color);
@@ -151,7 +133,7 @@ impl Mesh {
         let hub = self.next_index();
         self.push(base, -dir, color);
         for i in 0..CYLINDER_SEGMENTS {
-            self.push(base + radius * ring(i), -dir, color);
+            self.push(base + radius * ring.at(i), -dir, color);
         }
         for i in 0..CYLINDER_SEGMENTS {
             let j = (i + 1) % CYLINDER_SEGMENTS;
@@ -316,6 +298,32 @@ impl Mesh {
 
     fn next_index(&self) -> u32 {
         u32::try_from(self.vertices.len()).unwrap_or(u32::MAX)
+    }
+}
+
+/// The unit directions around an axis at which a round part (cylinder, cone) puts its vertices,
+/// [`CYLINDER_SEGMENTS`] of them.
+struct Ring {
+    e1: Vec3,
+    e2: Vec3,
+}
+
+impl Ring {
+    /// The axis from `a` to `b` (its unit direction) and the ring around it; `None` for a part
+    /// that could not be drawn: zero length, a non-finite end, or a radius that is not positive.
+    fn along(a: &Vec3, b: &Vec3, radius: f32) -> Option<(Vec3, Ring)> {
+        let dir = (b - a).try_normalize(1e-9)?;
+        if !(finite(a) && finite(b) && radius.is_finite() && radius > 0.0) {
+            return None;
+        }
+        let (e1, e2) = orthonormal_pair(&dir);
+        Some((dir, Ring { e1, e2 }))
+    }
+
+    /// The `i`-th direction.
+    fn at(&self, i: u32) -> Vec3 {
+        let phi = std::f32::consts::TAU * i as f32 / CYLINDER_SEGMENTS as f32;
+        phi.cos() * self.e1 + phi.sin() * self.e2
     }
 }
 
