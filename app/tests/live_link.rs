@@ -39,16 +39,21 @@ fn statuses(seen: &[Incoming]) -> Vec<LinkStatus> {
         .collect()
 }
 
-#[test]
-fn the_link_reads_sends_and_redials() {
-    let listener = TcpListener::bind("127.0.0.1:0").expect("bind");
-    let url = format!("ws://{}/ws", listener.local_addr().expect("address"));
-    let hello = ServerMessage::Hello(Hello {
+/// The hello of a stand-in server driving the simulator.
+fn stand_in_hello() -> ServerMessage {
+    ServerMessage::Hello(Hello {
         protocol: PROTOCOL_VERSION,
         server: "stand-in".into(),
         driver: "sim".into(),
         robot: common::robot(),
-    });
+    })
+}
+
+#[test]
+fn the_link_reads_sends_and_redials() {
+    let listener = TcpListener::bind("127.0.0.1:0").expect("bind");
+    let url = format!("ws://{}/ws", listener.local_addr().expect("address"));
+    let hello = stand_in_hello();
     let state = ServerMessage::State(common::home());
     let frames = [
         serde_json::to_string(&hello).expect("hello"),
@@ -123,12 +128,7 @@ fn the_link_reads_sends_and_redials() {
 fn the_app_presents_its_token_and_asks_for_traces() {
     let listener = TcpListener::bind("127.0.0.1:0").expect("bind");
     let url = format!("ws://{}/ws", listener.local_addr().expect("address"));
-    let hello = ServerMessage::Hello(Hello {
-        protocol: PROTOCOL_VERSION,
-        server: "stand-in".into(),
-        driver: "sim".into(),
-        robot: common::robot(),
-    });
+    let hello = stand_in_hello();
     let hello = serde_json::to_string(&hello).expect("hello");
     let server = std::thread::spawn(move || {
         let (stream, _) = listener.accept().expect("accept");
