@@ -9,6 +9,7 @@
 
 mod cmd;
 mod deps;
+mod disk;
 mod web;
 
 use std::path::PathBuf;
@@ -70,6 +71,11 @@ fn workspace_root() -> anyhow::Result<PathBuf> {
         .context("xtask is not inside a workspace")
 }
 
+/// Where cargo puts its output: `CARGO_TARGET_DIR` or `target/` in the workspace.
+fn target_dir(root: &std::path::Path) -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), Into::into)
+}
+
 fn run(root: &std::path::Path, server_args: &[String]) -> anyhow::Result<()> {
     deps::ensure_wasm_target()?;
     web::build(root, web::Profile::Release)?;
@@ -109,6 +115,7 @@ fn quiet_mesa(root: &std::path::Path, command: &mut std::process::Command) -> an
 fn test(root: &std::path::Path) -> anyhow::Result<()> {
     let started = std::time::Instant::now();
     deps::ensure_all()?;
+    disk::report_free(&target_dir(root));
     web::build(root, web::Profile::Release)?;
     cmd::run(cmd::cargo(root).args(["fmt", "--all", "--", "--check"]))?;
     cmd::run(cmd::cargo(root).args([

@@ -35,19 +35,21 @@ impl Profile {
 /// Builds the bundle into `root/web/dist`.
 pub fn build(root: &Path, profile: Profile) -> anyhow::Result<()> {
     crate::deps::ensure_wasm_target()?;
+    // `rustc --crate-type cdylib` rather than a cdylib in the manifest: native builds then link no
+    // shared library they never load.
     cmd::run(cmd::cargo(root).args([
-        "build",
+        "rustc",
         "--package",
         "delta-app",
         "--lib",
+        "--crate-type",
+        "cdylib",
         "--target",
         "wasm32-unknown-unknown",
         "--profile",
         profile.cargo_name(),
     ]))?;
-    let target_dir =
-        std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), Into::into);
-    let wasm = target_dir
+    let wasm = crate::target_dir(root)
         .join("wasm32-unknown-unknown")
         .join(profile.dir_name())
         .join("delta_app.wasm");
