@@ -25,10 +25,13 @@ const SAMPLE_BUFFER: usize = 4096;
 /// Cycles run with the coils off after a stop, so the currents are seen (and recorded) at zero.
 const STOP_CYCLES: u32 = 20;
 
+/// Where a command's outcome goes.
+type Reply = oneshot::Sender<Result<Outcome, CommandError>>;
+
 /// A command and where to send its outcome.
 struct Request {
     command: Command,
-    reply: oneshot::Sender<Result<Outcome, CommandError>>,
+    reply: Reply,
 }
 
 /// Why a command got no outcome from the loop.
@@ -101,6 +104,8 @@ struct Owned {
     period: Duration,
     stop: Arc<AtomicBool>,
     overruns: AtomicU64,
+    /// This cycle's outcomes, held until its state is published (capacity reused every cycle).
+    outcomes: Vec<(Reply, Result<Outcome, CommandError>)>,
 }
 
 fn wall_clock_ns() -> u64 {
@@ -134,6 +139,7 @@ impl ControlLoop {
             period,
             stop: stop.clone(),
             overruns: AtomicU64::new(0),
+            outcomes: Vec::with_capacity(COMMANDS_PER_CYCLE),
         };
         let thread = std::thread::Builder::new()
             .name("delta-control".into())
@@ -181,13 +187,13 @@ impl Drop for ControlLoop {
 }
 
 impl Owned {
-    /// One timed cycle: commands, then read → update → write, then publish.
+    /// One timed cycle: commands, then read → update → write, then publish, then the commands'
+    /// outcomes. Answering after publishing means a client that has its answer reads a state that
+    /// already shows the command (an HTTP `POST` then `GET /api/state` never sees the old one).
     fn cycle(&mut self, dt: f64) {
         for request in self.inbox.try_iter().take(COMMANDS_PER_CYCLE) {
-            // The requester may have given up waiting; the command still took effect.
-            let _ = request
-                .reply
-                .send(self.supervisor.apply(request.command, self.driver.as_mut()));
+            let outcome = self.supervisor.apply(request.command, self.driver.as_mut());
+            self.outcomes.push((request.reply, outcome));
         }
         let t_ns = wall_clock_ns();
         let mut state = self.supervisor.cycle(self.driver.as_mut(), dt);
@@ -196,6 +202,10 @@ impl Owned {
         // Neither blocks: the watch overwrites, the broadcast drops the oldest for a slow subscriber.
         let _ = self.samples.send(state.clone());
         self.publish.send_replace(state);
+        for (reply, outcome) in self.outcomes.drain(..) {
+            // The requester may have given up waiting; the command still took effect.
+            let _ = reply.send(outcome);
+        }
     }
 
     /// The loop body: deadline-based, `next += period`; a cycle that ends past the following deadline
@@ -279,5 +289,34 @@ impl Owned {
             tracing::error!("could not unpower the actuators on stop: {e}");
         }
         tracing::info!("control loop stopped; actuators unpowered");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use delta_core::robot::RobotDescription;
+    use delta_core::sim::SimDriver;
+    use nalgebra::Vector3;
+
+    use super::*;
+
+    /// Read-your-writes: once `submit` answers, the published state already shows the command.
+    /// Answered before the cycle published, a reader woken by the answer saw the old state.
+    #[tokio::test]
+    async fn an_answered_command_is_in_the_published_state() {
+        let robot = RobotDescription::vca_delta();
+        let supervisor = Supervisor::new(&robot).expect("supervisor");
+        let control = ControlLoop::spawn(supervisor, Box::new(SimDriver::new(&robot)), 1000.0)
+            .expect("loop thread");
+        let handle = control.handle();
+        for step in 1..=50 {
+            let fx = f64::from(step % 5);
+            handle
+                .submit(Command::Push(Vector3::new(fx, 0.0, 0.0)))
+                .await
+                .expect("push accepted");
+            assert_eq!(handle.state().force_ext, [fx, 0.0, 0.0], "push {step}");
+        }
+        control.shutdown();
     }
 }
