@@ -99,7 +99,7 @@ fn run(root: &std::path::Path, server_args: &[String]) -> anyhow::Result<()> {
 /// `XDG_RUNTIME_DIR` (as in CI containers); give it a private one so test logs stay readable.
 fn quiet_mesa(root: &std::path::Path, command: &mut std::process::Command) -> anyhow::Result<()> {
     if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        let dir = root.join("target/xdg-runtime");
+        let dir = target_dir(root).join("xdg-runtime");
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("cannot create {}", dir.display()))?;
         #[cfg(unix)]
