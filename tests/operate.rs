@@ -3,7 +3,7 @@
 
 mod common;
 
-use std::time::{Duration, Instant};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use common::ws::{connect, connect_with, next, next_of, send};
 use common::{Server, vec3};
@@ -169,38 +169,74 @@ fn a_jog_stream_that_stops_stops_the_motion_within_250ms() {
     let server = Server::start();
     server.wait_settled(0.2e-3, Duration::from_secs(5));
     let mut client = connect(&format!("{}?hz=500", server.ws_url()));
+    let mut last_sent_ns = 0;
     for _ in 0..6 {
+        last_sent_ns = wall_ns();
         send(&mut client, r#"{"type": "jog_velocity", "vx": 0.01}"#);
         std::thread::sleep(Duration::from_millis(100));
     }
-    let last_refresh = Instant::now();
-    // Follow the stream until the platform has stopped: two frames 20 ms apart that agree to 1 µm.
-    let (mut previous, mut previous_t) = (None::<[f64; 3]>, Instant::now());
-    let stopped_after = loop {
+    // Times come from the frames (the loop's clock when it took each sample), so a test thread that
+    // reads its frames late on a busy machine does not count its own lag against the server.
+    let give_up = Instant::now() + Duration::from_secs(5);
+    let mut after = Vec::new();
+    loop {
+        assert!(
+            Instant::now() < give_up,
+            "no samples 600 ms after the last jog"
+        );
         let frame = next(&mut client);
         if frame["type"] != "state" {
             continue;
         }
-        let ee = vec3(&frame["ee"]);
-        if previous_t.elapsed() >= Duration::from_millis(20) {
-            if let Some(p) = previous
-                && (0..3).map(|i| (ee[i] - p[i]).powi(2)).sum::<f64>().sqrt() < 1e-6
-                && frame["setpoint"] == frame["target"]
-            {
-                break last_refresh.elapsed();
-            }
-            previous = Some(ee);
-            previous_t = Instant::now();
+        let t_ns = frame["t_ns"].as_u64().expect("t_ns");
+        if t_ns < last_sent_ns {
+            // Taken while the jogs were still coming, read late.
+            continue;
         }
-        assert!(
-            last_refresh.elapsed() < Duration::from_secs(2),
-            "never stopped"
-        );
-    };
+        after.push((t_ns, vec3(&frame["ee"])));
+        if t_ns > last_sent_ns + 600_000_000 {
+            break;
+        }
+    }
+    // The measured position moves in encoder counts (~60 µm here) and may dither by one at rest.
+    // The motion stopped at the first sample the platform then holds for 20 ms, and it must stay
+    // within two counts of there to the end.
+    let distance =
+        |a: &[f64; 3], b: &[f64; 3]| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt();
+    let stopped = (0..after.len()).find(|&i| {
+        let (t_i, ee_i) = after[i];
+        let window: Vec<_> = after[i..]
+            .iter()
+            .take_while(|(t, _)| *t <= t_i + 20_000_000)
+            .collect();
+        window.last().is_some_and(|(t, _)| *t >= t_i + 15_000_000)
+            && window.iter().all(|(_, ee)| distance(ee, &ee_i) < 1e-6)
+    });
+    let i = stopped.expect("the platform never held still for 20 ms");
+    let (stopped_at_ns, held) = after[i];
+    let wandered = after[i..]
+        .iter()
+        .map(|(_, ee)| distance(ee, &held))
+        .fold(0.0, f64::max);
     assert!(
-        stopped_after <= Duration::from_millis(250) + Duration::from_millis(40),
+        wandered < 0.15e-3,
+        "moved {:.3} mm after stopping",
+        wandered * 1e3
+    );
+    // From the last message of the stream: the deadman's 200 ms, then the brake.
+    let stopped_after = Duration::from_nanos(stopped_at_ns - last_sent_ns);
+    eprintln!("stopped {stopped_after:?} after the last jog");
+    assert!(
+        stopped_after <= Duration::from_millis(250),
         "stopped after {stopped_after:?}"
     );
+}
+
+/// Now, ns since the Unix epoch: the clock the loop stamps its samples with (`t_ns`).
+fn wall_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
 }
 
 #[test]
@@ -293,8 +329,10 @@ fn traces_carry_every_loop_sample() {
             );
         }
     }
+    // About 1000 a second; a loaded machine skips some cycles (they are not samples), so the count
+    // is checked loosely and the gaplessness exactly.
     assert!(
-        seqs.len() > 800,
+        seqs.len() > 500,
         "about 1000 samples a second, got {}",
         seqs.len()
     );
