@@ -144,37 +144,58 @@ async fn the_browser_app_connects_and_a_key_press_jogs_the_robot() {
     let before = server.wait_settled(0.1e-3, Duration::from_secs(10));
     let x0 = vec3(&before["target"])[0];
     // Focus the canvas, as a user's click would, then press → (jog +X by the default 1 mm step).
+    // eframe reads the canvas's focus once a frame and drops key events until it has seen it, so a
+    // key sent in the same instant as the click can be lost on a slow machine (SwiftShader frames
+    // take long): wait for two animation frames after the click, and press once more if the first
+    // press still moved nothing in 5 s.
     let canvas = client
         .find(Locator::Css("canvas"))
         .await
         .expect("the canvas");
-    canvas.click().await.expect("click the canvas");
-    let press = KeyActions::new("keyboard".into())
-        .then(KeyAction::Down {
-            value: Key::Right.into(),
-        })
-        .then(KeyAction::Up {
-            value: Key::Right.into(),
-        });
-    client
-        .perform_actions(press)
-        .await
-        .expect("press ArrowRight");
+    let mut moved = None;
+    for attempt in 1..=2 {
+        canvas.click().await.expect("click the canvas");
+        client
+            .execute_async(
+                "const done = arguments[arguments.length - 1];
+                 requestAnimationFrame(() => requestAnimationFrame(() => done(true)));",
+                vec![],
+            )
+            .await
+            .expect("wait for the frames after the click");
+        let press = KeyActions::new("keyboard".into())
+            .then(KeyAction::Down {
+                value: Key::Right.into(),
+            })
+            .then(KeyAction::Up {
+                value: Key::Right.into(),
+            });
+        client
+            .perform_actions(press)
+            .await
+            .expect("press ArrowRight");
 
-    let start = Instant::now();
-    let moved = loop {
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(5) {
+            let state = server.state();
+            let target = vec3(&state["target"])[0];
+            let ee = vec3(&state["ee"])[0];
+            if target > x0 + 0.5e-3 && ee > x0 + 0.5e-3 {
+                moved = Some(state);
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+        if moved.is_some() {
+            break;
+        }
+        eprintln!("press {attempt} did not jog the robot within 5 s");
+    }
+    let Some(moved) = moved else {
         let state = server.state();
-        let target = vec3(&state["target"])[0];
-        let ee = vec3(&state["ee"])[0];
-        if target > x0 + 0.5e-3 && ee > x0 + 0.5e-3 {
-            break state;
-        }
-        if start.elapsed() > Duration::from_secs(10) {
-            let status = page_status(&client).await;
-            let _ = client.close().await;
-            panic!("the key press did not jog the robot: {state} ({status})");
-        }
-        tokio::time::sleep(Duration::from_millis(50)).await;
+        let status = page_status(&client).await;
+        let _ = client.close().await;
+        panic!("the key press did not jog the robot: {state} ({status})");
     };
     let step = vec3(&moved["target"])[0] - x0;
     assert!((step - 1e-3).abs() < 1e-9, "one 1 mm jog, got {step} m");
