@@ -146,8 +146,9 @@ async fn the_browser_app_connects_and_a_key_press_jogs_the_robot() {
     // Focus the canvas, as a user's click would, then press → (jog +X by the default 1 mm step).
     // eframe reads the canvas's focus once a frame and drops key events until it has seen it, so a
     // key sent in the same instant as the click can be lost on a slow machine (SwiftShader frames
-    // take long): wait for two animation frames and a moment after the click, and press again
-    // (three presses at most) while a press moved nothing in 5 s.
+    // take long): wait for the two animation frames after the click, then press at once (waiting
+    // longer made presses fail more often here, not less), and press again (three presses at
+    // most) while a press moved nothing in 5 s.
     let canvas = client
         .find(Locator::Css("canvas"))
         .await
@@ -163,7 +164,6 @@ async fn the_browser_app_connects_and_a_key_press_jogs_the_robot() {
             )
             .await
             .expect("wait for the frames after the click");
-        tokio::time::sleep(Duration::from_millis(300)).await;
         let press = KeyActions::new("keyboard".into())
             .then(KeyAction::Down {
                 value: Key::Right.into(),
