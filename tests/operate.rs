@@ -6,7 +6,7 @@ mod common;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use common::ws::{connect, connect_with, next, next_of, send};
-use common::{Server, vec3};
+use common::{Server, distance, vec3};
 
 #[test]
 fn one_operator_at_a_time() {
@@ -193,7 +193,7 @@ fn a_jog_stream_that_stops_stops_the_motion_within_250ms() {
             // Taken while the jogs were still coming, read late.
             continue;
         }
-        after.push((t_ns, vec3(&frame["ee"])));
+        after.push((t_ns, frame["ee"].clone()));
         if t_ns > last_sent_ns + 600_000_000 {
             break;
         }
@@ -201,22 +201,21 @@ fn a_jog_stream_that_stops_stops_the_motion_within_250ms() {
     // The measured position moves in encoder counts (~60 µm here) and may dither by one at rest.
     // The motion stopped at the first sample the platform then holds for 20 ms, and it must stay
     // within two counts of there to the end.
-    let distance =
-        |a: &[f64; 3], b: &[f64; 3]| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt();
     let stopped = (0..after.len()).find(|&i| {
-        let (t_i, ee_i) = after[i];
-        let window: Vec<_> = after[i..]
-            .iter()
-            .take_while(|(t, _)| *t <= t_i + 20_000_000)
-            .collect();
-        window.last().is_some_and(|(t, _)| *t >= t_i + 15_000_000)
-            && window.iter().all(|(_, ee)| distance(ee, &ee_i) < 1e-6)
+        let (t_i, ee_i) = &after[i];
+        let window = || {
+            after[i..]
+                .iter()
+                .take_while(|(t, _)| *t <= t_i + 20_000_000)
+        };
+        window().last().is_some_and(|(t, _)| *t >= t_i + 15_000_000)
+            && window().all(|(_, ee)| distance(ee, ee_i) < 1e-6)
     });
     let i = stopped.expect("the platform never held still for 20 ms");
-    let (stopped_at_ns, held) = after[i];
+    let (stopped_at_ns, held) = (after[i].0, &after[i].1);
     let wandered = after[i..]
         .iter()
-        .map(|(_, ee)| distance(ee, &held))
+        .map(|(_, ee)| distance(ee, held))
         .fold(0.0, f64::max);
     assert!(
         wandered < 0.15e-3,
