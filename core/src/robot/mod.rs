@@ -1,7 +1,10 @@
-//! Robot descriptions: parsing, validation and the robots that ship with the project.
+//! Robot descriptions: the types (`description`), the checks that a description can exist
+//! (`validate`, which reads the types) and loading (`load`: parse the TOML, then validate; the robots
+//! that ship with the project). Imports run one way: load → validate → description.
 
 mod description;
 mod error;
+mod load;
 mod validate;
 
 pub use description::{

@@ -1,4 +1,5 @@
-//! Checks that a parsed description describes a robot that can exist.
+//! Checks that a parsed description describes a robot that can exist. Reads the description types;
+//! loading (`load.rs`) calls it after parsing.
 
 use super::description::RobotDescription;
 use super::error::DescriptionError;
@@ -41,8 +42,16 @@ fn non_negative(field: &str, value: f64, unit: &str) -> Result {
     }
 }
 
+impl RobotDescription {
+    /// Checks every physical constraint, as loading does: for descriptions that arrive by other means
+    /// (over the wire, or built in code).
+    pub fn validate(&self) -> Result {
+        description(self)
+    }
+}
+
 /// Every physical constraint on a description, in the order a person would fix them.
-pub(super) fn description(d: &RobotDescription) -> Result {
+fn description(d: &RobotDescription) -> Result {
     if d.name.trim().is_empty() {
         return Err(DescriptionError::invalid("name", "must not be empty"));
     }
