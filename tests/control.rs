@@ -161,7 +161,7 @@ fn trajectories_start_and_stop() {
     refused_keeping(
         &server,
         "/api/trajectory",
-        r#"{"kind": "line", "to": [0, 0, 5]}"#,
+        r#"{"kind": "line", "to": [0, 0, 0.5]}"#,
         "unreachable",
         &keep,
     );
@@ -198,5 +198,6 @@ fn a_continuous_jog_needs_refreshing() {
     let b = vec3(&server.state()["setpoint"]);
     assert!(a[0] > start[0] + 2e-3, "it moved: {a:?} from {start:?}");
     assert_eq!(a, b, "and stopped");
-    refused(&server, "/api/jog_velocity", r#"{"vx": 5}"#, "speed");
+    // Within what any robot's velocity may be (±1 m/s per axis) but beyond this one's 20 mm/s.
+    refused(&server, "/api/jog_velocity", r#"{"vx": 0.5}"#, "speed");
 }

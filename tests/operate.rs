@@ -247,7 +247,7 @@ fn a_stalled_driver_faults_and_unpowers() {
     let start = Instant::now();
     let state = loop {
         let s = server.state();
-        if s["fault"].is_string() {
+        if s["fault"].is_object() {
             break s;
         }
         assert!(
@@ -255,8 +255,9 @@ fn a_stalled_driver_faults_and_unpowers() {
             "no fault: {s}"
         );
     };
+    assert_eq!(state["fault"]["kind"], "driver_timeout", "{state}");
     assert!(
-        state["fault"]
+        state["fault"]["message"]
             .as_str()
             .is_some_and(|f| f.contains("did not answer")),
         "{state}"
@@ -271,7 +272,7 @@ fn a_stalled_driver_faults_and_unpowers() {
     server.post("/api/sim/fault", r#"{"kind": "recover"}"#);
     std::thread::sleep(Duration::from_millis(100));
     let still = server.state();
-    assert!(still["fault"].is_string(), "latched until reset");
+    assert!(still["fault"].is_object(), "latched until reset");
     // The link answers again: the measured currents show the coils unpowered.
     for j in still["joints"].as_array().expect("joints") {
         assert!(
@@ -282,7 +283,11 @@ fn a_stalled_driver_faults_and_unpowers() {
     }
     let (status, _) = server.post("/api/reset", "");
     assert_eq!(status, 200);
-    assert!(server.state()["fault"].is_null());
+    let cleared = server.state();
+    assert!(
+        cleared.get("fault").is_some_and(serde_json::Value::is_null),
+        "present and null: {cleared}"
+    );
 }
 
 #[test]

@@ -274,7 +274,7 @@ fn deviation(sample: &Sample, joint: usize) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use delta_core::protocol::{Compliance, JointState, JointStatus};
+    use delta_core::protocol::{Compliance, JointState, JointStatus, Snapshot};
 
     use super::*;
 
@@ -285,15 +285,15 @@ mod tests {
             status,
             ..JointState::default()
         };
-        State {
+        State::from(Snapshot {
             t,
             compliance: Compliance {
                 enabled: true,
                 margin: 0.3,
             },
             joints: [joint; 3],
-            ..State::default()
-        }
+            ..Snapshot::default()
+        })
     }
 
     #[test]

@@ -15,7 +15,7 @@
 //! made just before a claim or release may arrive just after), so for a moment after either the
 //! app believes its own answer over the frames.
 
-use delta_core::protocol::{ClientMessage, Push, State, TrajectoryRequest};
+use delta_core::protocol::{ClientMessage, CommandKind, Push, State, TrajectoryRequest};
 
 /// The most characters of a name the server keeps.
 pub const MAX_NAME_CHARS: usize = 64;
@@ -155,17 +155,17 @@ impl Session {
     }
 
     /// The server accepted `command`.
-    pub fn accepted(&mut self, command: &str) {
+    pub fn accepted(&mut self, command: CommandKind) {
         match command {
-            "claim" => self.claim = Claim::Held,
-            "release" => self.release(),
+            CommandKind::Claim => self.claim = Claim::Held,
+            CommandKind::Release => self.release(),
             _ => {}
         }
     }
 
     /// The server refused `command`.
-    pub fn refused(&mut self, command: &str) {
-        if command == "claim" && self.claim == Claim::Asked {
+    pub fn refused(&mut self, command: CommandKind) {
+        if command == CommandKind::Claim && self.claim == Claim::Asked {
             self.claim = Claim::None;
         }
     }
@@ -299,7 +299,7 @@ mod tests {
         assert!(s.asking());
         let nobody = with_operator(None);
         assert_eq!(s.holder(Some(&nobody)), Holder::Nobody);
-        s.accepted("claim");
+        s.accepted(CommandKind::Claim);
         assert_eq!(s.holder(Some(&nobody)), Holder::You, "frames lag the ack");
         let alice = with_operator(Some("alice"));
         s.follow(&alice);
@@ -317,13 +317,13 @@ mod tests {
     fn frames_from_before_a_release_do_not_lock_the_panel() {
         let mut s = Session::default();
         s.sent(&claim("alice"));
-        s.accepted("claim");
+        s.accepted(CommandKind::Claim);
         let alice = with_operator(Some("alice"));
         s.sent(&ClientMessage::Release);
         s.follow(&alice);
         assert_eq!(s.holder(Some(&alice)), Holder::Nobody, "a stale frame");
         assert_eq!(s.lock(Some(&alice)), None);
-        s.accepted("release");
+        s.accepted(CommandKind::Release);
         s.follow(&with_operator(None));
         // From now on "alice" is someone else who claimed with the same name.
         s.follow(&alice);
@@ -331,7 +331,7 @@ mod tests {
         // And the wait for stale frames is bounded.
         let mut s = Session::default();
         s.sent(&claim("alice"));
-        s.accepted("claim");
+        s.accepted(CommandKind::Claim);
         s.sent(&ClientMessage::Release);
         for _ in 0..=STALE_FRAMES {
             s.follow(&alice);
@@ -343,10 +343,10 @@ mod tests {
     fn a_refused_claim_or_another_operator_is_not_yours() {
         let mut s = Session::default();
         s.sent(&claim(DEFAULT_NAME));
-        s.refused("claim");
+        s.refused(CommandKind::Claim);
         assert!(!s.asking());
         s.sent(&claim(DEFAULT_NAME));
-        s.accepted("claim");
+        s.accepted(CommandKind::Claim);
         s.follow(&with_operator(Some("bob")));
         assert_eq!(
             s.holder(Some(&with_operator(Some("bob")))),

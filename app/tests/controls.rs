@@ -6,8 +6,8 @@ mod common;
 
 use delta_app::DeltaApp;
 use delta_core::protocol::{
-    ClientMessage, ComplianceRequest, ErrorFrame, Mode, ModeRequest, ServerMessage, State,
-    TrajectoryRequest, WallRequest,
+    ClientMessage, CommandKind, ComplianceRequest, ErrorFrame, Mode, ModeRequest, ServerMessage,
+    State, TrajectoryRequest, WallRequest,
 };
 use egui::accesskit::Role;
 use egui_kittest::Harness;
@@ -175,7 +175,7 @@ fn a_refused_wall_shows_the_servers_values_again() {
     assert_eq!(h.state().controls().wall.stiffness_n_per_mm.value, 40.0);
     h.state_mut().receive(ServerMessage::Error(ErrorFrame {
         message: "stiffness 40000 N/m is outside 0..=5000 N/m".into(),
-        command: Some("wall".into()),
+        command: Some(CommandKind::Wall),
     }));
     h.state_mut().receive(ServerMessage::State(common::home()));
     h.run();

@@ -182,7 +182,7 @@ fn the_panel_shows_the_applied_push_and_the_drive() {
     h.get_by_label("-212");
     h.get_by_label(" 0.38");
     h.state_mut().receive(ServerMessage::Ack(Ack {
-        command: "push".into(),
+        command: delta_core::protocol::CommandKind::Push,
         target: [0.0, 0.0, 0.16],
         clamped: false,
     }));

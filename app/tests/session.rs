@@ -7,8 +7,8 @@ mod common;
 
 use delta_app::DeltaApp;
 use delta_core::protocol::{
-    Ack, Claim, ClientMessage, Dropped, ReplayControl, ServerMessage, State, TraceBatch,
-    TraceSample,
+    Ack, Claim, ClientMessage, CommandKind, Dropped, ReplayControl, ServerMessage, State,
+    TraceBatch, TraceSample,
 };
 use egui::accesskit::Role;
 use egui_kittest::Harness;
@@ -29,9 +29,9 @@ fn disabled(h: &Harness<'_, DeltaApp>, label: &str) -> bool {
     h.get_by_label(label).accesskit_node().is_disabled()
 }
 
-fn ack(command: &str) -> ServerMessage {
+fn ack(command: CommandKind) -> ServerMessage {
     ServerMessage::Ack(Ack {
-        command: command.into(),
+        command,
         target: [0.0, 0.0, 0.16],
         clamped: false,
     })
@@ -75,7 +75,7 @@ fn a_replay_shows_its_timeline_and_steers_it() {
         h.query_by_label("replay accepted").is_none(),
         "no note for what the timeline shows"
     );
-    h.state_mut().receive(ack("replay"));
+    h.state_mut().receive(ack(CommandKind::Replay));
     h.run();
     assert!(h.query_by_label("replay accepted").is_none());
 }
@@ -129,7 +129,7 @@ fn take_control_claims_and_release_releases() {
         })]
     );
     assert!(h.state().session().asking());
-    h.state_mut().receive(ack("claim"));
+    h.state_mut().receive(ack(CommandKind::Claim));
     let mut held = common::home();
     held.operator = Some("alice".into());
     h.state_mut().receive(ServerMessage::State(held.clone()));
@@ -179,7 +179,7 @@ fn someone_elses_control_is_shown_and_locks_the_motion_controls() {
     h.state_mut()
         .receive(ServerMessage::Error(delta_core::protocol::ErrorFrame {
             message: "control is held by bob; ask them to release it".into(),
-            command: Some("claim".into()),
+            command: Some(CommandKind::Claim),
         }));
     h.run();
     h.get_by_label_contains("claim refused: control is held by bob");

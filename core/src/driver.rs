@@ -64,7 +64,9 @@ pub enum DriverError {
 }
 
 /// A fault a simulator can be told to act out, to exercise the watchdog and the safe states.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum SimFault {
     /// The link goes silent: every read times out, as a pulled cable would.

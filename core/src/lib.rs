@@ -8,12 +8,17 @@
 //! - [`driver`]: the hardware boundary (`read` measurements, `write` commands);
 //! - [`sim`]: the simulated robot, a [`driver::Driver`] like any other;
 //! - [`control`]: controllers, pure `update(&measurement, dt) -> command`;
-//! - [`supervisor`]: targets, e-stop and faults around the controller, producing the state;
-//! - [`protocol`]: the messages the server and the app exchange.
+//! - [`motion`]: the setpoint's shaper and trajectories;
+//! - [`supervisor`]: modes, targets, e-stop and faults around the controller, the commands it takes
+//!   and the snapshot it reports each cycle;
+//! - [`limits`]: the ranges every commanded number must lie in, defined once;
+//! - [`scenarios`]: the papers' experiments on the simulator;
+//! - [`protocol`]: the messages the server and the app exchange, built on the domain types.
 
 pub mod control;
 pub mod driver;
 pub mod kinematics;
+pub mod limits;
 pub mod motion;
 pub mod protocol;
 pub mod rng;

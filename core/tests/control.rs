@@ -1,10 +1,10 @@
 //! The papers' control, against the acceptance numbers: the circle, the push with and without the
 //! current limit, the wall in impedance mode, admittance's velocity, the deadman, and tuning.
 
-use delta_core::protocol::{JogVelocity, Mode, ModeRequest, WallRequest};
+use delta_core::motion::TrajectoryKind;
 use delta_core::robot::RobotDescription;
 use delta_core::scenarios::{Rig, fig8, fig9, haptic, tune};
-use delta_core::supervisor::{Command, CommandError};
+use delta_core::supervisor::{Command, CommandError, Mode, ModeRequest, WallRequest};
 use nalgebra::Vector3;
 
 fn robot() -> RobotDescription {
@@ -220,7 +220,7 @@ fn a_continuous_jog_stops_when_not_refreshed() {
     rig.run(0.2);
     let b = rig.state.clone().expect("state");
     assert_eq!(a.setpoint, b.setpoint, "the setpoint stopped");
-    assert_eq!(b.trajectory.kind, "none");
+    assert_eq!(b.trajectory.kind, TrajectoryKind::None);
     let drift = (Vector3::from(b.ee) - Vector3::from(a.ee)).norm();
     assert!(
         drift < 0.1e-3,
@@ -233,7 +233,6 @@ fn a_continuous_jog_stops_when_not_refreshed() {
         rig.apply(fast),
         Err(CommandError::OutOfRange { field: "speed", .. })
     ));
-    let _ = JogVelocity::default();
 }
 
 #[test]

@@ -164,6 +164,8 @@ pub async fn handle(
         }
         _ => shared.clients.permit(who, estop)?,
     }
+    // Every number of every message, robot's or server's, through the one check.
+    message.check_numbers()?;
     if let ClientMessage::Replay(control) = message {
         let replay = shared.source.replay().ok_or_else(|| {
             ApiError::new(

@@ -123,8 +123,8 @@ impl ControlLoop {
     ) -> std::io::Result<Self> {
         let period = Duration::from_secs_f64(1.0 / rate_hz);
         let (commands, inbox) = mpsc::sync_channel(COMMAND_QUEUE);
-        let mut first = supervisor.cycle(driver.as_mut(), period.as_secs_f64());
-        first.t_ns = wall_clock_ns();
+        let first = supervisor.cycle(driver.as_mut(), period.as_secs_f64());
+        let first = State::stamped(first, wall_clock_ns());
         let (publish, state) = watch::channel(Arc::new(first));
         let (samples, _) = broadcast::channel(SAMPLE_BUFFER);
         let (stats_tx, stats) = watch::channel(LoopStats::default());
@@ -196,9 +196,8 @@ impl Owned {
             self.outcomes.push((request.reply, outcome));
         }
         let t_ns = wall_clock_ns();
-        let mut state = self.supervisor.cycle(self.driver.as_mut(), dt);
-        state.t_ns = t_ns;
-        let state = Arc::new(state);
+        let snapshot = self.supervisor.cycle(self.driver.as_mut(), dt);
+        let state = Arc::new(State::stamped(snapshot, t_ns));
         // Neither blocks: the watch overwrites, the broadcast drops the oldest for a slow subscriber.
         let _ = self.samples.send(state.clone());
         self.publish.send_replace(state);

@@ -56,17 +56,8 @@ impl ReplayHandle {
 
     /// Play, pause or seek.
     pub fn control(&self, command: ReplayControl) -> Result<(), String> {
-        match command {
-            ReplayControl::Play { speed: Some(s) } if !(0.05..=20.0).contains(&s) => {
-                return Err(format!(
-                    "speed = {s} is outside the allowed range [0.05, 20]"
-                ));
-            }
-            ReplayControl::Seek { position } if !position.is_finite() => {
-                return Err("position must be a finite number".into());
-            }
-            _ => {}
-        }
+        delta_core::supervisor::check_fields(&command.numeric_fields())
+            .map_err(|e| e.to_string())?;
         self.control
             .send(command)
             .map_err(|_| "the replay has stopped".to_owned())

@@ -13,7 +13,8 @@ use axum::extract::{ConnectInfo, Query, State as AppState};
 use axum::http::{HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
 use delta_core::protocol::{
-    Ack, ClientMessage, Dropped, ErrorFrame, Hello, ServerMessage, TraceBatch, TraceSample,
+    Ack, ClientMessage, CommandKind, Dropped, ErrorFrame, Hello, ServerMessage, TraceBatch,
+    TraceSample,
 };
 use futures_util::{SinkExt, StreamExt};
 use serde::Deserialize;
@@ -193,10 +194,10 @@ fn drain(
     }
 }
 
-fn error(message: impl Into<String>, command: Option<&str>) -> ServerMessage {
+fn error(message: impl Into<String>, command: Option<CommandKind>) -> ServerMessage {
     ServerMessage::Error(ErrorFrame {
         message: message.into(),
-        command: command.map(str::to_owned),
+        command,
     })
 }
 
@@ -214,7 +215,7 @@ async fn answer(
     };
     if let ClientMessage::Traces(t) = &message {
         let ack = ServerMessage::Ack(Ack {
-            command: "traces".into(),
+            command: CommandKind::Traces,
             target: shared.source.state().target,
             clamped: false,
         });
@@ -222,12 +223,12 @@ async fn answer(
     }
     let reply = match api::handle(shared, who, authorised, &message).await {
         Ok(Reply::Moved(outcome)) => ServerMessage::Ack(Ack {
-            command: message.kind().to_owned(),
+            command: message.kind(),
             target: outcome.target.into(),
             clamped: outcome.clamped,
         }),
         Ok(_) => ServerMessage::Ack(Ack {
-            command: message.kind().to_owned(),
+            command: message.kind(),
             target: shared.source.state().target,
             clamped: false,
         }),

@@ -2,7 +2,9 @@
 //! full-rate traces), states and traces feed the panel and the plots, acks and errors become the
 //! panel's note and settle a claim, dropped-frame notices count up in the panel.
 
-use delta_core::protocol::{self, Ack, ClientMessage, Hello, ServerMessage, TracesRequest};
+use delta_core::protocol::{
+    self, Ack, ClientMessage, CommandKind, Hello, ServerMessage, TracesRequest,
+};
 
 use super::DeltaApp;
 use crate::panel::{self, Note};
@@ -29,7 +31,7 @@ impl DeltaApp {
                 self.history.push_traces(&batch);
             }
             ServerMessage::Error(error) => {
-                if let Some(command) = &error.command {
+                if let Some(command) = error.command {
                     self.controls.refused(command);
                     self.session.refused(command);
                 }
@@ -73,16 +75,16 @@ impl DeltaApp {
     }
 
     fn ack(&mut self, ack: &Ack) {
-        self.session.accepted(&ack.command);
-        let text = match ack.command.as_str() {
+        self.session.accepted(ack.command);
+        let text = match ack.command {
             // Ten a second while a continuous jog is held, or asked for by the app itself, or
             // shown by the timeline at once: a note would only flicker or say nothing new.
-            "jog_velocity" | "traces" | "replay" => return,
-            "claim" => "you hold control: only you may command the robot".to_owned(),
-            "release" => "control released".to_owned(),
+            CommandKind::JogVelocity | CommandKind::Traces | CommandKind::Replay => return,
+            CommandKind::Claim => "you hold control: only you may command the robot".to_owned(),
+            CommandKind::Release => "control released".to_owned(),
             // Only the commands that set the target say where it went; the rest say they were
             // taken, and the panel shows what changed.
-            "jog" | "target" | "home" | "reset" => {
+            CommandKind::Jog | CommandKind::Target | CommandKind::Home | CommandKind::Reset => {
                 let [x, y, z] = ack.target.map(|c| panel::fixed(c * 1e3, 2));
                 let clamped = if ack.clamped {
                     ", clamped at the workspace edge"

@@ -18,7 +18,7 @@ pub mod readouts;
 pub mod synced;
 pub mod wall;
 
-use delta_core::protocol::{ClientMessage, State};
+use delta_core::protocol::{ClientMessage, CommandKind, Fault, State};
 use egui::{Button, CollapsingHeader, Color32, Grid, Response, RichText, Ui};
 
 use crate::connection::LinkStatus;
@@ -120,10 +120,10 @@ impl Controls {
     }
 
     /// The server refused a `command`: the fields it came from show the server's values again.
-    pub fn refused(&mut self, command: &str) {
+    pub fn refused(&mut self, command: CommandKind) {
         match command {
-            "compliance" => self.margin_a.forget(),
-            "wall" => self.wall.forget(),
+            CommandKind::Compliance => self.margin_a.forget(),
+            CommandKind::Wall => self.wall.forget(),
             _ => {}
         }
     }
@@ -290,6 +290,16 @@ fn link_error(error: &str) -> String {
     format!("{error}: the server wants a token ({fix})")
 }
 
+/// "Fault (driver_timeout): driver did not answer within 5 ms", with the joint (1-3, as the panel
+/// numbers them) where the fault is one joint's.
+pub fn fault_text(fault: &Fault) -> String {
+    let joint = fault
+        .joint
+        .map(|j| format!(", joint {}", j + 1))
+        .unwrap_or_default();
+    format!("Fault ({}{joint}): {}", fault.kind, fault.message)
+}
+
 fn alarms(ui: &mut Ui, state: &State) {
     if state.estop {
         ui.add_space(4.0);
@@ -301,7 +311,7 @@ fn alarms(ui: &mut Ui, state: &State) {
     }
     if let Some(fault) = &state.fault {
         ui.add_space(4.0);
-        ui.label(RichText::new(format!("Fault: {fault}")).color(RED).strong());
+        ui.label(RichText::new(fault_text(fault)).color(RED).strong());
     }
 }
 

@@ -1,7 +1,7 @@
 //! The sections that move the robot: Jog (steps, or continuous while held), Push (simulator only)
 //! and Trajectory (the VCA paper's circle, a line home, stop).
 
-use delta_core::protocol::{ClientMessage, State, TrajectoryRequest};
+use delta_core::protocol::{ClientMessage, State, TrajectoryKind, TrajectoryRequest};
 use egui::{Button, Color32, DragValue, Grid, RichText, Ui};
 
 use super::{Controls, PanelModel, fixed, hint};
@@ -209,11 +209,11 @@ pub fn circle(radius_mm: f64, period_s: f64) -> ClientMessage {
 /// "none", or "circle, 3.2 s".
 pub fn trajectory_summary(state: &State) -> String {
     let t = &state.trajectory;
-    if t.kind.is_empty() || t.kind == "none" {
+    if t.kind == TrajectoryKind::None {
         "none".to_owned()
     } else if t.elapsed.is_finite() {
         format!("{}, {:.1} s", t.kind, t.elapsed)
     } else {
-        t.kind.clone()
+        t.kind.name().to_owned()
     }
 }

@@ -147,7 +147,7 @@ fn mix(a: Color32, b: Color32, t: f32) -> [f32; 4] {
 
 #[cfg(test)]
 mod tests {
-    use delta_core::protocol::{JointState, JointStatus, Mode};
+    use delta_core::protocol::{JointState, JointStatus, Mode, Snapshot};
     use delta_core::robot::RobotDescription;
 
     use super::*;
@@ -165,7 +165,7 @@ mod tests {
             spring_force: 1.0,
             ..JointState::default()
         };
-        State {
+        State::from(Snapshot {
             seq: 0,
             t: 0.0,
             mode: Mode::Position,
@@ -175,8 +175,8 @@ mod tests {
             fault: None,
             force_ext,
             joints: [joint; 3],
-            ..State::default()
-        }
+            ..Snapshot::default()
+        })
     }
 
     fn model() -> RobotModel {

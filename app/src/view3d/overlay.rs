@@ -74,7 +74,7 @@ pub fn wall(translucent: &mut Mesh, opaque: &mut Mesh, kin: &DeltaKinematics, st
 
 #[cfg(test)]
 mod tests {
-    use delta_core::protocol::Wall;
+    use delta_core::protocol::{Snapshot, Wall};
     use delta_core::robot::RobotDescription;
 
     use super::*;
@@ -85,10 +85,10 @@ mod tests {
 
     #[test]
     fn the_wall_is_drawn_at_its_height_only_while_on() {
-        let mut state = State {
+        let mut state = State::from(Snapshot {
             wall: Wall::disabled(0.15),
-            ..State::default()
-        };
+            ..Snapshot::default()
+        });
         let (mut clear, mut solid) = (Mesh::default(), Mesh::default());
         wall(&mut clear, &mut solid, &kin(), &state);
         assert!(clear.is_empty() && solid.is_empty());
@@ -108,10 +108,10 @@ mod tests {
         let mut mesh = Mesh::default();
         setpoint(&mut mesh, &State::default());
         assert!(mesh.is_empty());
-        let state = State {
+        let state = State::from(Snapshot {
             setpoint: [0.0, 0.0, 0.16],
-            ..State::default()
-        };
+            ..Snapshot::default()
+        });
         setpoint(&mut mesh, &state);
         assert!(!mesh.is_empty());
     }

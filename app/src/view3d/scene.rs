@@ -231,7 +231,7 @@ pub(super) fn lin(c: Color32) -> [f32; 4] {
 
 #[cfg(test)]
 mod tests {
-    use delta_core::protocol::{JointState, Mode};
+    use delta_core::protocol::{JointState, Mode, Snapshot};
     use delta_core::robot::RobotDescription;
 
     use super::*;
@@ -249,7 +249,7 @@ mod tests {
             spring_force: 0.0,
             ..JointState::default()
         };
-        State {
+        State::from(Snapshot {
             seq: 0,
             t: 0.0,
             mode: Mode::Position,
@@ -259,8 +259,8 @@ mod tests {
             fault: None,
             force_ext: [0.0; 3],
             joints: theta.map(joint),
-            ..State::default()
-        }
+            ..Snapshot::default()
+        })
     }
 
     #[test]

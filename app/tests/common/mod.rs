@@ -5,7 +5,8 @@
 
 use delta_core::kinematics::DeltaKinematics;
 use delta_core::protocol::{
-    Compliance, Gains, JointState, JointStatus, Mode, ReplayStatus, State, TrajectoryState, Wall,
+    Compliance, Gains, JointState, JointStatus, Mode, ReplayStatus, Snapshot, State,
+    TrajectoryKind, TrajectoryState, Wall,
 };
 use delta_core::robot::RobotDescription;
 use delta_core::sim::loads;
@@ -50,10 +51,9 @@ pub fn state(
         spring_force: loads::spring(&robot, theta[i]).force,
         paused: status[i] == JointStatus::Limiting,
     });
-    State {
+    let snapshot = Snapshot {
         seq: 1000,
         t: 1.0,
-        t_ns: 0,
         mode: Mode::Position,
         ee: ee.into(),
         target: target.into(),
@@ -69,10 +69,9 @@ pub fn state(
         wall: Wall::disabled(target.z - 2e-3),
         trajectory: TrajectoryState::default(),
         gains: Gains::from(&robot.control),
-        operator: None,
-        replay: None,
         joints,
-    }
+    };
+    State::stamped(snapshot, 0)
 }
 
 /// All three joints at mid-stroke, holding still.
@@ -188,7 +187,7 @@ pub fn circling_with_wall() -> State {
         home[2],
     ];
     s.trajectory = TrajectoryState {
-        kind: "circle".into(),
+        kind: TrajectoryKind::Circle,
         elapsed: 3.2,
     };
     s.wall = Wall {

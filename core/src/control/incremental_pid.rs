@@ -28,9 +28,11 @@
 //! draw ever more current as a push deflects the joint and the static model's current falls, which is
 //! what the limit exists to prevent.
 
+use crate::control::JointStatus;
 use crate::driver::{ActuatorCommand, Measurement};
-use crate::protocol::JointStatus;
 use crate::robot::{Control, RobotDescription};
+
+use super::{Compliance, Gains};
 
 /// Time constant of the current filter the limit decides on, s.
 const CURRENT_FILTER: f64 = 3e-3;
@@ -72,8 +74,7 @@ pub struct JointLoops {
     volts_per_pwm: f64,
     resistance: f64,
     pwm_max: f64,
-    compliance: bool,
-    margin: f64,
+    compliance: Compliance,
     joints: [Joint; 3],
     last_feedforward: [f64; 3],
 }
@@ -88,8 +89,10 @@ impl JointLoops {
             volts_per_pwm: robot.electronics.supply_voltage / pwm_max,
             resistance: robot.actuator.resistance,
             pwm_max,
-            compliance: robot.control.compliance,
-            margin: robot.control.compliance_margin,
+            compliance: Compliance {
+                enabled: robot.control.compliance,
+                margin: robot.control.compliance_margin,
+            },
             joints: [Joint::default(); 3],
             last_feedforward: [0.0; 3],
         }
@@ -100,22 +103,26 @@ impl JointLoops {
         &self.control
     }
 
+    /// The gains in use, as the state reports them.
+    pub fn gains(&self) -> Gains {
+        Gains::from(&self.control)
+    }
+
     /// Replaces the gains (and the dead band, filter and feedforward); the loops carry on from their
     /// present PWM.
     pub fn set_control(&mut self, control: Control) {
         self.control = control;
     }
 
-    /// The current limit: on or off, and its margin, A.
-    pub fn compliance(&self) -> (bool, f64) {
-        (self.compliance, self.margin)
+    /// The current limit's settings.
+    pub fn compliance(&self) -> Compliance {
+        self.compliance
     }
 
     /// Turns the current limit on or off and sets its margin, A.
-    pub fn set_compliance(&mut self, enabled: bool, margin: f64) {
-        self.compliance = enabled;
-        self.margin = margin;
-        if !enabled {
+    pub fn set_compliance(&mut self, compliance: Compliance) {
+        self.compliance = compliance;
+        if !compliance.enabled {
             for j in &mut self.joints {
                 j.limiting = false;
             }
@@ -178,6 +185,7 @@ impl JointLoops {
             return ActuatorCommand::OFF;
         }
         let c = self.control;
+        let Compliance { enabled, margin } = self.compliance;
         let alpha = dt / (dt + c.derivative_filter);
         let mut pwm = [0i16; 3];
         for i in 0..3 {
@@ -210,8 +218,8 @@ impl JointLoops {
             };
             // How far the current is outside expected ± margin, signed; zero inside.
             let deviation = current - targets.expected_current[i];
-            let excess = deviation - self.margin * deviation.signum();
-            let outside = self.compliance && targets.limit && deviation.abs() > self.margin;
+            let excess = deviation - margin * deviation.signum();
+            let outside = enabled && targets.limit && deviation.abs() > margin;
             joint.limiting = outside && increment * deviation > 0.0;
             if joint.limiting {
                 // Paused: no PID increment; step the PWM back towards the band's edge instead.

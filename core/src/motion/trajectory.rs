@@ -4,7 +4,7 @@
 
 use nalgebra::Vector3;
 
-use super::Shaper;
+use super::{Shaper, TrajectoryKind};
 
 /// What to follow.
 #[derive(Debug, Clone, PartialEq)]
@@ -120,11 +120,11 @@ impl Trajectory {
         &self.path
     }
 
-    /// Its kind, as the API names it.
-    pub fn kind(&self) -> &'static str {
+    /// Its kind.
+    pub fn kind(&self) -> TrajectoryKind {
         match self.path {
-            Path::Circle { .. } => "circle",
-            Path::Waypoints { .. } => "waypoints",
+            Path::Circle { .. } => TrajectoryKind::Circle,
+            Path::Waypoints { .. } => TrajectoryKind::Waypoints,
         }
     }
 

@@ -7,9 +7,9 @@ use serde::Serialize;
 
 use super::Rig;
 use crate::kinematics::KinematicsError;
-use crate::protocol::TrajectoryRequest;
 use crate::robot::RobotDescription;
 use crate::supervisor::Command;
+use crate::supervisor::TrajectoryRequest;
 
 /// The circle and how long to watch it.
 #[derive(Debug, Clone, Copy, PartialEq)]

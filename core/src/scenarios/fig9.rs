@@ -7,9 +7,9 @@ use serde::Serialize;
 
 use super::Rig;
 use crate::kinematics::KinematicsError;
-use crate::protocol::ComplianceRequest;
 use crate::robot::RobotDescription;
 use crate::supervisor::Command;
+use crate::supervisor::ComplianceRequest;
 
 /// The push.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -8,9 +8,9 @@ use serde::Serialize;
 
 use super::Rig;
 use crate::kinematics::KinematicsError;
-use crate::protocol::{Mode, ModeRequest, WallRequest};
 use crate::robot::RobotDescription;
 use crate::supervisor::{Command, CommandError};
+use crate::supervisor::{Mode, ModeRequest, WallRequest};
 
 /// The wall and the press.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -9,10 +9,9 @@ pub mod haptic;
 pub mod tune;
 
 use crate::driver::Driver;
-use crate::protocol::State;
 use crate::robot::RobotDescription;
 use crate::sim::SimDriver;
-use crate::supervisor::{Command, CommandError, Supervisor};
+use crate::supervisor::{Command, CommandError, Snapshot, Supervisor};
 
 /// The supervisor and a simulated robot, stepped together at a fixed control period.
 #[derive(Debug, Clone)]
@@ -23,8 +22,8 @@ pub struct Rig {
     pub sim: SimDriver,
     /// Control period, s.
     pub dt: f64,
-    /// The last state.
-    pub state: Option<State>,
+    /// The last cycle's snapshot.
+    pub state: Option<Snapshot>,
 }
 
 impl Rig {
@@ -46,8 +45,8 @@ impl Rig {
         self.supervisor.apply(command, &mut self.sim)
     }
 
-    /// Runs the loop for `seconds`, calling `each` with every state.
-    pub fn run_with(&mut self, seconds: f64, mut each: impl FnMut(&State)) {
+    /// Runs the loop for `seconds`, calling `each` with every snapshot.
+    pub fn run_with(&mut self, seconds: f64, mut each: impl FnMut(&Snapshot)) {
         let cycles = (seconds / self.dt).round().max(0.0) as u64;
         for _ in 0..cycles {
             let state = self

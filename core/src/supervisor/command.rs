@@ -1,20 +1,22 @@
-//! Commands: what a client may ask of the supervisor, checked for finite numbers on the way in, and
-//! why a command is refused. Range checks that need the robot (the workspace, the wall's stability
-//! bound) happen when the supervisor applies the command.
+//! Commands: what may be asked of the supervisor, the one check every number of every command goes
+//! through, and why a command is refused.
+//!
+//! Every command lists its numbers ([`Command::numeric_fields`]) with their names as the wire spells
+//! them and the fixed ranges of [`crate::limits`]; [`check_fields`] refuses the first that is not
+//! finite or not in range, before anything changes. Range checks that need the robot (the workspace,
+//! the speed limit, the wall's stability bound) happen as the supervisor applies the command, through
+//! the same [`check`].
 
 use nalgebra::Vector3;
 
-use crate::kinematics::KinematicsError;
-use crate::protocol::{
-    ClientMessage, ComplianceRequest, GainsRequest, Mode, ModeRequest, TrajectoryRequest,
-    WallRequest,
+use super::{
+    ComplianceRequest, Fault, GainsRequest, Mode, ModeRequest, TrajectoryRequest, WallRequest,
 };
+use crate::driver::SimFault;
+use crate::kinematics::KinematicsError;
+use crate::limits::{self, Field, Limit, MAX_PUSH_FORCE};
 
-/// Largest push accepted, N. The actuators can hold a few newtons at the platform (the stall torque
-/// through J⁻ᵀ); 50 N is a person leaning on the robot, and more is a typo, not a test.
-pub const MAX_PUSH_FORCE: f64 = 50.0;
-
-/// A request to change what the robot does, its numbers known to be finite.
+/// A request to change what the robot does.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Command {
     /// Move the target by this much, m.
@@ -44,147 +46,85 @@ pub enum Command {
     /// Stop moving and hold where the robot is, in position mode (the operator went away).
     Hold,
     /// Act out a driver fault (simulator only).
-    Fault(crate::driver::SimFault),
+    Fault(SimFault),
 }
 
-impl TryFrom<&ClientMessage> for Command {
-    type Error = CommandError;
+fn vector(names: [&'static str; 3], v: &Vector3<f64>, limit: Limit) -> Vec<Field> {
+    names
+        .into_iter()
+        .zip(v.iter())
+        .map(|(name, &value)| limit.field(name, value))
+        .collect()
+}
 
-    fn try_from(message: &ClientMessage) -> Result<Self, CommandError> {
-        Ok(match message {
-            ClientMessage::Jog(j) => {
-                Command::Jog(finite_vector(["dx", "dy", "dz"], [j.dx, j.dy, j.dz])?)
+impl Command {
+    /// Every number the command carries, named as on the wire, with its fixed range.
+    pub fn numeric_fields(&self) -> Vec<Field> {
+        match self {
+            Command::Jog(d) => vector(["dx", "dy", "dz"], d, limits::DISPLACEMENT),
+            Command::Target(p) => vector(["x", "y", "z"], p, limits::POSITION),
+            Command::Push(f) => vector(["fx", "fy", "fz"], f, limits::PUSH_FORCE),
+            Command::JogVelocity(v) => vector(["vx", "vy", "vz"], v, limits::VELOCITY),
+            Command::Mode(m) => m.numeric_fields(),
+            Command::Compliance(c) => c.numeric_fields(),
+            Command::Gains(g) => g.numeric_fields(),
+            Command::Wall(w) => w.numeric_fields(),
+            Command::Trajectory(t) => t.numeric_fields(),
+            Command::Home | Command::Estop | Command::Reset | Command::Hold | Command::Fault(_) => {
+                Vec::new()
             }
-            ClientMessage::Target(t) => {
-                Command::Target(finite_vector(["x", "y", "z"], [t.x, t.y, t.z])?)
-            }
-            ClientMessage::Home => Command::Home,
-            ClientMessage::Estop => Command::Estop,
-            ClientMessage::Reset => Command::Reset,
-            ClientMessage::Push(f) => {
-                let force = finite_vector(["fx", "fy", "fz"], [f.fx, f.fy, f.fz])?;
-                if force.norm() > MAX_PUSH_FORCE {
-                    return Err(CommandError::ForceTooLarge {
-                        magnitude: force.norm(),
-                        limit: MAX_PUSH_FORCE,
-                    });
-                }
-                Command::Push(force)
-            }
-            ClientMessage::Mode(m) => {
-                finite_options(&[
-                    ("mass", m.mass),
-                    ("damping", m.damping),
-                    ("stiffness", m.stiffness),
-                ])?;
-                Command::Mode(*m)
-            }
-            ClientMessage::Compliance(c) => {
-                finite_options(&[("margin", c.margin)])?;
-                Command::Compliance(*c)
-            }
-            ClientMessage::Gains(g) => {
-                finite_options(&[("kp", g.kp), ("ki", g.ki), ("kd", g.kd)])?;
-                Command::Gains(*g)
-            }
-            ClientMessage::Wall(w) => {
-                finite_options(&[
-                    ("z", w.z),
-                    ("stiffness", w.stiffness),
-                    ("damping", w.damping),
-                    ("inertia", w.inertia),
-                ])?;
-                Command::Wall(*w)
-            }
-            ClientMessage::Trajectory(t) => {
-                check_trajectory(t)?;
-                Command::Trajectory(t.clone())
-            }
-            ClientMessage::JogVelocity(v) => {
-                Command::JogVelocity(finite_vector(["vx", "vy", "vz"], [v.vx, v.vy, v.vz])?)
-            }
-            ClientMessage::Claim(_)
-            | ClientMessage::Release
-            | ClientMessage::Replay(_)
-            | ClientMessage::Traces(_) => {
-                return Err(CommandError::Unsupported(format!(
-                    "{} is for the server, not the robot",
-                    message.kind()
-                )));
-            }
-        })
+        }
+    }
+
+    /// Checks every number of the command (and a push's magnitude); nothing is applied.
+    pub fn check_numbers(&self) -> Result<(), CommandError> {
+        check_fields(&self.numeric_fields())?;
+        if let Command::Push(force) = self
+            && force.norm() > MAX_PUSH_FORCE
+        {
+            return Err(CommandError::ForceTooLarge {
+                magnitude: force.norm(),
+                limit: MAX_PUSH_FORCE,
+            });
+        }
+        Ok(())
     }
 }
 
-fn finite_vector(names: [&'static str; 3], values: [f64; 3]) -> Result<Vector3<f64>, CommandError> {
-    for (field, value) in names.into_iter().zip(values) {
-        if !value.is_finite() {
-            return Err(CommandError::NonFinite { field });
-        }
-    }
-    Ok(Vector3::from(values))
-}
-
-fn finite_options(values: &[(&'static str, Option<f64>)]) -> Result<(), CommandError> {
-    match values
-        .iter()
-        .find(|(_, v)| v.is_some_and(|v| !v.is_finite()))
-    {
-        Some((field, _)) => Err(CommandError::NonFinite { field }),
-        None => Ok(()),
-    }
-}
-
-fn check_trajectory(t: &TrajectoryRequest) -> Result<(), CommandError> {
-    match t {
-        TrajectoryRequest::Circle {
-            center,
-            radius,
-            period,
-            revolutions,
-        } => {
-            if let Some(c) = center {
-                finite_vector(["center", "center", "center"], *c)?;
-            }
-            finite_options(&[
-                ("radius", Some(*radius)),
-                ("period", Some(*period)),
-                ("revolutions", *revolutions),
-            ])
-        }
-        TrajectoryRequest::Line { to, speed } => {
-            finite_vector(["to", "to", "to"], *to)?;
-            finite_options(&[("speed", *speed)])
-        }
-        TrajectoryRequest::Waypoints { points, speed } => {
-            for p in points {
-                finite_vector(["points", "points", "points"], *p)?;
-            }
-            finite_options(&[("speed", *speed)])
-        }
-        TrajectoryRequest::Home { speed } => finite_options(&[("speed", *speed)]),
-        TrajectoryRequest::Stop => Ok(()),
-    }
-}
-
-/// Checks `value` against `[min, max]`.
-pub(super) fn in_range(
-    field: &'static str,
-    value: f64,
-    min: f64,
-    max: f64,
-    unit: &'static str,
-) -> Result<f64, CommandError> {
-    if (min..=max).contains(&value) {
+/// Checks one number against its range; returns it when it passes.
+pub fn check(field: Field) -> Result<f64, CommandError> {
+    let Field { name, value, limit } = field;
+    if !value.is_finite() {
+        Err(CommandError::NonFinite { field: name })
+    } else if limit.range().contains(&value) {
         Ok(value)
     } else {
         Err(CommandError::OutOfRange {
-            field,
+            field: name,
             value,
-            min,
-            max,
-            unit,
+            min: limit.min,
+            max: limit.max,
+            unit: limit.unit,
         })
+    }
+}
+
+/// Checks every number, in order; the first that fails is the error.
+pub fn check_fields(fields: &[Field]) -> Result<(), CommandError> {
+    fields.iter().try_for_each(|f| check(*f).map(|_| ()))
+}
+
+/// A number for people: plain where that is short, in exponent form where it is huge or tiny.
+struct Number(f64);
+
+impl std::fmt::Display for Number {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a != 0.0 && !(1e-4..1e6).contains(&a) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
     }
 }
 
@@ -199,7 +139,12 @@ pub enum CommandError {
         field: &'static str,
     },
     /// A number outside what is allowed.
-    #[error("{field} = {value} {unit} is outside the allowed range [{min}, {max}] {unit}")]
+    #[error(
+        "{field} = {} {unit} is outside the allowed range [{}, {}] {unit}",
+        Number(*.value),
+        Number(*.min),
+        Number(*.max)
+    )]
     OutOfRange {
         /// The offending field.
         field: &'static str,
@@ -219,10 +164,10 @@ pub enum CommandError {
     #[error("e-stop is latched: send reset first")]
     EstopLatched,
     /// A driver fault is latched.
-    #[error("driver fault is latched ({reason}): send reset first")]
+    #[error("driver fault is latched ({fault}): send reset first")]
     Faulted {
         /// The fault.
-        reason: String,
+        fault: Fault,
     },
     /// A push beyond [`MAX_PUSH_FORCE`].
     #[error("a push of {magnitude:.1} N is beyond the {limit} N accepted")]
@@ -238,21 +183,11 @@ pub enum CommandError {
     /// The command does not apply in the current mode.
     #[error("{command} needs {needs} mode; the robot is in {mode} mode")]
     WrongMode {
-        /// The command.
+        /// The command, as the wire names it.
         command: &'static str,
         /// The mode it needs.
-        needs: &'static str,
+        needs: Mode,
         /// The mode the robot is in.
-        mode: &'static str,
+        mode: Mode,
     },
-}
-
-impl CommandError {
-    pub(super) fn wrong_mode(command: &'static str, mode: Mode) -> Self {
-        CommandError::WrongMode {
-            command,
-            needs: Mode::Position.name(),
-            mode: mode.name(),
-        }
-    }
 }

@@ -1,14 +1,12 @@
 //! One control cycle: read the sensors, run the mode's controller, write the actuators, and describe
-//! what happened as a [`State`].
+//! what happened as a [`Snapshot`].
 
 use nalgebra::Vector3;
 
-use super::{Motion, Supervisor};
+use super::{Fault, Mode, Motion, Snapshot, Supervisor};
 use crate::control::JointTargets;
-use crate::driver::{ActuatorCommand, Driver, Measurement};
+use crate::driver::{ActuatorCommand, Driver};
 use crate::kinematics::Pose;
-use crate::protocol::{Compliance, Gains, JointState, JointStatus, Mode, State, TrajectoryState};
-use crate::sim::loads::spring;
 
 /// A continuous jog whose deadman ran out brakes this many times harder than the acceleration limit:
 /// from 20 mm/s, 10 ms.
@@ -19,8 +17,8 @@ const RATE_FILTER: f64 = 2e-3;
 
 impl Supervisor {
     /// One control cycle `dt` seconds after the last: read, update, write. A driver error latches a
-    /// fault and unpowers the coils; the returned state is always finite.
-    pub fn cycle(&mut self, driver: &mut dyn Driver, dt: f64) -> State {
+    /// fault and unpowers the coils; the returned snapshot is always finite.
+    pub fn cycle(&mut self, driver: &mut dyn Driver, dt: f64) -> Snapshot {
         let dt = if dt.is_finite() && dt > 0.0 {
             dt
         } else {
@@ -30,9 +28,11 @@ impl Supervisor {
         self.t += dt;
         let previous = self.last.theta;
         match driver.read(dt) {
-            Ok(m) if measurement_is_finite(&m) => self.last = m,
-            Ok(_) => self.latch_fault("driver reported a non-finite measurement".into()),
-            Err(e) => self.latch_fault(e.to_string()),
+            Ok(m) => match Fault::non_finite(&m) {
+                None => self.last = m,
+                Some(fault) => self.latch_fault(fault),
+            },
+            Err(e) => self.latch_fault(Fault::from(&e)),
         }
         let alpha = dt / (dt + RATE_FILTER);
         for i in 0..3 {
@@ -58,6 +58,7 @@ impl Supervisor {
             .as_ref()
             .and_then(|p| self.statics.at_pose(p).ok())
             .map_or([0.0; 3], |s| s.map(|j| j.current));
+        self.expected = expected;
 
         let command = if self.estop || self.fault.is_some() {
             self.loops.reset();
@@ -77,12 +78,12 @@ impl Supervisor {
         };
         self.command = command;
         if let Err(e) = driver.write(&command) {
-            self.latch_fault(e.to_string());
+            self.latch_fault(Fault::from(&e));
             // Best effort: the link just failed, but try to leave the coils unpowered.
             let _ = driver.write(&ActuatorCommand::OFF);
             self.command = ActuatorCommand::OFF;
         }
-        self.state(expected)
+        self.snapshot()
     }
 
     /// The position-mode setpoint: the shaper towards the target, a trajectory, or a continuous jog;
@@ -213,89 +214,4 @@ impl Supervisor {
         });
         ActuatorCommand { pwm }
     }
-
-    /// The snapshot for the last cycle.
-    fn state(&self, expected: [f64; 3]) -> State {
-        let clamp = self.robot.electronics.current_clamp;
-        let (compliance, margin) = self.loops.compliance();
-        let limited = compliance && self.mode == Mode::Position;
-        let statuses = self.loops.status(&self.command);
-        let paused = self.loops.paused();
-        let pwm_max = i32::from(self.robot.electronics.pwm_max);
-        let joints = [0, 1, 2].map(|i| {
-            let status = if self.fault.is_some() {
-                JointStatus::Fault
-            } else if self.estop {
-                JointStatus::Estop
-            } else if self.mode == Mode::Impedance {
-                if i32::from(self.command.pwm[i]).abs() >= pwm_max {
-                    JointStatus::Saturated
-                } else {
-                    JointStatus::Tracking
-                }
-            } else {
-                statuses[i]
-            };
-            JointState {
-                theta: self.last.theta[i],
-                theta_target: self.theta_target[i],
-                current: self.last.current[i],
-                current_limit: if limited {
-                    expected[i].abs() + margin
-                } else {
-                    clamp
-                },
-                status,
-                current_expected: expected[i],
-                pwm: self.command.pwm[i],
-                encoder_counts: self.last.encoder_counts[i],
-                spring_force: spring(&self.robot, self.last.theta[i]).force,
-                paused: paused[i] && self.mode == Mode::Position,
-            }
-        });
-        let trajectory = match &self.motion {
-            Motion::Path(p) => TrajectoryState {
-                kind: p.kind().into(),
-                elapsed: p.elapsed(),
-            },
-            Motion::Velocity { refreshed, .. } => TrajectoryState {
-                kind: "velocity".into(),
-                elapsed: self.t - refreshed,
-            },
-            Motion::ToTarget => TrajectoryState::default(),
-        };
-        State {
-            seq: self.seq,
-            t: self.t,
-            // The supervisor has no clock; the loop that times it stamps the sample.
-            t_ns: 0,
-            mode: self.mode,
-            ee: self.ee.into(),
-            target: self.target.into(),
-            estop: self.estop,
-            fault: self.fault.clone(),
-            force_ext: self.force_ext.into(),
-            setpoint: self.shaper.position().into(),
-            force_sensor: self.last.force,
-            compliance: Compliance {
-                enabled: compliance,
-                margin,
-            },
-            wall: self.wall,
-            trajectory,
-            gains: Gains::from(self.loops.control()),
-            operator: None,
-            replay: None,
-            joints,
-        }
-    }
-}
-
-fn measurement_is_finite(m: &Measurement) -> bool {
-    let force = m.force.unwrap_or_default();
-    m.theta
-        .iter()
-        .chain(&m.current)
-        .chain(&force)
-        .all(|v| v.is_finite())
 }

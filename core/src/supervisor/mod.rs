@@ -5,21 +5,34 @@
 //! control cycle at a time against any [`Driver`]. It has no clock: the server's loop thread calls
 //! [`Supervisor::cycle`] on its deadlines, tests call it as fast as they like. Commands are applied
 //! between cycles; a refused command changes nothing.
+//!
+//! The domain types it owns live beside the code that applies them: [`Command`] and [`CommandError`]
+//! with the one check of every number (`command.rs`), [`Mode`] and [`ModeRequest`] (`mode.rs`), the
+//! current-limit, gains and wall requests (`settings.rs`), [`TrajectoryRequest`] (`trajectory.rs`),
+//! [`Fault`] (`fault.rs`), and the per-cycle [`Snapshot`] (`snapshot.rs`).
 
 mod command;
 mod cycle;
+mod fault;
+mod mode;
 mod settings;
+mod snapshot;
+mod trajectory;
 
 use nalgebra::{Matrix3, Vector3};
 
-pub use command::{Command, CommandError, MAX_PUSH_FORCE};
+pub use command::{Command, CommandError, check, check_fields};
+pub use fault::{Fault, FaultKind};
+pub use mode::{Mode, ModeRequest};
+pub use settings::{ComplianceRequest, GainsRequest, WallRequest};
+pub use snapshot::{JointSnapshot, Snapshot};
+pub use trajectory::TrajectoryRequest;
 
 use crate::control::JointLoops;
 use crate::control::haptics::{Admittance, Impedance, Wall};
 use crate::driver::{ActuatorCommand, Driver, Measurement};
 use crate::kinematics::{DeltaKinematics, KinematicsError};
 use crate::motion::{Shaper, Trajectory};
-use crate::protocol::Mode;
 use crate::robot::RobotDescription;
 use crate::statics::StaticModel;
 
@@ -69,12 +82,14 @@ pub struct Supervisor {
     motion: Motion,
     theta_target: [f64; 3],
     estop: bool,
-    fault: Option<String>,
+    fault: Option<Fault>,
     seq: u64,
     t: f64,
     last: Measurement,
     ee: Vector3<f64>,
     joint_rate: [f64; 3],
+    /// The current the static model expects at the measured pose, A (of the last cycle).
+    expected: [f64; 3],
     force_ext: Vector3<f64>,
     command: ActuatorCommand,
     /// A first good measurement has placed the setpoint where the robot is.
@@ -121,6 +136,7 @@ impl Supervisor {
             last: Measurement::default(),
             ee: home.p,
             joint_rate: [0.0; 3],
+            expected: [0.0; 3],
             force_ext: Vector3::zeros(),
             command: ActuatorCommand::OFF,
             started: false,
@@ -181,13 +197,15 @@ impl Supervisor {
         )
     }
 
-    /// Applies a command between cycles; `driver` is the robot the loop drives (only a push talks to
-    /// it). On error nothing changed.
+    /// Applies a command between cycles; `driver` is the robot the loop drives (only a push and a
+    /// simulated fault talk to it). Every number is checked first ([`Command::check_numbers`]). On
+    /// error nothing changed.
     pub fn apply(
         &mut self,
         command: Command,
         driver: &mut dyn Driver,
     ) -> Result<Outcome, CommandError> {
+        command.check_numbers()?;
         let mut clamped = false;
         match command {
             Command::Estop => {
@@ -221,7 +239,7 @@ impl Supervisor {
             Command::JogVelocity(v) => {
                 self.require_position("jog_velocity")?;
                 let max = self.robot.motion.max_speed;
-                command::in_range("speed", v.norm(), 0.0, max, "m/s")?;
+                check(crate::limits::Limit::new(0.0, max, "m/s").field("speed", v.norm()))?;
                 self.motion = Motion::Velocity {
                     velocity: v,
                     refreshed: self.t,
@@ -250,9 +268,9 @@ impl Supervisor {
         if self.estop {
             return Err(CommandError::EstopLatched);
         }
-        if let Some(reason) = &self.fault {
+        if let Some(fault) = &self.fault {
             return Err(CommandError::Faulted {
-                reason: reason.clone(),
+                fault: fault.clone(),
             });
         }
         Ok(())
@@ -261,7 +279,11 @@ impl Supervisor {
     fn require_position(&self, command: &'static str) -> Result<(), CommandError> {
         self.require_armed()?;
         if self.mode != Mode::Position {
-            return Err(CommandError::wrong_mode(command, self.mode));
+            return Err(CommandError::WrongMode {
+                command,
+                needs: Mode::Position,
+                mode: self.mode,
+            });
         }
         Ok(())
     }
@@ -331,9 +353,9 @@ impl Supervisor {
         self.motion = Motion::ToTarget;
     }
 
-    fn latch_fault(&mut self, reason: String) {
+    fn latch_fault(&mut self, fault: Fault) {
         if self.fault.is_none() {
-            self.fault = Some(reason);
+            self.fault = Some(fault);
             self.loops.reset();
         }
     }

@@ -3,8 +3,8 @@
 use nalgebra::Vector3;
 
 use super::*;
+use crate::control::JointStatus;
 use crate::driver::DriverError;
-use crate::protocol::{ClientMessage, JointStatus, State};
 use crate::sim::SimDriver;
 
 const DT: f64 = 1e-3;
@@ -17,7 +17,7 @@ fn rig() -> (Supervisor, SimDriver) {
     )
 }
 
-fn run(sup: &mut Supervisor, driver: &mut dyn Driver, seconds: f64) -> State {
+fn run(sup: &mut Supervisor, driver: &mut dyn Driver, seconds: f64) -> Snapshot {
     let mut state = sup.cycle(driver, DT);
     for _ in 1..(seconds / DT).round() as usize {
         state = sup.cycle(driver, DT);
@@ -26,7 +26,7 @@ fn run(sup: &mut Supervisor, driver: &mut dyn Driver, seconds: f64) -> State {
     state
 }
 
-fn assert_finite(state: &State) {
+fn assert_finite(state: &Snapshot) {
     let joints = state
         .joints
         .iter()
@@ -181,13 +181,8 @@ fn refused_commands_change_nothing() {
         sup.apply(Command::Target(far), &mut sim),
         Err(CommandError::Unreachable(_))
     ));
-    let nan = ClientMessage::Jog(crate::protocol::Jog {
-        dx: f64::NAN,
-        dy: 0.0,
-        dz: 0.0,
-    });
     assert_eq!(
-        Command::try_from(&nan),
+        sup.apply(Command::Jog(Vector3::new(f64::NAN, 0.0, 0.0)), &mut sim),
         Err(CommandError::NonFinite { field: "dx" })
     );
     assert_eq!(sup.target(), before);
@@ -249,8 +244,10 @@ fn a_driver_error_latches_a_fault_and_unpowers() {
     assert!(
         state
             .fault
-            .as_deref()
-            .is_some_and(|f| f.contains("did not answer")),
+            .as_ref()
+            .is_some_and(|f| f.kind == FaultKind::DriverTimeout
+                && f.joint.is_none()
+                && f.message.contains("did not answer")),
         "{:?}",
         state.fault
     );
@@ -278,13 +275,9 @@ fn pushes_are_refused_by_drivers_that_cannot_push() {
     let state = sup.cycle(&mut hardware_like, DT);
     assert_eq!(state.force_ext, [0.0; 3], "nothing changed");
 
-    let too_hard = ClientMessage::Push(crate::protocol::Push {
-        fx: 60.0,
-        fy: 0.0,
-        fz: 0.0,
-    });
+    let too_hard = Command::Push(Vector3::new(40.0, 40.0, 0.0));
     assert!(matches!(
-        Command::try_from(&too_hard),
+        sup.apply(too_hard, &mut hardware_like),
         Err(CommandError::ForceTooLarge { .. })
     ));
 }

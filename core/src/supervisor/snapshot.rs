@@ -1,0 +1,158 @@
+//! What the supervisor reports after each cycle: the robot as the control loop saw it, commanded
+//! and measured. The state frame on the wire is this plus what only the server knows (the wall clock,
+//! the operator, a replay).
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use super::{Fault, Mode, Motion, Supervisor};
+use crate::control::haptics::Wall;
+use crate::control::{Compliance, Gains, JointStatus};
+use crate::motion::{TrajectoryKind, TrajectoryState};
+use crate::sim::loads::spring;
+
+/// One snapshot of the robot, as the control loop took it.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct Snapshot {
+    /// Increases by one every control cycle.
+    pub seq: u64,
+    /// Seconds since the control loop started.
+    pub t: f64,
+    /// The active control mode.
+    pub mode: Mode,
+    /// End-effector (platform centre) position from the measured joint angles, m.
+    pub ee: [f64; 3],
+    /// The Cartesian target the controller tracks, m.
+    pub target: [f64; 3],
+    /// E-stop latched: coils unpowered until `reset`.
+    pub estop: bool,
+    /// The latched driver fault, `null` when there is none.
+    #[serde(default)]
+    pub fault: Option<Fault>,
+    /// External force applied to the platform by `push` (simulator only), N.
+    #[serde(default)]
+    pub force_ext: [f64; 3],
+    /// The point the joint loops track now (the target, shaped by the speed and acceleration
+    /// limits, or the virtual position in admittance mode), m.
+    #[serde(default)]
+    pub setpoint: [f64; 3],
+    /// The platform force sensor's reading, N, where one is fitted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force_sensor: Option<[f64; 3]>,
+    /// The current limit.
+    #[serde(default)]
+    pub compliance: Compliance,
+    /// The virtual wall.
+    #[serde(default)]
+    pub wall: Wall,
+    /// The trajectory being followed.
+    #[serde(default)]
+    pub trajectory: TrajectoryState,
+    /// The joint PIDs' gains.
+    #[serde(default)]
+    pub gains: Gains,
+    /// The three legs, in leg order (0 along +X, then +120°, +240°).
+    pub joints: [JointSnapshot; 3],
+}
+
+/// One actuated joint.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct JointSnapshot {
+    /// Measured θ1, rad.
+    pub theta: f64,
+    /// θ1 the controller is driving towards, rad.
+    pub theta_target: f64,
+    /// Measured coil current, A.
+    pub current: f64,
+    /// The current this joint may draw now, A.
+    pub current_limit: f64,
+    /// What the joint is doing.
+    pub status: JointStatus,
+    /// The current the static model (VCA paper eq. 10) expects to hold the measured pose, A.
+    #[serde(default)]
+    pub current_expected: f64,
+    /// Signed PWM duty written this cycle (the sign is the H-bridge direction).
+    #[serde(default)]
+    pub pwm: i16,
+    /// Encoder counts since power-on.
+    #[serde(default)]
+    pub encoder_counts: i32,
+    /// Tension of the leg's spring at the measured angle (model), N.
+    #[serde(default)]
+    pub spring_force: f64,
+    /// The current limit has paused this joint's PID.
+    #[serde(default)]
+    pub paused: bool,
+}
+
+impl Supervisor {
+    /// The snapshot of the last cycle (of power-on, before the first).
+    pub fn snapshot(&self) -> Snapshot {
+        let expected = self.expected;
+        let clamp = self.robot.electronics.current_clamp;
+        let compliance = self.loops.compliance();
+        let limited = compliance.enabled && self.mode == Mode::Position;
+        let statuses = self.loops.status(&self.command);
+        let paused = self.loops.paused();
+        let pwm_max = i32::from(self.robot.electronics.pwm_max);
+        let joints = [0, 1, 2].map(|i| {
+            let status = if self.fault.is_some() {
+                JointStatus::Fault
+            } else if self.estop {
+                JointStatus::Estop
+            } else if self.mode == Mode::Impedance {
+                if i32::from(self.command.pwm[i]).abs() >= pwm_max {
+                    JointStatus::Saturated
+                } else {
+                    JointStatus::Tracking
+                }
+            } else {
+                statuses[i]
+            };
+            JointSnapshot {
+                theta: self.last.theta[i],
+                theta_target: self.theta_target[i],
+                current: self.last.current[i],
+                current_limit: if limited {
+                    expected[i].abs() + compliance.margin
+                } else {
+                    clamp
+                },
+                status,
+                current_expected: expected[i],
+                pwm: self.command.pwm[i],
+                encoder_counts: self.last.encoder_counts[i],
+                spring_force: spring(&self.robot, self.last.theta[i]).force,
+                paused: paused[i] && self.mode == Mode::Position,
+            }
+        });
+        let trajectory = match &self.motion {
+            Motion::Path(p) => TrajectoryState {
+                kind: p.kind(),
+                elapsed: p.elapsed(),
+            },
+            Motion::Velocity { refreshed, .. } => TrajectoryState {
+                kind: TrajectoryKind::Velocity,
+                elapsed: self.t - refreshed,
+            },
+            Motion::ToTarget => TrajectoryState::default(),
+        };
+        Snapshot {
+            seq: self.seq,
+            t: self.t,
+            mode: self.mode,
+            ee: self.ee.into(),
+            target: self.target.into(),
+            estop: self.estop,
+            fault: self.fault.clone(),
+            force_ext: self.force_ext.into(),
+            setpoint: self.shaper.position().into(),
+            force_sensor: self.last.force,
+            compliance,
+            wall: self.wall,
+            trajectory,
+            gains: self.loops.gains(),
+            joints,
+        }
+    }
+}
