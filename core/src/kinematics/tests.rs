@@ -112,6 +112,43 @@ proptest! {
 }
 
 #[test]
+fn a_far_off_goal_clamps_to_the_edge_not_to_the_start() {
+    // Bisecting the whole segment to 1e308 m never probes inside the workspace: the clamp must cut
+    // the segment to the workspace's reach first.
+    let k = kinematics();
+    let from = home();
+    for to in [
+        Vector3::new(1e308, 0.0, from.z),
+        Vector3::new(-1e308, 1e308, -1e308),
+        Vector3::new(f64::MAX, 0.0, 0.0),
+        from + Vector3::new(0.0, 0.5, 0.0),
+    ] {
+        let c = k.clamp_towards(&from, &to).expect("home is reachable");
+        assert!(c.clamped);
+        assert!(k.is_reachable(&c.p));
+        assert!(
+            (c.p - from).norm() > 5e-3,
+            "moved towards {to:?}: {:?}",
+            c.p
+        );
+        let direction = (to / to.amax() - from / to.amax()).normalize();
+        assert!(
+            ((c.p - from).normalize() - direction).norm() < 1e-9,
+            "along the motion"
+        );
+        assert!(!k.is_reachable(&(c.p + direction * 1e-6)), "on the edge");
+    }
+    assert!(
+        k.clamp_towards(&from, &Vector3::new(f64::NAN, 0.0, 0.0))
+            .is_err()
+    );
+    assert!(
+        k.clamp_towards(&from, &Vector3::new(f64::INFINITY, 0.0, 0.0))
+            .is_err()
+    );
+}
+
+#[test]
 fn home_is_on_the_axis_at_mid_stroke() {
     let k = kinematics();
     let pose = k.home().expect("home");
