@@ -6,7 +6,8 @@
 use delta_core::protocol::{ClientMessage, Push};
 use nalgebra::Vector3;
 
-/// The push panel's range per axis, ±N (the server allows up to 50 N in all).
+/// The push panel's range per axis, ±N (the server allows up to
+/// [`MAX_PUSH_FORCE`](delta_core::limits::MAX_PUSH_FORCE) in all).
 pub const PANEL_RANGE_N: f64 = 10.0;
 /// The push panel's step, N.
 pub const PANEL_STEP_N: f64 = 0.1;

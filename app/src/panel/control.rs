@@ -1,6 +1,7 @@
 //! The Control section: the control mode (with the haptic modes' parameters), the current limit,
 //! and the joint PIDs' gains as the server reports them.
 
+use delta_core::limits;
 use delta_core::protocol::{ClientMessage, ComplianceRequest, Mode, ModeRequest, State};
 use delta_core::robot::Haptics;
 use egui::{Button, DragValue, Grid, RichText, Ui};
@@ -114,7 +115,7 @@ fn parameters(
                     &mut f.mass_kg.value,
                     "mass ",
                     " kg",
-                    0.05..=20.0,
+                    limits::ADMITTANCE_MASS.range(),
                     0.01,
                     2,
                 ));
@@ -122,7 +123,7 @@ fn parameters(
                     &mut f.admittance_damping.value,
                     "damping ",
                     " N·s/m",
-                    5.0..=5000.0,
+                    limits::ADMITTANCE_DAMPING.range(),
                     1.0,
                     0,
                 );
@@ -145,7 +146,7 @@ fn parameters(
                     &mut f.stiffness_n_per_mm.value,
                     "stiffness ",
                     " N/mm",
-                    0.0..=50.0,
+                    limits::VIRTUAL_STIFFNESS.scaled(1e-3),
                     0.01,
                     2,
                 );
@@ -154,7 +155,7 @@ fn parameters(
                     &mut f.impedance_damping.value,
                     "damping ",
                     " N·s/m",
-                    0.0..=100.0,
+                    limits::VIRTUAL_DAMPING.range(),
                     0.1,
                     1,
                 );
@@ -217,7 +218,7 @@ fn limit(
         let drag = DragValue::new(&mut margin.value)
             .prefix("margin ")
             .suffix(" A")
-            .range(0.05..=3.0)
+            .range(limits::COMPLIANCE_MARGIN.range())
             .speed(0.01)
             .fixed_decimals(2)
             .update_while_editing(false);

@@ -1,6 +1,7 @@
 //! The sections that move the robot: Jog (steps, or continuous while held), Push (simulator only)
 //! and Trajectory (the VCA paper's circle, a line home, stop).
 
+use delta_core::limits;
 use delta_core::protocol::{ClientMessage, State, TrajectoryKind, TrajectoryRequest};
 use egui::{Button, Color32, DragValue, Grid, RichText, Ui};
 
@@ -14,10 +15,6 @@ use crate::view3d::forces::MIN_ARROW_FORCE_N;
 pub const CIRCLE_RADIUS_MM: f64 = 4.0;
 /// The circle's period at start, s.
 pub const CIRCLE_PERIOD_S: f64 = 4.0;
-/// The radii offered, mm (the server allows 0.1-20 mm).
-const CIRCLE_RADIUS_RANGE_MM: std::ops::RangeInclusive<f64> = 0.1..=20.0;
-/// The periods offered, s (the server allows 0.5-120 s).
-const CIRCLE_PERIOD_RANGE_S: std::ops::RangeInclusive<f64> = 0.5..=120.0;
 
 /// Step size, the six jog buttons, and the continuous jog: "hold to move" and its speed.
 pub fn jogging(
@@ -152,14 +149,14 @@ pub fn trajectory(
         let radius = DragValue::new(&mut controls.circle_radius_mm)
             .prefix("radius ")
             .suffix(" mm")
-            .range(CIRCLE_RADIUS_RANGE_MM)
+            .range(limits::CIRCLE_RADIUS.scaled(1e3))
             .speed(0.05)
             .fixed_decimals(2);
         ui.add(radius);
         let period = DragValue::new(&mut controls.circle_period_s)
             .prefix("period ")
             .suffix(" s")
-            .range(CIRCLE_PERIOD_RANGE_S)
+            .range(limits::CIRCLE_PERIOD.range())
             .speed(0.05)
             .fixed_decimals(1);
         ui.add(period);

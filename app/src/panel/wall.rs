@@ -5,6 +5,7 @@
 //! below where it rests", and sent as the absolute height in metres the protocol carries.
 //! Stiffness is shown in N/mm (1 N/mm is a firm surface under a finger) and sent in N/m.
 
+use delta_core::limits;
 use delta_core::protocol::{ClientMessage, Wall, WallRequest};
 use egui::{Checkbox, DragValue, Ui};
 
@@ -13,10 +14,6 @@ use super::{Controls, PanelModel, RobotFacts, committed, hint};
 
 /// Heights offered when the robot's range is not known yet, ± mm.
 const FALLBACK_HEIGHT_RANGE_MM: f64 = 200.0;
-/// The stiffnesses offered, N/mm (the server refuses what its passivity limit does not allow).
-const STIFFNESS_RANGE_N_PER_MM: std::ops::RangeInclusive<f64> = 0.0..=50.0;
-/// The dampings offered, N·s/m.
-const DAMPING_RANGE: std::ops::RangeInclusive<f64> = 0.0..=100.0;
 
 /// The wall's fields, in the panel's units.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -142,7 +139,8 @@ pub fn show(
         let stiffness = DragValue::new(&mut fields.stiffness_n_per_mm.value)
             .prefix("stiffness ")
             .suffix(" N/mm")
-            .range(STIFFNESS_RANGE_N_PER_MM)
+            // N/mm; the server refuses what its passivity limit does not allow.
+            .range(limits::VIRTUAL_STIFFNESS.scaled(1e-3))
             .speed(0.01)
             .fixed_decimals(2)
             .update_while_editing(false);
@@ -150,7 +148,7 @@ pub fn show(
         let damping = DragValue::new(&mut fields.damping.value)
             .prefix("damping ")
             .suffix(" N·s/m")
-            .range(DAMPING_RANGE)
+            .range(limits::VIRTUAL_DAMPING.range())
             .speed(0.1)
             .fixed_decimals(1)
             .update_while_editing(false);
