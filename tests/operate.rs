@@ -6,7 +6,7 @@ mod common;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use common::ws::{connect, connect_with, next, next_of, send};
-use common::{Server, distance, vec3};
+use common::{Server, vec3};
 
 #[test]
 fn one_operator_at_a_time() {
@@ -193,34 +193,35 @@ fn a_jog_stream_that_stops_stops_the_motion_within_250ms() {
             // Taken while the jogs were still coming, read late.
             continue;
         }
-        after.push((t_ns, frame["ee"].clone()));
+        after.push((t_ns, encoder_counts(&frame)));
         if t_ns > last_sent_ns + 600_000_000 {
             break;
         }
     }
-    // The measured position moves in encoder counts (~60 µm here) and may dither by one at rest.
-    // The motion stopped at the first sample the platform then holds for 20 ms, and it must stay
-    // within two counts of there to the end.
+    // The measured position moves in whole encoder counts (66-80 µm of platform motion each around
+    // here, depending on the pose) and may dither by one at rest. The motion stopped at the first
+    // sample the encoders then hold for 20 ms, and no joint may stray more than two counts from there
+    // to the end.
     let stopped = (0..after.len()).find(|&i| {
-        let (t_i, ee_i) = &after[i];
+        let (t_i, counts_i) = &after[i];
         let window = || {
             after[i..]
                 .iter()
                 .take_while(|(t, _)| *t <= t_i + 20_000_000)
         };
         window().last().is_some_and(|(t, _)| *t >= t_i + 15_000_000)
-            && window().all(|(_, ee)| distance(ee, ee_i) < 1e-6)
+            && window().all(|(_, counts)| counts == counts_i)
     });
     let i = stopped.expect("the platform never held still for 20 ms");
-    let (stopped_at_ns, held) = (after[i].0, &after[i].1);
+    let (stopped_at_ns, held) = (after[i].0, after[i].1);
     let wandered = after[i..]
         .iter()
-        .map(|(_, ee)| distance(ee, held))
-        .fold(0.0, f64::max);
+        .flat_map(|(_, counts)| (0..3).map(move |j| (counts[j] - held[j]).abs()))
+        .max()
+        .unwrap_or(0);
     assert!(
-        wandered < 0.15e-3,
-        "moved {:.3} mm after stopping",
-        wandered * 1e3
+        wandered <= 2,
+        "a joint moved {wandered} counts after stopping"
     );
     // From the last message of the stream: the deadman's 200 ms, then the brake.
     let stopped_after = Duration::from_nanos(stopped_at_ns - last_sent_ns);
@@ -229,6 +230,15 @@ fn a_jog_stream_that_stops_stops_the_motion_within_250ms() {
         stopped_after <= Duration::from_millis(250),
         "stopped after {stopped_after:?}"
     );
+}
+
+/// The three joints' encoder counts of a state frame.
+fn encoder_counts(frame: &serde_json::Value) -> [i64; 3] {
+    [0, 1, 2].map(|j| {
+        frame["joints"][j]["encoder_counts"]
+            .as_i64()
+            .expect("encoder_counts")
+    })
 }
 
 /// Now, ns since the Unix epoch: the clock the loop stamps its samples with (`t_ns`).

@@ -13,8 +13,16 @@
 //! which is what runs here: e in counts (the desired angle mapped to counts, minus the count), T the
 //! period, ṅ the encoder rate through a first-order filter (derivative on the measurement, so a setpoint
 //! step does not kick). The PWM itself is the integrator's state, so clamping it to ±255 is anti-windup.
-//! **Eq. 12**: while |e_k| < the threshold (`dead_band`, counts) the PWM is held (ΔPWM = 0): with a
-//! threshold of one count, the PWM holds exactly when the joint sits on its target count.
+//! **Eq. 12**: while |e_k| < the threshold (`dead_band`, counts) the PWM stops integrating: the
+//! integral increment K_i T e_k is not applied, so an error at the encoder's resolution does not wind
+//! the PWM to and fro (the shipped threshold of 2 rests within ±1 count). As printed, eq. 11 increments
+//! the PWM by its terms themselves, so "PWM held" there means the accumulation stops; in the velocity
+//! form that is the integral term alone. The P and D increments are differences, K_p (e_k − e_{k−1}) and
+//! K_d (ṅ_k − ṅ_{k−1}), and keep acting, so the PWM stays what a positional PID gives for the error.
+//! Skipping them too inside the band (as an earlier version did) dropped the P term's change on the way
+//! into the band but counted it on the way out: every crossing added K_p to the PWM, a ratchet that,
+//! once the feedforward carries the load and the error sits at the band's edge, became a limit cycle of
+//! ±2 counts on the circle.
 //!
 //! **The current limit.** Each cycle the static model gives the current that holding the measured pose
 //! should take. When the measured current (through a 3 ms filter against sensor noise) has left
@@ -27,6 +35,21 @@
 //! the links was reduced below the threshold"; merely holding the last PWM would let a back-driven coil
 //! draw ever more current as a push deflects the joint and the static model's current falls, which is
 //! what the limit exists to prevent.
+//!
+//! **Feedforward.** With `feedforward` on, the static model's current at the *desired* pose (eq. 10),
+//! times R, is added as PWM to the PID's output every cycle: PWM_k = PWM_PID,k + R i_ff,k / (V/255). The
+//! PID's state (the integrator) holds only what the model leaves out, so along a trajectory the
+//! changing spring and gravity load reaches the coil as the setpoint moves, instead of waiting for
+//! the error to build up. The anti-windup clamp keeps the sum within ±255. Bumpless transfer is kept
+//! where the output would otherwise jump for no physical reason: switching the feedforward on or off
+//! (the PID's state takes up the difference once) and [`JointLoops::adopt`] on a mode change.
+//!
+//! **Restart after an e-stop or a fault.** [`JointLoops::reset`] clears the loops, PWM included, and
+//! the feedforward then ramps in linearly over [`FEEDFORWARD_RAMP`] instead of stepping to the full
+//! holding current of the new pose: the coils restart from zero PWM, the robot (resting where it
+//! dropped) is lifted by the PID and the ramp together, and the output changes by at most
+//! `feedforward · dt / FEEDFORWARD_RAMP` per cycle on top of the PID's own increment. The same ramp
+//! applies at power-on. Nothing from before the e-stop is applied after it.
 
 use crate::control::JointStatus;
 use crate::driver::{ActuatorCommand, Measurement};
@@ -38,13 +61,20 @@ use super::{Compliance, Gains};
 const CURRENT_FILTER: f64 = 3e-3;
 /// Fraction of the current's excess over the band the limiter removes per cycle.
 const LIMITER_GAIN: f64 = 0.5;
+/// After a [`JointLoops::reset`] (an e-stop or fault cleared) and at power-on the feedforward ramps
+/// from zero to its full value over this long, s: 200 ms is well inside the time the PID takes to
+/// settle (about 0.5 s) and fifty times the coil's L/R, so the current follows the ramp smoothly.
+pub const FEEDFORWARD_RAMP: f64 = 0.2;
 
 /// One joint's loop state.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 struct Joint {
     /// The PID's PWM (without feedforward): the integrator state.
     pwm: f64,
+    /// The previous cycle's error, counts, and filtered rate, counts/s: the P and D increments are
+    /// their changes.
     previous_error: Option<i64>,
+    previous_rate: f64,
     previous_count: Option<i32>,
     rate: f64,
     /// The measured current through [`CURRENT_FILTER`], A.
@@ -76,11 +106,17 @@ pub struct JointLoops {
     pwm_max: f64,
     compliance: Compliance,
     joints: [Joint; 3],
-    last_feedforward: [f64; 3],
+    /// The desired pose's model current of the last update, A (kept with the feedforward off too, so
+    /// switching it on or off can be made bumpless).
+    last_feedforward_current: [f64; 3],
+    /// How much of the feedforward is applied, 0 to 1: ramps up over [`FEEDFORWARD_RAMP`] after a
+    /// reset.
+    feedforward_scale: f64,
 }
 
 impl JointLoops {
-    /// Loops with the robot's gains, compliance as its description says.
+    /// Loops with the robot's gains, compliance as its description says, at rest (zero PWM, the
+    /// feedforward to ramp in).
     pub fn new(robot: &RobotDescription) -> Self {
         let pwm_max = f64::from(robot.electronics.pwm_max);
         Self {
@@ -94,7 +130,8 @@ impl JointLoops {
                 margin: robot.control.compliance_margin,
             },
             joints: [Joint::default(); 3],
-            last_feedforward: [0.0; 3],
+            last_feedforward_current: [0.0; 3],
+            feedforward_scale: 0.0,
         }
     }
 
@@ -109,8 +146,17 @@ impl JointLoops {
     }
 
     /// Replaces the gains (and the dead band, filter and feedforward); the loops carry on from their
-    /// present PWM.
+    /// present output. Switching the feedforward on or off moves the difference into the PID's state,
+    /// so the output does not jump.
     pub fn set_control(&mut self, control: Control) {
+        if control.feedforward != self.control.feedforward {
+            for i in 0..3 {
+                let current = self.last_feedforward_current[i];
+                let before = self.feedforward_pwm(self.control.feedforward, current);
+                let after = self.feedforward_pwm(control.feedforward, current);
+                self.joints[i].pwm += before - after;
+            }
+        }
         self.control = control;
     }
 
@@ -147,26 +193,34 @@ impl JointLoops {
         })
     }
 
-    /// Forgets all history, PWM included: after an e-stop or a fault the coils start from zero.
+    /// Forgets all history, PWM included: after an e-stop or a fault the coils restart from zero, and
+    /// the feedforward ramps in again over [`FEEDFORWARD_RAMP`].
     pub fn reset(&mut self) {
         self.joints = [Joint::default(); 3];
+        self.feedforward_scale = 0.0;
     }
 
     /// Starts the loops from the PWM now applied (when control passes to them from another mode), so
-    /// the hand-over has no bump.
+    /// the hand-over has no bump: the PID's state is what the output is beyond the (full) feedforward
+    /// for `feedforward_current`, A.
     pub fn adopt(&mut self, pwm: [i16; 3], feedforward_current: [f64; 3]) {
+        self.feedforward_scale = 1.0;
         for i in 0..3 {
-            let ff = self.feedforward_pwm(feedforward_current[i]);
+            let ff = self.feedforward_pwm(self.control.feedforward, feedforward_current[i]);
             self.joints[i] = Joint {
                 pwm: f64::from(pwm[i]) - ff,
                 ..Joint::default()
             };
         }
+        self.last_feedforward_current =
+            feedforward_current.map(|c| if c.is_finite() { c } else { 0.0 });
     }
 
-    fn feedforward_pwm(&self, current: f64) -> f64 {
-        if self.control.feedforward && current.is_finite() {
-            current * self.resistance / self.volts_per_pwm
+    /// The feedforward PWM for a model current, A, with the feedforward `on` or off, as far as the
+    /// ramp after a reset has come.
+    fn feedforward_pwm(&self, on: bool, current: f64) -> f64 {
+        if on && current.is_finite() {
+            self.feedforward_scale * current * self.resistance / self.volts_per_pwm
         } else {
             0.0
         }
@@ -189,19 +243,19 @@ impl JointLoops {
         let alpha = dt / (dt + c.derivative_filter);
         let mut pwm = [0i16; 3];
         for i in 0..3 {
-            let ff = self.feedforward_pwm(targets.feedforward_current[i]);
-            // Bumpless feedforward changes: what the feedforward adds, the PID state gives back.
-            let ff_before = self.last_feedforward[i];
+            // Added to the PID's output, not absorbed by its state: a changing feedforward reaches
+            // the coil.
+            let ff = self.feedforward_pwm(c.feedforward, targets.feedforward_current[i]);
+            if targets.feedforward_current[i].is_finite() {
+                self.last_feedforward_current[i] = targets.feedforward_current[i];
+            }
             let joint = &mut self.joints[i];
-            joint.pwm += ff_before - ff;
-            self.last_feedforward[i] = ff;
 
             let error = ((targets.theta[i] - m.theta[i]) * self.counts_per_radian).round() as i64;
             let count = m.encoder_counts[i];
             let raw_rate = joint
                 .previous_count
                 .map_or(0.0, |p| f64::from(count - p) / dt);
-            let rate_before = joint.rate;
             joint.rate += alpha * (raw_rate - joint.rate);
             let previous_error = joint.previous_error.unwrap_or(error);
 
@@ -209,13 +263,15 @@ impl JointLoops {
                 f + dt / (dt + CURRENT_FILTER) * (m.current[i] - f)
             });
             joint.current = Some(current);
-            // Eq. 12: an error under the threshold (the encoder's resolution) holds the PWM.
-            let increment = if error.unsigned_abs() >= u64::from(c.dead_band) {
-                c.kp[i] * (error - previous_error) as f64 + c.ki[i] * dt * error as f64
-                    - c.kd[i] * (joint.rate - rate_before)
+            // Eq. 12: an error under the threshold (the encoder's resolution) does not integrate.
+            let integral = if error.unsigned_abs() >= u64::from(c.dead_band) {
+                c.ki[i] * dt * error as f64
             } else {
                 0.0
             };
+            let increment = c.kp[i] * (error - previous_error) as f64
+                - c.kd[i] * (joint.rate - joint.previous_rate)
+                + integral;
             // How far the current is outside expected ± margin, signed; zero inside.
             let deviation = current - targets.expected_current[i];
             let excess = deviation - margin * deviation.signum();
@@ -227,13 +283,150 @@ impl JointLoops {
             } else {
                 joint.pwm += increment;
             }
-            // The PWM is the integrator: keeping it (with the feedforward) within the driver's range
-            // is the anti-windup.
+            // The PID's PWM is the integrator: keeping it, with this cycle's feedforward added,
+            // within the driver's range is the anti-windup.
             joint.pwm = joint.pwm.clamp(-self.pwm_max - ff, self.pwm_max - ff);
+            // Inside the dead band the hold keeps the error and rate the P and D increments are
+            // measured from; dropping their change on the way in (and counting it on the way out)
+            // would ratchet the PWM each time the error crosses the band, a limit cycle of a count
+            // or two around the target. Paused by the limit, the increments are dropped: it resumes
+            // from the PWM it finds.
             joint.previous_error = Some(error);
+            joint.previous_rate = joint.rate;
             joint.previous_count = Some(count);
             pwm[i] = (joint.pwm + ff).round().clamp(-self.pwm_max, self.pwm_max) as i16;
         }
+        self.feedforward_scale = (self.feedforward_scale + dt / FEEDFORWARD_RAMP).min(1.0);
         ActuatorCommand { pwm }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DT: f64 = 1e-3;
+
+    /// Loops on the shipped robot with only a proportional gain (or none), the limit off.
+    fn loops(kp: f64, feedforward: bool) -> JointLoops {
+        let mut robot = RobotDescription::vca_delta();
+        robot.control.kp = [kp; 3];
+        robot.control.ki = [0.0; 3];
+        robot.control.kd = [0.0; 3];
+        robot.control.feedforward = feedforward;
+        robot.control.compliance = false;
+        JointLoops::new(&robot)
+    }
+
+    /// A measurement `error` counts short of θ = 0.1 rad, and the targets around it.
+    fn at(l: &JointLoops, error: i32, feedforward_current: f64) -> (Measurement, JointTargets) {
+        let target = 0.1;
+        let counts = (target * l.counts_per_radian).round() as i32 - error;
+        let m = Measurement {
+            theta: [f64::from(counts) / l.counts_per_radian; 3],
+            encoder_counts: [counts; 3],
+            ..Measurement::default()
+        };
+        let targets = JointTargets {
+            theta: [target; 3],
+            expected_current: [feedforward_current; 3],
+            feedforward_current: [feedforward_current; 3],
+            limit: false,
+        };
+        (m, targets)
+    }
+
+    fn step(l: &mut JointLoops, error: i32, feedforward_current: f64) -> i16 {
+        let (m, t) = at(l, error, feedforward_current);
+        l.update(&m, &t, DT).pwm[0]
+    }
+
+    #[test]
+    fn a_changing_feedforward_reaches_the_coil() {
+        let mut l = loops(0.0, true);
+        l.adopt([0; 3], [0.0; 3]);
+        // 12 V over 255 counts, R = 4 Ω: 85 PWM per ampere.
+        assert_eq!(step(&mut l, 0, 0.4), 34);
+        assert_eq!(step(&mut l, 0, 0.6), 51);
+        assert_eq!(step(&mut l, 0, 0.2), 17);
+        let mut off = loops(0.0, false);
+        off.adopt([0; 3], [0.0; 3]);
+        assert_eq!(step(&mut off, 0, 0.6), 0);
+    }
+
+    #[test]
+    fn switching_the_feedforward_on_or_off_does_not_bump() {
+        let mut l = loops(0.0, true);
+        l.adopt([0; 3], [0.0; 3]);
+        let on = step(&mut l, 0, 0.5);
+        assert_eq!(on, 43);
+        let mut control = *l.control();
+        control.feedforward = false;
+        l.set_control(control);
+        assert_eq!(step(&mut l, 0, 0.5), on, "the PID's state took it over");
+        control.feedforward = true;
+        l.set_control(control);
+        assert_eq!(step(&mut l, 0, 0.5), on);
+        assert_eq!(
+            step(&mut l, 0, 0.7),
+            on + 17,
+            "and changes pass through again"
+        );
+    }
+
+    #[test]
+    fn after_a_reset_the_feedforward_ramps_in_from_zero() {
+        let mut l = loops(0.0, true);
+        l.adopt([0; 3], [0.0; 3]);
+        assert_eq!(step(&mut l, 0, 0.5), 43);
+        l.reset();
+        let ramp = (FEEDFORWARD_RAMP / DT).round() as usize;
+        let outputs: Vec<i16> = (0..ramp + 10).map(|_| step(&mut l, 0, 0.5)).collect();
+        assert_eq!(outputs[0], 0, "no stale feedforward");
+        assert!(outputs.windows(2).all(|w| (w[1] - w[0]).abs() <= 1));
+        assert_eq!(outputs[ramp / 2], 21, "half way through the ramp");
+        assert_eq!(*outputs.last().expect("outputs"), 43);
+    }
+
+    #[test]
+    fn the_dead_band_pauses_the_integral_and_the_p_term_does_not_ratchet() {
+        // Only the integral: an error inside the band (|e| < 2) leaves the PWM alone, one outside it
+        // integrates.
+        let mut robot = RobotDescription::vca_delta();
+        robot.control.kp = [0.0; 3];
+        robot.control.kd = [0.0; 3];
+        robot.control.ki = [100.0; 3];
+        robot.control.dead_band = 2;
+        robot.control.feedforward = false;
+        robot.control.compliance = false;
+        let mut l = JointLoops::new(&robot);
+        for _ in 0..100 {
+            assert_eq!(step(&mut l, 1, 0.0), 0, "inside the band");
+        }
+        let outputs: Vec<i16> = (0..100).map(|_| step(&mut l, 2, 0.0)).collect();
+        assert_eq!(outputs[99], 20, "0.2 PWM per cycle at 2 counts");
+        // The P term: an error flickering across the band moves the PWM to and fro by K_p, and never
+        // ratchets (every crossing used to add K_p).
+        let mut l = loops(1.0, false);
+        let first = step(&mut l, 1, 0.0);
+        for _ in 0..200 {
+            assert_eq!(step(&mut l, 0, 0.0), first - 1);
+            assert_eq!(step(&mut l, 1, 0.0), first);
+        }
+        assert_eq!(step(&mut l, -1, 0.0), first - 2, "as a positional PID's");
+    }
+
+    #[test]
+    fn the_anti_windup_holds_the_sum_within_the_driver_range() {
+        // A growing error drives the output (85 PWM of feedforward plus the PID) to the limit ...
+        let mut l = loops(50.0, true);
+        l.adopt([0; 3], [0.0; 3]);
+        step(&mut l, 0, 1.0);
+        for e in 1..100 {
+            assert_eq!(step(&mut l, e, 1.0), 255.min(85 + 50 * e as i16));
+        }
+        // ... and it comes off it as soon as the error shrinks: the PID's state stopped where the
+        // sum reached the limit instead of winding up.
+        assert_eq!(step(&mut l, 98, 1.0), 205);
     }
 }

@@ -11,6 +11,6 @@ mod incremental_pid;
 mod joint_status;
 mod settings;
 
-pub use incremental_pid::{JointLoops, JointTargets};
+pub use incremental_pid::{FEEDFORWARD_RAMP, JointLoops, JointTargets};
 pub use joint_status::JointStatus;
 pub use settings::{Compliance, Gains};

@@ -78,6 +78,39 @@ impl Fig8 {
         }
         ((sum / n.max(1) as f64).sqrt(), max)
     }
+
+    /// Time-indexed tracking error: RMS and largest ‖p(t) − p_ref(t)‖ of the true platform against
+    /// the setpoint of the same cycle, m. Unlike the radial error it counts lagging behind along the
+    /// circle.
+    pub fn tracking_error_stats(&self) -> (f64, f64) {
+        let (mut sum, mut max, mut n) = (0.0, 0.0f64, 0usize);
+        for s in &self.samples {
+            let e = (Vector3::from(s.actual) - Vector3::from(s.desired)).norm();
+            sum += e * e;
+            max = max.max(e);
+            n += 1;
+        }
+        ((sum / n.max(1) as f64).sqrt(), max)
+    }
+
+    /// How far the platform trails the setpoint around the circle, s: the mean angle (about the
+    /// centre, in the horizontal plane) from the true position to the setpoint, over the angular
+    /// rate. Positive when the platform lags.
+    pub fn phase_lag(&self, period: f64) -> f64 {
+        let angle = |p: &[f64; 3]| (p[1] - self.centre[1]).atan2(p[0] - self.centre[0]);
+        let n = self.samples.len().max(1) as f64;
+        let mean = self
+            .samples
+            .iter()
+            .map(|s| {
+                let d = angle(&s.desired) - angle(&s.actual);
+                // Wrapped to (−π, π].
+                (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+            })
+            .sum::<f64>()
+            / n;
+        mean / (std::f64::consts::TAU / period)
+    }
 }
 
 /// Runs the circle on a fresh simulated `robot` in position mode.
