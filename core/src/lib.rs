@@ -14,6 +14,7 @@
 pub mod control;
 pub mod driver;
 pub mod kinematics;
+pub mod link;
 pub mod motion;
 pub mod protocol;
 pub mod rng;
