@@ -244,6 +244,24 @@ fn c_defines() -> String {
     s
 }
 
+fn c_golden() -> String {
+    let mut s = String::new();
+    for g in golden() {
+        let bytes: Vec<String> = g.wire.iter().map(|b| format!("0x{b:02x}")).collect();
+        let _ = writeln!(s, "static const uint8_t golden_{}[] = {{", g.name);
+        for line in bytes.chunks(12) {
+            let _ = writeln!(s, "    {},", line.join(", "));
+        }
+        s.push_str("};\n");
+        let _ = writeln!(
+            s,
+            "static const uint16_t golden_{}_seq = {}u;",
+            g.name, g.seq
+        );
+    }
+    s
+}
+
 /// Checks (or with `DELTA_LINK_BLESS=1` rewrites) the sections of `path`.
 fn sync(path: &str, sections: &[(String, String)], open: &str, close: &str) -> Vec<String> {
     let file = repo(path);
@@ -306,6 +324,21 @@ fn the_c_header_defines_the_layout_of_the_code() {
     let problems = sync(
         "firmware/include/delta_link.h",
         &[("defines".into(), c_defines())],
+        "/* ",
+        " */",
+    );
+    assert!(
+        problems.is_empty(),
+        "{}\n(after a deliberate change: DELTA_LINK_BLESS=1)",
+        problems.join("\n")
+    );
+}
+
+#[test]
+fn the_c_host_test_checks_the_golden_frames() {
+    let problems = sync(
+        "firmware/test/test_delta_link.c",
+        &[("golden".into(), c_golden())],
         "/* ",
         " */",
     );

@@ -35,6 +35,8 @@ pub mod report;
 pub mod seq;
 
 #[cfg(test)]
+mod c_host;
+#[cfg(test)]
 mod docs_sync;
 #[cfg(test)]
 mod golden;
