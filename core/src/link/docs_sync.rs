@@ -96,7 +96,7 @@ fn layout_markdown(t: MessageType) -> String {
             rust_ty(f),
             f.name,
             f.unit,
-            f.meaning
+            f.meaning.replace('|', "\\|")
         );
         offset += f.size();
     }
