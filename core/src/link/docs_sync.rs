@@ -11,7 +11,7 @@ use std::path::PathBuf;
 
 use super::LINK_VERSION;
 use super::bits::{Capabilities, ConfigFlags, FaultBits, SetpointFlags, StatusBits};
-use super::command::{ADC_FULL_SCALE_Q4, DEFAULT_WATCHDOG_MS, Mode, NOMINAL_ADC_ZERO_Q4};
+use super::config::{ADC_FULL_SCALE_Q4, DEFAULT_WATCHDOG_MS, Mode, NOMINAL_ADC_ZERO_Q4};
 use super::crc;
 use super::decoder::DECODER_CAPACITY;
 use super::fixed::{

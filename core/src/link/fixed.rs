@@ -19,7 +19,7 @@
 //! T is the board's loop period, 1/`HelloReply.loop_hz`. `docs/SERIAL.md` gives the arithmetic
 //! the board does with them.
 
-use super::command::Config;
+use super::config::Config;
 use super::error::LinkError;
 
 /// Fraction bits of `kp_q8`.

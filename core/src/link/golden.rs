@@ -5,7 +5,8 @@
 
 use super::LINK_VERSION;
 use super::bits::{Capabilities, ConfigFlags, FaultBits, SetpointFlags, StatusBits};
-use super::command::{Config, Hello, Mode, Pwm, Setpoint};
+use super::command::{Hello, Pwm, Setpoint};
+use super::config::{Config, Mode};
 use super::frame::{decode, encode};
 use super::message::Message;
 use super::report::{HelloReply, Nack, NackReason, Telemetry};

@@ -10,7 +10,8 @@
 //! the code writes exactly what they say.
 
 use super::bytes::{Reader, Writer};
-use super::command::{ClearFaults, Config, Hello, Ping, Pwm, SetEncoders, Setpoint};
+use super::command::{ClearFaults, Hello, Ping, Pwm, SetEncoders, Setpoint};
+use super::config::Config;
 use super::layout::{Field, payload_size};
 use super::report::{Ack, FaultReport, HelloReply, Nack, Pong, Telemetry};
 

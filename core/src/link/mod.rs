@@ -8,7 +8,8 @@
 //! - Frames ([`frame`]): `version u8 | type u8 | seq u16 | payload | crc u16`, little-endian,
 //!   CRC-16/CCITT-FALSE ([`crc`]) over everything before it, COBS-encoded ([`cobs`]) and ended by
 //!   0x00. The version byte comes first in every version, so a mismatch shows in the first frame.
-//! - Messages ([`message`], [`command`] PC → board, [`report`] board → PC): fixed size per type,
+//! - Messages ([`message`]; [`config`] and [`command`] PC → board, [`report`] board → PC): fixed
+//!   size per type,
 //!   laid out by the tables in [`layout`]; bit fields in [`bits`].
 //! - The streaming [`decoder`] takes bytes in chunks of any size, resynchronises on 0x00, bounds its
 //!   buffer, and yields `Result<Frame, LinkError>` per frame, counting each kind of error.
@@ -23,6 +24,7 @@ pub mod bits;
 mod bytes;
 pub mod cobs;
 pub mod command;
+pub mod config;
 pub mod crc;
 pub mod decoder;
 pub mod error;
@@ -39,12 +41,15 @@ mod c_host;
 #[cfg(test)]
 mod docs_sync;
 #[cfg(test)]
+mod fuzz;
+#[cfg(test)]
 mod golden;
 #[cfg(test)]
 mod tests;
 
 pub use bits::{Capabilities, ConfigFlags, FaultBits, SetpointFlags, StatusBits};
-pub use command::{ClearFaults, Config, Hello, Mode, Ping, Pwm, SetEncoders, Setpoint};
+pub use command::{ClearFaults, Hello, Ping, Pwm, SetEncoders, Setpoint};
+pub use config::{Config, Mode};
 pub use decoder::{Decoder, DecoderStats};
 pub use error::LinkError;
 pub use fixed::{ContinuousGains, FixedGains};

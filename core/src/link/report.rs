@@ -2,7 +2,7 @@
 
 use super::bits::{Capabilities, FaultBits, StatusBits};
 use super::bytes::{Reader, Writer};
-use super::command::Mode;
+use super::config::Mode;
 use super::layout::{Field, Ty};
 use super::message::{FieldError, MessageType};
 
