@@ -121,7 +121,7 @@ impl Decoder {
         self.stats.bytes += 1;
         if byte != DELIMITER {
             if self.overflow > 0 {
-                self.overflow += 1;
+                self.overflow = self.overflow.saturating_add(1);
             } else if let Some(slot) = self.buf.get_mut(self.len) {
                 *slot = byte;
                 self.len += 1;
