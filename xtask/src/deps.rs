@@ -15,19 +15,30 @@ const PACKAGES: &[&str] = &[
     "chromium-driver",
 ];
 
-/// The wasm32 target, then the Debian packages.
-pub fn ensure_all() -> anyhow::Result<()> {
-    ensure_wasm_target()?;
+/// What an `ensure_*` step found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Found {
+    /// It was there already.
+    Present,
+    /// It was missing and is now installed.
+    Installed,
+}
+
+/// The Debian packages the tests need.
+pub fn ensure_test_packages() -> anyhow::Result<Found> {
     ensure_packages(PACKAGES)
 }
 
 /// `rustup target add wasm32-unknown-unknown` unless it is installed.
-pub fn ensure_wasm_target() -> anyhow::Result<()> {
+pub fn ensure_wasm_target() -> anyhow::Result<Found> {
     let installed = cmd::output(Command::new("rustup").args(["target", "list", "--installed"]));
     match installed {
-        Some(list) if list.lines().any(|l| l.trim() == "wasm32-unknown-unknown") => Ok(()),
+        Some(list) if list.lines().any(|l| l.trim() == "wasm32-unknown-unknown") => {
+            Ok(Found::Present)
+        }
         Some(_) => {
-            cmd::run(Command::new("rustup").args(["target", "add", "wasm32-unknown-unknown"]))
+            cmd::run(Command::new("rustup").args(["target", "add", "wasm32-unknown-unknown"]))?;
+            Ok(Found::Installed)
         }
         None => {
             bail!("rustup is needed to add the wasm32-unknown-unknown target (https://rustup.rs)")
@@ -40,14 +51,14 @@ fn is_installed(package: &str) -> bool {
         .is_some_and(|status| status.contains("install ok installed"))
 }
 
-fn ensure_packages(packages: &[&str]) -> anyhow::Result<()> {
+fn ensure_packages(packages: &[&str]) -> anyhow::Result<Found> {
     let missing: Vec<&str> = packages
         .iter()
         .copied()
         .filter(|p| !is_installed(p))
         .collect();
     if missing.is_empty() {
-        return Ok(());
+        return Ok(Found::Present);
     }
     if cmd::output(Command::new("apt-get").arg("--version")).is_none() {
         bail!(
@@ -71,5 +82,6 @@ fn ensure_packages(packages: &[&str]) -> anyhow::Result<()> {
     cmd::run(&mut apt(&["update", "-q"]))?;
     let mut install = apt(&["install", "-y", "-q", "--no-install-recommends"]);
     install.args(&missing);
-    cmd::run(&mut install)
+    cmd::run(&mut install)?;
+    Ok(Found::Installed)
 }

@@ -4,12 +4,15 @@
 //!   simulator (http://127.0.0.1:8080 unless `--addr` says otherwise).
 //! - `cargo xtask web [--debug]`: build `delta-app` for wasm32 and bindgen it into `web/dist/`.
 //! - `cargo xtask test`: install what is missing (wasm32 target, Mesa's CPU Vulkan, Chromium and
-//!   ChromeDriver), build the web bundle, then run formatting, lints and every test.
+//!   ChromeDriver), build the web bundle, then run formatting, lints and every test binary, and
+//!   print a table of the steps and their times.
 //! - `cargo xtask bench`: the benchmarks, each printing its table.
 
 mod cmd;
 mod deps;
 mod disk;
+mod steps;
+mod test;
 mod web;
 
 use std::path::PathBuf;
@@ -56,7 +59,7 @@ fn main() -> anyhow::Result<()> {
             if !rest.is_empty() {
                 bail!("{USAGE}");
             }
-            test(&root)
+            test::run(&root)
         }
         _ => bail!("{USAGE}"),
     }
@@ -97,7 +100,10 @@ fn run(root: &std::path::Path, server_args: &[String]) -> anyhow::Result<()> {
 
 /// Mesa's Vulkan device-select layer complains on every device creation when there is no
 /// `XDG_RUNTIME_DIR` (as in CI containers); give it a private one so test logs stay readable.
-fn quiet_mesa(root: &std::path::Path, command: &mut std::process::Command) -> anyhow::Result<()> {
+pub(crate) fn quiet_mesa(
+    root: &std::path::Path,
+    command: &mut std::process::Command,
+) -> anyhow::Result<()> {
     if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
         let dir = target_dir(root).join("xdg-runtime");
         std::fs::create_dir_all(&dir)
@@ -109,30 +115,5 @@ fn quiet_mesa(root: &std::path::Path, command: &mut std::process::Command) -> an
         }
         command.env("XDG_RUNTIME_DIR", dir);
     }
-    Ok(())
-}
-
-fn test(root: &std::path::Path) -> anyhow::Result<()> {
-    let started = std::time::Instant::now();
-    deps::ensure_all()?;
-    disk::report_free(&target_dir(root));
-    web::build(root, web::Profile::Release)?;
-    cmd::run(cmd::cargo(root).args(["fmt", "--all", "--", "--check"]))?;
-    cmd::run(cmd::cargo(root).args([
-        "clippy",
-        "--workspace",
-        "--all-targets",
-        "--",
-        "-D",
-        "warnings",
-    ]))?;
-    let mut tests = cmd::cargo(root);
-    tests.args(["test", "--workspace", "--all-targets"]);
-    quiet_mesa(root, &mut tests)?;
-    cmd::run(&mut tests)?;
-    println!(
-        "xtask: all tests passed in {:.0} s",
-        started.elapsed().as_secs_f64()
-    );
     Ok(())
 }
