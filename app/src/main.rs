@@ -38,7 +38,7 @@ struct Cli {
     #[arg(long, value_name = "WIDTHxHEIGHT", default_value = "1280x800", value_parser = snapshot::parse_size)]
     size: [u32; 2],
 
-    /// Robot to draw in the snapshot: a built-in name or a path to a .toml description
+    /// Robot to draw in the snapshot: a shipped robot's name or a path to a .toml description
     /// (live, the server's hello names the robot)
     #[arg(
         long,
@@ -65,7 +65,7 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> anyhow::Result<()> {
     match (&cli.snapshot, &cli.state) {
         (Some(out), Some(state)) => {
-            let robot = snapshot::load_robot(&cli.robot)?;
+            let robot = delta_assets::resolve(&cli.robot)?;
             let state = snapshot::load_state(state)?;
             snapshot::write_png(&robot, &state, cli.size, out)?;
             log::info!("wrote {}", out.display());

@@ -164,26 +164,6 @@ pub fn parse_size(text: &str) -> Result<[u32; 2], String> {
     }
 }
 
-/// A built-in robot by name, or a description file when `name_or_path` ends in `.toml`.
-pub fn load_robot(name_or_path: &str) -> anyhow::Result<RobotDescription> {
-    if name_or_path.ends_with(".toml") {
-        let text = std::fs::read_to_string(name_or_path)
-            .with_context(|| format!("cannot read {name_or_path}"))?;
-        return RobotDescription::from_toml(&text)
-            .with_context(|| format!("invalid robot description {name_or_path}"));
-    }
-    match RobotDescription::builtin(name_or_path) {
-        Some(robot) => robot.with_context(|| format!("built-in robot {name_or_path}")),
-        None => {
-            let known: Vec<_> = RobotDescription::builtin_names().collect();
-            bail!(
-                "unknown robot `{name_or_path}`: built-in robots are {}, or give a .toml path",
-                known.join(", ")
-            )
-        }
-    }
-}
-
 /// A state as `GET /api/state` returns it (a bare `State`; a `"type"` field is ignored).
 pub fn load_state(path: &Path) -> anyhow::Result<State> {
     let text =
@@ -202,13 +182,5 @@ mod tests {
         for bad in ["", "1280", "0x800", "1280x", "axb", "99999x10", "-1x5"] {
             assert!(parse_size(bad).is_err(), "{bad}");
         }
-    }
-
-    #[test]
-    fn robots_load_by_name_or_not_at_all() {
-        assert_eq!(load_robot("vca-delta").expect("built in").name, "vca-delta");
-        let e = load_robot("nope").expect_err("unknown");
-        assert!(e.to_string().contains("vca-delta"), "{e}");
-        assert!(load_robot("/nonexistent/robot.toml").is_err());
     }
 }

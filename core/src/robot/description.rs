@@ -279,11 +279,10 @@ impl Default for Simulation {
     }
 }
 
-/// Robots that ship inside the binaries, so `--robot vca-delta` works from any directory.
-const BUILTIN: &[(&str, &str)] = &[(
-    "vca-delta",
-    include_str!("../../../assets/robots/vca-delta.toml"),
-)];
+/// The paper's robot, `assets/robots/vca-delta.toml`, compiled in. Programs find robots through
+/// `delta-assets` (which ships the same file); this copy is for what in and under this crate needs a
+/// robot without I/O: its tests, benches and the app's tests.
+const VCA_DELTA: &str = include_str!("../../../assets/robots/vca-delta.toml");
 
 impl RobotDescription {
     /// Parses and validates a description from TOML text. Unknown fields are errors.
@@ -315,26 +314,13 @@ impl RobotDescription {
         validate::description(self)
     }
 
-    /// The robot shipped under `name`, if there is one.
-    pub fn builtin(name: &str) -> Option<Result<Self, DescriptionError>> {
-        BUILTIN
-            .iter()
-            .find(|(n, _)| *n == name)
-            .map(|(_, text)| Self::from_toml(text))
-    }
-
-    /// Names of the shipped robots.
-    pub fn builtin_names() -> impl Iterator<Item = &'static str> {
-        BUILTIN.iter().map(|(n, _)| *n)
-    }
-
-    /// The default robot: the paper's VCA delta.
+    /// The paper's VCA delta, for tests, benches and scenarios (programs resolve robots with
+    /// `delta_assets::resolve`).
     pub fn vca_delta() -> Self {
-        match Self::builtin("vca-delta") {
-            Some(Ok(robot)) => robot,
+        match Self::from_toml(VCA_DELTA) {
+            Ok(robot) => robot,
             // The shipped file is checked by the tests below; reaching this is a build defect.
-            Some(Err(e)) => panic!("the built-in vca-delta description is invalid: {e}"),
-            None => panic!("the built-in vca-delta description is missing"),
+            Err(e) => panic!("the built-in vca-delta description is invalid: {e}"),
         }
     }
 
@@ -366,11 +352,6 @@ mod tests {
         assert_eq!(robot.name, "vca-delta");
         assert!((robot.geometry.joint_range[1].to_degrees() - 15.0).abs() < 1e-9);
         assert!((robot.spring.stiffness - 250.0).abs() < 1e-12, "0.25 N/mm");
-        assert_eq!(
-            RobotDescription::builtin_names().collect::<Vec<_>>(),
-            ["vca-delta"]
-        );
-        assert!(RobotDescription::builtin("nope").is_none());
     }
 
     #[test]
