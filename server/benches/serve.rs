@@ -9,8 +9,9 @@ use std::net::TcpStream;
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
+use delta_server::clock::now_ns;
 use tungstenite::stream::MaybeTlsStream;
 use tungstenite::{Message, WebSocket};
 
@@ -51,12 +52,6 @@ fn get(server: &Server, path: &str) -> serde_json::Value {
         .call()
         .expect("GET");
     serde_json::from_str(&r.body_mut().read_to_string().expect("body")).expect("json")
-}
-
-fn now_ns() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
 }
 
 /// Reads `"key":123` out of a frame without parsing the whole of it (the client must stay cheaper

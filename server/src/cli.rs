@@ -68,7 +68,7 @@ pub struct ReportArgs {
 
 #[derive(Debug, Clone, Args)]
 pub struct RobotArg {
-    /// Robot description: a built-in name (vca-delta) or a path to a TOML file.
+    /// Robot description: a shipped robot's name (vca-delta) or a path to a TOML file.
     #[arg(long, default_value = "vca-delta")]
     pub robot: String,
 }

@@ -7,7 +7,7 @@ use axum::extract::{FromRequest, Request};
 use axum::http::StatusCode;
 use serde::de::DeserializeOwned;
 
-use crate::api::ApiError;
+use crate::error::ApiError;
 
 /// A request body parsed as JSON into `T`.
 pub struct JsonBody<T>(pub T);

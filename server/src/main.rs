@@ -1,40 +1,23 @@
-//! `delta-server`: the control loop, the drivers and the HTTP/WebSocket API of delta-teleop.
+//! `delta-server`: parses the command line and runs what it names: the server itself (the
+//! library's [`serve`]) or one of the offline tools (`tools/`, in this binary only).
 
-mod api;
-mod auth;
-mod cli;
-mod clients;
-mod control_loop;
-mod json_body;
-mod kinematics_cli;
-mod metrics;
-mod realtime;
-mod record;
-mod replay;
-mod report;
-mod robot_source;
-mod serve;
-mod source;
-mod streams;
-mod tune;
-mod web;
-mod ws;
+mod tools;
 
 use clap::Parser;
+use delta_server::cli::{Cli, Command};
+use delta_server::serve;
 
-use cli::{Cli, Command};
+use tools::{kinematics, report, tune};
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         None => serve::run(cli.serve),
         Some(Command::Serve(args)) => serve::run(args),
-        Some(Command::Info(robot)) => kinematics_cli::info(&robot),
-        Some(Command::Ik(args)) => kinematics_cli::run(kinematics_cli::Direction::Inverse, &args),
-        Some(Command::Fk(args)) => kinematics_cli::run(kinematics_cli::Direction::Forward, &args),
-        Some(Command::Statics(args)) => {
-            kinematics_cli::run(kinematics_cli::Direction::Statics, &args)
-        }
+        Some(Command::Info(robot)) => kinematics::info(&robot),
+        Some(Command::Ik(args)) => kinematics::run(kinematics::Direction::Inverse, &args),
+        Some(Command::Fk(args)) => kinematics::run(kinematics::Direction::Forward, &args),
+        Some(Command::Statics(args)) => kinematics::run(kinematics::Direction::Statics, &args),
         Some(Command::Report(args)) => report::run(&args.robot.robot, &args.out),
         Some(Command::Tune(args)) => tune::run(&args),
         Some(Command::Replay(args)) => serve::replay(args),

@@ -9,59 +9,27 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context;
-use axum::Router;
-use axum::extract::{DefaultBodyLimit, Query, State as AppState};
-use axum::response::{IntoResponse, Redirect, Response};
-use axum::routing::{any, get, post};
 use axum::serve::ListenerExt;
 use delta_core::driver::Driver;
-use delta_core::protocol::{
-    ClientMessage, ComplianceRequest, GainsRequest, Hello, Jog, JogVelocity, ModeRequest,
-    PROTOCOL_VERSION, Push, ReplayControl, Target, TrajectoryRequest, WallRequest,
-};
+use delta_core::protocol::{Hello, PROTOCOL_VERSION};
 use delta_core::sim::SimDriver;
 use delta_core::supervisor::{Command, Supervisor};
-use serde::Deserialize;
 use tokio::sync::watch;
 
-use crate::api::{self, Caller};
-use crate::auth::{Access, COOKIE_NAME};
+use crate::auth::Access;
 use crate::cli::{AccessArgs, DriverKind, ListenArgs, ReplayArgs, ServeArgs};
 use crate::clients::Clients;
 use crate::control_loop::ControlLoop;
+use crate::http::web;
 use crate::record::Recorder;
+use crate::replay;
+use crate::router::router;
+use crate::shared::Shared;
 use crate::source::Source;
 use crate::streams::Hub;
-use crate::{metrics, replay, robot_source, web, ws};
 
-/// Largest accepted request body, bytes. Commands are a few dozen bytes.
-pub const MAX_BODY: usize = 16 * 1024;
 /// How long shutdown waits for connections before giving up on them.
 const SHUTDOWN_GRACE: Duration = Duration::from_millis(1200);
-
-/// What every handler can reach.
-#[derive(Clone)]
-pub struct Shared {
-    pub source: Source,
-    pub hub: Arc<Hub>,
-    pub clients: Arc<Clients>,
-    pub access: Arc<Access>,
-    pub hello: Arc<Hello>,
-    pub stream_hz: f64,
-    /// The fastest stream a client may ask for: the loop rate.
-    pub max_hz: f64,
-    pub recorder: Option<Recorder>,
-    pub shutdown: watch::Receiver<bool>,
-    /// The web front end's files.
-    pub web_dir: Arc<std::path::PathBuf>,
-}
-
-/// Wall-clock time, ns since the Unix epoch.
-pub fn now_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
-}
 
 fn logging() {
     tracing_subscriber::fmt()
@@ -84,7 +52,7 @@ fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
 /// `delta-server serve`.
 pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     logging();
-    let robot = robot_source::load(&args.robot.robot)?;
+    let robot = delta_assets::resolve(&args.robot.robot)?;
     let supervisor = Supervisor::new(&robot)
         .context("the robot has no usable home pose")?
         .with_period(1.0 / args.rate);
@@ -138,8 +106,8 @@ pub fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         states.len(),
         last - first.t
     );
-    // The recording does not hold the description; the shipped robot's is the best guess for drawing.
-    let robot = delta_core::robot::RobotDescription::vca_delta();
+    // The recording does not hold the description; the default robot's is the best guess for drawing.
+    let robot = delta_assets::resolve(delta_assets::DEFAULT)?;
     let hello = Hello {
         protocol: PROTOCOL_VERSION,
         server: env!("CARGO_PKG_VERSION").to_owned(),
@@ -202,7 +170,7 @@ async fn serve(
         shutdown,
         web_dir: Arc::new(web::locate(web_dir)),
     };
-    let app = router(shared.clone(), &shared.web_dir.clone());
+    let app = router(shared.clone());
     let listener = listener.tap_io(|tcp| {
         // State frames are small and latency matters more than packet count.
         if let Err(e) = tcp.set_nodelay(true) {
@@ -235,71 +203,6 @@ async fn serve(
             Ok(())
         }
     }
-}
-
-/// `/?token=...` for browsers: keep the token in a cookie and go to the page without it in the URL.
-#[derive(Debug, Deserialize)]
-struct TokenQuery {
-    token: Option<String>,
-}
-
-async fn landing(
-    AppState(shared): AppState<Shared>,
-    Query(q): Query<TokenQuery>,
-    request: axum::extract::Request,
-) -> Response {
-    match q.token {
-        Some(token) => {
-            let cookie = format!("{COOKIE_NAME}={token}; Path=/; HttpOnly; SameSite=Strict");
-            let mut response = Redirect::to("/").into_response();
-            if let Ok(value) = axum::http::HeaderValue::from_str(&cookie) {
-                response
-                    .headers_mut()
-                    .insert(axum::http::header::SET_COOKIE, value);
-            }
-            response
-        }
-        None => web::index(&shared, request).await,
-    }
-}
-
-fn router(shared: Shared, web_dir: &std::path::Path) -> Router {
-    let bodiless = |message: ClientMessage| {
-        move |AppState(shared): AppState<Shared>, caller: Caller| {
-            let message = message.clone();
-            async move { api::bodiless(shared, caller, message).await }
-        }
-    };
-    let api = Router::new()
-        .route("/state", get(api::state))
-        .route("/robot", get(api::robot))
-        .route("/metrics", get(metrics::json))
-        .route("/gains", get(api::gains).post(api::command::<GainsRequest>))
-        .route("/jog", post(api::command::<Jog>))
-        .route("/target", post(api::command::<Target>))
-        .route("/push", post(api::command::<Push>))
-        .route("/mode", post(api::command::<ModeRequest>))
-        .route("/compliance", post(api::command::<ComplianceRequest>))
-        .route("/wall", post(api::command::<WallRequest>))
-        .route("/trajectory", post(api::command::<TrajectoryRequest>))
-        .route("/jog_velocity", post(api::command::<JogVelocity>))
-        .route("/replay", post(api::command::<ReplayControl>))
-        .route("/home", post(bodiless(ClientMessage::Home)))
-        .route("/estop", post(bodiless(ClientMessage::Estop)))
-        .route("/reset", post(bodiless(ClientMessage::Reset)))
-        .route("/release", post(bodiless(ClientMessage::Release)))
-        .route("/claim", post(api::claim))
-        .route("/record", post(api::record))
-        .route("/sim/fault", post(api::sim_fault))
-        .fallback(any(api::not_found));
-    Router::new()
-        .nest("/api", api)
-        .route("/ws", get(ws::upgrade))
-        .route("/metrics", get(metrics::prometheus))
-        .route("/", get(landing))
-        .merge(web::routes(web_dir))
-        .layer(DefaultBodyLimit::max(MAX_BODY))
-        .with_state(shared)
 }
 
 async fn shutdown_signal() {

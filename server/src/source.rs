@@ -7,8 +7,8 @@ use delta_core::protocol::State;
 use delta_core::supervisor::{Command, CommandError, Outcome};
 use tokio::sync::broadcast;
 
+use crate::control_loop::stats::LoopStats;
 use crate::control_loop::{LoopHandle, SubmitError};
-use crate::metrics::LoopStats;
 use crate::replay::ReplayHandle;
 
 /// The server's source of states.

@@ -1,20 +1,24 @@
 //! The control loop: one named OS thread that owns the driver and the supervisor and runs them on
 //! absolute deadlines. It never waits on the network: commands arrive through a bounded channel that
 //! it drains without blocking; each sample leaves through a latest-value channel (for the streams) and
-//! a broadcast (for traces and the recorder) that never block the sender; metrics leave the same way.
+//! a broadcast (for traces and the recorder) that never block the sender; its timing statistics
+//! ([`stats`]) leave the same way.
+
+pub mod stats;
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use delta_core::driver::{ActuatorCommand, Driver};
 use delta_core::protocol::State;
 use delta_core::supervisor::{Command, CommandError, Outcome, Supervisor};
 use tokio::sync::{broadcast, oneshot, watch};
 
-use crate::metrics::{LoopMetrics, LoopStats, PUBLISH_EVERY};
+use self::stats::{LoopMetrics, LoopStats, PUBLISH_EVERY};
+use crate::clock::now_ns;
 
 /// Commands waiting for the loop at most; more than this and callers are told it is busy.
 const COMMAND_QUEUE: usize = 64;
@@ -108,12 +112,6 @@ struct Owned {
     outcomes: Vec<(Reply, Result<Outcome, CommandError>)>,
 }
 
-fn wall_clock_ns() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
-}
-
 impl ControlLoop {
     /// Starts the loop thread at `rate_hz`.
     pub fn spawn(
@@ -124,7 +122,7 @@ impl ControlLoop {
         let period = Duration::from_secs_f64(1.0 / rate_hz);
         let (commands, inbox) = mpsc::sync_channel(COMMAND_QUEUE);
         let mut first = supervisor.cycle(driver.as_mut(), period.as_secs_f64());
-        first.t_ns = wall_clock_ns();
+        first.t_ns = now_ns();
         let (publish, state) = watch::channel(Arc::new(first));
         let (samples, _) = broadcast::channel(SAMPLE_BUFFER);
         let (stats_tx, stats) = watch::channel(LoopStats::default());
@@ -195,7 +193,7 @@ impl Owned {
             let outcome = self.supervisor.apply(request.command, self.driver.as_mut());
             self.outcomes.push((request.reply, outcome));
         }
-        let t_ns = wall_clock_ns();
+        let t_ns = now_ns();
         let mut state = self.supervisor.cycle(self.driver.as_mut(), dt);
         state.t_ns = t_ns;
         let state = Arc::new(state);

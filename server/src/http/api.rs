@@ -1,12 +1,8 @@
-//! The REST API. Handlers only translate between HTTP and the one command path ([`handle`]) that the
-//! WebSocket shares: check the token, the operator and the rate, then run the command on the robot
-//! (or the server's own commands: claim, release, record, replay).
-
-use std::net::SocketAddr;
+//! The REST API. Handlers only translate between HTTP and the one command path
+//! ([`commands::handle`]) that the WebSocket shares.
 
 use axum::Json;
-use axum::extract::{ConnectInfo, FromRequestParts, State as AppState};
-use axum::http::request::Parts;
+use axum::extract::State as AppState;
 use axum::http::{HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
 use delta_core::driver::SimFault;
@@ -14,179 +10,16 @@ use delta_core::protocol::{
     Claim, ClientMessage, ComplianceRequest, GainsRequest, Jog, JogVelocity, ModeRequest, Push,
     ReplayControl, State, Target, TrajectoryRequest, WallRequest,
 };
-use delta_core::supervisor::{Command, CommandError, Outcome};
+use delta_core::supervisor::Command;
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use serde_json::json;
 
-use crate::clients::{Refusal, Who};
-use crate::control_loop::SubmitError;
+use crate::caller::Caller;
+use crate::commands::{self, Reply};
+use crate::error::ApiError;
 use crate::json_body::JsonBody;
-use crate::record::CommandRecord;
-use crate::serve::Shared;
-
-/// A refusal: a status and a message, sent as `{"error": message}`.
-#[derive(Debug)]
-pub struct ApiError {
-    status: StatusCode,
-    message: String,
-}
-
-impl ApiError {
-    pub fn new(status: StatusCode, message: impl Into<String>) -> Self {
-        Self {
-            status,
-            message: message.into(),
-        }
-    }
-
-    /// The message.
-    pub fn message(&self) -> &str {
-        &self.message
-    }
-}
-
-impl IntoResponse for ApiError {
-    fn into_response(self) -> Response {
-        (self.status, Json(json!({ "error": self.message }))).into_response()
-    }
-}
-
-impl From<CommandError> for ApiError {
-    fn from(e: CommandError) -> Self {
-        let status = match e {
-            CommandError::EstopLatched
-            | CommandError::Faulted { .. }
-            | CommandError::Unsupported(_)
-            | CommandError::WrongMode { .. } => StatusCode::CONFLICT,
-            _ => StatusCode::UNPROCESSABLE_ENTITY,
-        };
-        Self::new(status, e.to_string())
-    }
-}
-
-impl From<SubmitError> for ApiError {
-    fn from(e: SubmitError) -> Self {
-        match e {
-            SubmitError::Refused(e) => e.into(),
-            SubmitError::Busy | SubmitError::Stopped => {
-                Self::new(StatusCode::SERVICE_UNAVAILABLE, e.to_string())
-            }
-        }
-    }
-}
-
-impl From<Refusal> for ApiError {
-    fn from(e: Refusal) -> Self {
-        let status = match e {
-            Refusal::RateLimited { .. } => StatusCode::TOO_MANY_REQUESTS,
-            _ => StatusCode::FORBIDDEN,
-        };
-        Self::new(status, e.to_string())
-    }
-}
-
-/// Who is calling, and whether they showed the token.
-pub struct Caller {
-    pub who: Who,
-    pub authorised: bool,
-}
-
-impl FromRequestParts<Shared> for Caller {
-    type Rejection = ApiError;
-
-    async fn from_request_parts(parts: &mut Parts, state: &Shared) -> Result<Self, ApiError> {
-        let ConnectInfo(addr) = ConnectInfo::<SocketAddr>::from_request_parts(parts, state)
-            .await
-            .map_err(|_| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "no peer address"))?;
-        let lease = parts
-            .headers
-            .get("x-delta-lease")
-            .and_then(|v| v.to_str().ok())
-            .map(str::to_owned);
-        let authorised = state.access.authorised(&parts.headers);
-        Ok(Caller {
-            who: Who::Http { addr, lease },
-            authorised,
-        })
-    }
-}
-
-impl Caller {
-    /// The checks every command passes first: the token, then the operator and the rate limit.
-    fn may_command(&self, shared: &Shared) -> Result<(), ApiError> {
-        if !self.authorised {
-            return Err(ApiError::new(
-                StatusCode::UNAUTHORIZED,
-                "a token is required to command the robot",
-            ));
-        }
-        Ok(shared.clients.permit(&self.who, false)?)
-    }
-}
-
-/// What a command did.
-pub enum Reply {
-    /// A robot command: the target after it.
-    Moved(Outcome),
-    /// Control taken; an HTTP client's lease.
-    Claimed(Option<String>),
-    /// Done, nothing to report.
-    Done,
-}
-
-/// The one path for every command, REST and WebSocket.
-pub async fn handle(
-    shared: &Shared,
-    who: &Who,
-    authorised: bool,
-    message: &ClientMessage,
-) -> Result<Reply, ApiError> {
-    if !authorised {
-        return Err(ApiError::new(
-            StatusCode::UNAUTHORIZED,
-            "a token is required to command the robot",
-        ));
-    }
-    let estop = matches!(message, ClientMessage::Estop);
-    match message {
-        ClientMessage::Claim(Claim { name }) => {
-            shared.clients.permit(who, false).or_else(|e| match e {
-                // Claiming is how one asks for control: only the rate limit applies here.
-                Refusal::Held { .. } => Ok(()),
-                other => Err(other),
-            })?;
-            return Ok(Reply::Claimed(shared.clients.claim(who, name.as_deref())?));
-        }
-        ClientMessage::Release => {
-            shared.clients.release(who)?;
-            return Ok(Reply::Done);
-        }
-        _ => shared.clients.permit(who, estop)?,
-    }
-    if let ClientMessage::Replay(control) = message {
-        let replay = shared.source.replay().ok_or_else(|| {
-            ApiError::new(
-                StatusCode::CONFLICT,
-                "this server is live, not replaying a recording",
-            )
-        })?;
-        replay
-            .control(*control)
-            .map_err(|e| ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e))?;
-        return Ok(Reply::Done);
-    }
-    let command = Command::try_from(message)?;
-    let outcome = shared.source.submit(command).await?;
-    if let Some(recorder) = &shared.recorder {
-        recorder.command(CommandRecord {
-            t_ns: crate::serve::now_ns(),
-            client: format!("{who:?}"),
-            command: message.clone(),
-        });
-    }
-    Ok(Reply::Moved(outcome))
-}
+use crate::shared::Shared;
 
 fn reply(reply: Reply) -> Json<serde_json::Value> {
     Json(match reply {
@@ -276,7 +109,7 @@ pub async fn command<T: IntoMessage>(
     caller: Caller,
     JsonBody(body): JsonBody<T>,
 ) -> Result<impl IntoResponse, ApiError> {
-    handle(
+    commands::handle(
         &shared,
         &caller.who,
         caller.authorised,
@@ -292,7 +125,7 @@ pub async fn bodiless(
     caller: Caller,
     message: ClientMessage,
 ) -> Result<impl IntoResponse, ApiError> {
-    handle(&shared, &caller.who, caller.authorised, &message)
+    commands::handle(&shared, &caller.who, caller.authorised, &message)
         .await
         .map(reply)
 }
@@ -308,7 +141,7 @@ pub async fn claim(
     } else {
         crate::json_body::parse(&body)?
     };
-    handle(
+    commands::handle(
         &shared,
         &caller.who,
         caller.authorised,

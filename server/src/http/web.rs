@@ -4,12 +4,16 @@
 use std::path::{Path, PathBuf};
 
 use axum::Router;
-use axum::http::StatusCode;
-use axum::response::{Html, IntoResponse, Response};
+use axum::extract::{Query, State as AppState};
+use axum::http::header::SET_COOKIE;
+use axum::http::{HeaderValue, StatusCode};
+use axum::response::{Html, IntoResponse, Redirect, Response};
+use serde::Deserialize;
 use tower::ServiceExt;
 use tower_http::services::{ServeDir, ServeFile};
 
-use crate::serve::Shared;
+use crate::auth::COOKIE_NAME;
+use crate::shared::Shared;
 
 /// Where the bundle is: `--web-dir`, else `web/dist` under the working directory, else the checkout
 /// this binary was built from.
@@ -34,8 +38,34 @@ then reload this page.</p>
 <p>The API works meanwhile: <a href="/api/state">/api/state</a>.</p>
 </body></html>"#;
 
+/// `/?token=...` for browsers.
+#[derive(Debug, Deserialize)]
+pub struct TokenQuery {
+    token: Option<String>,
+}
+
+/// `GET /`: the page; with `?token=`, keep the token in a cookie and go to the page without it in
+/// the URL.
+pub async fn landing(
+    AppState(shared): AppState<Shared>,
+    Query(q): Query<TokenQuery>,
+    request: axum::extract::Request,
+) -> Response {
+    match q.token {
+        Some(token) => {
+            let cookie = format!("{COOKIE_NAME}={token}; Path=/; HttpOnly; SameSite=Strict");
+            let mut response = Redirect::to("/").into_response();
+            if let Ok(value) = HeaderValue::from_str(&cookie) {
+                response.headers_mut().insert(SET_COOKIE, value);
+            }
+            response
+        }
+        None => index(&shared, request).await,
+    }
+}
+
 /// The page at `/`.
-pub async fn index(shared: &Shared, request: axum::extract::Request) -> Response {
+async fn index(shared: &Shared, request: axum::extract::Request) -> Response {
     let page = shared.web_dir.join("index.html");
     if !page.is_file() {
         return Html(MISSING).into_response();

@@ -19,10 +19,10 @@ use futures_util::{SinkExt, StreamExt};
 use serde::Deserialize;
 use tokio::sync::broadcast::error::{RecvError, TryRecvError};
 
-use crate::api::{self, Reply};
 use crate::auth::SUBPROTOCOL_PREFIX;
 use crate::clients::Who;
-use crate::serve::Shared;
+use crate::commands::{self, Reply};
+use crate::shared::Shared;
 use crate::streams::frame;
 
 /// Largest message a client may send, bytes: commands are tiny.
@@ -220,7 +220,7 @@ async fn answer(
         });
         return (ack, Some(t.enabled));
     }
-    let reply = match api::handle(shared, who, authorised, &message).await {
+    let reply = match commands::handle(shared, who, authorised, &message).await {
         Ok(Reply::Moved(outcome)) => ServerMessage::Ack(Ack {
             command: message.kind().to_owned(),
             target: outcome.target.into(),

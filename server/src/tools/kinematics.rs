@@ -8,11 +8,9 @@ use anyhow::{Context, bail};
 use delta_core::kinematics::{DeltaKinematics, Pose};
 use delta_core::robot::RobotDescription;
 use delta_core::statics::StaticModel;
+use delta_server::cli::{KinematicsArgs, RobotArg};
 use nalgebra::Vector3;
 use serde_json::{Value, json};
-
-use crate::cli::{KinematicsArgs, RobotArg};
-use crate::robot_source;
 
 /// Which way to solve.
 #[derive(Debug, Clone, Copy)]
@@ -27,7 +25,7 @@ pub enum Direction {
 
 /// `delta-server info`.
 pub fn info(robot: &RobotArg) -> anyhow::Result<ExitCode> {
-    let robot = robot_source::load(&robot.robot)?;
+    let robot = delta_assets::resolve(&robot.robot)?;
     let kinematics = DeltaKinematics::new(&robot.geometry);
     let home = kinematics.home().context("the robot has no home pose")?;
     let g = &robot.geometry;
@@ -63,7 +61,7 @@ impl Units {
 
 /// `delta-server ik|fk`, with three numbers or one triple per stdin line.
 pub fn run(direction: Direction, args: &KinematicsArgs) -> anyhow::Result<ExitCode> {
-    let robot = robot_source::load(&args.robot.robot)?;
+    let robot = delta_assets::resolve(&args.robot.robot)?;
     let solver = Solver {
         kinematics: DeltaKinematics::new(&robot.geometry),
         statics: StaticModel::new(&robot),

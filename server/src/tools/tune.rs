@@ -6,12 +6,10 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use delta_core::robot::{Control, RobotDescription};
 use delta_core::scenarios::tune::{self, RULES, Score};
-
-use crate::cli::TuneArgs;
-use crate::robot_source;
+use delta_server::cli::TuneArgs;
 
 pub fn run(args: &TuneArgs) -> anyhow::Result<ExitCode> {
-    let robot = robot_source::load(&args.robot.robot)?;
+    let robot = delta_assets::resolve(&args.robot.robot)?;
     let ultimate = tune::ultimate(&robot).context("relay test")?;
     println!("Relay test at home (relay ±12 PWM, hysteresis 1 count):\n");
     println!("| joint | K_u (PWM/count) | T_u (s) | amplitude (counts) |");
@@ -72,7 +70,7 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<ExitCode> {
                 args.rule
             );
         };
-        let path = robot_source::file(&args.robot.robot)?;
+        let path = delta_assets::source_file(&args.robot.robot)?;
         write_gains(&path, &control)?;
         println!("\nwrote the {} gains into {}", args.rule, path.display());
     }

@@ -14,11 +14,9 @@ use std::process::ExitCode;
 use anyhow::Context;
 use serde_json::{Map, Value};
 
-use crate::robot_source;
-
 /// Runs every scenario for the robot `robot` and writes the results into `out`.
 pub fn run(robot: &str, out: &Path) -> anyhow::Result<ExitCode> {
-    let robot = robot_source::load(robot)?;
+    let robot = delta_assets::resolve(robot)?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let mut summary = Map::new();
     summary.insert("robot".into(), Value::from(robot.name.clone()));

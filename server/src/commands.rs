@@ -1,0 +1,80 @@
+//! The one path for every command, REST and WebSocket alike: check the token, the operator and the
+//! rate, then run the command on the robot (or the server's own commands: claim, release, replay)
+//! and record it.
+
+use axum::http::StatusCode;
+use delta_core::protocol::{Claim, ClientMessage};
+use delta_core::supervisor::{Command, Outcome};
+
+use crate::clients::{Refusal, Who};
+use crate::clock::now_ns;
+use crate::error::ApiError;
+use crate::record::CommandRecord;
+use crate::shared::Shared;
+
+/// What a command did.
+pub enum Reply {
+    /// A robot command: the target after it.
+    Moved(Outcome),
+    /// Control taken; an HTTP client's lease.
+    Claimed(Option<String>),
+    /// Done, nothing to report.
+    Done,
+}
+
+/// Refuses a command without the token.
+pub fn authorised(authorised: bool) -> Result<(), ApiError> {
+    if authorised {
+        Ok(())
+    } else {
+        Err(ApiError::unauthorised("to command the robot"))
+    }
+}
+
+/// Runs `message` for `who`.
+pub async fn handle(
+    shared: &Shared,
+    who: &Who,
+    authorised: bool,
+    message: &ClientMessage,
+) -> Result<Reply, ApiError> {
+    self::authorised(authorised)?;
+    let estop = matches!(message, ClientMessage::Estop);
+    match message {
+        ClientMessage::Claim(Claim { name }) => {
+            shared.clients.permit(who, false).or_else(|e| match e {
+                // Claiming is how one asks for control: only the rate limit applies here.
+                Refusal::Held { .. } => Ok(()),
+                other => Err(other),
+            })?;
+            return Ok(Reply::Claimed(shared.clients.claim(who, name.as_deref())?));
+        }
+        ClientMessage::Release => {
+            shared.clients.release(who)?;
+            return Ok(Reply::Done);
+        }
+        _ => shared.clients.permit(who, estop)?,
+    }
+    if let ClientMessage::Replay(control) = message {
+        let replay = shared.source.replay().ok_or_else(|| {
+            ApiError::new(
+                StatusCode::CONFLICT,
+                "this server is live, not replaying a recording",
+            )
+        })?;
+        replay
+            .control(*control)
+            .map_err(|e| ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e))?;
+        return Ok(Reply::Done);
+    }
+    let command = Command::try_from(message)?;
+    let outcome = shared.source.submit(command).await?;
+    if let Some(recorder) = &shared.recorder {
+        recorder.command(CommandRecord {
+            t_ns: now_ns(),
+            client: format!("{who:?}"),
+            command: message.clone(),
+        });
+    }
+    Ok(Reply::Moved(outcome))
+}

@@ -1,0 +1,7 @@
+//! The HTTP handlers, one file per surface. None imports another: what they share (the command
+//! path, the extractors, the error type, the shared state) lies below them.
+
+pub mod api;
+pub mod metrics;
+pub mod web;
+pub mod ws;

@@ -1,0 +1,55 @@
+//! `delta-server` as a library: the control loop, the recorder, the HTTP/WebSocket API and the
+//! start-up that ties them together. The `delta-server` binary (`main.rs`) parses the command line
+//! and calls [`serve`]; its offline tools (`report`, `tune`, `info`/`ik`/`fk`/`statics`) live in the
+//! binary's `tools/` tree, so this library does not link `plotters`. The end-to-end tests and the
+//! benches link it too. It is the workspace's, not a published API.
+//!
+//! # Layers
+//!
+//! Imports run one way, down this list: a module uses only modules on lines below its own, never
+//! one above it or beside it on the same line. So there is no import cycle, and each layer can be
+//! read knowing only what lies under it. The test `layering::imports_run_one_way` reads this list
+//! from this file and checks every `crate::` path in `src/` against it.
+//!
+//! ```text
+//! serve                      start-up and shutdown: loop, recorder, listener, signals
+//! router                     which routes exist
+//! http::api http::ws http::metrics http::web   the handlers, one per surface
+//! caller json_body           extractors: who is calling; a JSON body
+//! commands                   the one command path, REST and WebSocket alike
+//! error                      ApiError: the one refusal, a status and a message
+//! shared                     Shared: what every handler can reach
+//! streams                    one state broadcaster per stream rate
+//! source                     live loop or replayed recording, behind one interface
+//! clients                    who is connected, who holds control, leases, rate limits
+//! auth                       tokens and origins
+//! record                     the MCAP recorder thread
+//! replay                     a recording played back
+//! control_loop               the control loop thread
+//! control_loop::stats        the loop's timing histograms
+//! realtime                   SCHED_FIFO and mlockall requests
+//! clock                      the one wall clock (now_ns)
+//! cli                        the command line's options
+//! ```
+
+pub mod auth;
+pub mod caller;
+pub mod cli;
+pub mod clients;
+pub mod clock;
+pub mod commands;
+pub mod control_loop;
+pub mod error;
+pub mod http;
+pub mod json_body;
+pub mod realtime;
+pub mod record;
+pub mod replay;
+pub mod router;
+pub mod serve;
+pub mod shared;
+pub mod source;
+pub mod streams;
+
+#[cfg(test)]
+mod layering;
