@@ -110,7 +110,7 @@ pub struct AccessArgs {
     #[arg(long)]
     pub token: Option<String>,
 
-    /// Require the token for viewing too.
+    /// Require the token for everything but the web page and its files: state, streams, metrics.
     #[arg(long)]
     pub private: bool,
 

@@ -13,8 +13,8 @@
 //!
 //! ```text
 //! serve                      start-up and shutdown: loop, recorder, listener, signals
-//! router                     which routes exist
-//! http::api http::ws http::metrics http::web   the handlers, one per surface
+//! router                     which routes exist; all but the page are behind the guard
+//! http::api http::ws http::metrics http::web http::guard   the handlers, one per surface
 //! caller json_body           extractors: who is calling; a JSON body
 //! commands                   the one command path, REST and WebSocket alike
 //! error                      ApiError: the one refusal, a status and a message

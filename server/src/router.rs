@@ -1,22 +1,26 @@
-//! Which routes exist: the table of the API, the stream and the metrics, then the page at `/` and
-//! the files of its bundle ([`web`]).
+//! Which routes exist, and which of them are public.
+//!
+//! Every route in the table below sits behind the private-server guard ([`guard::private`]): with
+//! `--private`, each needs the token, and so will a route added to the table later. Only the page
+//! at `/` and the files of its bundle ([`web`]) are public. [`guarded_paths`] reads the same table
+//! the router is built from, so a test can knock on every door.
 
-use axum::Router;
 use axum::extract::{DefaultBodyLimit, State as AppState};
 use axum::routing::{MethodRouter, any, get, post};
+use axum::{Router, middleware};
 use delta_core::protocol::{
     ClientMessage, ComplianceRequest, GainsRequest, Jog, JogVelocity, ModeRequest, Push,
     ReplayControl, Target, TrajectoryRequest, WallRequest,
 };
 
 use crate::caller::Caller;
-use crate::http::{api, metrics, web, ws};
+use crate::http::{api, guard, metrics, web, ws};
 use crate::shared::Shared;
 
 /// Largest accepted request body, bytes. Commands are a few dozen bytes.
 pub const MAX_BODY: usize = 16 * 1024;
 
-/// Every route but the page and its bundle: path and handlers.
+/// Every route but the public ones: path and handlers.
 fn guarded() -> Vec<(&'static str, MethodRouter<Shared>)> {
     let bodiless = |message: ClientMessage| {
         post(move |AppState(shared): AppState<Shared>, caller: Caller| {
@@ -48,7 +52,7 @@ fn guarded() -> Vec<(&'static str, MethodRouter<Shared>)> {
         ("/api/claim", post(api::claim)),
         ("/api/record", post(api::record)),
         ("/api/sim/fault", post(api::sim_fault)),
-        // Unknown API paths answer a JSON 404.
+        // Unknown API paths answer a JSON 404, behind the guard like the rest of the API.
         ("/api", any(api::not_found)),
         ("/api/{*rest}", any(api::not_found)),
         ("/ws", get(ws::upgrade)),
@@ -56,13 +60,23 @@ fn guarded() -> Vec<(&'static str, MethodRouter<Shared>)> {
     ]
 }
 
-/// The server's routes: the table, then the page and bundle.
+/// The path of every guarded route, from the table the router is built from (`{*rest}` stands for
+/// any path below it).
+pub fn guarded_paths() -> Vec<&'static str> {
+    guarded().into_iter().map(|(path, _)| path).collect()
+}
+
+/// The server's routes: the guarded table, then the public page and bundle.
 pub fn router(shared: Shared) -> Router {
     let guarded = guarded()
         .into_iter()
         .fold(Router::new(), |router, (path, route)| {
             router.route(path, route)
-        });
+        })
+        .route_layer(middleware::from_fn_with_state(
+            shared.access.clone(),
+            guard::private,
+        ));
     let public = Router::new()
         .route("/", get(web::landing))
         .merge(web::routes(&shared.web_dir));

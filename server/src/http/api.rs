@@ -1,9 +1,10 @@
 //! The REST API. Handlers only translate between HTTP and the one command path
-//! ([`commands::handle`]) that the WebSocket shares.
+//! ([`commands::handle`]) that the WebSocket shares. On a private server the router's guard has
+//! checked the token before any of these runs.
 
 use axum::Json;
 use axum::extract::State as AppState;
-use axum::http::{HeaderMap, StatusCode};
+use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use delta_core::driver::SimFault;
 use delta_core::protocol::{
@@ -33,44 +34,21 @@ fn reply(reply: Reply) -> Json<serde_json::Value> {
     })
 }
 
-/// Refuses viewing without the token when the server is private.
-fn viewing(shared: &Shared, headers: &HeaderMap) -> Result<(), ApiError> {
-    if shared.access.viewing_needs_token() && !shared.access.authorised(headers) {
-        return Err(ApiError::new(
-            StatusCode::UNAUTHORIZED,
-            "a token is required",
-        ));
-    }
-    Ok(())
-}
-
 /// `GET /api/state`.
-pub async fn state(
-    AppState(shared): AppState<Shared>,
-    headers: HeaderMap,
-) -> Result<Json<State>, ApiError> {
-    viewing(&shared, &headers)?;
+pub async fn state(AppState(shared): AppState<Shared>) -> Json<State> {
     let mut state = State::clone(&shared.source.state());
     state.operator = shared.clients.operator();
-    Ok(Json(state))
+    Json(state)
 }
 
 /// `GET /api/robot`: the full robot description.
-pub async fn robot(
-    AppState(shared): AppState<Shared>,
-    headers: HeaderMap,
-) -> Result<Response, ApiError> {
-    viewing(&shared, &headers)?;
-    Ok(Json(&shared.hello.robot).into_response())
+pub async fn robot(AppState(shared): AppState<Shared>) -> Response {
+    Json(&shared.hello.robot).into_response()
 }
 
 /// `GET /api/gains`: the joint PIDs' gains now.
-pub async fn gains(
-    AppState(shared): AppState<Shared>,
-    headers: HeaderMap,
-) -> Result<Response, ApiError> {
-    viewing(&shared, &headers)?;
-    Ok(Json(shared.source.state().gains).into_response())
+pub async fn gains(AppState(shared): AppState<Shared>) -> Response {
+    Json(shared.source.state().gains).into_response()
 }
 
 /// A request body that is one command.

@@ -2,6 +2,7 @@
 //! path, the extractors, the error type, the shared state) lies below them.
 
 pub mod api;
+pub mod guard;
 pub mod metrics;
 pub mod web;
 pub mod ws;

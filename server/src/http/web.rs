@@ -1,5 +1,6 @@
 //! `GET /`: the WASM front end from `web/dist/`, or, when it has not been built, a page that says
-//! how to build it.
+//! how to build it. These are the server's only public routes: a private server serves its page
+//! and bundle to anyone (the page is how a person arrives with `/?token=`), and nothing else.
 
 use std::path::{Path, PathBuf};
 

@@ -45,7 +45,8 @@ pub struct StreamQuery {
     traces: bool,
 }
 
-/// The upgrade handler: checks the origin and, where viewing is private, the token.
+/// The upgrade handler: checks the origin (on a private server the router's guard has checked the
+/// token already).
 pub async fn upgrade(
     upgrade: WebSocketUpgrade,
     AppState(shared): AppState<Shared>,
@@ -61,9 +62,6 @@ pub async fn upgrade(
             .into_response();
     }
     let authorised = shared.access.authorised(&headers);
-    if shared.access.viewing_needs_token() && !authorised {
-        return (StatusCode::UNAUTHORIZED, "a token is required").into_response();
-    }
     let hz = query.hz.unwrap_or(shared.stream_hz);
     if !(hz.is_finite() && (1.0..=shared.max_hz).contains(&hz)) {
         let message = format!(
