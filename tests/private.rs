@@ -1,6 +1,6 @@
 //! Secrets stay secret, with the real server binary on 127.0.0.2 (off the local-only address, so a
 //! token is in force): a `--private` server answers nothing but its page and bundle without the
-//! token.
+//! token, and a recording names who sent each command without holding a lease or the token.
 
 mod common;
 
@@ -8,6 +8,7 @@ use std::path::PathBuf;
 
 use common::Server;
 use common::ws::{connect_with, next};
+use serde_json::Value;
 
 const TOKEN: &str = "t0ken-only-for-tests";
 /// In the page and the bundle file of the test's web directory.
@@ -116,4 +117,73 @@ fn a_private_server_answers_only_its_page_without_the_token() {
     let (status, _) = server.get_with(&format!("/?token={TOKEN}"), &[]);
     assert!(status == 200 || status == 303, "{status}");
     let _ = std::fs::remove_dir_all(web);
+}
+
+/// Whether `needle` occurs in `haystack`.
+fn holds(haystack: &[u8], needle: &str) -> bool {
+    haystack
+        .windows(needle.len())
+        .any(|w| w == needle.as_bytes())
+}
+
+#[test]
+fn a_recording_names_the_operator_and_holds_no_lease_or_token() {
+    let server = Server::spawn(&["serve", "--addr", "127.0.0.2:0", "--token", TOKEN]);
+    let bearer = format!("Bearer {TOKEN}");
+    let (status, reply) = server.post_with(
+        "/api/claim",
+        r#"{"name": "bench script"}"#,
+        &[("authorization", &bearer)],
+    );
+    assert_eq!(status, 200, "{reply}");
+    let lease = reply["lease"].as_str().expect("a lease").to_owned();
+    assert!(lease.len() >= 16, "{lease}");
+    let as_operator = [
+        ("authorization", bearer.as_str()),
+        ("x-delta-lease", lease.as_str()),
+    ];
+
+    let path = temp("secrets.mcap");
+    let start = serde_json::json!({"action": "start", "path": path}).to_string();
+    let (status, reply) = server.post_with("/api/record", &start, &as_operator);
+    assert_eq!(status, 200, "{reply}");
+    let commands = [
+        ("/api/jog", r#"{"dx": 0.0005}"#),
+        ("/api/jog", r#"{"dy": -0.0005}"#),
+        ("/api/push", r#"{"fx": 0.1}"#),
+        ("/api/push", r#"{"fx": 0.0}"#),
+        ("/api/home", ""),
+    ];
+    for (route, body) in commands {
+        let (status, reply) = server.post_with(route, body, &as_operator);
+        assert_eq!(status, 200, "{route} {body}: {reply}");
+    }
+    let (status, reply) = server.post_with("/api/record", r#"{"action": "stop"}"#, &as_operator);
+    assert_eq!(status, 200, "{reply}");
+
+    let bytes = std::fs::read(&path).expect("the recording");
+    for secret in [lease.as_str(), TOKEN] {
+        assert!(!holds(&bytes, secret), "the file's bytes hold {secret}");
+    }
+    let mut recorded = Vec::new();
+    for message in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
+        let message = message.expect("a message");
+        for secret in [lease.as_str(), TOKEN] {
+            assert!(
+                !holds(&message.data, secret),
+                "{} holds {secret}: {}",
+                message.channel.topic,
+                String::from_utf8_lossy(&message.data)
+            );
+        }
+        if message.channel.topic == "/delta/command" {
+            let record: Value = serde_json::from_slice(&message.data).expect("JSON");
+            recorded.push(record);
+        }
+    }
+    assert_eq!(recorded.len(), commands.len(), "{recorded:#?}");
+    for record in &recorded {
+        assert_eq!(record["client"], "bench script", "{record}");
+    }
+    let _ = std::fs::remove_file(path);
 }

@@ -53,7 +53,7 @@ pub fn random_token() -> anyhow::Result<String> {
 }
 
 /// Equality that takes the same time wherever the strings differ (their lengths are not secret).
-fn constant_time_eq(a: &str, b: &str) -> bool {
+pub(crate) fn constant_time_eq(a: &str, b: &str) -> bool {
     a.len() == b.len()
         && a.bytes()
             .zip(b.bytes())

@@ -7,7 +7,7 @@ use axum::extract::{ConnectInfo, FromRequestParts};
 use axum::http::StatusCode;
 use axum::http::request::Parts;
 
-use crate::clients::Who;
+use crate::clients::{Lease, Who};
 use crate::error::ApiError;
 use crate::shared::Shared;
 
@@ -32,7 +32,7 @@ impl FromRequestParts<Shared> for Caller {
             .headers
             .get(LEASE_HEADER)
             .and_then(|v| v.to_str().ok())
-            .map(str::to_owned);
+            .map(Lease::new);
         let authorised = state.access.authorised(&parts.headers);
         Ok(Caller {
             who: Who::Http { addr, lease },

@@ -103,7 +103,7 @@ pub struct ServeArgs {
     pub record: Option<PathBuf>,
 }
 
-#[derive(Debug, Clone, Args)]
+#[derive(Clone, Args)]
 pub struct AccessArgs {
     /// The token clients must show to control the robot (default: none on 127.0.0.1 or [::1], a
     /// random one printed at start on any other address).
@@ -117,6 +117,17 @@ pub struct AccessArgs {
     /// Another origin (scheme://host:port) whose pages may open the WebSocket.
     #[arg(long = "allow-origin")]
     pub allow_origin: Vec<String>,
+}
+
+impl std::fmt::Debug for AccessArgs {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // Never the token itself.
+        f.debug_struct("AccessArgs")
+            .field("token", &self.token.as_ref().map(|_| "<redacted>"))
+            .field("private", &self.private)
+            .field("allow_origin", &self.allow_origin)
+            .finish()
+    }
 }
 
 #[derive(Debug, Clone, Args)]

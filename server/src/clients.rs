@@ -7,6 +7,9 @@
 //! `X-Delta-Lease`) that lapses after a minute unused. The e-stop is always allowed to the operator
 //! and to clients on this machine. Commands are rate-limited per client, in this shared registry
 //! rather than per connection, so reconnecting does not reset the budget.
+//!
+//! A lease is a secret like the token: it is never logged or recorded, and its `Debug` is redacted.
+//! Who sent a command is told by [`Clients::label`] (a claimed name, or a client id and address).
 
 use std::collections::{BTreeMap, HashMap};
 use std::net::{IpAddr, SocketAddr};
@@ -14,6 +17,8 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
+
+use crate::auth;
 
 /// A connected WebSocket client.
 pub type ClientId = u64;
@@ -25,7 +30,39 @@ pub const COMMAND_RATE: f64 = 200.0;
 /// Commands a client may send in a burst.
 const COMMAND_BURST: f64 = 100.0;
 
-/// Who sent a command.
+/// An HTTP client's hold on control, sent back as `X-Delta-Lease`. A secret: compared in constant
+/// time, shown by `Debug` as `Lease(<redacted>)`, and read out only by [`Lease::reveal`].
+#[derive(Clone)]
+pub struct Lease(String);
+
+impl Lease {
+    /// A lease as a client presented it.
+    pub fn new(text: impl Into<String>) -> Self {
+        Self(text.into())
+    }
+
+    /// The secret itself, for the one reply that hands it to the client that claimed control.
+    pub fn reveal(&self) -> &str {
+        &self.0
+    }
+}
+
+impl PartialEq for Lease {
+    fn eq(&self, other: &Self) -> bool {
+        auth::constant_time_eq(&self.0, &other.0)
+    }
+}
+
+impl Eq for Lease {}
+
+impl std::fmt::Debug for Lease {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Lease(<redacted>)")
+    }
+}
+
+/// Who sent a command. Its `Display` names the connection (`client 3 (ADDR)`, `http client
+/// (ADDR)`) and never shows a lease.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Who {
     /// A WebSocket connection.
@@ -40,8 +77,17 @@ pub enum Who {
         /// Its peer address.
         addr: SocketAddr,
         /// The `X-Delta-Lease` header.
-        lease: Option<String>,
+        lease: Option<Lease>,
     },
+}
+
+impl std::fmt::Display for Who {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Who::Socket { id, addr } => write!(f, "client {id} ({addr})"),
+            Who::Http { addr, .. } => write!(f, "http client ({addr})"),
+        }
+    }
 }
 
 impl Who {
@@ -68,7 +114,7 @@ enum RateKey {
 #[derive(Debug, Clone, PartialEq, Eq)]
 enum Holder {
     Socket(ClientId),
-    Lease(String),
+    Lease(Lease),
 }
 
 #[derive(Debug, Clone)]
@@ -160,7 +206,7 @@ impl Clients {
         inner.connected.insert(
             id,
             Entry {
-                name: format!("client {id} ({addr})"),
+                name: Who::Socket { id, addr }.to_string(),
                 addr,
                 hz,
                 dropped: 0,
@@ -198,6 +244,23 @@ impl Clients {
         inner.operator.as_ref().map(|o| o.name.clone())
     }
 
+    /// The name `who` goes by, for logs and recordings: the name it claimed control under while it
+    /// holds control, else its connection's name (claimed, or its id and address). Never a lease.
+    pub fn label(&self, who: &Who) -> String {
+        let mut inner = self.lock();
+        expire(&mut inner);
+        if let Some(op) = inner.operator.as_ref().filter(|op| holds(op, who)) {
+            return op.name.clone();
+        }
+        match who {
+            Who::Socket { id, .. } => inner
+                .connected
+                .get(id)
+                .map_or_else(|| who.to_string(), |e| e.name.clone()),
+            Who::Http { .. } => who.to_string(),
+        }
+    }
+
     /// Everyone connected.
     pub fn list(&self) -> Vec<ClientInfo> {
         let inner = self.lock();
@@ -217,7 +280,7 @@ impl Clients {
     }
 
     /// Takes control for `who`; returns the lease an HTTP client must send back.
-    pub fn claim(&self, who: &Who, name: Option<&str>) -> Result<Option<String>, Refusal> {
+    pub fn claim(&self, who: &Who, name: Option<&str>) -> Result<Option<Lease>, Refusal> {
         let mut inner = self.lock();
         expire(&mut inner);
         if let Some(op) = &inner.operator
@@ -238,8 +301,9 @@ impl Clients {
                 (Holder::Lease(l.clone()), Some(l.clone()))
             }
             Who::Http { .. } => {
-                let lease = crate::auth::random_token()
-                    .unwrap_or_else(|_| format!("{:x}", rand_fallback()));
+                let lease = Lease::new(
+                    auth::random_token().unwrap_or_else(|_| format!("{:x}", rand_fallback())),
+                );
                 (Holder::Lease(lease.clone()), Some(lease))
             }
         };
@@ -247,8 +311,8 @@ impl Clients {
             Who::Socket { id, .. } => inner
                 .connected
                 .get(id)
-                .map_or_else(|| format!("client {id}"), |e| e.name.clone()),
-            Who::Http { addr, .. } => format!("http client ({addr})"),
+                .map_or_else(|| who.to_string(), |e| e.name.clone()),
+            Who::Http { .. } => who.to_string(),
         };
         let name = name
             .map(str::trim)
@@ -412,6 +476,42 @@ mod tests {
             matches!(c.permit(&anonymous, true), Err(Refusal::Held { .. })),
             "not on this machine"
         );
+    }
+
+    #[test]
+    fn a_lease_is_never_shown_and_a_client_goes_by_its_name() {
+        let c = Clients::default();
+        let addr: SocketAddr = "10.0.0.5:4000".parse().expect("addr");
+        let anonymous = Who::Http { addr, lease: None };
+        assert_eq!(c.label(&anonymous), "http client (10.0.0.5:4000)");
+        let lease = c
+            .claim(&anonymous, Some("bench script"))
+            .expect("claim")
+            .expect("lease");
+        let secret = lease.reveal().to_owned();
+        assert_eq!(secret.len(), 32);
+        let holder = Who::Http {
+            addr,
+            lease: Some(lease),
+        };
+        assert_eq!(c.label(&holder), "bench script", "the operator's name");
+        assert_eq!(c.label(&anonymous), "http client (10.0.0.5:4000)");
+        for shown in [
+            format!("{holder:?}"),
+            holder.to_string(),
+            c.label(&holder),
+            format!("{:?}", c.lock().operator),
+        ] {
+            assert!(!shown.contains(&secret), "{shown}");
+        }
+        let socket = socket(&c, 7);
+        assert!(
+            c.label(&socket).starts_with("client "),
+            "{}",
+            c.label(&socket)
+        );
+        c.claim(&socket, Some("alice"))
+            .expect_err("held by the script");
     }
 
     #[test]

@@ -1,12 +1,13 @@
 //! The one path for every command, REST and WebSocket alike: check the token, the operator and the
 //! rate, then run the command on the robot (or the server's own commands: claim, release, replay)
-//! and record it.
+//! and record it, naming the sender by [`Clients::label`](crate::clients::Clients::label), never by
+//! anything secret.
 
 use axum::http::StatusCode;
 use delta_core::protocol::{Claim, ClientMessage};
 use delta_core::supervisor::{Command, Outcome};
 
-use crate::clients::{Refusal, Who};
+use crate::clients::{Lease, Refusal, Who};
 use crate::clock::now_ns;
 use crate::error::ApiError;
 use crate::record::CommandRecord;
@@ -17,7 +18,7 @@ pub enum Reply {
     /// A robot command: the target after it.
     Moved(Outcome),
     /// Control taken; an HTTP client's lease.
-    Claimed(Option<String>),
+    Claimed(Option<Lease>),
     /// Done, nothing to report.
     Done,
 }
@@ -72,7 +73,7 @@ pub async fn handle(
     if let Some(recorder) = &shared.recorder {
         recorder.command(CommandRecord {
             t_ns: now_ns(),
-            client: format!("{who:?}"),
+            client: shared.clients.label(who),
             command: message.clone(),
         });
     }

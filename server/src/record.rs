@@ -29,7 +29,8 @@ const FLUSH_EVERY: Duration = Duration::from_millis(500);
 pub struct CommandRecord {
     /// When it was accepted, ns since the Unix epoch.
     pub t_ns: u64,
-    /// Who sent it.
+    /// Who sent it, by name ([`Clients::label`](crate::clients::Clients::label)): never a lease or
+    /// a token.
     pub client: String,
     /// The command.
     pub command: ClientMessage,

@@ -29,7 +29,7 @@ fn reply(reply: Reply) -> Json<serde_json::Value> {
             "clamped": outcome.clamped,
             "target": [outcome.target.x, outcome.target.y, outcome.target.z],
         }),
-        Reply::Claimed(lease) => json!({ "ok": true, "lease": lease }),
+        Reply::Claimed(lease) => json!({ "ok": true, "lease": lease.as_ref().map(|l| l.reveal()) }),
         Reply::Done => json!({ "ok": true }),
     })
 }

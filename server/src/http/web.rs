@@ -40,9 +40,18 @@ then reload this page.</p>
 </body></html>"#;
 
 /// `/?token=...` for browsers.
-#[derive(Debug, Deserialize)]
+#[derive(Deserialize)]
 pub struct TokenQuery {
     token: Option<String>,
+}
+
+impl std::fmt::Debug for TokenQuery {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // Never the token itself.
+        f.debug_struct("TokenQuery")
+            .field("token", &self.token.as_ref().map(|_| "<redacted>"))
+            .finish()
+    }
 }
 
 /// `GET /`: the page; with `?token=`, keep the token in a cookie and go to the page without it in
