@@ -43,7 +43,10 @@ fn start() -> Server {
         .trim()
         .trim_start_matches("delta-server: listening on ")
         .to_owned();
-    std::thread::spawn(move || for _ in lines.lines() {});
+    std::thread::Builder::new()
+        .name("bench-stdout".into())
+        .spawn(move || for _ in lines.lines() {})
+        .expect("stdout drain thread");
     Server { child, base }
 }
 
@@ -79,20 +82,23 @@ fn viewers(server: &Server, hz: u32, seconds: u64) -> Vec<f64> {
     let ages = Arc::new(Mutex::new(Vec::new()));
     let done = Arc::new(AtomicBool::new(false));
     let threads: Vec<_> = (0..CLIENTS)
-        .map(|_| {
+        .map(|i| {
             let (url, ages, done) = (url.clone(), ages.clone(), done.clone());
-            std::thread::spawn(move || {
-                let mut socket = connect(&url);
-                let mut mine = Vec::new();
-                while !done.load(Ordering::Relaxed) {
-                    if let Ok(Message::Text(text)) = socket.read()
-                        && let Some(t) = number(&text, "\"t_ns\"")
-                    {
-                        mine.push(now_ns().saturating_sub(t) as f64 / 1e3);
+            std::thread::Builder::new()
+                .name(format!("bench-viewer-{i}"))
+                .spawn(move || {
+                    let mut socket = connect(&url);
+                    let mut mine = Vec::new();
+                    while !done.load(Ordering::Relaxed) {
+                        if let Ok(Message::Text(text)) = socket.read()
+                            && let Some(t) = number(&text, "\"t_ns\"")
+                        {
+                            mine.push(now_ns().saturating_sub(t) as f64 / 1e3);
+                        }
                     }
-                }
-                ages.lock().expect("ages").extend(mine);
-            })
+                    ages.lock().expect("ages").extend(mine);
+                })
+                .expect("viewer thread")
         })
         .collect();
     std::thread::sleep(Duration::from_secs(seconds));

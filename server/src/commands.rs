@@ -63,9 +63,7 @@ pub async fn handle(
                 "this server is live, not replaying a recording",
             )
         })?;
-        replay
-            .control(*control)
-            .map_err(|e| ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e))?;
+        replay.control(*control)?;
         return Ok(Reply::Done);
     }
     let command = Command::try_from(message)?;

@@ -10,6 +10,7 @@ use serde_json::json;
 
 use crate::clients::Refusal;
 use crate::control_loop::SubmitError;
+use crate::replay::ReplayError;
 
 /// A refusal: a status and a message, sent as `{"error": message}`.
 #[derive(Debug)]
@@ -80,6 +81,16 @@ impl From<Refusal> for ApiError {
         let status = match e {
             Refusal::RateLimited { .. } => StatusCode::TOO_MANY_REQUESTS,
             _ => StatusCode::FORBIDDEN,
+        };
+        Self::new(status, e.to_string())
+    }
+}
+
+impl From<ReplayError> for ApiError {
+    fn from(e: ReplayError) -> Self {
+        let status = match e {
+            ReplayError::Invalid(_) => StatusCode::UNPROCESSABLE_ENTITY,
+            _ => StatusCode::SERVICE_UNAVAILABLE,
         };
         Self::new(status, e.to_string())
     }

@@ -10,8 +10,27 @@ use anyhow::{Context, bail};
 use delta_core::protocol::{ReplayControl, ReplayStatus, State};
 use tokio::sync::{broadcast, mpsc, watch};
 
-/// How often the replay publishes.
+/// How often the replay publishes (and takes in the controls waiting).
 const TICK: Duration = Duration::from_millis(2);
+/// Controls waiting for the replay at most; more than this and callers are told it is busy. Each
+/// tick takes in every control waiting, so this is 64 controls within 2 ms: far more than people
+/// send, and bounded whatever scripts send.
+const CONTROL_QUEUE: usize = 64;
+
+/// Why a replay control was not taken.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ReplayError {
+    /// A speed or position out of range.
+    #[error("{0}")]
+    Invalid(String),
+    /// The control queue is full.
+    #[error("the replay is busy; try again")]
+    Busy,
+    /// The replay task has ended.
+    #[error("the replay has stopped")]
+    Stopped,
+}
 
 /// Reads every state of a recording (a file cut short by a crash reads up to where it ends).
 pub fn load(path: &Path) -> anyhow::Result<Vec<State>> {
@@ -40,7 +59,7 @@ pub fn load(path: &Path) -> anyhow::Result<Vec<State>> {
 pub struct ReplayHandle {
     state: watch::Receiver<Arc<State>>,
     samples: broadcast::Sender<Arc<State>>,
-    control: mpsc::UnboundedSender<ReplayControl>,
+    control: mpsc::Sender<ReplayControl>,
 }
 
 impl ReplayHandle {
@@ -54,22 +73,25 @@ impl ReplayHandle {
         self.samples.subscribe()
     }
 
-    /// Play, pause or seek.
-    pub fn control(&self, command: ReplayControl) -> Result<(), String> {
+    /// Play, pause or seek. Never waits: a full queue is [`ReplayError::Busy`].
+    pub fn control(&self, command: ReplayControl) -> Result<(), ReplayError> {
         match command {
             ReplayControl::Play { speed: Some(s) } if !(0.05..=20.0).contains(&s) => {
-                return Err(format!(
+                return Err(ReplayError::Invalid(format!(
                     "speed = {s} is outside the allowed range [0.05, 20]"
-                ));
+                )));
             }
             ReplayControl::Seek { position } if !position.is_finite() => {
-                return Err("position must be a finite number".into());
+                return Err(ReplayError::Invalid(
+                    "position must be a finite number".into(),
+                ));
             }
             _ => {}
         }
-        self.control
-            .send(command)
-            .map_err(|_| "the replay has stopped".to_owned())
+        self.control.try_send(command).map_err(|e| match e {
+            mpsc::error::TrySendError::Full(_) => ReplayError::Busy,
+            mpsc::error::TrySendError::Closed(_) => ReplayError::Stopped,
+        })
     }
 }
 
@@ -87,7 +109,7 @@ pub fn spawn(states: Vec<State>) -> ReplayHandle {
     first.replay = Some(status);
     let (publish, state) = watch::channel(Arc::new(first));
     let (samples, _) = broadcast::channel(4096);
-    let (control, mut inbox) = mpsc::unbounded_channel();
+    let (control, mut inbox) = mpsc::channel(CONTROL_QUEUE);
     let handle = ReplayHandle {
         state,
         samples: samples.clone(),
@@ -136,4 +158,35 @@ pub fn spawn(states: Vec<State>) -> ReplayHandle {
         }
     });
     handle
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The control queue is bounded: past it, controls are refused as busy, not queued.
+    #[tokio::test(flavor = "current_thread")]
+    async fn a_full_control_queue_answers_busy() {
+        let states: Vec<State> = (0..3)
+            .map(|i| State {
+                t: f64::from(i),
+                ..State::default()
+            })
+            .collect();
+        // On a current-thread runtime the replay task does not run before this test yields, so
+        // nothing drains the queue.
+        let replay = spawn(states);
+        for _ in 0..CONTROL_QUEUE {
+            replay.control(ReplayControl::Pause).expect("room");
+        }
+        assert_eq!(replay.control(ReplayControl::Pause), Err(ReplayError::Busy));
+        assert!(matches!(
+            replay.control(ReplayControl::Play { speed: Some(100.0) }),
+            Err(ReplayError::Invalid(_))
+        ));
+        // Once the task has run a tick, the queue has room again.
+        let mut state = replay.state.clone();
+        state.changed().await.expect("the replay publishes");
+        replay.control(ReplayControl::Pause).expect("drained");
+    }
 }
