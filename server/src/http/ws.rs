@@ -19,10 +19,10 @@ use futures_util::{SinkExt, StreamExt};
 use serde::Deserialize;
 use tokio::sync::broadcast::error::{RecvError, TryRecvError};
 
-use crate::api::{self, Reply};
 use crate::auth::SUBPROTOCOL_PREFIX;
 use crate::clients::Who;
-use crate::serve::Shared;
+use crate::commands::{self, Reply};
+use crate::shared::Shared;
 use crate::streams::frame;
 
 /// Largest message a client may send, bytes: commands are tiny.
@@ -45,7 +45,8 @@ pub struct StreamQuery {
     traces: bool,
 }
 
-/// The upgrade handler: checks the origin and, where viewing is private, the token.
+/// The upgrade handler: checks the origin (on a private server the router's guard has checked the
+/// token already).
 pub async fn upgrade(
     upgrade: WebSocketUpgrade,
     AppState(shared): AppState<Shared>,
@@ -61,9 +62,6 @@ pub async fn upgrade(
             .into_response();
     }
     let authorised = shared.access.authorised(&headers);
-    if shared.access.viewing_needs_token() && !authorised {
-        return (StatusCode::UNAUTHORIZED, "a token is required").into_response();
-    }
     let hz = query.hz.unwrap_or(shared.stream_hz);
     if !(hz.is_finite() && (1.0..=shared.max_hz).contains(&hz)) {
         let message = format!(
@@ -220,7 +218,7 @@ async fn answer(
         });
         return (ack, Some(t.enabled));
     }
-    let reply = match api::handle(shared, who, authorised, &message).await {
+    let reply = match commands::handle(shared, who, authorised, &message).await {
         Ok(Reply::Moved(outcome)) => ServerMessage::Ack(Ack {
             command: message.kind().to_owned(),
             target: outcome.target.into(),
