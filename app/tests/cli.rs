@@ -1,6 +1,6 @@
 //! The real `delta-app` binary in snapshot mode: what CI and people run.
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 use std::process::Command;

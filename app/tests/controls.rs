@@ -2,7 +2,7 @@
 //! commands the app would send (offline, no GPU). The harness is taller than the window's default
 //! so every opened section is on screen without scrolling.
 
-mod common;
+use crate::common;
 
 use delta_app::DeltaApp;
 use delta_core::protocol::{

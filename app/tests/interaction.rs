@@ -2,7 +2,7 @@
 //! No server and no GPU: the app runs offline and collects its commands in an outbox.
 //! (The Control, Wall and Trajectory sections are in `controls.rs`.)
 
-mod common;
+use crate::common;
 
 use delta_app::DeltaApp;
 use delta_core::protocol::{

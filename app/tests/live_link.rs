@@ -2,7 +2,7 @@
 //! commands as protocol JSON, survives junk, and redials after the server drops it; the app on
 //! it presents its token and asks for the full-rate traces.
 
-mod common;
+use crate::common;
 
 use std::net::TcpListener;
 use std::time::{Duration, Instant};

@@ -3,7 +3,7 @@
 //! seek and greys out everything that moves the robot; `Take control` claims, `Release control`
 //! releases, and the panel says who holds control.
 
-mod common;
+use crate::common;
 
 use delta_app::DeltaApp;
 use delta_core::protocol::{

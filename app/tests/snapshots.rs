@@ -2,11 +2,11 @@
 //! `delta-app --snapshot` renders them (software Vulkan, lavapipe, here and in CI).
 //!
 //! Regenerate after an intended change with
-//! `UPDATE_SNAPSHOTS=1 cargo test -p delta-app --test snapshots`, look at the PNGs (springs, push
+//! `UPDATE_SNAPSHOTS=1 cargo test -p delta-app --test app snapshots::`, look at the PNGs (springs, push
 //! arrow, wall, panel, current plots), commit them.
 //! A failing run leaves `<name>.new.png` and `<name>.diff.png` next to the golden image.
 
-mod common;
+use crate::common;
 
 use delta_app::snapshot;
 use delta_core::protocol::State;

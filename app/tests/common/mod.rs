@@ -1,8 +1,6 @@
 //! Fixed robot states for the app's tests, built from the real kinematics so every pose drawn is
 //! one the robot can take.
 
-#![allow(dead_code)] // Each test file uses its own subset.
-
 use delta_core::kinematics::DeltaKinematics;
 use delta_core::protocol::{
     Compliance, Gains, JointState, JointStatus, Mode, ReplayStatus, State, TrajectoryState, Wall,
