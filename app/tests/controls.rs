@@ -241,8 +241,17 @@ fn the_plots_keep_ten_seconds_and_show_the_limit_acting() {
         2,
         "the badge and the legend"
     );
+    // Five seconds on: what is older than ten seconds before it goes, the rest and it stay.
     let mut later = history[history.len() - 1].clone();
     later.t += 5.0;
+    let kept = history
+        .iter()
+        .filter(|s| s.t >= later.t - delta_app::history::WINDOW_S)
+        .count();
+    assert!(
+        kept < history.len() && kept > 0,
+        "the fixture spans the edge"
+    );
     h.state_mut().receive(ServerMessage::State(later));
-    assert!(h.state().history().len() < history.len(), "trimmed to 10 s");
+    assert_eq!(h.state().history().len(), kept + 1, "trimmed to 10 s");
 }

@@ -129,12 +129,16 @@ fn server_frames_update_the_panel() {
         "one status per joint"
     );
     h.get_by_label_contains("E-STOP LATCHED");
+    let held = h.state().state().expect("a state");
     assert!(
-        common::estopped()
-            .joints
-            .iter()
-            .all(|j| j.status == JointStatus::Estop)
+        held.joints.iter().all(|j| j.status == JointStatus::Estop),
+        "the app holds the frame's joint statuses: {:?}",
+        held.joints.iter().map(|j| j.status).collect::<Vec<_>>()
     );
+    // The panel offers the way out it names, and nothing was sent on the frame's account.
+    assert!(h.state().sent().is_empty(), "{:?}", h.state().sent());
+    click_button(&mut h, "Reset");
+    assert_eq!(h.state().sent(), [ClientMessage::Reset]);
 }
 
 #[test]
@@ -160,13 +164,18 @@ fn the_push_panel_sends_what_was_set_and_release_sends_zeros() {
 fn the_push_panel_keeps_to_its_range() {
     let mut h = harness();
     toggle_section(&mut h, "Push");
+    // Past the slider's ±10 N: it stops at the edge, and that is what goes out.
     h.get_by_label("Fy").set_value_accesskit(40.0);
     h.run();
+    assert_eq!(h.state().push_force(), [0.0, 10.0, 0.0]);
+    click_button(&mut h, "Push");
+    assert_eq!(h.state().sent(), [push(0.0, 10.0, 0.0)]);
+    // Typed in: clamped the same way, and what is not a number reads as none.
     h.state_mut().set_push_force([f64::NAN, -99.0, 1.5]);
     h.run();
     assert_eq!(h.state().push_force(), [0.0, -10.0, 1.5]);
     click_button(&mut h, "Push");
-    assert_eq!(h.state().sent(), [push(0.0, -10.0, 1.5)]);
+    assert_eq!(h.state().sent()[1..], [push(0.0, -10.0, 1.5)]);
 }
 
 #[test]

@@ -1,10 +1,15 @@
 //! The live link against a stand-in WebSocket server: it reads the server's frames, sends
 //! commands as protocol JSON, survives junk, and redials after the server drops it; the app on
 //! it presents its token and asks for the full-rate traces.
+//!
+//! A stand-in, not the real server, on purpose: it is the protocol peer that does on cue what the
+//! real one seldom does (a frame type from a newer server, a dropped connection at a set point)
+//! and shows what arrived (the handshake's headers), and the app's tests need no server binary.
 
 use crate::common;
 
 use std::net::TcpListener;
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use delta_app::DeltaApp;
@@ -61,6 +66,8 @@ fn the_link_reads_sends_and_redials() {
         serde_json::to_string(&state).expect("state"),
     ];
 
+    // The stand-in keeps the redialled connection open until the link has seen it connect.
+    let (seen_redial, redial_seen) = mpsc::channel::<()>();
     let server = std::thread::spawn(move || {
         let (stream, _) = listener.accept().expect("accept");
         let mut ws = tungstenite::accept(stream).expect("handshake");
@@ -73,7 +80,9 @@ fn the_link_reads_sends_and_redials() {
         // The client should come back by itself.
         let (stream, _) = listener.accept().expect("accept the redial");
         let _ws = tungstenite::accept(stream).expect("second handshake");
-        std::thread::sleep(Duration::from_millis(200));
+        redial_seen
+            .recv_timeout(Duration::from_secs(20))
+            .expect("the link never saw the redial connect");
         command.into_text().expect("a text frame").to_string()
     });
 
@@ -103,6 +112,7 @@ fn the_link_reads_sends_and_redials() {
     });
     let dropped_at = start.elapsed().as_secs_f64();
     poll_until(&mut link, start, &mut seen, |s| statuses(s).len() == 4);
+    seen_redial.send(()).expect("the stand-in is waiting");
     assert_eq!(
         statuses(&seen),
         [
