@@ -1,10 +1,8 @@
 //! The REST API of the real server binary, as a user's script would use it.
 
-mod common;
-
 use std::time::Duration;
 
-use common::{Server, distance, vec3};
+use crate::common::{Server, distance, vec3};
 
 #[test]
 fn state_has_the_documented_fields() {

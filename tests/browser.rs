@@ -4,14 +4,15 @@
 //! Needs the web bundle (`cargo xtask web`), `chromium` and `chromium-driver`; `cargo xtask test`
 //! provides all three. Set `DELTA_SKIP_BROWSER=1` to skip it deliberately.
 
-mod common;
-
 use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{Server, vec3};
+// Chromium on SwiftShader takes both cores: this test has the machine to itself, its server
+// started through `common::alone` (see `common::machine`).
+use crate::common::alone::Server;
+use crate::common::vec3;
 use fantoccini::actions::{InputSource, KeyAction, KeyActions};
 use fantoccini::key::Key;
 use fantoccini::{Client, ClientBuilder, Locator};

@@ -1,36 +1,9 @@
 //! `delta-server info | ik | fk`, run as a person or a script would.
 
-mod common;
+use std::process::Output;
 
-use std::io::Write;
-use std::process::{Command, Output, Stdio};
-
-use common::{SERVER, vec3};
+use crate::common::{run, run_with_stdin, vec3};
 use serde_json::Value;
-
-fn run(args: &[&str]) -> Output {
-    Command::new(SERVER)
-        .args(args)
-        .output()
-        .expect("run delta-server")
-}
-
-fn run_with_stdin(args: &[&str], input: &str) -> Output {
-    let mut child = Command::new(SERVER)
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn");
-    child
-        .stdin
-        .take()
-        .expect("stdin")
-        .write_all(input.as_bytes())
-        .expect("write stdin");
-    child.wait_with_output().expect("wait")
-}
 
 fn json_lines(output: &Output) -> Vec<Value> {
     String::from_utf8_lossy(&output.stdout)

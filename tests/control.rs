@@ -1,11 +1,9 @@
 //! The control API of the real server binary: modes, the current limit, gains, the wall,
 //! trajectories and the continuous jog, each refused with a 4xx naming the field when out of range.
 
-mod common;
-
 use std::time::Duration;
 
-use common::{Server, vec3};
+use crate::common::{Server, vec3};
 use serde_json::Value;
 
 /// POSTs and expects a refusal whose message names `field`; the settings must not change.

@@ -5,14 +5,12 @@
 //! `serve` bench (`cargo xtask bench`, docs/SERVER.md) in a release build on a quiet machine; this test
 //! runs a debug build beside the rest of CI and checks only what must hold on any machine.
 
-mod common;
-
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use common::Server;
-use common::ws::{connect, next};
+use crate::common::ws::{connect, next};
+use crate::common::{Server, machine};
 use serde_json::Value;
 
 const CLIENTS: usize = 50;
@@ -41,6 +39,7 @@ struct Seen {
 
 #[test]
 fn fifty_clients_and_a_stalled_one_change_nothing_for_the_loop_or_each_other() {
+    let _machine = machine::alone();
     let server = Server::start();
     std::thread::sleep(Duration::from_secs(1));
 

@@ -1,12 +1,10 @@
 //! Running a robot with people around it: one operator, tokens off loopback, origins, watchdogs,
 //! metrics, traces and the command rate limit, against the real server binary.
 
-mod common;
-
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use common::ws::{connect, connect_with, next, next_of, send};
-use common::{Server, distance, vec3};
+use crate::common::ws::{connect, connect_with, next, next_of, send};
+use crate::common::{Server, distance, machine, vec3};
 
 #[test]
 fn one_operator_at_a_time() {
@@ -166,6 +164,7 @@ fn a_wrong_origin_is_refused() {
 
 #[test]
 fn a_jog_stream_that_stops_stops_the_motion_within_250ms() {
+    let _machine = machine::alone();
     let server = Server::start();
     server.wait_settled(0.2e-3, Duration::from_secs(5));
     let mut client = connect(&format!("{}?hz=500", server.ws_url()));
@@ -359,7 +358,7 @@ fn a_flood_of_commands_is_rate_limited() {
     assert!(limited > 100, "{limited} refused");
 }
 
-fn next_of_any(socket: &mut common::ws::Socket) -> serde_json::Value {
+fn next_of_any(socket: &mut crate::common::ws::Socket) -> serde_json::Value {
     loop {
         let frame = next(socket);
         if frame["type"] == "ack" || frame["type"] == "error" {

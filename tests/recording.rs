@@ -1,12 +1,10 @@
 //! Recording to MCAP and replaying it, and shutting down safely, with the real server binary.
 
-mod common;
-
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use common::Server;
-use common::ws::{connect, next, send};
+use crate::common::ws::{connect, next, send};
+use crate::common::{Server, machine};
 use serde_json::Value;
 
 fn temp(name: &str) -> PathBuf {
@@ -79,6 +77,7 @@ fn a_killed_server_leaves_a_recording_that_reads_back() {
 
 #[test]
 fn sigterm_exits_within_2s_with_the_coils_unpowered() {
+    let _machine = machine::alone();
     let path = temp("term.mcap");
     let mut server = Server::start_with(&["--record", path.to_str().expect("utf-8")]);
     std::thread::sleep(Duration::from_millis(1500));

@@ -1,16 +1,14 @@
 //! The WebSocket of the real server binary, with a real WebSocket client.
 
-mod common;
-
 use std::time::{Duration, Instant};
 
-use common::ws::{Socket, next, next_of, send};
-use common::{Server, distance, vec3};
+use crate::common::ws::{Socket, next, next_of, send};
+use crate::common::{Server, distance, vec3};
 use serde_json::json;
 use tungstenite::Message;
 
 fn connect(server: &Server) -> Socket {
-    common::ws::connect(&server.ws_url())
+    crate::common::ws::connect(&server.ws_url())
 }
 
 #[test]

@@ -1,18 +1,42 @@
-//! Starting the real `delta-server` binary on a free loopback port, and talking to it.
-//!
-//! Each test file is its own crate and uses a different part of this module.
-#![allow(dead_code)]
+//! The one harness of the end-to-end tests: it starts the real `delta-server` binary (a server on
+//! a free loopback port, or a one-shot CLI command) and talks to it over HTTP and WebSocket.
+//! [`machine`] says which tests may run side by side in this one test binary.
 
+pub mod machine;
 pub mod ws;
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
+use std::io::{BufRead, BufReader, Write};
+use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
 /// The binary under test, built by Cargo for these tests.
 pub const SERVER: &str = env!("CARGO_BIN_EXE_delta-server");
+
+/// Runs `delta-server` with `args` (a one-shot command: `info`, `ik`, `report`, ...) to the end.
+pub fn run(args: &[&str]) -> Output {
+    run_with_stdin(args, "")
+}
+
+/// Runs `delta-server` with `args`, `input` on its standard input, to the end.
+pub fn run_with_stdin(args: &[&str], input: &str) -> Output {
+    let _machine = machine::share();
+    let mut child = Command::new(SERVER)
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn delta-server");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(input.as_bytes())
+        .expect("write stdin");
+    child.wait_with_output().expect("wait for delta-server")
+}
 
 /// A running server, killed when dropped.
 pub struct Server {
@@ -22,6 +46,25 @@ pub struct Server {
     agent: ureq::Agent,
     /// The token printed at start, off local-only addresses.
     pub token: Option<String>,
+    /// Held while the server runs (see [`machine`]).
+    _machine: machine::Machine,
+}
+
+/// For a test that must have the machine to itself but starts its server with `Server::start()`
+/// (the browser test): importing this `Server` instead makes it wait for the machine and hold it
+/// while the server runs.
+pub mod alone {
+    /// Starts servers that hold the machine alone.
+    pub struct Server;
+
+    impl Server {
+        /// Waits until no other test runs, then starts the simulator on a free port; the server
+        /// holds the machine until it is dropped.
+        pub fn start() -> super::Server {
+            let _machine = super::machine::alone();
+            super::Server::start()
+        }
+    }
 }
 
 impl Server {
@@ -39,6 +82,7 @@ impl Server {
 
     /// Starts `delta-server` with exactly these arguments (a subcommand and `--addr` included).
     pub fn spawn(args: &[&str]) -> Self {
+        let machine = machine::share();
         let mut child = Command::new(SERVER)
             .args(args)
             .env("RUST_LOG", "warn")
@@ -77,6 +121,7 @@ impl Server {
             base,
             agent,
             token,
+            _machine: machine,
         }
     }
 
