@@ -2,7 +2,7 @@
 
 use std::time::Duration;
 
-use crate::common::{Server, distance, vec3};
+use crate::common::{Server, distance, loop_time, seq, vec3};
 
 #[test]
 fn state_has_the_documented_fields() {
@@ -34,11 +34,11 @@ fn state_has_the_documented_fields() {
             assert!(j.get(key).is_some(), "missing joints[].{key}: {j}");
         }
     }
-    std::thread::sleep(Duration::from_millis(20));
-    let later = server.state();
+    let first = seq(&state);
+    let later = server.wait_state("seq to increase", |s| seq(s) > first);
     assert!(
-        later["seq"].as_u64() > state["seq"].as_u64(),
-        "seq increases"
+        loop_time(&later) > loop_time(&state),
+        "the loop's clock runs with its cycles: {later}"
     );
 }
 
@@ -56,8 +56,9 @@ fn a_1mm_jog_settles_within_0_2mm_after_2s() {
         (target[0] - old[0] - 0.001).abs() < 1e-12 && target[1] == old[1] && target[2] == old[2]
     );
 
-    std::thread::sleep(Duration::from_secs(2));
-    let after = server.state();
+    // 2 s by the robot's clock from the state that first shows the jog.
+    let jogged = server.state();
+    let after = server.wait_loop_time(loop_time(&jogged) + 2.0);
     assert_eq!(vec3(&after["target"]), target);
     let error = distance(&after["ee"], &after["target"]);
     assert!(
@@ -152,12 +153,19 @@ fn estop_latches_until_reset() {
     server.wait_settled(0.1e-3, Duration::from_secs(5));
     let (status, _) = server.post("/api/estop", "");
     assert_eq!(status, 200);
-    std::thread::sleep(Duration::from_millis(200));
-    let state = server.state();
+    // Answered once the loop has published a state with the latch: at once, no current commanded.
+    let latched = server.state();
+    assert_eq!(latched["estop"], true, "{latched}");
+    for j in latched["joints"].as_array().expect("joints") {
+        assert_eq!(j["status"], "estop");
+        assert_eq!(j["pwm"], 0, "{j}");
+    }
+    // 200 ms on, by the robot's clock, no current flows; the sensor reads its noise, a few ADC
+    // counts (26 mA each) around zero.
+    let state = server.wait_loop_time(loop_time(&latched) + 0.2);
     assert_eq!(state["estop"], true);
     for j in state["joints"].as_array().expect("joints") {
         assert_eq!(j["status"], "estop");
-        // No current flows; the sensor reads its noise, a few ADC counts (26 mA each) around zero.
         assert!(j["current"].as_f64().expect("current").abs() < 0.1, "{j}");
     }
     let (status, reply) = server.post("/api/jog", r#"{"dz": 0.001}"#);
@@ -201,8 +209,10 @@ fn a_push_deflects_the_platform_and_shows_in_the_state() {
 
     let (status, reply) = server.post("/api/push", r#"{"fx": 2.0}"#);
     assert_eq!(status, 200, "{reply}");
-    std::thread::sleep(Duration::from_millis(500));
-    let pushed = server.state();
+    let applied = server.state();
+    assert_eq!(vec3(&applied["force_ext"]), [2.0, 0.0, 0.0], "{applied}");
+    // Half a second into the push by the robot's clock.
+    let pushed = server.wait_loop_time(loop_time(&applied) + 0.5);
     assert_eq!(vec3(&pushed["force_ext"]), [2.0, 0.0, 0.0]);
     // The joints work harder against the push: measured current departs from the model's, which
     // knows nothing of the hand.

@@ -3,7 +3,8 @@
 
 use std::time::Duration;
 
-use crate::common::{Server, vec3};
+use crate::common::wait::Ticker;
+use crate::common::{Server, loop_time, vec3};
 use serde_json::Value;
 
 /// POSTs and expects a refusal whose message names `field`; the settings must not change.
@@ -145,7 +146,7 @@ fn trajectories_start_and_stop() {
         "/api/trajectory",
         r#"{"kind": "circle", "radius": 0.004, "period": 4}"#,
     );
-    std::thread::sleep(Duration::from_millis(300));
+    // Answered after the loop published the cycle that started it.
     assert_eq!(server.state()["trajectory"]["kind"], "circle");
     // The circle runs on (the target moves with it); the refusals change nothing else.
     let keep = ["mode", "compliance", "wall", "gains"];
@@ -185,16 +186,21 @@ fn a_continuous_jog_needs_refreshing() {
     let server = Server::start();
     server.wait_settled(0.2e-3, Duration::from_secs(5));
     let start = vec3(&server.state()["ee"]);
+    // Refreshed at 10 Hz, well inside the deadman's 200 ms.
+    let mut refresh = Ticker::every(Duration::from_millis(100));
     for _ in 0..4 {
+        refresh.tick();
         ok(&server, "/api/jog_velocity", r#"{"vx": 0.01}"#);
-        std::thread::sleep(Duration::from_millis(100));
+        assert_eq!(server.state()["trajectory"]["kind"], "velocity");
     }
-    // Stop refreshing: the deadman (200 ms) stops it.
-    std::thread::sleep(Duration::from_millis(400));
-    let a = vec3(&server.state()["setpoint"]);
-    std::thread::sleep(Duration::from_millis(300));
-    let b = vec3(&server.state()["setpoint"]);
+    // Stop refreshing: the deadman (200 ms) brakes it to a stop, and the jog ends.
+    let stopped = server.wait_state("the deadman to end the continuous jog", |s| {
+        s["trajectory"]["kind"] == "none"
+    });
+    let a = vec3(&stopped["setpoint"]);
     assert!(a[0] > start[0] + 2e-3, "it moved: {a:?} from {start:?}");
-    assert_eq!(a, b, "and stopped");
+    // And it stays stopped: 300 ms later by the robot's clock, the same setpoint.
+    let later = server.wait_loop_time(loop_time(&stopped) + 0.3);
+    assert_eq!(vec3(&later["setpoint"]), a, "and stopped");
     refused(&server, "/api/jog_velocity", r#"{"vx": 5}"#, "speed");
 }

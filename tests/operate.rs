@@ -3,8 +3,9 @@
 
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
+use crate::common::wait::Ticker;
 use crate::common::ws::{connect, connect_with, next, next_of, send};
-use crate::common::{Server, distance, machine, vec3};
+use crate::common::{Server, TIMEOUT, distance, fault_message, loop_time, machine, seq, vec3};
 
 #[test]
 fn one_operator_at_a_time() {
@@ -13,7 +14,7 @@ fn one_operator_at_a_time() {
     let mut bob = connect(&server.ws_url());
     send(&mut alice, r#"{"type": "claim", "name": "alice"}"#);
     next_of(&mut alice, "ack");
-    std::thread::sleep(Duration::from_millis(100));
+    // Acknowledged once the claim holds.
     assert_eq!(server.state()["operator"], "alice");
 
     send(&mut bob, r#"{"type": "jog", "dx": 0.001}"#);
@@ -68,19 +69,16 @@ fn the_operator_leaving_stops_the_robot() {
         r#"{"type": "trajectory", "kind": "circle", "radius": 0.004, "period": 4}"#,
     );
     next_of(&mut alice, "ack");
-    std::thread::sleep(Duration::from_millis(500));
     assert_eq!(server.state()["trajectory"]["kind"], "circle");
     drop(alice);
-    std::thread::sleep(Duration::from_millis(300));
-    let state = server.state();
-    assert_eq!(state["trajectory"]["kind"], "none", "motion stopped");
-    assert!(
-        state.get("operator").is_none_or(|o| o.is_null()),
-        "control released: {state}"
-    );
-    let a = vec3(&state["setpoint"]);
-    std::thread::sleep(Duration::from_millis(200));
-    assert_eq!(vec3(&server.state()["setpoint"]), a, "holding");
+    // Control released, then the motion stopped.
+    let left = server.wait_state("the robot to stop once the operator left", |s| {
+        s.get("operator").is_none_or(|o| o.is_null()) && s["trajectory"]["kind"] == "none"
+    });
+    // It brakes to the stopping point within the acceleration limit, then holds there.
+    let a = vec3(&server.wait_loop_time(loop_time(&left) + 0.3)["setpoint"]);
+    let b = vec3(&server.wait_loop_time(loop_time(&left) + 0.5)["setpoint"]);
+    assert_eq!(b, a, "holding");
 }
 
 #[test]
@@ -169,10 +167,12 @@ fn a_jog_stream_that_stops_stops_the_motion_within_250ms() {
     server.wait_settled(0.2e-3, Duration::from_secs(5));
     let mut client = connect(&format!("{}?hz=500", server.ws_url()));
     let mut last_sent_ns = 0;
+    // A jog stream at 10 Hz for 0.6 s, then silence.
+    let mut stream = Ticker::every(Duration::from_millis(100));
     for _ in 0..6 {
+        stream.tick();
         last_sent_ns = wall_ns();
         send(&mut client, r#"{"type": "jog_velocity", "vx": 0.01}"#);
-        std::thread::sleep(Duration::from_millis(100));
     }
     // Times come from the frames (the loop's clock when it took each sample), so a test thread that
     // reads its frames late on a busy machine does not count its own lag against the server.
@@ -243,21 +243,16 @@ fn a_stalled_driver_faults_and_unpowers() {
     server.wait_settled(0.2e-3, Duration::from_secs(5));
     let (status, reply) = server.post("/api/sim/fault", r#"{"kind": "stall"}"#);
     assert_eq!(status, 200, "{reply}");
-    let start = Instant::now();
-    let state = loop {
-        let s = server.state();
-        if s["fault"].is_string() {
-            break s;
-        }
-        assert!(
-            start.elapsed() < Duration::from_millis(500),
-            "no fault: {s}"
-        );
-    };
+    let stalled_at = loop_time(&server.state());
+    let state = server.wait_state("the stall to latch a fault", |s| fault_message(s).is_some());
+    // Detected within half a second of the robot's time.
+    let detected = loop_time(&state) - stalled_at;
     assert!(
-        state["fault"]
-            .as_str()
-            .is_some_and(|f| f.contains("did not answer")),
+        detected < 0.5,
+        "the fault latched {detected:.3} s after the stall"
+    );
+    assert!(
+        fault_message(&state).is_some_and(|f| f.contains("did not answer")),
         "{state}"
     );
     for j in state["joints"].as_array().expect("joints") {
@@ -267,10 +262,15 @@ fn a_stalled_driver_faults_and_unpowers() {
     // Latched: refused until reset, even with the link back; and the coils carry nothing.
     let (status, _) = server.post("/api/jog", r#"{"dx": 0.001}"#);
     assert_eq!(status, 409);
-    server.post("/api/sim/fault", r#"{"kind": "recover"}"#);
-    std::thread::sleep(Duration::from_millis(100));
-    let still = server.state();
-    assert!(still["fault"].is_string(), "latched until reset");
+    let (status, reply) = server.post("/api/sim/fault", r#"{"kind": "recover"}"#);
+    assert_eq!(status, 200, "{reply}");
+    let recovered = server.state();
+    // 100 ms of the link answering again, by the robot's clock.
+    let still = server.wait_loop_time(loop_time(&recovered) + 0.1);
+    assert!(
+        fault_message(&still).is_some(),
+        "latched until reset: {still}"
+    );
     // The link answers again: the measured currents show the coils unpowered.
     for j in still["joints"].as_array().expect("joints") {
         assert!(
@@ -281,22 +281,34 @@ fn a_stalled_driver_faults_and_unpowers() {
     }
     let (status, _) = server.post("/api/reset", "");
     assert_eq!(status, 200);
-    assert!(server.state()["fault"].is_null());
+    let reset = server.state();
+    assert_eq!(fault_message(&reset), None, "{reset}");
 }
 
 #[test]
 fn metrics_json_and_prometheus() {
     let server = Server::start();
-    let _viewer = connect(&server.ws_url());
-    std::thread::sleep(Duration::from_millis(600));
-    let (status, body) = server.get("/api/metrics");
-    assert_eq!(status, 200);
-    let m: serde_json::Value = serde_json::from_str(&body).expect("json");
-    for key in ["p50_us", "p99_us", "p999_us", "max_us", "overruns"] {
-        assert!(m["loop"][key].is_number(), "loop.{key}: {m}");
-    }
-    let p50 = m["loop"]["p50_us"].as_f64().expect("p50");
-    assert!((900.0..1100.0).contains(&p50), "a 1 kHz loop: p50 {p50} µs");
+    let mut viewer = connect(&server.ws_url());
+    // The hello comes once the server has counted the client.
+    assert_eq!(next(&mut viewer)["type"], "hello");
+    // The loop publishes its timing every 250 ms.
+    let m = wait_for_metrics(&server, "the loop's timing over 100 cycles", |m| {
+        m["loop"]["cycles"].as_u64().is_some_and(|c| c >= 100)
+    });
+    let q = |key: &str| {
+        m["loop"][key]
+            .as_f64()
+            .unwrap_or_else(|| panic!("loop.{key}: {m}"))
+    };
+    // What the period is on this machine is the serve bench's to say; here, that they are the
+    // quantiles of one loop's periods, and of the 1 kHz loop asked for.
+    let quantiles = ["p50_us", "p99_us", "p999_us", "max_us"].map(q);
+    assert!(
+        quantiles[0] > 0.0 && quantiles.windows(2).all(|w| w[0] <= w[1]),
+        "period quantiles in order: {quantiles:?}"
+    );
+    assert_eq!(q("nominal_us"), 1000.0);
+    assert!(m["loop"]["overruns"].is_u64(), "loop.overruns: {m}");
     assert_eq!(m["clients"]["connected"], 1);
     let (status, text) = server.get("/metrics");
     assert_eq!(status, 200);
@@ -308,39 +320,61 @@ fn metrics_json_and_prometheus() {
     assert!(text.contains("delta_clients_connected 1"), "{text}");
 }
 
+/// The first `/api/metrics` for which `condition` holds.
+fn wait_for_metrics(
+    server: &Server,
+    what: &str,
+    condition: impl Fn(&serde_json::Value) -> bool,
+) -> serde_json::Value {
+    crate::common::wait_for(TIMEOUT, what, || {
+        let m = server.metrics();
+        if condition(&m) { Ok(m) } else { Err(m) }
+    })
+}
+
 #[test]
 fn traces_carry_every_loop_sample() {
     let server = Server::start();
     let mut client = connect(&server.ws_url());
     send(&mut client, r#"{"type": "traces", "enabled": true}"#);
     next_of(&mut client, "ack");
-    let (mut seqs, start) = (Vec::new(), Instant::now());
-    while start.elapsed() < Duration::from_secs(1) {
+    // A second's worth of samples, however long a busy machine takes to send them: every one, in
+    // order, each a whole number of loop periods after the last (a skipped cycle is no sample).
+    let mut samples = Vec::new();
+    let deadline = Instant::now() + TIMEOUT;
+    while samples.len() < 1000 {
+        assert!(
+            Instant::now() < deadline,
+            "{} trace samples in {TIMEOUT:?}",
+            samples.len()
+        );
         let frame = next(&mut client);
         if frame["type"] == "trace" {
-            seqs.extend(
+            samples.extend(
                 frame["samples"]
                     .as_array()
                     .expect("samples")
                     .iter()
-                    .map(|s| s["seq"].as_u64().expect("seq")),
+                    .map(|s| (seq(s), loop_time(s))),
             );
         }
     }
-    // About 1000 a second; a loaded machine skips some cycles (they are not samples), so the count
-    // is checked loosely and the gaplessness exactly.
-    assert!(
-        seqs.len() > 500,
-        "about 1000 samples a second, got {}",
-        seqs.len()
-    );
-    assert!(seqs.windows(2).all(|w| w[1] == w[0] + 1), "consecutive");
+    for w in samples.windows(2) {
+        let ((seq_a, t_a), (seq_b, t_b)) = (w[0], w[1]);
+        assert_eq!(seq_b, seq_a + 1, "consecutive");
+        let periods = (t_b - t_a) / 1e-3;
+        assert!(
+            periods > 0.5 && (periods - periods.round()).abs() < 1e-3,
+            "samples {seq_a} and {seq_b} are {periods} periods apart"
+        );
+    }
 }
 
 #[test]
 fn a_flood_of_commands_is_rate_limited() {
     let server = Server::start();
     let mut client = connect(&server.ws_url());
+    let start = Instant::now();
     for _ in 0..400 {
         send(&mut client, r#"{"type": "compliance", "enabled": true}"#);
     }
@@ -355,7 +389,15 @@ fn a_flood_of_commands_is_rate_limited() {
             limited += 1;
         }
     }
-    assert!(limited > 100, "{limited} refused");
+    // The server took the 400 within this window, so it may have let through at most its burst
+    // (100) and its sustained rate (200 a second) over the window, docs/SERVER.md's budget: some are
+    // refused on any machine that gets them through in under 1.5 s.
+    let window = start.elapsed().as_secs_f64();
+    let accepted = 400 - limited;
+    assert!(
+        f64::from(accepted) <= 100.0 + 200.0 * window + 1.0,
+        "{accepted} accepted in {window:.3} s"
+    );
 }
 
 fn next_of_any(socket: &mut crate::common::ws::Socket) -> serde_json::Value {

@@ -3,8 +3,8 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use crate::common::ws::{connect, next, send};
-use crate::common::{Server, machine};
+use crate::common::ws::{connect, next, next_of, send};
+use crate::common::{Server, TIMEOUT, holds_for, loop_time, machine, seq, wait_for, wait_until};
 use serde_json::Value;
 
 fn temp(name: &str) -> PathBuf {
@@ -15,10 +15,15 @@ fn temp(name: &str) -> PathBuf {
 
 /// Every message of a recording (a file cut short reads up to where it ends), by topic.
 fn read(path: &Path) -> (Vec<Value>, Vec<Value>) {
-    let bytes = std::fs::read(path).expect("read the recording");
+    read_so_far(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// What a recording being written holds so far, or why it cannot be read yet.
+fn read_so_far(path: &Path) -> Result<(Vec<Value>, Vec<Value>), String> {
+    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
     let stream =
         mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into())
-            .expect("mcap");
+            .map_err(|e| e.to_string())?;
     let (mut states, mut commands) = (Vec::new(), Vec::new());
     for message in stream {
         let Ok(message) = message else { break };
@@ -35,39 +40,70 @@ fn read(path: &Path) -> (Vec<Value>, Vec<Value>) {
             other => panic!("unexpected topic {other}"),
         }
     }
-    (states, commands)
+    Ok((states, commands))
+}
+
+/// The loop's period, s.
+const PERIOD: f64 = 1e-3;
+
+/// Checks what a recording of loop samples must be on any machine: one sample for every cycle,
+/// in order, each a whole number of periods after the last by the loop's clock (a cycle skipped
+/// on a busy machine is no sample, and the next one's time covers it), stamped with the wall clock.
+fn assert_every_cycle(states: &[Value]) {
+    assert!(!states.is_empty(), "no samples");
+    for w in states.windows(2) {
+        assert_eq!(seq(&w[1]), seq(&w[0]) + 1, "a gap in the samples");
+        let periods = (loop_time(&w[1]) - loop_time(&w[0])) / PERIOD;
+        assert!(
+            periods > 0.5 && (periods - periods.round()).abs() < 1e-3,
+            "samples {} and {} are {periods} periods apart",
+            seq(&w[0]),
+            seq(&w[1])
+        );
+    }
+    assert!(
+        states.iter().all(|s| s["t_ns"]
+            .as_u64()
+            .is_some_and(|t| t > 1_600_000_000_000_000_000)),
+        "wall-clock stamps"
+    );
 }
 
 #[test]
 fn a_killed_server_leaves_a_recording_that_reads_back() {
     let path = temp("killed.mcap");
     let mut server = Server::start_with(&["--record", path.to_str().expect("utf-8")]);
-    std::thread::sleep(Duration::from_millis(500));
     let (status, _) = server.post("/api/jog", r#"{"dz": 0.001}"#);
     assert_eq!(status, 200);
-    std::thread::sleep(Duration::from_millis(10_000));
+    // The jog on disk, then 1.5 s more by the robot's clock (three of the recorder's 500 ms
+    // flushes), killed at a moment that has nothing to do with when the recorder last flushed.
+    wait_for(TIMEOUT, "the jog recorded on disk", || {
+        let (_, commands) = read_so_far(&path)?;
+        if commands.iter().any(|c| c["command"]["type"] == "jog") {
+            Ok(())
+        } else {
+            Err(format!("{} commands", commands.len()))
+        }
+    });
+    server.wait_loop_time(loop_time(&server.state()) + 1.5);
+    let before_kill = server.state();
     server.signal("KILL");
-    server.wait_exit(Duration::from_secs(5)).expect("killed");
+    server.wait_exit(Duration::from_secs(5));
 
     let (states, commands) = read(&path);
-    let seqs: Vec<u64> = states
-        .iter()
-        .map(|s| s["seq"].as_u64().expect("seq"))
-        .collect();
-    assert!(seqs.windows(2).all(|w| w[1] == w[0] + 1), "no gaps");
-    let t = |s: &Value| s["t"].as_f64().expect("t");
-    let span = t(states.last().expect("samples")) - t(&states[0]);
-    assert!(span >= 9.0, "{span:.2} s recorded");
+    assert_every_cycle(&states);
+    // From the start, and up to within a second of the kill (what was flushed, at least every
+    // 500 ms), by the loop's own clock.
+    let first = loop_time(&states[0]);
+    let last = loop_time(&states[states.len() - 1]);
     assert!(
-        states.len() as f64 >= 0.95 * span * 1000.0,
-        "at the loop rate: {} samples in {span:.2} s",
-        states.len()
+        first < 1.0,
+        "the recording starts {first:.3} s into the run"
     );
     assert!(
-        states.iter().all(|s| s["t_ns"]
-            .as_u64()
-            .is_some_and(|t| t > 1_600_000_000_000_000_000)),
-        "wall-clock stamps"
+        last >= loop_time(&before_kill) - 1.0,
+        "the recording ends at {last:.3} s, the loop was at {:.3} s when killed",
+        loop_time(&before_kill)
     );
     assert!(
         commands.iter().any(|c| c["command"]["type"] == "jog"),
@@ -80,19 +116,16 @@ fn sigterm_exits_within_2s_with_the_coils_unpowered() {
     let _machine = machine::alone();
     let path = temp("term.mcap");
     let mut server = Server::start_with(&["--record", path.to_str().expect("utf-8")]);
-    std::thread::sleep(Duration::from_millis(1500));
-    let mut client = connect(&server.ws_url());
-    next(&mut client);
+    let holding = server.wait_settled(0.2e-3, Duration::from_secs(10));
     assert!(
-        server.state()["joints"][0]["current"]
-            .as_f64()
-            .expect("current")
-            > 0.3,
-        "holding home"
+        holding["joints"][0]["current"].as_f64().expect("current") > 0.3,
+        "holding home: {holding}"
     );
+    let mut client = connect(&server.ws_url());
+    assert_eq!(next(&mut client)["type"], "hello");
     let start = Instant::now();
     server.signal("TERM");
-    let status = server.wait_exit(Duration::from_secs(3)).expect("it exits");
+    let status = server.wait_exit(Duration::from_secs(3));
     let took = start.elapsed();
     assert!(took < Duration::from_secs(2), "took {took:?}");
     assert!(status.success(), "{status}");
@@ -124,13 +157,17 @@ fn record_on_demand_then_replay_with_pause_speed_and_seek() {
     let path = temp("demand.mcap");
     let server = Server::start();
     let start = format!(r#"{{"action": "start", "path": "{}"}}"#, path.display());
+    let before_start = loop_time(&server.state());
     let (status, reply) = server.post("/api/record", &start);
     assert_eq!(status, 200, "{reply}");
+    let started = loop_time(&server.state());
     let (status, _) = server.post("/api/record", &start);
     assert_eq!(status, 409, "one recording at a time");
-    std::thread::sleep(Duration::from_millis(2500));
+    // 2.5 s of the robot's time.
+    server.wait_loop_time(started + 2.5);
     let (status, reply) = server.post("/api/record", r#"{"action": "stop"}"#);
     assert_eq!(status, 200, "{reply}");
+    let stopped = loop_time(&server.state());
     let (status, _) = server.post(
         "/api/record",
         r#"{"action": "start", "path": "no-extension"}"#,
@@ -153,33 +190,48 @@ fn record_on_demand_then_replay_with_pause_speed_and_seek() {
         "it streams like a live server"
     );
     let status = || replay.state()["replay"].clone();
+    let position = |s: &Value| s["position"].as_f64().expect("position");
     let first = status();
+    // The recording spans from its start to its stop, by the loop's clock, give or take the
+    // recorder's 5 ms polls (0.1 s allowed for a recorder thread a busy machine holds back).
     let duration = first["duration"].as_f64().expect("duration");
-    assert!((2.0..3.0).contains(&duration), "{first}");
-    std::thread::sleep(Duration::from_millis(300));
-    let playing = status()["position"].as_f64().expect("position");
-    assert!(playing > 0.1, "it plays: {playing}");
+    assert!(
+        duration >= 2.5 - 0.1 && duration <= stopped - before_start + 0.1,
+        "{duration:.3} s recorded between loop times {before_start:.3} s and {stopped:.3} s"
+    );
+    wait_until(TIMEOUT, "the replay to play on", || {
+        position(&status()) > 0.1
+    });
 
     assert_eq!(replay.post("/api/replay", r#"{"action": "pause"}"#).0, 200);
-    std::thread::sleep(Duration::from_millis(100));
-    let a = status();
-    std::thread::sleep(Duration::from_millis(200));
-    let b = status();
-    assert_eq!(a["position"], b["position"], "paused");
-    assert_eq!(b["paused"], true);
+    let paused = wait_for(TIMEOUT, "the replay to pause", || {
+        let s = status();
+        if s["paused"] == true { Ok(s) } else { Err(s) }
+    });
+    holds_for(
+        Duration::from_millis(300),
+        "a paused replay stays put",
+        || status()["position"] == paused["position"],
+    );
 
     send(
         &mut client,
         r#"{"type": "replay", "action": "seek", "position": 2.0}"#,
     );
+    next_of(&mut client, "ack");
     send(
         &mut client,
         r#"{"type": "replay", "action": "play", "speed": 4.0}"#,
     );
-    std::thread::sleep(Duration::from_millis(100));
-    let c = status();
-    assert_eq!(c["speed"], 4.0);
-    assert!(c["position"].as_f64().expect("position") >= 2.0, "{c}");
+    next_of(&mut client, "ack");
+    wait_for(TIMEOUT, "the seek and the 4x play to take", || {
+        let s = status();
+        if s["speed"] == 4.0 && s["paused"] == false && position(&s) >= 2.0 {
+            Ok(s)
+        } else {
+            Err(s)
+        }
+    });
     assert_eq!(
         replay
             .post("/api/replay", r#"{"action": "play", "speed": 100}"#)

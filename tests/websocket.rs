@@ -1,9 +1,9 @@
 //! The WebSocket of the real server binary, with a real WebSocket client.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use crate::common::ws::{Socket, next, next_of, send};
-use crate::common::{Server, distance, vec3};
+use crate::common::ws::{Socket, next, next_of, next_state_where, send};
+use crate::common::{Server, distance, loop_time, seq, vec3};
 use serde_json::json;
 use tungstenite::Message;
 
@@ -20,20 +20,41 @@ fn hello_then_state_frames_at_the_stream_rate() {
     assert_eq!(hello["robot"]["name"], "vca-delta");
     assert_eq!(hello["driver"], "sim");
 
-    let start = Instant::now();
-    let mut last_seq = 0;
-    let mut frames = 0;
-    while start.elapsed() < Duration::from_secs(1) {
+    // A second of frames, timed by the loop's clock they carry (not this test's, which a busy
+    // machine stretches): the stream takes a sample every 1/60 s of loop time.
+    let first = next_of(&mut socket, "state");
+    let (t0, mut last_seq) = (loop_time(&first), seq(&first));
+    let (mut frames, mut dropped) = (1u64, 0u64);
+    let t1 = loop {
         let frame = next(&mut socket);
-        assert_eq!(frame["type"], "state", "{frame}");
-        let seq = frame["seq"].as_u64().expect("seq");
-        assert!(seq > last_seq, "seq {seq} after {last_seq}");
-        last_seq = seq;
+        match frame["type"].as_str() {
+            Some("state") => {}
+            // Frames this client was too slow to take: they count as sent.
+            Some("dropped") => {
+                dropped += frame["frames"].as_u64().expect("frames");
+                continue;
+            }
+            _ => panic!("unexpected frame {frame}"),
+        }
+        let s = seq(&frame);
+        assert!(s > last_seq, "seq {s} after {last_seq}");
+        last_seq = s;
         assert_eq!(frame["joints"].as_array().map(Vec::len), Some(3));
         frames += 1;
-    }
-    // 60 Hz by default; allow for scheduling on a loaded machine.
-    assert!((40..=70).contains(&frames), "{frames} frames in 1 s");
+        let t = loop_time(&frame);
+        if t - t0 >= 1.0 {
+            break t;
+        }
+    };
+    // At most one frame per 1/60 s of loop time, and at least half that: cycles the loop skips on
+    // a busy machine can cost a frame now and then, but a stream at another rate (a 30 Hz one, or
+    // every 1 kHz sample) is far outside.
+    let sent = frames + dropped;
+    let span = t1 - t0;
+    assert!(
+        sent as f64 <= 60.0 * span + 2.0 && sent as f64 >= 0.5 * 60.0 * span,
+        "{sent} frames ({dropped} dropped) in {span:.3} s of loop time, at 60 Hz"
+    );
 }
 
 #[test]
@@ -52,8 +73,15 @@ fn jog_over_the_websocket_moves_the_robot() {
         "{ack}"
     );
 
-    std::thread::sleep(Duration::from_secs(2));
-    let state = server.state();
+    // The stream shows the new target, and 2 s by the robot's clock from that frame the robot is
+    // there.
+    let jogged = next_state_where(&mut socket, "the jogged target", |s| {
+        vec3(&s["target"]) == target
+    });
+    let t = loop_time(&jogged) + 2.0;
+    let state = next_state_where(&mut socket, &format!("loop time {t:.3} s"), |s| {
+        loop_time(s) >= t
+    });
     let error = distance(&state["ee"], &state["target"]);
     assert!(
         error < 0.2e-3,
@@ -61,6 +89,7 @@ fn jog_over_the_websocket_moves_the_robot() {
         error * 1e3
     );
     assert_eq!(vec3(&state["target"]), target);
+    assert_eq!(vec3(&server.state()["target"]), target);
 }
 
 #[test]

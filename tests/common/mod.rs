@@ -1,15 +1,19 @@
 //! The one harness of the end-to-end tests: it starts the real `delta-server` binary (a server on
-//! a free loopback port, or a one-shot CLI command) and talks to it over HTTP and WebSocket.
-//! [`machine`] says which tests may run side by side in this one test binary.
+//! a free loopback port, or a one-shot CLI command), talks to it over HTTP and WebSocket, and waits
+//! for what the tests expect to happen (see [`wait`]: never for a fixed time). [`machine`] says
+//! which tests may run side by side in this one test binary.
 
 pub mod machine;
+pub mod wait;
 pub mod ws;
 
 use std::io::{BufRead, BufReader, Write};
 use std::process::{Child, Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use serde_json::Value;
+
+pub use wait::{TIMEOUT, holds_for, wait_for, wait_until};
 
 /// The binary under test, built by Cargo for these tests.
 pub const SERVER: &str = env!("CARGO_BIN_EXE_delta-server");
@@ -139,18 +143,13 @@ impl Server {
         assert!(status.success(), "kill -{signal}");
     }
 
-    /// Waits for the server to exit, up to `timeout`; its exit status, or None if it is still running.
-    pub fn wait_exit(&mut self, timeout: Duration) -> Option<std::process::ExitStatus> {
-        let start = Instant::now();
-        loop {
-            if let Ok(Some(status)) = self.child.try_wait() {
-                return Some(status);
-            }
-            if start.elapsed() > timeout {
-                return None;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
+    /// Waits for the server to exit, up to `timeout`; its exit status.
+    pub fn wait_exit(&mut self, timeout: Duration) -> std::process::ExitStatus {
+        let child = &mut self.child;
+        wait_for(timeout, "the server to exit", || match child.try_wait() {
+            Ok(Some(status)) => Ok(status),
+            other => Err(other),
+        })
     }
 
     /// POST with extra headers; returns status and body parsed as JSON.
@@ -224,18 +223,46 @@ impl Server {
         serde_json::from_str(&body).expect("state JSON")
     }
 
+    /// `/api/metrics`.
+    pub fn metrics(&self) -> Value {
+        let (status, body) = self.get("/api/metrics");
+        assert_eq!(status, 200, "{body}");
+        serde_json::from_str(&body).expect("metrics JSON")
+    }
+
+    /// The first `/api/state` for which `condition` holds; fails after [`TIMEOUT`] saying `what`
+    /// did not happen.
+    pub fn wait_state(&self, what: &str, condition: impl Fn(&Value) -> bool) -> Value {
+        wait_for(TIMEOUT, what, || {
+            let state = self.state();
+            if condition(&state) {
+                Ok(state)
+            } else {
+                Err(state)
+            }
+        })
+    }
+
+    /// The first state at or after loop time `t` (s since the loop started): what "`t` seconds in"
+    /// means to the robot, however late a busy machine lets this test look.
+    pub fn wait_loop_time(&self, t: f64) -> Value {
+        self.wait_state(&format!("the loop's clock to reach {t:.3} s"), |s| {
+            loop_time(s) >= t
+        })
+    }
+
     /// Waits until the end-effector is within `tolerance` of the target (after start-up, the robot
     /// rises from its end stops).
     pub fn wait_settled(&self, tolerance: f64, timeout: Duration) -> Value {
-        let start = Instant::now();
-        loop {
+        let what = format!("the end-effector to settle within {tolerance} m of the target");
+        wait_for(timeout, &what, || {
             let state = self.state();
             if distance(&state["ee"], &state["target"]) < tolerance {
-                return state;
+                Ok(state)
+            } else {
+                Err(state)
             }
-            assert!(start.elapsed() < timeout, "did not settle: {state}");
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        })
     }
 }
 
@@ -251,6 +278,30 @@ pub fn vec3(v: &Value) -> [f64; 3] {
     let a = v.as_array().unwrap_or_else(|| panic!("not an array: {v}"));
     assert_eq!(a.len(), 3, "{v}");
     [0, 1, 2].map(|i| a[i].as_f64().unwrap_or_else(|| panic!("not a number: {v}")))
+}
+
+/// A state's loop time, s since the control loop started.
+pub fn loop_time(state: &Value) -> f64 {
+    state["t"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no loop time: {state}"))
+}
+
+/// A state's loop cycle.
+pub fn seq(state: &Value) -> u64 {
+    state["seq"]
+        .as_u64()
+        .unwrap_or_else(|| panic!("no seq: {state}"))
+}
+
+/// What a latched driver fault says, if one is latched: `fault` is a message today, and becomes
+/// `{"kind", "joint"?, "message"}` with issue 9's protocol split; both read the same here.
+pub fn fault_message(state: &Value) -> Option<&str> {
+    match &state["fault"] {
+        Value::String(message) => Some(message.as_str()),
+        Value::Object(fault) => fault.get("message").and_then(Value::as_str),
+        _ => None,
+    }
 }
 
 /// Euclidean distance between two JSON points.

@@ -27,6 +27,14 @@ pub fn connect_with(url: &str, headers: &[(&str, &str)]) -> Result<Socket, tungs
     Ok(socket)
 }
 
+/// This end's address (`127.0.0.1:PORT`), as the server lists the client.
+pub fn local_addr(socket: &Socket) -> String {
+    match socket.get_ref() {
+        MaybeTlsStream::Plain(tcp) => tcp.local_addr().expect("local address").to_string(),
+        _ => panic!("not a plain TCP WebSocket"),
+    }
+}
+
 /// Connects to `url`.
 pub fn connect(url: &str) -> Socket {
     connect_with(url, &[]).expect("connect")
@@ -40,6 +48,27 @@ pub fn next(socket: &mut Socket) -> Value {
             Message::Ping(_) | Message::Pong(_) => continue,
             other => panic!("unexpected frame {other:?}"),
         }
+    }
+}
+
+/// State frames until one for which `condition` holds, skipping every other frame; fails after
+/// [`TIMEOUT`](super::TIMEOUT) saying `what` never came.
+pub fn next_state_where(
+    socket: &mut Socket,
+    what: &str,
+    condition: impl Fn(&Value) -> bool,
+) -> Value {
+    let deadline = Instant::now() + super::TIMEOUT;
+    loop {
+        let frame = next(socket);
+        if frame["type"] == "state" && condition(&frame) {
+            return frame;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "no state frame with {what} in {:?}; the last frame: {frame}",
+            super::TIMEOUT
+        );
     }
 }
 
