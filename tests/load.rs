@@ -94,7 +94,7 @@ fn assert_lists(listed: &BTreeSet<String>, expected: &BTreeSet<String>, when: &s
 
 #[test]
 fn fifty_clients_and_a_stalled_one_change_nothing_for_the_loop_or_each_other() {
-    let _machine = machine::alone();
+    let _machine = machine::heavy();
     let server = Server::start();
 
     let until = Arc::new(AtomicU64::new(u64::MAX));
@@ -140,7 +140,6 @@ fn fifty_clients_and_a_stalled_one_change_nothing_for_the_loop_or_each_other() {
     );
     let (seq0, seq1) = (seq(&start), seq(&end));
     let (t0, t1) = (loop_time(&start), loop_time(&end));
-    until.store(seq1, Ordering::Relaxed);
 
     // The stalled client was cut off (its socket's send timed out), and the viewers remain.
     let stalled_listed = client(&stalled_addr, 1000.0);
@@ -153,6 +152,8 @@ fn fifty_clients_and_a_stalled_one_change_nothing_for_the_loop_or_each_other() {
         }
     });
     assert_lists(&after, &viewers_at_60, "once the stalled one is gone");
+    // Only now may the viewers stop (and disconnect), at the window's end.
+    until.store(seq1, Ordering::Relaxed);
 
     let seen: Vec<Vec<Frame>> = viewers
         .into_iter()

@@ -1,7 +1,7 @@
 //! End-to-end tests of the real `delta-server` binary: one test binary, so the whole dependency
 //! tree links once, with a module per area. Cargo builds the server for it and says where it is
 //! (`CARGO_BIN_EXE_delta-server`). Tests run two at a time (one per core); `common::machine` says
-//! which have the machine to themselves. Run one area with a filter:
+//! which must not meet. Run one area with a filter:
 //! `cargo test -p delta-server --test e2e recording::`.
 
 mod common;

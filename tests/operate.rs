@@ -162,7 +162,7 @@ fn a_wrong_origin_is_refused() {
 
 #[test]
 fn a_jog_stream_that_stops_stops_the_motion_within_250ms() {
-    let _machine = machine::alone();
+    let _machine = machine::heavy();
     let server = Server::start();
     server.wait_settled(0.2e-3, Duration::from_secs(5));
     let mut client = connect(&format!("{}?hz=500", server.ws_url()));

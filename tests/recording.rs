@@ -113,7 +113,7 @@ fn a_killed_server_leaves_a_recording_that_reads_back() {
 
 #[test]
 fn sigterm_exits_within_2s_with_the_coils_unpowered() {
-    let _machine = machine::alone();
+    let _machine = machine::heavy();
     let path = temp("term.mcap");
     let mut server = Server::start_with(&["--record", path.to_str().expect("utf-8")]);
     let holding = server.wait_settled(0.2e-3, Duration::from_secs(10));
