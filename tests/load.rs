@@ -35,7 +35,7 @@ struct Frame {
 
 /// A viewer: connects, says where from once the server has counted it (its hello), then reads
 /// every frame until it has one from cycle `until` on.
-fn viewer(url: String, connected: mpsc::Sender<String>, until: Arc<AtomicU64>) -> Vec<Frame> {
+fn viewer(url: String, connected: mpsc::SyncSender<String>, until: Arc<AtomicU64>) -> Vec<Frame> {
     let mut socket = connect(&url);
     assert_eq!(next(&mut socket)["type"], "hello");
     connected.send(local_addr(&socket)).expect("report");
@@ -98,11 +98,14 @@ fn fifty_clients_and_a_stalled_one_change_nothing_for_the_loop_or_each_other() {
     let server = Server::start();
 
     let until = Arc::new(AtomicU64::new(u64::MAX));
-    let (connected, addresses) = mpsc::channel();
+    let (connected, addresses) = mpsc::sync_channel(CLIENTS);
     let viewers: Vec<_> = (0..CLIENTS)
         .map(|_| {
             let (url, connected, until) = (server.ws_url(), connected.clone(), until.clone());
-            std::thread::spawn(move || viewer(url, connected, until))
+            std::thread::Builder::new()
+                .name("load-viewer".into())
+                .spawn(move || viewer(url, connected, until))
+                .expect("start a viewer thread")
         })
         .collect();
     let viewer_addrs: BTreeSet<String> = (0..CLIENTS)

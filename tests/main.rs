@@ -12,5 +12,6 @@ mod cli;
 mod control;
 mod load;
 mod operate;
+mod private;
 mod recording;
 mod websocket;

@@ -2,12 +2,10 @@
 //! token is in force): a `--private` server answers nothing but its page and bundle without the
 //! token, and a recording names who sent each command without holding a lease or the token.
 
-mod common;
-
 use std::path::PathBuf;
 
-use common::Server;
-use common::ws::{connect_with, next};
+use crate::common::Server;
+use crate::common::ws::{connect_with, next};
 use serde_json::Value;
 
 const TOKEN: &str = "t0ken-only-for-tests";

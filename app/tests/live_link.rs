@@ -67,24 +67,27 @@ fn the_link_reads_sends_and_redials() {
     ];
 
     // The stand-in keeps the redialled connection open until the link has seen it connect.
-    let (seen_redial, redial_seen) = mpsc::channel::<()>();
-    let server = std::thread::spawn(move || {
-        let (stream, _) = listener.accept().expect("accept");
-        let mut ws = tungstenite::accept(stream).expect("handshake");
-        for frame in frames {
-            ws.send(Message::text(frame)).expect("send");
-        }
-        let command = ws.read().expect("a command");
-        ws.close(None).ok();
-        while ws.read().is_ok() {}
-        // The client should come back by itself.
-        let (stream, _) = listener.accept().expect("accept the redial");
-        let _ws = tungstenite::accept(stream).expect("second handshake");
-        redial_seen
-            .recv_timeout(Duration::from_secs(20))
-            .expect("the link never saw the redial connect");
-        command.into_text().expect("a text frame").to_string()
-    });
+    let (seen_redial, redial_seen) = mpsc::sync_channel::<()>(1);
+    let server = std::thread::Builder::new()
+        .name("stand-in".into())
+        .spawn(move || {
+            let (stream, _) = listener.accept().expect("accept");
+            let mut ws = tungstenite::accept(stream).expect("handshake");
+            for frame in frames {
+                ws.send(Message::text(frame)).expect("send");
+            }
+            let command = ws.read().expect("a command");
+            ws.close(None).ok();
+            while ws.read().is_ok() {}
+            // The client should come back by itself.
+            let (stream, _) = listener.accept().expect("accept the redial");
+            let _ws = tungstenite::accept(stream).expect("second handshake");
+            redial_seen
+                .recv_timeout(Duration::from_secs(20))
+                .expect("the link never saw the redial connect");
+            command.into_text().expect("a text frame").to_string()
+        })
+        .expect("start the stand-in");
 
     let start = Instant::now();
     let mut link = Connection::live(url, || {});
@@ -140,26 +143,30 @@ fn the_app_presents_its_token_and_asks_for_traces() {
     let url = format!("ws://{}/ws", listener.local_addr().expect("address"));
     let hello = stand_in_hello();
     let hello = serde_json::to_string(&hello).expect("hello");
-    let server = std::thread::spawn(move || {
-        let (stream, _) = listener.accept().expect("accept");
-        let mut authorization = None;
-        let mut ws = tungstenite::accept_hdr(stream, |request: &Request, response: Response| {
-            authorization = request
-                .headers()
-                .get("authorization")
-                .and_then(|v| v.to_str().ok())
-                .map(str::to_owned);
-            Ok(response)
+    let server = std::thread::Builder::new()
+        .name("stand-in".into())
+        .spawn(move || {
+            let (stream, _) = listener.accept().expect("accept");
+            let mut authorization = None;
+            let mut ws =
+                tungstenite::accept_hdr(stream, |request: &Request, response: Response| {
+                    authorization = request
+                        .headers()
+                        .get("authorization")
+                        .and_then(|v| v.to_str().ok())
+                        .map(str::to_owned);
+                    Ok(response)
+                })
+                .expect("handshake");
+            ws.send(Message::text(hello)).expect("send");
+            let command = ws.read().expect("a command");
+            ws.close(None).ok();
+            (
+                authorization,
+                command.into_text().expect("text").to_string(),
+            )
         })
-        .expect("handshake");
-        ws.send(Message::text(hello)).expect("send");
-        let command = ws.read().expect("a command");
-        ws.close(None).ok();
-        (
-            authorization,
-            command.into_text().expect("text").to_string(),
-        )
-    });
+        .expect("start the stand-in");
 
     let mut h = egui_kittest::Harness::builder()
         .with_size(egui::vec2(1280.0, 800.0))

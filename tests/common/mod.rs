@@ -111,7 +111,10 @@ impl Server {
             token = second.trim().split("?token=").nth(1).map(str::to_owned);
         }
         // Keep draining stdout so the server never blocks on a full pipe.
-        std::thread::spawn(move || for _ in lines.lines() {});
+        std::thread::Builder::new()
+            .name("server-stdout".into())
+            .spawn(move || for _ in lines.lines() {})
+            .expect("start the stdout drain");
         let agent = ureq::Agent::config_builder()
             .http_status_as_error(false)
             .timeout_global(Some(Duration::from_secs(10)))
