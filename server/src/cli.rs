@@ -68,7 +68,7 @@ pub struct ReportArgs {
 
 #[derive(Debug, Clone, Args)]
 pub struct RobotArg {
-    /// Robot description: a built-in name (vca-delta) or a path to a TOML file.
+    /// Robot description: a shipped robot's name (vca-delta) or a path to a TOML file.
     #[arg(long, default_value = "vca-delta")]
     pub robot: String,
 }
@@ -103,20 +103,31 @@ pub struct ServeArgs {
     pub record: Option<PathBuf>,
 }
 
-#[derive(Debug, Clone, Args)]
+#[derive(Clone, Args)]
 pub struct AccessArgs {
     /// The token clients must show to control the robot (default: none on 127.0.0.1 or [::1], a
     /// random one printed at start on any other address).
     #[arg(long)]
     pub token: Option<String>,
 
-    /// Require the token for viewing too.
+    /// Require the token for everything but the web page and its files: state, streams, metrics.
     #[arg(long)]
     pub private: bool,
 
     /// Another origin (scheme://host:port) whose pages may open the WebSocket.
     #[arg(long = "allow-origin")]
     pub allow_origin: Vec<String>,
+}
+
+impl std::fmt::Debug for AccessArgs {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // Never the token itself.
+        f.debug_struct("AccessArgs")
+            .field("token", &self.token.as_ref().map(|_| "<redacted>"))
+            .field("private", &self.private)
+            .field("allow_origin", &self.allow_origin)
+            .finish()
+    }
 }
 
 #[derive(Debug, Clone, Args)]

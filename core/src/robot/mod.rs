@@ -1,6 +1,6 @@
 //! Robot descriptions: the types (`description`), the checks that a description can exist
-//! (`validate`, which reads the types) and loading (`load`: parse the TOML, then validate; the robots
-//! that ship with the project). Imports run one way: load → validate → description.
+//! (`validate`, which reads the types) and loading (`load`: parse the TOML, then validate; the paper's
+//! robot compiled in). Imports run one way: load → validate → description.
 
 mod description;
 mod error;
