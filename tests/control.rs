@@ -160,7 +160,7 @@ fn trajectories_start_and_stop() {
     refused_keeping(
         &server,
         "/api/trajectory",
-        r#"{"kind": "line", "to": [0, 0, 5]}"#,
+        r#"{"kind": "line", "to": [0, 0, 0.5]}"#,
         "unreachable",
         &keep,
     );
@@ -202,5 +202,6 @@ fn a_continuous_jog_needs_refreshing() {
     // And it stays stopped: 300 ms later by the robot's clock, the same setpoint.
     let later = server.wait_loop_time(loop_time(&stopped) + 0.3);
     assert_eq!(vec3(&later["setpoint"]), a, "and stopped");
-    refused(&server, "/api/jog_velocity", r#"{"vx": 5}"#, "speed");
+    // Within what any robot's velocity may be (±1 m/s per axis) but beyond this one's 20 mm/s.
+    refused(&server, "/api/jog_velocity", r#"{"vx": 0.5}"#, "speed");
 }

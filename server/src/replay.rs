@@ -75,19 +75,8 @@ impl ReplayHandle {
 
     /// Play, pause or seek. Never waits: a full queue is [`ReplayError::Busy`].
     pub fn control(&self, command: ReplayControl) -> Result<(), ReplayError> {
-        match command {
-            ReplayControl::Play { speed: Some(s) } if !(0.05..=20.0).contains(&s) => {
-                return Err(ReplayError::Invalid(format!(
-                    "speed = {s} is outside the allowed range [0.05, 20]"
-                )));
-            }
-            ReplayControl::Seek { position } if !position.is_finite() => {
-                return Err(ReplayError::Invalid(
-                    "position must be a finite number".into(),
-                ));
-            }
-            _ => {}
-        }
+        delta_core::supervisor::check_fields(&command.numeric_fields())
+            .map_err(|e| ReplayError::Invalid(e.to_string()))?;
         self.control.try_send(command).map_err(|e| match e {
             mpsc::error::TrySendError::Full(_) => ReplayError::Busy,
             mpsc::error::TrySendError::Closed(_) => ReplayError::Stopped,
@@ -168,9 +157,11 @@ mod tests {
     #[tokio::test(flavor = "current_thread")]
     async fn a_full_control_queue_answers_busy() {
         let states: Vec<State> = (0..3)
-            .map(|i| State {
-                t: f64::from(i),
-                ..State::default()
+            .map(|i| {
+                State::from(delta_core::protocol::Snapshot {
+                    t: f64::from(i),
+                    ..Default::default()
+                })
             })
             .collect();
         // On a current-thread runtime the replay task does not run before this test yields, so
