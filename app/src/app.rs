@@ -18,7 +18,7 @@ use crate::session::{self, Session};
 use crate::timeline;
 use crate::view3d::View3d;
 use crate::view3d::renderer;
-use crate::view3d::scene::RobotModel;
+use crate::view3d::model::RobotModel;
 
 /// Width of the side panel, points.
 const PANEL_WIDTH: f32 = 360.0;

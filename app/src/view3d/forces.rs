@@ -10,8 +10,8 @@ use delta_core::protocol::State;
 use egui::Color32;
 use nalgebra::Vector3;
 
-use super::mesh::{Mesh, Vec3, orthonormal_pair};
-use super::scene::{RobotModel, lin, v};
+use super::mesh::{Mesh, Vec3, lin, orthonormal_pair, v};
+use super::model::RobotModel;
 
 /// Turns of the coil: fixed, so the pitch stretches with the spring as a real one does.
 const COIL_TURNS: f32 = 10.0;

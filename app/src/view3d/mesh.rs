@@ -7,10 +7,21 @@
 //! non-finite or degenerate input are skipped: a bad frame draws less, it never panics.
 
 use bytemuck::{Pod, Zeroable};
+use egui::{Color32, Rgba};
 use nalgebra::Vector3;
 
 /// A point or direction in the view, robot frame, m.
 pub type Vec3 = Vector3<f32>;
+
+/// A robot-frame point (delta-core's f64) in the view's precision.
+pub fn v(p: &Vector3<f64>) -> Vec3 {
+    p.cast::<f32>()
+}
+
+/// Linear RGBA of an sRGB colour: a vertex's colour, as the shader shades in linear light.
+pub fn lin(c: Color32) -> [f32; 4] {
+    Rgba::from(c).to_array()
+}
 
 /// One vertex as the scene shader reads it (`scene.wgsl`, locations 0..2).
 #[repr(C)]

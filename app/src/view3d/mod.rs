@@ -3,6 +3,7 @@
 //!
 //! - [`camera`]: the orbit camera and its projection;
 //! - [`mesh`]: cylinders, cones, spheres, boxes, slabs and tubes as one vertex buffer;
+//! - [`model`]: what the view keeps of a robot description (kinematics, springs);
 //! - [`scene`]: which parts of the robot go where, from delta-core's kinematics;
 //! - [`forces`]: the leg springs and the arrow of the push on the platform;
 //! - [`overlay`]: the setpoint and the virtual wall;
@@ -11,6 +12,7 @@
 pub mod camera;
 pub mod forces;
 pub mod mesh;
+pub mod model;
 pub mod overlay;
 mod pipelines;
 pub mod renderer;
@@ -23,8 +25,8 @@ use egui::{Align2, Color32, FontId, Response, Sense, Ui};
 use crate::panel::fixed;
 use crate::push::{self, HandPush};
 use camera::OrbitCamera;
+use model::RobotModel;
 use renderer::SceneCallback;
-use scene::RobotModel;
 
 /// The view's state between frames: the camera, a push by hand in progress, and whether
 /// drawing is possible at all.

@@ -9,8 +9,7 @@ use delta_core::protocol::State;
 use egui::Color32;
 use nalgebra::Vector3;
 
-use super::mesh::{Mesh, Vec3};
-use super::scene::{lin, v};
+use super::mesh::{Mesh, Vec3, lin, v};
 
 /// The setpoint marker: smaller than the target's (6 mm) and cyan, so both read where they
 /// differ (a trajectory, a shaped move) and the target hides it where they agree.

@@ -8,12 +8,11 @@
 
 use delta_core::kinematics::{DeltaKinematics, Pose};
 use delta_core::protocol::{JointState, JointStatus, State};
-use delta_core::robot::{RobotDescription, Spring};
-use delta_core::sim::loads;
-use egui::{Color32, Rgba};
+use egui::Color32;
 use nalgebra::Vector3;
 
-use super::mesh::{Mesh, Vec3};
+use super::mesh::{Mesh, Vec3, lin, v};
+use super::model::RobotModel;
 use super::{forces, overlay};
 use crate::status::joint_look;
 
@@ -53,38 +52,6 @@ fn actuator_color(joint: &JointState) -> Color32 {
         Color32::from_rgb(52, 54, 62)
     } else {
         look.colour
-    }
-}
-
-/// Tension the spring tint saturates at when the robot's own full-stroke tension is unusable, N.
-const FALLBACK_SPRING_FULL_SCALE_N: f64 = 5.0;
-
-/// What the view needs of a robot description: its kinematics and its leg springs.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RobotModel {
-    /// Kinematics of the robot's geometry.
-    pub kin: DeltaKinematics,
-    /// The leg spring (the same on every leg).
-    pub spring: Spring,
-    /// Spring tension drawn in the full tint: the model's tension at the top of the stroke, so
-    /// the colour spans what this robot can actually reach, N.
-    pub spring_full_scale_n: f64,
-}
-
-impl RobotModel {
-    /// The model of `robot`.
-    pub fn new(robot: &RobotDescription) -> Self {
-        let top = loads::spring(robot, robot.geometry.joint_range[1]).force;
-        let spring_full_scale_n = if top.is_finite() && top > 0.1 {
-            top
-        } else {
-            FALLBACK_SPRING_FULL_SCALE_N
-        };
-        Self {
-            kin: DeltaKinematics::new(&robot.geometry),
-            spring: robot.spring,
-            spring_full_scale_n,
-        }
     }
 }
 
@@ -217,16 +184,6 @@ pub fn extent(kin: &DeltaKinematics) -> (f32, f32) {
         .home()
         .map_or((g.l2 * 0.8) as f32, |pose| pose.p.z as f32);
     (reach, height)
-}
-
-/// A robot-frame point in the view's precision.
-pub(super) fn v(p: &Vector3<f64>) -> Vec3 {
-    p.cast::<f32>()
-}
-
-/// Linear RGBA of an sRGB colour, as the shader shades in linear light.
-pub(super) fn lin(c: Color32) -> [f32; 4] {
-    Rgba::from(c).to_array()
 }
 
 #[cfg(test)]
