@@ -127,3 +127,54 @@ fn estop_home_and_reset_over_the_websocket() {
         "{error}"
     );
 }
+
+/// A client too slow for its stream is still heard: while the server's writes to a client that has
+/// stopped reading wait on its full socket, each jog it sends moves the robot at once, until the
+/// server gives the socket up as stalled. (One task used to read and write in turn: a jog lay
+/// unread behind the waiting write and was lost with the socket. That is how the browser test's
+/// key press went missing on slow machines.)
+#[test]
+fn a_client_that_does_not_read_is_still_heard() {
+    const STEP: f64 = 1e-5;
+    let server = Server::start();
+    let x0 = vec3(&server.wait_settled(0.1e-3, Duration::from_secs(10))["target"])[0];
+    // Every sample and the traces, never read: the socket's buffers fill within seconds, then the
+    // server's writes wait, and after 3 s it closes the socket.
+    let mut socket = common::ws::connect(&format!("{}?hz=1000&traces=true", server.ws_url()));
+    let connected = || {
+        let (status, body) = server.get("/api/metrics");
+        assert_eq!(status, 200, "{body}");
+        let metrics: serde_json::Value = serde_json::from_str(&body).expect("metrics");
+        metrics["clients"]["connected"].as_u64().expect("connected") > 0
+    };
+    let start = Instant::now();
+    let mut jogs = 0;
+    while connected() {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the server never gave the socket up"
+        );
+        send(&mut socket, &format!(r#"{{"type": "jog", "dx": {STEP}}}"#));
+        jogs += 1;
+        let sent = Instant::now();
+        loop {
+            let x = vec3(&server.state()["target"])[0];
+            if (x - x0 - f64::from(jogs) * STEP).abs() < 1e-9 {
+                break;
+            }
+            // The jog is read at once, or the connection is gone (the socket was given up just now).
+            assert!(
+                sent.elapsed() < Duration::from_secs(1) || !connected(),
+                "jog {jogs} was not read within 1 s: target x {x} m, {x0} m at first"
+            );
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        // Within the rate limit (200 commands a second).
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    eprintln!(
+        "{jogs} jogs applied in {:.1} s before the server gave the socket up",
+        start.elapsed().as_secs_f64()
+    );
+    drop(socket);
+}

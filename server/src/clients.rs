@@ -23,7 +23,7 @@ const LEASE_IDLE: Duration = Duration::from_secs(60);
 /// Commands per second a client may send, sustained.
 pub const COMMAND_RATE: f64 = 200.0;
 /// Commands a client may send in a burst.
-const COMMAND_BURST: f64 = 100.0;
+pub const COMMAND_BURST: f64 = 100.0;
 
 /// Who sent a command.
 #[derive(Debug, Clone, PartialEq, Eq)]

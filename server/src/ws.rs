@@ -1,9 +1,10 @@
 //! `GET /ws[?hz=N]`: one WebSocket per client. The server sends a `hello`, then `state` frames at the
 //! client's rate (default 60 Hz, at most the loop rate) from the shared hub; the client sends the same
 //! commands as the REST API, each answered by an `ack` or an `error` frame. A refused or garbled message
-//! never closes the connection. A client too slow for its frames loses the oldest and is told
-//! (`dropped`); one whose socket stays stalled is disconnected. On shutdown every client gets a close
-//! frame.
+//! never closes the connection. Commands are read while frames wait on the socket, so a client too
+//! slow for its stream is still heard at once. A client too slow for its frames loses the oldest and
+//! is told (`dropped`); one whose socket stays stalled is disconnected. On shutdown every client gets
+//! a close frame.
 
 use std::net::SocketAddr;
 use std::time::Duration;
@@ -15,13 +16,15 @@ use axum::response::{IntoResponse, Response};
 use delta_core::protocol::{
     Ack, ClientMessage, Dropped, ErrorFrame, Hello, ServerMessage, TraceBatch, TraceSample,
 };
+use futures_util::stream::{SplitSink, SplitStream};
 use futures_util::{SinkExt, StreamExt};
 use serde::Deserialize;
 use tokio::sync::broadcast::error::{RecvError, TryRecvError};
+use tokio::sync::mpsc;
 
 use crate::api::{self, Reply};
 use crate::auth::SUBPROTOCOL_PREFIX;
-use crate::clients::Who;
+use crate::clients::{COMMAND_BURST, COMMAND_RATE, ClientId, Who};
 use crate::serve::Shared;
 use crate::streams::frame;
 
@@ -36,6 +39,13 @@ const READ_CHUNK: usize = 4 * 1024;
 const STALL_TIMEOUT: Duration = Duration::from_secs(3);
 /// How often trace batches go out.
 const TRACE_EVERY: Duration = Duration::from_millis(33);
+/// Replies waiting for the writer before the reader stops taking commands: more than a client
+/// within its rate limit can send while a write waits the [`STALL_TIMEOUT`] out (a burst of 100,
+/// then 200 a second: 700), so such a client is heard until its socket is given up. A client that
+/// floods past the limit (each refusal is a reply too) is held back here.
+const ANSWERS_QUEUED: usize = 1024;
+const _: () =
+    assert!(ANSWERS_QUEUED as f64 >= COMMAND_BURST + COMMAND_RATE * STALL_TIMEOUT.as_secs() as f64);
 
 /// `?hz=` and `?traces=`.
 #[derive(Debug, Deserialize)]
@@ -111,15 +121,73 @@ async fn serve(
     hz: f64,
     traces: bool,
 ) -> Result<(), String> {
-    let (mut tx, mut rx) = socket.split();
+    let Who::Socket { id, .. } = *who else {
+        return Ok(());
+    };
+    let (tx, rx) = socket.split();
+    let (answers_tx, answers_rx) = mpsc::channel(ANSWERS_QUEUED);
+    // The two halves run side by side in this task, so the client's commands are read, and reach
+    // the loop, while its frames wait on a slow socket. One task did both in turn before: a
+    // browser too slow for its stream filled its TCP receive buffer, the task sat in a frame's
+    // write, read no command for seconds (a jog, or an e-stop, waited unread), and closed the socket
+    // as stalled with the command still in it. Whichever half ends first ends both.
+    tokio::select! {
+        read = read_commands(rx, shared, who, authorised, answers_tx) => read,
+        written = write_frames(tx, shared, id, hz, traces, answers_rx) => written,
+    }
+}
+
+/// What the reading half hands the writing half: the reply to a command, and whether the client
+/// asked to start (true) or stop (false) its traces.
+struct Answer {
+    reply: ServerMessage,
+    traces: Option<bool>,
+}
+
+/// The reading half: runs each command as it arrives and queues its reply.
+async fn read_commands(
+    mut rx: SplitStream<WebSocket>,
+    shared: &Shared,
+    who: &Who,
+    authorised: bool,
+    answers: mpsc::Sender<Answer>,
+) -> Result<(), String> {
+    while let Some(incoming) = rx.next().await {
+        let answer = match incoming.map_err(|e| e.to_string())? {
+            Message::Text(body) => {
+                let (reply, traces) = answer(shared, who, authorised, body.as_str()).await;
+                Answer { reply, traces }
+            }
+            Message::Binary(_) => Answer {
+                reply: error("binary frames are not accepted; send JSON text", None),
+                traces: None,
+            },
+            Message::Close(_) => return Ok(()),
+            Message::Ping(_) | Message::Pong(_) => continue,
+        };
+        // A full queue means the writer has been stuck on the socket for longer than a client
+        // within its rate limit can fill it: this client's next commands wait.
+        if answers.send(answer).await.is_err() {
+            return Ok(());
+        }
+    }
+    Ok(())
+}
+
+/// The writing half: the hello, then state frames, trace batches and the replies to commands.
+async fn write_frames(
+    mut tx: SplitSink<WebSocket, Message>,
+    shared: &Shared,
+    id: ClientId,
+    hz: f64,
+    traces: bool,
+    mut answers: mpsc::Receiver<Answer>,
+) -> Result<(), String> {
     let mut frames = shared.hub.subscribe(hz);
     let mut samples = traces.then(|| shared.source.samples());
     let mut trace_ticker = tokio::time::interval(TRACE_EVERY);
     let mut shutdown = shared.shutdown.clone();
     let mut dropped_total = 0u64;
-    let Who::Socket { id, .. } = *who else {
-        return Ok(());
-    };
 
     let hello = frame(&ServerMessage::Hello(Hello::clone(&shared.hello)));
     timed_send(&mut tx, Message::Text(hello)).await?;
@@ -145,21 +213,12 @@ async fn serve(
                     timed_send(&mut tx, Message::Text(frame(&ServerMessage::Trace(batch)))).await?;
                 }
             }
-            incoming = rx.next() => {
-                let Some(incoming) = incoming else { return Ok(()) };
-                let reply = match incoming.map_err(|e| e.to_string())? {
-                    Message::Text(body) => {
-                        let (reply, subscribe) = answer(shared, who, authorised, body.as_str()).await;
-                        if let Some(on) = subscribe {
-                            samples = on.then(|| shared.source.samples());
-                        }
-                        reply
-                    }
-                    Message::Binary(_) => error("binary frames are not accepted; send JSON text", None),
-                    Message::Close(_) => return Ok(()),
-                    Message::Ping(_) | Message::Pong(_) => continue,
-                };
-                timed_send(&mut tx, Message::Text(frame(&reply))).await?;
+            answer = answers.recv() => {
+                let Some(answer) = answer else { return Ok(()) };
+                if let Some(on) = answer.traces {
+                    samples = on.then(|| shared.source.samples());
+                }
+                timed_send(&mut tx, Message::Text(frame(&answer.reply))).await?;
             }
         }
     }
