@@ -6,6 +6,8 @@
 use delta_core::protocol::{ClientMessage, Push};
 use nalgebra::Vector3;
 
+/// Pushes weaker than this count as none: no arrow on the platform, no push in the panel, N.
+pub const MIN_FORCE_N: f64 = 0.01;
 /// The push panel's range per axis, ±N (the server allows up to 50 N in all).
 pub const PANEL_RANGE_N: f64 = 10.0;
 /// The push panel's step, N.

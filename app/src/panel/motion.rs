@@ -8,7 +8,6 @@ use super::{Controls, PanelModel, fixed, hint};
 use crate::jog::{self, DIRECTIONS, STEPS_MM};
 use crate::push::{self, PANEL_RANGE_N, PANEL_STEP_N};
 use crate::status::AMBER;
-use crate::view3d::forces::MIN_ARROW_FORCE_N;
 
 /// The circle at start: the VCA paper's Fig. 8, radius 4 mm, mm.
 pub const CIRCLE_RADIUS_MM: f64 = 4.0;
@@ -118,14 +117,14 @@ pub fn pushing(
 /// The strength of the push applied, N, while there is one (over the arrow's threshold).
 pub fn push_magnitude(state: &State) -> Option<f64> {
     let magnitude = state.force_ext.iter().map(|c| c * c).sum::<f64>().sqrt();
-    (magnitude > MIN_ARROW_FORCE_N).then_some(magnitude)
+    (magnitude > push::MIN_FORCE_N).then_some(magnitude)
 }
 
 /// The push the server reports applied, amber while there is one.
 fn applied(ui: &mut Ui, state: &State) {
     let f = state.force_ext;
     let magnitude = f.iter().map(|c| c * c).sum::<f64>().sqrt();
-    let pushed = magnitude > MIN_ARROW_FORCE_N;
+    let pushed = magnitude > push::MIN_FORCE_N;
     let colour = if pushed { AMBER } else { Color32::GRAY };
     ui.horizontal(|ui| {
         ui.label(RichText::new("Applied").color(colour));

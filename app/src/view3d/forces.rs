@@ -12,6 +12,7 @@ use nalgebra::Vector3;
 
 use super::mesh::{Mesh, Vec3, lin, orthonormal_pair, v};
 use super::model::RobotModel;
+use crate::push::MIN_FORCE_N;
 
 /// Turns of the coil: fixed, so the pitch stretches with the spring as a real one does.
 const COIL_TURNS: f32 = 10.0;
@@ -40,8 +41,6 @@ pub const ARROW_M_PER_N: f32 = 0.015;
 /// Shortest and longest arrow, m: a faint push stays visible, a hard one stays in the frame.
 const ARROW_MIN_LENGTH: f32 = 0.025;
 const ARROW_MAX_LENGTH: f32 = 0.15;
-/// Pushes weaker than this are not drawn, N.
-pub const MIN_ARROW_FORCE_N: f64 = 0.01;
 const ARROW_SHAFT_RADIUS: f32 = 0.0025;
 const ARROW_HEAD_RADIUS: f32 = 0.0065;
 const ARROW_HEAD_LENGTH: f32 = 0.018;
@@ -116,14 +115,14 @@ pub fn coil(a: Vec3, b: Vec3) -> Vec<Vec3> {
 }
 
 /// The arrow for the push on the platform, [`State::force_ext`], when it is stronger than
-/// [`MIN_ARROW_FORCE_N`]. It is drawn as the hand that pushes: pointing along the force, with
+/// [`MIN_FORCE_N`]. It is drawn as the hand that pushes: pointing along the force, with
 /// its tip at the platform centre (`state.ee`) and its tail at `ee − L·F/|F|`, so the arrow
 /// stays outside the robot for a push from outside. L is [`ARROW_M_PER_N`] per newton, clamped to
 /// 25..150 mm. A non-finite force or position draws nothing.
 pub fn push_arrow(mesh: &mut Mesh, state: &State) {
     let force = Vector3::from(state.force_ext);
     let magnitude = force.norm();
-    if !(magnitude.is_finite() && magnitude > MIN_ARROW_FORCE_N) {
+    if !(magnitude.is_finite() && magnitude > MIN_FORCE_N) {
         return;
     }
     let tip = v(&Vector3::from(state.ee));
