@@ -1,5 +1,6 @@
 //! The WASM front end in a real headless Chromium, driven through ChromeDriver (WebDriver): the
-//! page loads, the app connects to the server's WebSocket, and a key press jogs the robot.
+//! page loads, the app connects to the server's WebSocket, and each jog key, pressed once, jogs the
+//! robot one step its way. The test waits on what the app writes into the page (title, `<body>`).
 //!
 //! Needs the web bundle (`cargo xtask web`), `chromium` and `chromium-driver`; `cargo xtask test`
 //! provides all three. Set `DELTA_SKIP_BROWSER=1` to skip it deliberately.
@@ -96,15 +97,77 @@ async fn open_browser(driver: &Driver, profile: &Path) -> Client {
         .expect("WebDriver session")
 }
 
-/// The page's title and its status element, for failure messages.
+/// The page's title, its status element and what the app wrote on `<body>`, for failure messages.
 async fn page_status(client: &Client) -> String {
     let title = client.title().await.unwrap_or_default();
     let status = match client.find(Locator::Id("status")).await {
         Ok(e) => e.text().await.unwrap_or_default(),
         Err(_) => String::new(),
     };
-    format!("title {title:?}, status {status:?}")
+    let app = app_status(client).await;
+    format!("title {title:?}, status {status:?}, app {app:?}")
 }
+
+/// What the app writes on `<body>` every frame (`app/src/page.rs`): the link, state frames taken
+/// in, whether it has the keyboard, commands and step jogs sent, its lag behind the stream.
+#[derive(Debug, Clone, PartialEq)]
+struct AppStatus {
+    link: String,
+    states: u64,
+    focused: bool,
+    sent: u64,
+    jogs: u64,
+    lag_ms: u64,
+}
+
+async fn app_status(client: &Client) -> Option<AppStatus> {
+    let read = "const d = document.body.dataset; return d.link === undefined ? null : \
+                [d.link, d.states, d.focused, d.sent, d.jogs, d.lagMs];";
+    let value = client.execute(read, vec![]).await.ok()?;
+    let fields: Vec<String> = serde_json::from_value(value).ok()?;
+    let [link, states, focused, sent, jogs, lag_ms] = <[String; 6]>::try_from(fields).ok()?;
+    Some(AppStatus {
+        link,
+        states: states.parse().ok()?,
+        focused: focused == "true",
+        sent: sent.parse().ok()?,
+        jogs: jogs.parse().ok()?,
+        lag_ms: lag_ms.parse().ok()?,
+    })
+}
+
+/// Waits until the app's status satisfies `done` (what it waits for, for the failure message).
+async fn wait_for_app(
+    client: &Client,
+    what: &str,
+    timeout: Duration,
+    done: impl Fn(&AppStatus) -> bool,
+) -> AppStatus {
+    let start = Instant::now();
+    loop {
+        if let Some(status) = app_status(client).await
+            && done(&status)
+        {
+            return status;
+        }
+        if start.elapsed() > timeout {
+            let page = page_status(client).await;
+            let _ = client.clone().close().await;
+            panic!("the app did not {what} within {timeout:?}: {page}");
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+/// The jog keys, each with the 1 mm step (the app's default) it should move the target by.
+const PRESSES: [(Key, [f64; 3]); 6] = [
+    (Key::Right, [1e-3, 0.0, 0.0]),
+    (Key::Left, [-1e-3, 0.0, 0.0]),
+    (Key::Up, [0.0, 1e-3, 0.0]),
+    (Key::Down, [0.0, -1e-3, 0.0]),
+    (Key::PageUp, [0.0, 0.0, 1e-3]),
+    (Key::PageDown, [0.0, 0.0, -1e-3]),
+];
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_browser_app_connects_and_a_key_press_jogs_the_robot() {
@@ -140,66 +203,68 @@ async fn the_browser_app_connects_and_a_key_press_jogs_the_robot() {
         }
         tokio::time::sleep(Duration::from_millis(250)).await;
     }
+    // The hello comes first on the socket, so a state taken in means the app knows the robot.
+    wait_for_app(&client, "take in a state", LOAD_TIMEOUT, |s| {
+        s.link == "connected" && s.states > 0
+    })
+    .await;
 
-    let before = server.wait_settled(0.1e-3, Duration::from_secs(10));
-    let x0 = vec3(&before["target"])[0];
-    // Focus the canvas, as a user's click would, then press → (jog +X by the default 1 mm step).
-    // eframe reads the canvas's focus once a frame and drops key events until it has seen it, so a
-    // key sent in the same instant as the click can be lost on a slow machine (SwiftShader frames
-    // take long): wait for the two animation frames after the click, then press at once (waiting
-    // longer made presses fail more often here, not less), and press again (three presses at
-    // most) while a press moved nothing in 5 s.
+    let mut target = vec3(&server.wait_settled(0.1e-3, Duration::from_secs(10))["target"]);
+    // Click the canvas, as a user would, and wait for a frame that has the keyboard: eframe drops
+    // key events while the page has not given the canvas focus.
     let canvas = client
         .find(Locator::Css("canvas"))
         .await
         .expect("the canvas");
-    let mut moved = None;
-    for attempt in 1..=3 {
-        canvas.click().await.expect("click the canvas");
-        client
-            .execute_async(
-                "const done = arguments[arguments.length - 1];
-                 requestAnimationFrame(() => requestAnimationFrame(() => done(true)));",
-                vec![],
-            )
-            .await
-            .expect("wait for the frames after the click");
-        let press = KeyActions::new("keyboard".into())
-            .then(KeyAction::Down {
-                value: Key::Right.into(),
-            })
-            .then(KeyAction::Up {
-                value: Key::Right.into(),
-            });
-        client
-            .perform_actions(press)
-            .await
-            .expect("press ArrowRight");
+    canvas.click().await.expect("click the canvas");
+    wait_for_app(&client, "have the keyboard", LOAD_TIMEOUT, |s| s.focused).await;
 
+    // Each jog key once, no retry: the app sends one jog, the target moves one step that way and
+    // the platform follows. A key press lost on the way fails here. It did, in one run in three on
+    // slow machines: the app fell behind its stream (full-rate traces) until the server gave the
+    // socket up as stalled, taking the jog with it; see app/src/lag.rs and server/src/ws.rs.
+    for (key, step) in PRESSES {
+        let jogs = app_status(&client).await.expect("the app's status").jogs;
+        let press = KeyActions::new("keyboard".into())
+            .then(KeyAction::Down { value: key.into() })
+            .then(KeyAction::Up { value: key.into() });
+        client.perform_actions(press).await.expect("press the key");
+        let seen = wait_for_app(
+            &client,
+            &format!("send a jog for {key:?}"),
+            LOAD_TIMEOUT,
+            |s| s.jogs > jogs,
+        )
+        .await;
+        assert_eq!(seen.jogs, jogs + 1, "one press, one jog: {seen:?}");
+
+        let expected: [f64; 3] = std::array::from_fn(|i| target[i] + step[i]);
         let start = Instant::now();
-        while start.elapsed() < Duration::from_secs(5) {
+        loop {
             let state = server.state();
-            let target = vec3(&state["target"])[0];
-            let ee = vec3(&state["ee"])[0];
-            if target > x0 + 0.5e-3 && ee > x0 + 0.5e-3 {
-                moved = Some(state);
+            let now = vec3(&state["target"]);
+            let ee = vec3(&state["ee"]);
+            let on_target = (0..3).all(|i| (now[i] - expected[i]).abs() < 1e-9);
+            // The platform has arrived (within a quarter of the step).
+            let arrived =
+                (0..3).map(|i| (ee[i] - expected[i]).powi(2)).sum::<f64>() < 0.25e-3f64.powi(2);
+            if on_target && arrived {
                 break;
+            }
+            if start.elapsed() > Duration::from_secs(10) {
+                let page = page_status(&client).await;
+                let _ = client.clone().close().await;
+                panic!(
+                    "{key:?} sent a jog but the robot did not move one step {step:?} from \
+                     {target:?}: {state} ({page})"
+                );
             }
             tokio::time::sleep(Duration::from_millis(50)).await;
         }
-        if moved.is_some() {
-            break;
-        }
-        eprintln!("press {attempt} did not jog the robot within 5 s");
+        target = expected;
     }
-    let Some(moved) = moved else {
-        let state = server.state();
-        let status = page_status(&client).await;
-        let _ = client.close().await;
-        panic!("the key press did not jog the robot: {state} ({status})");
-    };
-    let step = vec3(&moved["target"])[0] - x0;
-    assert!((step - 1e-3).abs() < 1e-9, "one 1 mm jog, got {step} m");
+    let status = app_status(&client).await.expect("the app's status");
+    assert_eq!(status.link, "connected", "the link held: {status:?}");
 
     // Keep a picture of the page for people reading a failed run.
     if let Ok(png) = client.screenshot().await {

@@ -6,19 +6,21 @@
 mod receive;
 
 use delta_core::kinematics::DeltaKinematics;
-use delta_core::protocol::{ClientMessage, State};
+use delta_core::protocol::{ClientMessage, ServerMessage, State, TracesRequest};
 use delta_core::robot::RobotDescription;
 
 use crate::connection::{Connection, Incoming, LinkStatus};
 use crate::history::History;
 use crate::jog::{self, ContinuousJog};
+use crate::lag::StreamLag;
+use crate::page::{self, PageStatus};
 use crate::panel::{self, Controls, Note, PanelModel, RobotFacts};
 use crate::plot;
 use crate::session::{self, Session};
 use crate::timeline;
 use crate::view3d::View3d;
-use crate::view3d::renderer;
 use crate::view3d::model::RobotModel;
+use crate::view3d::renderer;
 
 /// Width of the side panel, points.
 const PANEL_WIDTH: f32 = 360.0;
@@ -62,8 +64,14 @@ pub struct DeltaApp {
     continuous: ContinuousJog,
     note: Option<Note>,
     view: View3d,
-    /// The status last shown in the window or tab title.
-    titled: Option<LinkStatus>,
+    /// How far behind the server the stream is taken in, and whether the traces flow.
+    lag: StreamLag,
+    /// State frames taken in, commands sent and step jogs among them, since the link came up.
+    states_taken: u64,
+    commands_sent: u64,
+    jogs_sent: u64,
+    /// The status last shown in the title and the page.
+    shown: Option<PageStatus>,
 }
 
 impl DeltaApp {
@@ -125,7 +133,11 @@ impl DeltaApp {
             continuous: ContinuousJog::default(),
             note: None,
             view: View3d::new(gpu, !snapshot),
-            titled: None,
+            lag: StreamLag::default(),
+            states_taken: 0,
+            commands_sent: 0,
+            jogs_sent: 0,
+            shown: None,
         }
     }
 
@@ -193,6 +205,7 @@ impl DeltaApp {
     }
 
     fn take_state(&mut self, state: State) {
+        self.states_taken += 1;
         self.history.push(&state);
         self.session.follow(&state);
         self.state = Some(state);
@@ -232,7 +245,11 @@ impl DeltaApp {
             return;
         }
         self.session.sent(&command);
-        if !self.connection.send(command) {
+        let jog = matches!(command, ClientMessage::Jog(_));
+        if self.connection.send(command) {
+            self.commands_sent += 1;
+            self.jogs_sent += u64::from(jog);
+        } else {
             self.note = Some(Note {
                 text: format!("not connected: {kind} not sent"),
                 is_error: true,
@@ -241,20 +258,40 @@ impl DeltaApp {
     }
 
     /// Shows the link status in the window title (native) or the tab title (web), where
-    /// end-to-end tests wait for `delta-teleop: connected`.
-    fn show_title(&mut self, ctx: &egui::Context) {
-        let status = self.connection.status();
-        if self.snapshot || self.titled == Some(status) {
+    /// end-to-end tests wait for `delta-teleop: connected`, and in the browser what the tests wait
+    /// on next (see [`page`]).
+    fn show_status(&mut self, ctx: &egui::Context) {
+        if self.snapshot {
             return;
         }
-        self.titled = Some(status);
-        #[cfg(target_arch = "wasm32")]
-        {
-            let _ = ctx;
-            crate::web::set_title(&status.title());
+        let status = PageStatus {
+            link: self.connection.status(),
+            states: self.states_taken,
+            focused: ctx.input(|i| i.focused),
+            sent: self.commands_sent,
+            jogs: self.jogs_sent,
+            lag_ms: (self.lag.lag() * 1e3).round() as u64,
+        };
+        page::show(ctx, status, &mut self.shown);
+    }
+
+    /// Turns the full-rate traces off when the app falls behind its stream, and on again once it
+    /// keeps up (see [`crate::lag`]).
+    fn pace_traces(&mut self, now: f64) {
+        let Some(enabled) = self.lag.switch(now) else {
+            return;
+        };
+        self.send(ClientMessage::Traces(TracesRequest { enabled }));
+        if !enabled {
+            self.note = Some(Note {
+                text: format!(
+                    "this machine fell {:.1} s behind the stream: full-rate traces off until it \
+                     keeps up",
+                    self.lag.lag()
+                ),
+                is_error: false,
+            });
         }
-        #[cfg(not(target_arch = "wasm32"))]
-        ctx.send_viewport_cmd(egui::ViewportCommand::Title(status.title()));
     }
 }
 
@@ -270,9 +307,18 @@ impl eframe::App for DeltaApp {
                         self.state = None;
                         self.history.clear();
                         self.session.disconnected();
+                        self.lag = StreamLag::default();
+                        self.states_taken = 0;
+                        self.commands_sent = 0;
+                        self.jogs_sent = 0;
                     }
                 }
-                Incoming::Message(message) => self.receive(*message),
+                Incoming::Message(message) => {
+                    if let ServerMessage::State(state) = &*message {
+                        self.lag.observe(now, state.t_ns);
+                    }
+                    self.receive(*message);
+                }
                 Incoming::Unreadable {
                     kind: Some(kind),
                     error,
@@ -290,7 +336,8 @@ impl eframe::App for DeltaApp {
         {
             ctx.request_repaint_after_secs(wait as f32 + 0.01);
         }
-        self.show_title(ctx);
+        self.pace_traces(now);
+        self.show_status(ctx);
     }
 
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
@@ -365,6 +412,8 @@ impl eframe::App for DeltaApp {
         for command in commands {
             self.send(command);
         }
+        // Again after this frame's commands, so the page says at once that a key press was sent.
+        self.show_status(ui.ctx());
     }
 }
 

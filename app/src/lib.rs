@@ -6,6 +6,8 @@
 //! - [`panel`]: readouts and controls; [`jog`]: jog directions, keys, steps, continuous jogs;
 //! - [`status`]: a joint's status word and colour, shared by the panel, plots and 3D view;
 //! - [`history`] and [`plot`]: the last 10 s of coil currents, plotted per joint;
+//! - [`lag`]: how far behind its stream the app is, and the traces turned off while it is behind;
+//! - [`page`]: the title, and in the browser a status on `<body>` that tests wait on;
 //! - [`push`]: pushing the platform, from the push panel or by shift+drag on the 3D view;
 //! - [`session`]: who holds control, and what may be sent (a replay is read-only);
 //! - [`timeline`]: the replay's timeline (play, pause, speed, seek);
@@ -17,6 +19,8 @@ pub mod app;
 pub mod connection;
 pub mod history;
 pub mod jog;
+pub mod lag;
+pub mod page;
 pub mod panel;
 pub mod plot;
 pub mod push;

@@ -2,14 +2,15 @@
 //!
 //! The page is served by `delta-server`, so the app talks to `/ws` on the page's own origin
 //! (`wss://` when the page came over HTTPS). The tab title carries the link status
-//! (`delta-teleop: connected`), and a failure to start or a later panic is written into the
-//! page's `#status` element, so it shows as text rather than a blank canvas.
+//! (`delta-teleop: connected`, see [`crate::page`]), and a failure to start or a later panic is
+//! written into the page's `#status` element, so it shows as text rather than a blank canvas.
 
 use wasm_bindgen::JsCast as _;
 use wasm_bindgen::prelude::*;
 
 use crate::app::DeltaApp;
 use crate::connection::LinkStatus;
+use crate::page::set_document_title;
 
 /// The element that shows load failures and panics.
 const STATUS_ELEMENT: &str = "status";
@@ -30,7 +31,7 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
         .map_err(|_| JsValue::from_str(&format!("`{canvas_id}` is not a <canvas>")))?;
     let url = server_url()?;
     log::info!("delta-teleop: server at {url}");
-    set_title(&LinkStatus::Connecting.title());
+    set_document_title(&LinkStatus::Connecting.title());
 
     let mut options = eframe::WebOptions::default();
     // WebGL2 everywhere: WebGPU support in (headless) browsers varies, and the 3D view only needs
@@ -62,13 +63,6 @@ fn server_url() -> Result<String, JsValue> {
     Ok(format!("{scheme}//{}/ws", location.host()?))
 }
 
-/// Sets `document.title`.
-pub fn set_title(title: &str) {
-    if let Some(document) = web_sys::window().and_then(|w| w.document()) {
-        document.set_title(title);
-    }
-}
-
 /// Writes `text` into the page's status element.
 fn show_in_page(text: &str) {
     let element = web_sys::window()
@@ -86,7 +80,7 @@ fn show_panics_in_page() {
         show_in_page(&format!(
             "delta-teleop crashed: {info}. See the browser console for details."
         ));
-        set_title("delta-teleop: crashed");
+        set_document_title("delta-teleop: crashed");
         previous(info);
     }));
 }

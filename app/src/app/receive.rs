@@ -69,6 +69,7 @@ impl DeltaApp {
         // stream many times the loop rate, and the state frames show a recording well enough.
         if self.connection.is_live() && hello.driver != REPLAY_DRIVER {
             self.send(ClientMessage::Traces(TracesRequest { enabled: true }));
+            self.lag.traces_asked();
         }
     }
 
