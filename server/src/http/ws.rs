@@ -197,15 +197,29 @@ async fn write_frames(
                 let _ = tokio::time::timeout(Duration::from_millis(500), tx.send(close)).await;
                 return Ok(());
             }
-            received = frames.recv() => match received {
-                Ok(f) => timed_send(&mut tx, Message::Text(f)).await?,
-                Err(RecvError::Lagged(n)) => {
-                    dropped_total += n;
-                    shared.clients.dropped(id, n);
-                    let notice = frame(&ServerMessage::Dropped(Dropped { frames: n, total: dropped_total }));
-                    timed_send(&mut tx, Message::Text(notice)).await?;
+            received = frames.recv() => {
+                // Every frame already waiting goes out with this one, in one write: a client that
+                // fell behind catches up with one system call instead of one per frame.
+                let mut burst = Vec::new();
+                let mut next = received.map_err(Missed::from);
+                loop {
+                    match next {
+                        Ok(f) => burst.push(Message::Text(f)),
+                        Err(Missed::Lagged(n)) => {
+                            dropped_total += n;
+                            shared.clients.dropped(id, n);
+                            let notice = frame(&ServerMessage::Dropped(Dropped { frames: n, total: dropped_total }));
+                            burst.push(Message::Text(notice));
+                        }
+                        Err(Missed::Empty) => break,
+                        Err(Missed::Closed) => {
+                            timed_send_all(&mut tx, burst).await?;
+                            return Ok(());
+                        }
+                    }
+                    next = frames.try_recv().map_err(Missed::from);
                 }
-                Err(RecvError::Closed) => return Ok(()),
+                timed_send_all(&mut tx, burst).await?;
             },
             _ = trace_ticker.tick(), if samples.is_some() => {
                 if let Some(batch) = samples.as_mut().map(drain) {
@@ -231,6 +245,52 @@ where
     match tokio::time::timeout(STALL_TIMEOUT, tx.send(message)).await {
         Ok(sent) => sent.map_err(|e| e.to_string()),
         Err(_) => Err("stalled: closing".into()),
+    }
+}
+
+/// Sends `messages` in one write, giving up on a socket that will not take them.
+async fn timed_send_all<S>(tx: &mut S, messages: Vec<Message>) -> Result<(), String>
+where
+    S: futures_util::Sink<Message, Error = axum::Error> + Unpin,
+{
+    let sent = async {
+        for message in messages {
+            tx.feed(message).await?;
+        }
+        tx.flush().await
+    };
+    match tokio::time::timeout(STALL_TIMEOUT, sent).await {
+        Ok(sent) => sent.map_err(|e| e.to_string()),
+        Err(_) => Err("stalled: closing".into()),
+    }
+}
+
+/// What a broadcast receive gave instead of a frame, whether it waited or not.
+enum Missed {
+    /// This many frames were lost to this client.
+    Lagged(u64),
+    /// Nothing more is waiting.
+    Empty,
+    /// The stream ended.
+    Closed,
+}
+
+impl From<RecvError> for Missed {
+    fn from(e: RecvError) -> Self {
+        match e {
+            RecvError::Lagged(n) => Self::Lagged(n),
+            RecvError::Closed => Self::Closed,
+        }
+    }
+}
+
+impl From<TryRecvError> for Missed {
+    fn from(e: TryRecvError) -> Self {
+        match e {
+            TryRecvError::Lagged(n) => Self::Lagged(n),
+            TryRecvError::Empty => Self::Empty,
+            TryRecvError::Closed => Self::Closed,
+        }
     }
 }
 
