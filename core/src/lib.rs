@@ -13,8 +13,12 @@
 //!   and the snapshot it reports each cycle;
 //! - [`limits`]: the ranges every commanded number must lie in, defined once;
 //! - [`scenarios`]: the papers' experiments on the simulator;
+//! - [`link`]: the board link protocol (frames, messages, fixed-point formats);
+//! - [`board`]: a pure model of the board's firmware on that link, and the rig that wires it to the
+//!   simulator;
 //! - [`protocol`]: the messages the server and the app exchange, built on the domain types.
 
+pub mod board;
 pub mod control;
 pub mod driver;
 pub mod kinematics;

@@ -13,7 +13,7 @@ use super::report::{HelloReply, Nack, NackReason, Telemetry};
 
 /// A golden frame: its name in the docs and the C test, the message, its sequence number, and
 /// the bytes on the wire.
-pub(super) struct Golden {
+pub(crate) struct Golden {
     pub name: &'static str,
     pub seq: u16,
     pub message: Message,
@@ -24,7 +24,7 @@ pub(super) struct Golden {
 /// 0.005 with a 20 ms derivative filter; the 3 ms current filter; limiter 0.5 × 26.4 mA/count ×
 /// 4 Ω / (12 V/255) = 1.1217 PWM/count; margin 0.3 A = 11.37 counts; overcurrent 6 A; sensor 0 calibrated
 /// 12 mV high (+2.46 counts), 1 and 2 as found; the 15° stroke, 333 counts, with 0 at the stop.
-pub(super) fn shipped_config() -> Config {
+pub(crate) fn shipped_config() -> Config {
     Config {
         mode: Mode::JointPid,
         flags: ConfigFlags::COMPLIANCE,
@@ -46,7 +46,7 @@ pub(super) fn shipped_config() -> Config {
     }
 }
 
-pub(super) fn golden() -> Vec<Golden> {
+pub(crate) fn golden() -> Vec<Golden> {
     vec![
         Golden {
             name: "hello",

@@ -43,7 +43,7 @@ mod docs_sync;
 #[cfg(test)]
 mod fuzz;
 #[cfg(test)]
-mod golden;
+pub(crate) mod golden;
 #[cfg(test)]
 mod tests;
 
