@@ -10,6 +10,7 @@ mod api;
 mod browser;
 mod cli;
 mod control;
+mod emulator;
 mod load;
 mod operate;
 mod private;

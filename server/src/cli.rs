@@ -35,6 +35,29 @@ pub enum Command {
     /// Tune the joint PIDs in simulation (Ziegler-Nichols from a relay test), print the table and
     /// optionally write the gains back into the robot's TOML.
     Tune(TuneArgs),
+    /// Emulate the board on a pseudo-terminal: its firmware's model against the physics, for
+    /// `--driver serial:PATH` without hardware. Prints the port's path first; then takes
+    /// `unplug`, `replug`, `stall MS`, `corrupt P`, `push FX FY FZ`, `pwm`, `state`, `plant` and
+    /// `quit` on stdin, one per line, and answers each with one line.
+    EmulateBoard(EmulateBoardArgs),
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct EmulateBoardArgs {
+    #[command(flatten)]
+    pub robot: RobotArg,
+
+    /// Serial line rate, baud (8N1: a tenth of it in bytes per second each way), 300 to 2000000.
+    #[arg(long, default_value_t = delta_core::link::rates::FIRMWARE_BAUD, value_parser = baud)]
+    pub baud: u32,
+
+    /// Where to keep the symlink to the port (default: a fresh temporary path).
+    #[arg(long)]
+    pub link: Option<PathBuf>,
+
+    /// The link protocol version the board speaks (another than the server's, to test a mismatch).
+    #[arg(long = "protocol-version", default_value_t = delta_core::link::LINK_VERSION)]
+    pub protocol_version: u8,
 }
 
 #[derive(Debug, Clone, Args)]
@@ -175,6 +198,16 @@ pub struct KinematicsArgs {
 
     #[command(flatten)]
     pub robot: RobotArg,
+}
+
+fn baud(s: &str) -> Result<u32, String> {
+    let max = delta_core::link::rates::MAX_BAUD;
+    match s.parse::<u32>() {
+        Ok(b) if (300..=max).contains(&b) => Ok(b),
+        _ => Err(format!(
+            "must be a whole number of baud from 300 to {max} (the ATmega2560's fastest)"
+        )),
+    }
 }
 
 fn rate_in(min: f64, max: f64) -> impl Fn(&str) -> Result<f64, String> + Clone {

@@ -1,8 +1,9 @@
 //! `delta-server` as a library: the control loop, the recorder, the HTTP/WebSocket API and the
 //! start-up that ties them together. The `delta-server` binary (`main.rs`) parses the command line
-//! and calls [`serve`]; its offline tools (`report`, `tune`, `info`/`ik`/`fk`/`statics`) live in the
-//! binary's `tools/` tree, so this library does not link `plotters`. The end-to-end tests and the
-//! benches link it too. It is the workspace's, not a published API.
+//! and calls [`serve`] (or [`emulator::run`] for `emulate-board`); its offline tools (`report`,
+//! `tune`, `info`/`ik`/`fk`/`statics`) live in the binary's `tools/` tree, so this library does not
+//! link `plotters`. The end-to-end tests and the benches link it too. It is the workspace's, not a
+//! published API.
 //!
 //! # Layers
 //!
@@ -27,6 +28,8 @@
 //! replay                     a recording played back
 //! control_loop               the control loop thread
 //! control_loop::stats        the loop's timing histograms
+//! emulator                   the board emulator: the board model on a pty against the physics
+//! emulator::pty emulator::wire   its pty and symlink; the line: pace, UART ring, corruption
 //! realtime                   SCHED_FIFO and mlockall requests
 //! clock                      the one wall clock (now_ns)
 //! cli                        the command line's options
@@ -39,6 +42,7 @@ pub mod clients;
 pub mod clock;
 pub mod commands;
 pub mod control_loop;
+pub mod emulator;
 pub mod error;
 pub mod http;
 pub mod json_body;

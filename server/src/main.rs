@@ -5,7 +5,7 @@ mod tools;
 
 use clap::Parser;
 use delta_server::cli::{Cli, Command};
-use delta_server::serve;
+use delta_server::{emulator, serve};
 
 use tools::{kinematics, report, tune};
 
@@ -21,6 +21,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Report(args)) => report::run(&args.robot.robot, &args.out),
         Some(Command::Tune(args)) => tune::run(&args),
         Some(Command::Replay(args)) => serve::replay(args),
+        Some(Command::EmulateBoard(args)) => emulator::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -3,6 +3,7 @@
 //! for what the tests expect to happen (see [`wait`]: never for a fixed time). [`machine`] says
 //! which tests may run side by side in this one test binary.
 
+pub mod board;
 pub mod machine;
 pub mod wait;
 pub mod ws;

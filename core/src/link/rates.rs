@@ -18,6 +18,11 @@ use super::message::MessageType;
 /// The baud rates the documentation tabulates: the 16U2's safe rate, the firmware's rate, the
 /// ATmega2560's fastest at 16 MHz (both 0% baud error).
 pub const BAUDS: [u32; 3] = [115_200, 1_000_000, 2_000_000];
+/// The firmware's rate (UBRR0 = 1 with U2X0 = 1: 0.0% error at 16 MHz): what the serial driver
+/// and the board emulator use unless told otherwise.
+pub const FIRMWARE_BAUD: u32 = 1_000_000;
+/// The ATmega2560's fastest UART rate at 16 MHz (U2X0 = 1, UBRR0 = 0).
+pub const MAX_BAUD: u32 = 2_000_000;
 /// Bit times per byte at 8N1: start, 8 data, stop.
 pub const BITS_PER_BYTE: u32 = 10;
 /// The most of a direction's capacity the periodic streams may take.
