@@ -521,6 +521,30 @@ fn a_board_of_protocol_version_2_answers_hello_in_version_2_and_refuses_version_
 }
 
 #[test]
+fn link_puts_the_port_at_the_path_given_and_never_replaces_a_file() {
+    let dir = std::env::temp_dir().join(format!("delta-emulator-link-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a directory");
+    let at = dir.join("ttyDELTA");
+    let path = at.to_str().expect("a UTF-8 path");
+    let emulator = Emulator::start(&["--link", path]);
+    assert_eq!(emulator.link, at, "the path printed is the path asked for");
+    let port = connect(&emulator, 12);
+    drop(port);
+    assert!(emulator.quit().success());
+    assert!(std::fs::symlink_metadata(&at).is_err(), "removed on quit");
+
+    // A regular file there is not the emulator's to replace.
+    std::fs::write(&at, b"keep me").expect("a file");
+    let out = run(&["emulate-board", "--link", path]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("not a symlink"), "{stderr}");
+    assert!(out.stdout.is_empty(), "printed no path");
+    assert_eq!(std::fs::read(&at).expect("still there"), b"keep me");
+    std::fs::remove_dir_all(&dir).expect("clean up");
+}
+
+#[test]
 fn bad_arguments_exit_non_zero_and_bad_commands_are_answered_with_why() {
     for (args, says) in [
         (&["emulate-board", "--baud", "0"][..], "--baud"),
