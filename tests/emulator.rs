@@ -163,68 +163,60 @@ fn the_emulated_board_follows_setpoints_at_serial_mds_telemetry_rate_and_quits_c
 }
 
 #[test]
-fn stall_silences_the_board_both_ways_and_its_watchdog_zeroes_the_pwm() {
+fn stall_silences_the_board_but_it_still_hears_the_pc_whose_heartbeats_feed_its_watchdog() {
     let units = Units::shipped();
     let mut emulator = Emulator::start(&[]);
     let mut port = connect(&emulator, 1);
     start_up(&mut port, &units, 2);
     let goal = units.count(units.mid());
     track(&mut port, &units, units.mid(), settles(goal, 3, 20));
-    // New gains in JointPid keep the loop running: the watchdog at 100 ms for the stall.
-    let seq = port.send(&Message::Config(units.config(Mode::JointPid, 2, 100)));
+    // New gains in JointPid keep the loop running; the watchdog at 200 ms, half the stall.
+    let seq = port.send(&Message::Config(units.config(Mode::JointPid, 2, 200)));
     port.expect("Ack", |m| matches!(m, Message::Ack(a) if a.seq == seq));
     port.send(&Message::Setpoint(units.setpoint(units.mid(), [goal; 3])));
     let (t0, pwm, _) = emulator.pwm();
     assert_ne!(pwm, [0; 3], "holding mid-stroke takes current");
     port.inbox.clear();
-    emulator.ok("stall 200");
+    emulator.ok("stall 400");
 
-    // The PC keeps talking; the board hears none of it, says nothing, and its watchdog fires.
+    // The PC keeps sending heartbeats; the board says nothing until the stall ends.
     let mut times = Vec::new();
-    let zero_at = loop {
-        port.send(&Message::Heartbeat);
-        port.pump(Duration::from_millis(10));
-        times.extend(port.telemetry_now().iter().map(|t| t.board_time_us));
-        let (now, pwm, since) = emulator.pwm();
-        if pwm == [0; 3] {
-            break since;
-        }
-        assert!(now < t0 + 0.5, "still {pwm:?} at {now:.3} s");
-    };
-    assert!(
-        (t0 + 0.09..t0 + 0.21).contains(&zero_at),
-        "the 100 ms watchdog fired inside the 200 ms stall: zero at {zero_at:.3} s, stall from {t0:.3} s"
-    );
-    // After the stall: the board talks again, the watchdog's fault latched, coils off.
-    let after = loop {
-        port.send(&Message::Heartbeat);
+    let (after, last_heartbeat) = loop {
+        let heartbeat = port.send(&Message::Heartbeat);
         port.pump(Duration::from_millis(10));
         let batch = port.telemetry_now();
         times.extend(batch.iter().map(|t| t.board_time_us));
         if let Some(t) = batch.last()
-            && f64::from(t.board_time_us) * 1e-6 > t0 + 0.25
+            && f64::from(t.board_time_us) * 1e-6 > t0 + 0.45
         {
-            break *t;
+            break (*t, heartbeat);
         }
     };
-    assert!(after.faults.contains(FaultBits::WATCHDOG), "{after:?}");
-    assert_eq!(after.mode, Mode::Idle);
-    assert_eq!(after.pwm, [0; 3]);
+    // From the `pwm` just before the stall (no telemetry may have come in between).
+    times.push((t0 * 1e6).round() as u32);
     times.sort_unstable();
     let gap = times.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(0);
+    eprintln!("stall 400: the longest silence was {gap} µs of board time");
     assert!(
-        gap >= 195_000,
+        (395_000..1_000_000).contains(&gap),
         "the longest silence was {gap} µs of board time"
     );
-    // The `Fault` frame the watchdog raised went out during the stall and was lost with the rest
-    // of the board's bytes (a dead line, as `delta-hil`'s `stall`); the latched bit in every
-    // telemetry frame since is how the PC learns of it.
+    // It heard the heartbeats all along: no watchdog, still driving, and it names one of the
+    // latest heartbeats as the last frame it received.
+    assert!(after.faults.is_empty(), "{after:?}");
+    assert_eq!(after.mode, Mode::JointPid);
+    assert_ne!(after.pwm, [0; 3]);
+    assert!(
+        last_heartbeat.wrapping_sub(after.last_rx_seq) < 8,
+        "heard {} of {last_heartbeat}",
+        after.last_rx_seq
+    );
     assert!(
         !port
             .inbox
             .iter()
             .any(|f| matches!(f.message, Message::Fault(_))),
-        "no Fault frame crosses a dead line"
+        "no fault"
     );
 }
 

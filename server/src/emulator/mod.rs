@@ -43,8 +43,6 @@ use wire::{BoardTx, PcTx};
 pub const MAX_CATCH_UP: f64 = 0.005;
 /// Stdin lines waiting for the simulation thread; a faster writer waits for room.
 const COMMAND_QUEUE: usize = 64;
-/// Most bytes read from the pty per substep while the line is dead (`stall`): they are lost.
-const STALL_READ: usize = 4096;
 
 /// The name of the thread that runs the board and the physics.
 pub const BOARD_THREAD: &str = "emulator-board";
@@ -82,7 +80,7 @@ struct Emulator {
     pc: PcTx,
     link: Link,
     pty: Option<Pty>,
-    /// Until when the line is dead both ways, simulated s.
+    /// Until when the board's bytes are lost (`stall`), simulated s.
     stall_until: f64,
     started: Instant,
     /// Wall time given up on (behind by more than [`MAX_CATCH_UP`]), s.
@@ -163,19 +161,14 @@ impl Emulator {
     fn turn(&mut self) -> anyhow::Result<()> {
         let dt = self.rig.substep_length();
         loop {
+            // A stalled board goes silent (its bytes are lost) but still hears the PC, as
+            // `delta-hil`'s `stall`: heartbeats keep its watchdog fed.
             let stalled = self.rig.time() < self.stall_until;
             if let Some(pty) = self.pty.as_mut() {
                 self.from_pty.clear();
-                let max = if stalled { STALL_READ } else { self.pc.room() };
-                pty.read_into(&mut self.from_pty, max)
+                pty.read_into(&mut self.from_pty, self.pc.room())
                     .context("reading the pty")?;
-                if !stalled {
-                    self.pc.push(&self.from_pty);
-                }
-            }
-            if stalled {
-                // The line is dead: what the PC sends meanwhile is lost.
-                self.pc.clear();
+                self.pc.push(&self.from_pty);
             }
             self.to_board.clear();
             self.pc.deliver(dt, &mut self.to_board);
