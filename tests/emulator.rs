@@ -154,6 +154,13 @@ fn the_emulated_board_follows_setpoints_at_serial_mds_telemetry_rate_and_quits_c
         "{theta:?}"
     );
 
+    let threads = emulator.threads();
+    assert!(
+        threads.iter().any(|t| t == "emulator-board")
+            && threads.iter().any(|t| t == "emulator-stdin"),
+        "the board on its own named thread: {threads:?}"
+    );
+
     let link = emulator.link.clone();
     assert!(emulator.quit().success(), "quit exits 0");
     assert!(

@@ -107,6 +107,18 @@ impl Emulator {
         (v[0], [v[1], v[2], v[3]], [v[4], v[5], v[6]])
     }
 
+    /// The names of the process's threads (Linux: `/proc/PID/task/*/comm`).
+    pub fn threads(&self) -> Vec<String> {
+        let tasks = format!("/proc/{}/task", self.child.id());
+        let mut names: Vec<String> = std::fs::read_dir(tasks)
+            .expect("the process's tasks")
+            .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("comm")).ok())
+            .map(|n| n.trim().to_owned())
+            .collect();
+        names.sort();
+        names
+    }
+
     /// Sends `quit` and waits for the process to end.
     pub fn quit(mut self) -> ExitStatus {
         self.ok("quit");

@@ -48,7 +48,8 @@ const COMMAND_QUEUE: usize = 64;
 pub const BOARD_THREAD: &str = "emulator-board";
 
 /// Runs `emulate-board` until `quit` or the end of stdin: the board and the physics on their own
-/// named thread ([`BOARD_THREAD`]), stdin's lines on another; this one waits for them.
+/// named thread ([`BOARD_THREAD`]), stdin's lines on another (`emulator-stdin`); this one waits
+/// for the board's to end.
 pub fn run(args: &EmulateBoardArgs) -> anyhow::Result<ExitCode> {
     let robot = delta_assets::resolve(&args.robot.robot)?;
     let mut emulator = Emulator::new(&robot, args)?;
