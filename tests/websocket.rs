@@ -1,6 +1,6 @@
 //! The WebSocket of the real server binary, with a real WebSocket client.
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use crate::common::ws::{Socket, next, next_of, next_state_where, send};
 use crate::common::{Server, distance, loop_time, seq, vec3};
@@ -167,7 +167,8 @@ fn a_client_that_does_not_read_is_still_heard() {
     let x0 = vec3(&server.wait_settled(0.1e-3, Duration::from_secs(10))["target"])[0];
     // Every sample and the traces, never read: the socket's buffers fill within seconds, then the
     // server's writes wait, and after 3 s it closes the socket.
-    let mut socket = common::ws::connect(&format!("{}?hz=1000&traces=true", server.ws_url()));
+    let mut socket =
+        crate::common::ws::connect(&format!("{}?hz=1000&traces=true", server.ws_url()));
     let connected = || {
         let (status, body) = server.get("/api/metrics");
         assert_eq!(status, 200, "{body}");
