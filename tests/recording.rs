@@ -242,3 +242,42 @@ fn record_on_demand_then_replay_with_pause_speed_and_seek() {
     let (status, reply) = replay.post("/api/jog", r#"{"dx": 0.001}"#);
     assert_eq!(status, 409, "a replay cannot move the robot: {reply}");
 }
+
+/// Defect 6: `POST /api/sim/fault` used to go to the loop beside the command path, unrecorded. It
+/// is a command like the others now: acknowledged the same way and written to the recording.
+#[test]
+fn a_simulated_fault_is_a_recorded_command() {
+    let path = temp("sim-fault.mcap");
+    let server = Server::start_with(&["--record", path.to_str().expect("utf-8")]);
+    for kind in ["stall", "recover"] {
+        let (status, reply) = server.post("/api/sim/fault", &format!(r#"{{"kind": "{kind}"}}"#));
+        assert_eq!(status, 200, "{reply}");
+    }
+    // A bad kind is refused by the same path, and not recorded.
+    let (status, reply) = server.post("/api/sim/fault", r#"{"kind": "melt"}"#);
+    assert_eq!(status, 422, "{reply}");
+    assert!(reply.to_string().contains("melt"), "says why: {reply}");
+    let faults = wait_for(TIMEOUT, "both faults recorded on disk", || {
+        let (_, commands) = read_so_far(&path)?;
+        let faults: Vec<Value> = commands
+            .into_iter()
+            .filter(|c| c["command"]["type"] == "sim_fault")
+            .collect();
+        if faults.len() >= 2 {
+            Ok(faults)
+        } else {
+            Err(format!("{} sim_fault commands", faults.len()))
+        }
+    });
+    let kinds: Vec<&str> = faults
+        .iter()
+        .filter_map(|c| c["command"]["kind"].as_str())
+        .collect();
+    assert_eq!(kinds, ["stall", "recover"], "{faults:?}");
+    assert!(
+        faults
+            .iter()
+            .all(|c| c["client"].as_str().is_some_and(|n| !n.is_empty())),
+        "each names its client: {faults:?}"
+    );
+}

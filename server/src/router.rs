@@ -10,7 +10,7 @@ use axum::routing::{MethodRouter, any, get, post};
 use axum::{Router, middleware};
 use delta_core::protocol::{
     ClientMessage, ComplianceRequest, GainsRequest, Jog, JogVelocity, ModeRequest, Push,
-    ReplayControl, Target, TrajectoryRequest, WallRequest,
+    ReplayControl, SimFaultRequest, Target, TrajectoryRequest, WallRequest,
 };
 
 use crate::caller::Caller;
@@ -51,7 +51,7 @@ fn guarded() -> Vec<(&'static str, MethodRouter<Shared>)> {
         ("/api/release", bodiless(ClientMessage::Release)),
         ("/api/claim", post(api::claim)),
         ("/api/record", post(api::record)),
-        ("/api/sim/fault", post(api::sim_fault)),
+        ("/api/sim/fault", post(api::command::<SimFaultRequest>)),
         // Unknown API paths answer a JSON 404, behind the guard like the rest of the API.
         ("/api", any(api::not_found)),
         ("/api/{*rest}", any(api::not_found)),

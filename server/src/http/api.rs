@@ -6,12 +6,10 @@ use axum::Json;
 use axum::extract::State as AppState;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
-use delta_core::driver::SimFault;
 use delta_core::protocol::{
     Claim, ClientMessage, ComplianceRequest, GainsRequest, Jog, JogVelocity, ModeRequest, Push,
-    ReplayControl, State, Target, TrajectoryRequest, WallRequest,
+    ReplayControl, SimFaultRequest, State, Target, TrajectoryRequest, WallRequest,
 };
-use delta_core::supervisor::Command;
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use serde_json::json;
@@ -78,10 +76,12 @@ into_message! {
     TrajectoryRequest => Trajectory,
     JogVelocity => JogVelocity,
     ReplayControl => Replay,
+    SimFaultRequest => SimFault,
 }
 
 /// `POST /api/jog`, `/api/target`, `/api/push`, `/api/mode`, `/api/compliance`, `/api/gains`,
-/// `/api/wall`, `/api/trajectory`, `/api/jog_velocity`, `/api/replay`: a JSON body that is one command.
+/// `/api/wall`, `/api/trajectory`, `/api/jog_velocity`, `/api/replay`, `/api/sim/fault`: a JSON body
+/// that is one command.
 pub async fn command<T: IntoMessage>(
     AppState(shared): AppState<Shared>,
     caller: Caller,
@@ -163,24 +163,6 @@ pub async fn record(
             json!({ "ok": true, "finished": recorder.stop().map_err(conflict)? })
         }
     }))
-}
-
-/// `POST /api/sim/fault {"kind": "stall" | "recover"}`: make the simulator act out a dead link.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FaultRequest {
-    kind: SimFault,
-}
-
-/// `POST /api/sim/fault`.
-pub async fn sim_fault(
-    AppState(shared): AppState<Shared>,
-    caller: Caller,
-    JsonBody(request): JsonBody<FaultRequest>,
-) -> Result<impl IntoResponse, ApiError> {
-    caller.may_command(&shared)?;
-    let outcome = shared.source.submit(Command::Fault(request.kind)).await?;
-    Ok(reply(Reply::Moved(outcome)))
 }
 
 /// Unknown `/api/...` paths.
