@@ -1,0 +1,116 @@
+/*
+ * main.c: the board's main loop. It moves received bytes into the link (board_rx), sends what the
+ * tick left to send (board_service), and sleeps until the next interrupt; the 1 kHz tick and the
+ * control step run in the Timer3 interrupt (periph.c). Here too are the platform functions board.h
+ * asks for, and the identity read at boot.
+ *
+ * EEPROM (optional, a lab writes it with avrdude -U eeprom:w:...): bytes 0-3 the board_id reported
+ * in HelloReply (little-endian; erased 0xFFFFFFFF reads as 0), byte 4 = 0xA5 marks a simulated
+ * board (capability EMULATED; the HIL harness writes it, real boards leave it erased).
+ */
+#include <avr/eeprom.h>
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#include <avr/sleep.h>
+#include <avr/wdt.h>
+
+#include "board.h"
+#include "periph.h"
+
+#define EEPROM_BOARD_ID ((const uint32_t *)0)
+#define EEPROM_EMULATED ((const uint8_t *)4)
+#define EMULATED_MARK 0xA5u
+
+/* MCUSR as found at reset, saved before anything clears it (and the watchdog stopped, which stays
+ * on after a watchdog reset). */
+static uint8_t reset_cause __attribute__((section(".noinit")));
+void save_reset_cause(void) __attribute__((naked, used, section(".init3")));
+void save_reset_cause(void)
+{
+    reset_cause = MCUSR;
+    MCUSR = 0;
+    wdt_disable();
+}
+
+/* ---- The platform functions of board.h ---------------------------------------------------- */
+
+static uint8_t lock_sreg;
+
+uint8_t board_port_write(const uint8_t *bytes, uint8_t len, uint8_t must)
+{
+    return periph_uart_write(bytes, len, must);
+}
+
+void board_port_pwm_off(void)
+{
+    periph_pwm_off();
+}
+
+void board_port_set_counts(const int32_t counts[3], uint8_t mask)
+{
+    periph_set_counts(counts, mask);
+}
+
+uint32_t board_port_time_us(void)
+{
+    return periph_time_us();
+}
+
+void board_port_lock(void)
+{
+    lock_sreg = SREG;
+    cli();
+}
+
+void board_port_unlock(void)
+{
+    SREG = lock_sreg;
+}
+
+/* ---- Main loop ---------------------------------------------------------------------------- */
+
+int main(void)
+{
+    board_identity id;
+    uint32_t board_id = eeprom_read_dword(EEPROM_BOARD_ID);
+    id.board_id = board_id == 0xFFFFFFFFu ? 0u : board_id;
+    id.capabilities = (uint16_t)(DL_CAP_PWM | DL_CAP_JOINT_PID | DL_CAP_CURRENT_LIMIT);
+    if (eeprom_read_byte(EEPROM_EMULATED) == EMULATED_MARK) {
+        id.capabilities |= DL_CAP_EMULATED;
+    }
+    id.reset_cause = reset_cause;
+
+    periph_init();
+    board_init(&id);
+    set_sleep_mode(SLEEP_MODE_IDLE);
+    /* The hardware watchdog resets the board (all pins inputs: bridges off) if this
+     * loop ever stops running; it runs at least once a millisecond, woken by the tick. */
+    wdt_enable(WDTO_120MS);
+    sei();
+
+    /* Ends whatever partial frame the PC's side holds (section 3). */
+    static const uint8_t delimiter = 0x00;
+    periph_uart_write(&delimiter, 1, 1);
+
+    for (;;) {
+        wdt_reset();
+        /* Bounded: at most one receive buffer's worth before the pending output goes out. */
+        for (uint8_t n = 0; n < 128u; n++) {
+            int16_t c = periph_uart_getc();
+            if (c < 0) {
+                break;
+            }
+            board_rx((uint8_t)c);
+        }
+        board_service();
+
+        cli();
+        if (!periph_uart_available() && !board_pending()) {
+            sleep_enable();
+            sei(); /* the instruction after sei runs before any interrupt: no wake-up is lost */
+            sleep_cpu();
+            sleep_disable();
+        }
+        sei();
+    }
+}
