@@ -1,0 +1,237 @@
+//! The harness as a board on a port: the [`Rig`] in lockstep, UART0 bridged to the harness's own
+//! pty behind a stable symlink, stdin commands ([`crate::commands`]), paced to the wall clock
+//! (or not: `--unpaced` runs as fast as it can).
+//!
+//! Time is the chip's: one simulated millisecond (ten substeps) per turn of the loop; commands are
+//! read and answered between turns, the pty is read before every substep, and the board's bytes
+//! are written to the pty frame by frame as the splitter completes them. Paced, a turn never
+//! finishes ahead of the wall clock; when the simulation is slower than real time it runs as fast
+//! as it can and the lag is reported at the end.
+
+use std::collections::VecDeque;
+use std::io::{BufRead, Write};
+use std::path::PathBuf;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use delta_core::robot::RobotDescription;
+
+use crate::board_map;
+use crate::commands::{self, Command};
+use crate::frames::{Corrupter, Splitter};
+use crate::pty::{Link, Pty};
+use crate::rig::Rig;
+
+/// How the harness runs.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// The firmware.
+    pub elf: PathBuf,
+    /// The robot.
+    pub robot: RobotDescription,
+    /// Where the symlink goes (None: a fresh temporary path).
+    pub link: Option<PathBuf>,
+    /// Keep to the wall clock.
+    pub paced: bool,
+    /// Stop after this much simulated time, s.
+    pub seconds: Option<f64>,
+}
+
+/// Substeps per turn of the loop: 1 ms.
+const TURN_SUBSTEPS: u32 = 10;
+
+/// Runs the harness: prints the link path as the first line of `out`, then answers commands, until
+/// `quit`, the end of stdin, or `seconds`. Returns the summary line.
+pub fn run(options: Options, out: &mut dyn Write) -> anyhow::Result<String> {
+    let mut rig = Rig::new(&options.elf, &options.robot)
+        .with_context(|| format!("loading {}", options.elf.display()))?;
+    let link = Link::new(options.link.clone()).context("making the link path")?;
+    let mut pty = Some(Pty::open().context("opening a pty")?);
+    if let Some(p) = &pty {
+        link.point(p.slave_path())
+            .with_context(|| format!("linking {}", link.path().display()))?;
+    }
+    writeln!(out, "{}", link.path().display())?;
+    out.flush()?;
+
+    let commands = stdin_lines();
+    let mut splitter = Splitter::default();
+    let mut corrupter = Corrupter::new(options.robot.simulation.seed ^ 0xC0FF_EE00);
+    let mut stall_until = 0.0;
+    let mut from_pc: VecDeque<u8> = VecDeque::new();
+    let mut read_buf = Vec::new();
+    let mut board_bytes = Vec::new();
+    let started = Instant::now();
+    let mut worst_lag = 0.0f64;
+
+    let result = (|| -> anyhow::Result<()> {
+        loop {
+            for _ in 0..TURN_SUBSTEPS {
+                if let Some(p) = pty.as_mut() {
+                    read_buf.clear();
+                    p.read_into(&mut read_buf).context("reading the pty")?;
+                    from_pc.extend(&read_buf);
+                }
+                while let Some(&b) = from_pc.front() {
+                    if !rig.avr().uart_push(b) {
+                        break;
+                    }
+                    from_pc.pop_front();
+                }
+                rig.step()?;
+                board_bytes.clear();
+                rig.avr().uart_take(&mut board_bytes);
+                match pty.as_mut() {
+                    Some(p) if rig.time() >= stall_until => {
+                        let mut failed = None;
+                        splitter.feed(&board_bytes, |frame| {
+                            corrupter.apply(frame);
+                            if let Err(e) = p.write(frame) {
+                                failed = Some(e);
+                            }
+                        });
+                        if let Some(e) = failed {
+                            return Err(e).context("writing the pty");
+                        }
+                    }
+                    // Unplugged or stalled: the board's bytes go nowhere.
+                    _ => splitter.clear(),
+                }
+            }
+
+            while let Ok(line) = commands.try_recv() {
+                let Some(line) = line else {
+                    return Ok(()); // stdin closed
+                };
+                let reply = match Command::parse(&line) {
+                    Err(why) => format!("error: {why}"),
+                    Ok(Command::Quit) => {
+                        writeln!(out, "{}", commands::ok(&line))?;
+                        out.flush()?;
+                        return Ok(());
+                    }
+                    Ok(Command::Unplug) => match pty.take() {
+                        Some(_) => {
+                            from_pc.clear();
+                            commands::ok(&line)
+                        }
+                        None => "error: already unplugged".into(),
+                    },
+                    Ok(Command::Replug) => {
+                        if pty.is_some() {
+                            "error: not unplugged".into()
+                        } else {
+                            let p = Pty::open().context("opening a pty")?;
+                            link.point(p.slave_path()).context("re-pointing the link")?;
+                            pty = Some(p);
+                            commands::ok(&line)
+                        }
+                    }
+                    Ok(Command::Stall(ms)) => {
+                        stall_until = rig.time() + f64::from(ms) / 1000.0;
+                        commands::ok(&line)
+                    }
+                    Ok(Command::Corrupt(share)) => {
+                        corrupter.set_share(share);
+                        commands::ok(&line)
+                    }
+                    Ok(Command::Push(force)) => {
+                        rig.push(force);
+                        commands::ok(&line)
+                    }
+                    Ok(Command::Pwm) => {
+                        let p = rig.pwm();
+                        format!("pwm {:.6} {} {} {}", rig.time(), p[0], p[1], p[2])
+                    }
+                    Ok(Command::State) => state_line(&rig),
+                    Ok(Command::Isr) => {
+                        let s = rig
+                            .avr_ref()
+                            .isr_stats(board_map::vector::TICK)
+                            .unwrap_or_default();
+                        format!("isr {} {} {}", s.count, s.max_own, s.max_response)
+                    }
+                };
+                writeln!(out, "{reply}")?;
+                out.flush()?;
+            }
+
+            let sim = rig.time();
+            if options.seconds.is_some_and(|s| sim >= s) {
+                return Ok(());
+            }
+            if options.paced {
+                let wall = started.elapsed().as_secs_f64();
+                if sim > wall {
+                    std::thread::sleep(Duration::from_secs_f64(sim - wall));
+                } else {
+                    worst_lag = worst_lag.max(wall - sim);
+                }
+            }
+        }
+    })();
+    link.remove();
+    result?;
+
+    let wall = started.elapsed().as_secs_f64();
+    let tick = rig
+        .avr_ref()
+        .isr_stats(board_map::vector::TICK)
+        .unwrap_or_default();
+    Ok(format!(
+        "summary sim_s={:.3} wall_s={:.3} speed={:.2} worst_lag_s={:.3} tick_runs={} \
+         tick_max_own={} tick_max_response={} stack_peak={} pty_dropped={} corrupted={}",
+        rig.time(),
+        wall,
+        rig.time() / wall.max(1e-9),
+        worst_lag,
+        tick.count,
+        tick.max_own,
+        tick.max_response,
+        rig.avr_ref().stack_peak(),
+        pty.as_ref().map_or(0, Pty::dropped),
+        corrupter.corrupted(),
+    ))
+}
+
+fn state_line(rig: &Rig) -> String {
+    let p = rig.plant();
+    let (theta, current, counts) = (p.theta(), p.current(), rig.shown_counts());
+    format!(
+        "state {:.6} {:.6} {:.6} {:.6} {} {} {} {:.4} {:.4} {:.4}",
+        rig.time(),
+        theta[0],
+        theta[1],
+        theta[2],
+        counts[0],
+        counts[1],
+        counts[2],
+        current[0],
+        current[1],
+        current[2]
+    )
+}
+
+/// Lines of stdin, read on their own thread; `None` once stdin ends.
+fn stdin_lines() -> mpsc::Receiver<Option<String>> {
+    let (tx, rx) = mpsc::channel();
+    std::thread::Builder::new()
+        .name("delta-hil-stdin".into())
+        .spawn(move || {
+            for line in std::io::stdin().lock().lines() {
+                match line {
+                    Ok(line) if line.trim().is_empty() => continue,
+                    Ok(line) => {
+                        if tx.send(Some(line)).is_err() {
+                            return;
+                        }
+                    }
+                    Err(_) => break,
+                }
+            }
+            let _ = tx.send(None);
+        })
+        .ok();
+    rx
+}

@@ -1,0 +1,184 @@
+//! The harness's own pseudo-terminal for UART0, and the stable symlink a client opens.
+//!
+//! Not simavr's `uart_pty` part: it always opens `/tmp/simavr-uart0`, so two harnesses (tests in
+//! parallel) would take each other's port. Here each harness opens a fresh pty (openpty), puts
+//! its slave side in raw mode at once (no echo of the board's bytes back into the board, no line
+//! editing) and keeps the slave open itself, so the port lives while clients come and go; the
+//! symlink at the link path points at the slave (`/dev/pts/N`).
+
+use std::fs::File;
+use std::io::{self, Read, Write};
+use std::os::fd::{AsFd, AsRawFd, OwnedFd};
+use std::path::{Path, PathBuf};
+
+use nix::fcntl::{FcntlArg, OFlag, fcntl};
+use nix::pty::openpty;
+use nix::sys::termios::{SetArg, cfmakeraw, tcgetattr, tcsetattr};
+
+/// One pseudo-terminal: the master side the harness reads and writes.
+pub struct Pty {
+    master: File,
+    _slave: OwnedFd,
+    slave_path: PathBuf,
+    dropped: u64,
+}
+
+impl Pty {
+    /// Opens a new pty in raw mode.
+    pub fn open() -> io::Result<Self> {
+        let pair = openpty(None, None).map_err(io::Error::from)?;
+        let mut termios = tcgetattr(pair.slave.as_fd()).map_err(io::Error::from)?;
+        cfmakeraw(&mut termios);
+        tcsetattr(pair.slave.as_fd(), SetArg::TCSANOW, &termios).map_err(io::Error::from)?;
+        let flags = fcntl(pair.master.as_fd(), FcntlArg::F_GETFL).map_err(io::Error::from)?;
+        let flags = OFlag::from_bits_truncate(flags) | OFlag::O_NONBLOCK;
+        fcntl(pair.master.as_fd(), FcntlArg::F_SETFL(flags)).map_err(io::Error::from)?;
+        let slave_path = std::fs::read_link(format!("/proc/self/fd/{}", pair.slave.as_raw_fd()))?;
+        Ok(Self {
+            master: File::from(pair.master),
+            _slave: pair.slave,
+            slave_path,
+            dropped: 0,
+        })
+    }
+
+    /// The slave's device path (`/dev/pts/N`).
+    pub fn slave_path(&self) -> &Path {
+        &self.slave_path
+    }
+
+    /// Appends what the client has written, without waiting.
+    pub fn read_into(&mut self, into: &mut Vec<u8>) -> io::Result<()> {
+        let mut buf = [0u8; 1024];
+        loop {
+            match self.master.read(&mut buf) {
+                Ok(0) => return Ok(()),
+                Ok(n) => into.extend_from_slice(&buf[..n]),
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => return Ok(()),
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+                Err(e) => return Err(e),
+            }
+        }
+    }
+
+    /// Writes `bytes` toward the client without waiting; what does not fit (a client that does
+    /// not read) is dropped, as bytes a UART sends into a full receiver are lost.
+    pub fn write(&mut self, bytes: &[u8]) -> io::Result<()> {
+        let mut rest = bytes;
+        while !rest.is_empty() {
+            match self.master.write(rest) {
+                Ok(n) => rest = &rest[n..],
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => {
+                    self.dropped += rest.len() as u64;
+                    return Ok(());
+                }
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(())
+    }
+
+    /// Bytes dropped because the client did not read them.
+    pub fn dropped(&self) -> u64 {
+        self.dropped
+    }
+}
+
+/// The stable path clients open: a symlink re-pointed at each new pty.
+pub struct Link {
+    path: PathBuf,
+    /// The temporary directory made for a default path, removed at the end.
+    made_dir: Option<PathBuf>,
+}
+
+impl Link {
+    /// The link at `path`, or in a fresh temporary directory when none is given.
+    pub fn new(path: Option<PathBuf>) -> io::Result<Self> {
+        match path {
+            Some(path) => Ok(Self {
+                path,
+                made_dir: None,
+            }),
+            None => {
+                let template = std::env::temp_dir().join("delta-hil-XXXXXX");
+                let dir = nix::unistd::mkdtemp(&template).map_err(io::Error::from)?;
+                Ok(Self {
+                    path: dir.join("tty"),
+                    made_dir: Some(dir),
+                })
+            }
+        }
+    }
+
+    /// Where clients open the port.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Points the link at `target`, replacing what was there in one step (rename).
+    pub fn point(&self, target: &Path) -> io::Result<()> {
+        let file = self
+            .path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned());
+        let tmp = self.path.with_file_name(format!(
+            ".{}.{}.new",
+            file.unwrap_or_else(|| "tty".into()),
+            std::process::id()
+        ));
+        let _ = std::fs::remove_file(&tmp);
+        std::os::unix::fs::symlink(target, &tmp)?;
+        std::fs::rename(&tmp, &self.path)
+    }
+
+    /// Removes the link (and the directory made for it).
+    pub fn remove(&self) {
+        let _ = std::fs::remove_file(&self.path);
+        if let Some(dir) = &self.made_dir {
+            let _ = std::fs::remove_dir(dir);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bytes_cross_the_pty_raw_both_ways_and_the_link_follows_replugs() {
+        let link = Link::new(None).expect("link");
+        let mut pty = Pty::open().expect("pty");
+        link.point(pty.slave_path()).expect("point");
+        let mut client = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .open(link.path())
+            .expect("open the link");
+        // Bytes a cooked tty would eat or echo: NUL, ^C, ^D, CR, LF.
+        let bytes = [0x00, 0x03, 0x04, b'\r', b'\n', 0xFF];
+        client.write_all(&bytes).expect("client writes");
+        let mut got = Vec::new();
+        for _ in 0..100 {
+            pty.read_into(&mut got).expect("read");
+            if got.len() >= bytes.len() {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        assert_eq!(got, bytes, "no echo, no line discipline");
+        pty.write(&bytes).expect("write");
+        let mut back = [0u8; 6];
+        client.read_exact(&mut back).expect("client reads");
+        assert_eq!(back, bytes);
+
+        let second = Pty::open().expect("second pty");
+        link.point(second.slave_path()).expect("re-point");
+        assert_eq!(
+            std::fs::read_link(link.path()).expect("link"),
+            second.slave_path()
+        );
+        link.remove();
+        assert!(!link.path().exists());
+    }
+}
