@@ -6,13 +6,31 @@ use anyhow::bail;
 
 use crate::cmd;
 
-/// Debian packages the tests need: Mesa's CPU Vulkan (lavapipe) for offscreen wgpu rendering, and
-/// Chromium with its matching ChromeDriver for the browser test.
+/// Debian packages the tests need: Mesa's CPU Vulkan (lavapipe) for offscreen wgpu rendering,
+/// Chromium with its matching ChromeDriver for the browser test, and the AVR toolchain and
+/// simavr for the firmware and the hardware-in-the-loop harness ([`AVR_PACKAGES`]).
 const PACKAGES: &[&str] = &[
     "mesa-vulkan-drivers",
     "libvulkan1",
     "chromium",
     "chromium-driver",
+    "gcc-avr",
+    "avr-libc",
+    "binutils-avr",
+    "simavr",
+    "libsimavr-dev",
+    "libelf-dev",
+];
+
+/// What `cargo xtask firmware` and `cargo xtask hil` need: avr-gcc and avr-libc, the binutils
+/// (avr-objcopy, avr-size), and simavr with its headers and libelf for the harness's shim.
+const AVR_PACKAGES: &[&str] = &[
+    "gcc-avr",
+    "avr-libc",
+    "binutils-avr",
+    "simavr",
+    "libsimavr-dev",
+    "libelf-dev",
 ];
 
 /// What an `ensure_*` step found.
@@ -27,6 +45,11 @@ pub enum Found {
 /// The Debian packages the tests need.
 pub fn ensure_test_packages() -> anyhow::Result<Found> {
     ensure_packages(PACKAGES)
+}
+
+/// The AVR toolchain and simavr.
+pub fn ensure_avr_packages() -> anyhow::Result<Found> {
+    ensure_packages(AVR_PACKAGES)
 }
 
 /// `rustup target add wasm32-unknown-unknown` unless it is installed.

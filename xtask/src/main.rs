@@ -7,10 +7,16 @@
 //!   ChromeDriver), build the web bundle, then run formatting, lints and every test binary, and
 //!   print a table of the steps and their times.
 //! - `cargo xtask bench`: the benchmarks, each printing its table.
+//! - `cargo xtask firmware`: the board's firmware with avr-gcc into `target/firmware/delta.elf`
+//!   and `.hex`, with its flash and RAM use against the budgets.
+//! - `cargo xtask hil [ARGS]`: the firmware and the `delta-hil` harness built, then the harness
+//!   run with ARGS (`--workout`: interrupt timing and speed; none: the board on a pty).
 
 mod cmd;
 mod deps;
 mod disk;
+mod firmware;
+mod hil;
 mod steps;
 mod test;
 mod web;
@@ -19,7 +25,8 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 
-const USAGE: &str = "usage: cargo xtask <run [SERVER ARGS] | web [--debug] | test | bench>";
+const USAGE: &str =
+    "usage: cargo xtask <run [SERVER ARGS] | web [--debug] | test | bench | firmware | hil [ARGS]>";
 
 fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
@@ -55,6 +62,13 @@ fn main() -> anyhow::Result<()> {
                 "serve",
             ]))
         }
+        Some("firmware") => {
+            if !rest.is_empty() {
+                bail!("{USAGE}");
+            }
+            firmware::build(&root).map(|_| ())
+        }
+        Some("hil") => hil::run(&root, &rest),
         Some("test") => {
             if !rest.is_empty() {
                 bail!("{USAGE}");

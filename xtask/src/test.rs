@@ -24,7 +24,7 @@ use anyhow::{Context, bail};
 
 use crate::deps::{self, Found};
 use crate::steps::Steps;
-use crate::{cmd, disk, web};
+use crate::{cmd, disk, firmware, web};
 
 /// How `cargo clippy -- -D warnings` hands its arguments to `clippy-driver`.
 const CLIPPY_ARGS: &str = "-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__";
@@ -83,6 +83,8 @@ fn pipeline(root: &Path, steps: &mut Steps) -> anyhow::Result<()> {
     steps.run("fmt --check", || {
         cmd::run(cmd::cargo(root).args(["fmt", "--all", "--", "--check"]))
     })?;
+    // Before the workspace build: delta-hil's tests run this ELF in simavr.
+    steps.run("firmware (avr-gcc, size budgets)", || firmware::build(root))?;
     steps.run("web bundle (wasm-release)", || {
         web::build(root, web::Profile::Release)
     })?;
@@ -95,6 +97,13 @@ fn pipeline(root: &Path, steps: &mut Steps) -> anyhow::Result<()> {
         steps.run(target.label(), || {
             let mut command = target.command();
             crate::quiet_mesa(root, &mut command)?;
+            // The packages are installed here: a hardware-in-the-loop test that finds no
+            // harness or no firmware fails instead of skipping.
+            command.env("DELTA_HIL_REQUIRED", "1");
+            command.env(
+                "DELTA_FIRMWARE_ELF",
+                firmware::out_dir(root).join("delta.elf"),
+            );
             cmd::run(&mut command)
         })?;
     }
