@@ -5,8 +5,11 @@
 //! Time is the chip's: one simulated millisecond (ten substeps) per turn of the loop; commands are
 //! read and answered between turns, the pty is read before every substep, and the board's bytes
 //! are written to the pty frame by frame as the splitter completes them. Paced, a turn never
-//! finishes ahead of the wall clock; when the simulation is slower than real time it runs as fast
-//! as it can and the lag is reported at the end.
+//! finishes ahead of the wall clock, and the simulation never runs much faster than it either:
+//! when the harness falls behind (a busy machine), it catches up at most [`MAX_CATCH_UP`] and lets
+//! the rest of the lag go (`slipped_s` in the summary). Catching up a long lag at full speed would
+//! squeeze simulated time under a client that sends at wall-clock rate: 50 ms of the firmware's
+//! watchdog could pass between two of its frames.
 
 use std::collections::VecDeque;
 use std::io::{BufRead, Write};
@@ -40,6 +43,8 @@ pub struct Options {
 
 /// Substeps per turn of the loop: 1 ms.
 const TURN_SUBSTEPS: u32 = 10;
+/// The most simulated time a paced harness runs ahead of a slipped clock to catch up, s.
+pub const MAX_CATCH_UP: f64 = 0.005;
 
 /// Runs the harness: prints the link path as the first line of `out`, then answers commands, until
 /// `quit`, the end of stdin, or `seconds`. Returns the summary line.
@@ -64,6 +69,8 @@ pub fn run(options: Options, out: &mut dyn Write) -> anyhow::Result<String> {
     let mut board_bytes = Vec::new();
     let started = Instant::now();
     let mut worst_lag = 0.0f64;
+    // Wall time the simulation has given up on (paced, behind by more than MAX_CATCH_UP), s.
+    let mut slipped = 0.0f64;
 
     let result = (|| -> anyhow::Result<()> {
         loop {
@@ -142,7 +149,14 @@ pub fn run(options: Options, out: &mut dyn Write) -> anyhow::Result<String> {
                     }
                     Ok(Command::Pwm) => {
                         let p = rig.pwm();
-                        format!("pwm {:.6} {} {} {}", rig.time(), p[0], p[1], p[2])
+                        format!(
+                            "pwm {:.6} {} {} {} {:.6}",
+                            rig.time(),
+                            p[0],
+                            p[1],
+                            p[2],
+                            rig.pwm_since()
+                        )
                     }
                     Ok(Command::State) => state_line(&rig),
                     Ok(Command::Isr) => {
@@ -162,11 +176,14 @@ pub fn run(options: Options, out: &mut dyn Write) -> anyhow::Result<String> {
                 return Ok(());
             }
             if options.paced {
-                let wall = started.elapsed().as_secs_f64();
+                let wall = started.elapsed().as_secs_f64() - slipped;
                 if sim > wall {
                     std::thread::sleep(Duration::from_secs_f64(sim - wall));
                 } else {
                     worst_lag = worst_lag.max(wall - sim);
+                    if wall - sim > MAX_CATCH_UP {
+                        slipped += wall - sim - MAX_CATCH_UP;
+                    }
                 }
             }
         }
@@ -180,12 +197,14 @@ pub fn run(options: Options, out: &mut dyn Write) -> anyhow::Result<String> {
         .isr_stats(board_map::vector::TICK)
         .unwrap_or_default();
     Ok(format!(
-        "summary sim_s={:.3} wall_s={:.3} speed={:.2} worst_lag_s={:.3} tick_runs={} \
-         tick_max_own={} tick_max_response={} stack_peak={} pty_dropped={} corrupted={}",
+        "summary sim_s={:.3} wall_s={:.3} speed={:.2} worst_lag_s={:.3} slipped_s={:.3} \
+         tick_runs={} tick_max_own={} tick_max_response={} stack_peak={} pty_dropped={} \
+         corrupted={}",
         rig.time(),
         wall,
         rig.time() / wall.max(1e-9),
         worst_lag,
+        slipped,
         tick.count,
         tick.max_own,
         tick.max_response,

@@ -9,7 +9,7 @@
 //! | `corrupt P` | flips one bit in a share P (0..=1) of the frames the board sends |
 //! | `push FX FY FZ` | a hand's force on the platform, N (`push 0 0 0` lets go) |
 //! | `quit` | stops the harness and removes the symlink (so does the end of stdin) |
-//! | `pwm` | answers `pwm T_S P0 P1 P2`: simulated time and the PWM the firmware drives |
+//! | `pwm` | answers `pwm T_S P0 P1 P2 SINCE_S`: simulated time, the PWM the firmware drives, and the simulated time it took these values |
 //! | `state` | answers `state T_S θ0 θ1 θ2 C0 C1 C2 I0 I1 I2`: angles (rad), encoder counts, coil currents (A) |
 //! | `isr` | answers `isr N MAX_OWN MAX_RESPONSE`: the 1 kHz tick's runs and worst cycles |
 

@@ -47,6 +47,8 @@ pub struct Rig {
     /// The count each encoder's pins show.
     shown: [i32; 3],
     pwm: [i16; 3],
+    /// When `pwm` took its present values, s.
+    pwm_since: f64,
     pwm_max: i16,
 }
 
@@ -76,6 +78,7 @@ impl Rig {
             plant,
             shown: [0; 3],
             pwm: [0; 3],
+            pwm_since: 0.0,
             pwm_max: i16::try_from(robot.electronics.pwm_max).unwrap_or(255),
         };
         for j in 0..3 {
@@ -115,6 +118,11 @@ impl Rig {
         self.pwm
     }
 
+    /// The simulated time at which the PWM took its present values (to within a substep), s.
+    pub fn pwm_since(&self) -> f64 {
+        self.pwm_since
+    }
+
     /// The count the encoder pins show now.
     pub fn shown_counts(&self) -> [i32; 3] {
         self.shown
@@ -122,7 +130,11 @@ impl Rig {
 
     /// One substep (see the module's documentation).
     pub fn step(&mut self) -> Result<(), AvrError> {
-        self.pwm = self.read_pwm();
+        let pwm = self.read_pwm();
+        if pwm != self.pwm {
+            self.pwm = pwm;
+            self.pwm_since = self.time();
+        }
         self.plant.set_pwm(self.pwm);
         self.plant.step(SUBSTEP);
         self.feed_adc();
