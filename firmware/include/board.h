@@ -61,11 +61,20 @@ uint8_t board_tick(void);
 /* One received byte (main loop). A completed frame is handled at once; its answer is written. */
 void board_rx(uint8_t byte);
 
+/* One whole received frame, COBS-encoded, without its delimiter (main loop): what board_rx does
+ * at a delimiter, for a firmware whose UART interrupt collects frames itself. Decodes in place. */
+void board_rx_frame(uint8_t *encoded, uint8_t len);
+
+/* Frames lost before they reached board_rx_frame (oversize), counted in Telemetry.rx_errors. */
+void board_rx_dropped(uint8_t frames);
+
 /* Main loop: sends what the tick left to send (Fault, Telemetry). */
 void board_service(void);
 
-/* Nonzero while board_service has something to send. */
+/* Nonzero while board_service has something to send; board_due is the same as a variable, for
+ * the main loop's check before it sleeps (a load instead of a call, at every wake-up). */
 uint8_t board_pending(void);
+extern volatile uint8_t board_due;
 
 /* ---- What the platform provides (main.c on the AVR, hil/ on the host) ----------------------- */
 

@@ -11,10 +11,16 @@
 /* Pins, timers, ADC, UART and encoder interrupts; the tick starts with the first sei(). */
 void periph_init(void);
 
-/* The next received byte, or -1 if none is waiting. */
-int16_t periph_uart_getc(void);
-/* Nonzero if a received byte is waiting. */
-uint8_t periph_uart_available(void);
+/* Takes the oldest received frame out of the receive ring into buf (COBS-encoded, without its
+ * delimiter) and returns its length; 0 if none waits or it was empty (0x00 0x00). *oversize:
+ * frames dropped for length since the last call (this one, if longer than cap, and noise that
+ * filled the ring without a delimiter). */
+uint8_t periph_uart_frame(uint8_t *buf, uint8_t cap, uint8_t *oversize);
+/* Nonzero if a received frame waits; periph_rx_due is the same as a variable (set by the receive
+ * interrupt, cleared by periph_uart_frame when none is left), for the main loop's check before it
+ * sleeps. */
+uint8_t periph_uart_pending(void);
+extern volatile uint8_t periph_rx_due;
 /* Queues len bytes for sending, all or none; with `must`, waits for room. Nonzero if queued. */
 uint8_t periph_uart_write(const uint8_t *bytes, uint8_t len, uint8_t must);
 

@@ -9,6 +9,7 @@
 
 board_inputs board_in;
 int16_t board_pwm[3];
+volatile uint8_t board_due;
 
 /* Everything the board knows. `tick` fields are written by the tick only (the main loop may read
  * them under lock); the others by the main loop (under lock where the tick reads them). */
@@ -100,7 +101,7 @@ uint16_t board_status(void)
 
 uint8_t board_pending(void)
 {
-    return (uint8_t)(B.telemetry_due || B.fault_raised);
+    return board_due;
 }
 
 /* ---- Faults ----------------------------------------------------------------------------------- */
@@ -116,6 +117,7 @@ static void raise_fault(uint16_t bits, uint8_t joint)
     }
     B.faults |= fresh;
     B.fault_raised |= fresh;
+    board_due = 1;
     B.fault_joint = joint;
     B.fault_time_us = B.time_us;
 }
@@ -218,6 +220,7 @@ uint8_t board_tick(void)
     if (B.configured && ++B.telemetry_count >= B.telemetry_divisor) {
         B.telemetry_count = 0;
         B.telemetry_due = 1;
+        board_due = 1;
     }
 
     uint16_t ms = B.ticks;
@@ -258,8 +261,9 @@ static void nack(const dl_frame *f, uint8_t reason, uint16_t detail)
     send(DL_T_NACK, p, sizeof p, 1);
 }
 
-void board_service(void)
+static __attribute__((noinline)) void service(void)
 {
+    board_due = 0; /* first: a tick that makes more due meanwhile sets it again */
     if (B.fault_raised) {
         uint8_t p[DL_SIZE_FAULT];
         board_port_lock();
@@ -291,6 +295,14 @@ void board_service(void)
         p[DL_OFF_TELEMETRY_RX_ERRORS] = B.rx_errors;
         /* No room: this sample is dropped; the next one is due in telemetry_divisor ticks. */
         send(DL_T_TELEMETRY, p, sizeof p, 0);
+    }
+}
+
+void board_service(void)
+{
+    /* Called at every wake-up of the main loop: most find nothing to send. */
+    if (board_due) {
+        service();
     }
 }
 
@@ -553,20 +565,18 @@ static void handle(const dl_frame *f)
     }
 }
 
-void board_rx(uint8_t byte)
+/* A completed frame (or an error at a delimiter): kept out of board_rx so that the bytes in
+ * between, most of them, pay for a call into the receiver and no more. */
+static __attribute__((noinline)) void on_frame(dl_result r, const dl_frame *f)
 {
-    dl_frame f;
-    dl_result r = dl_rx_push(&B.rx, byte, &f);
     switch (r) {
-    case DL_NONE:
-        return;
     case DL_FRAME:
     case DL_ERR_TYPE:
     case DL_ERR_LENGTH:
         break;
     case DL_ERR_VERSION:
         /* Intact but of another version: answered in ours, and it does not feed the watchdog. */
-        nack(&f, DL_NACK_VERSION, DL_LINK_VERSION);
+        nack(f, DL_NACK_VERSION, DL_LINK_VERSION);
         return;
     default:
         /* Corrupt (COBS, too short, CRC, oversize): dropped and counted, never answered. */
@@ -577,12 +587,38 @@ void board_rx(uint8_t byte)
     board_port_lock();
     B.wd_age = 0;
     board_port_unlock();
-    B.last_rx_seq = f.seq;
+    B.last_rx_seq = f->seq;
     if (r == DL_ERR_TYPE) {
-        nack(&f, DL_NACK_UNKNOWN_TYPE, f.type);
+        nack(f, DL_NACK_UNKNOWN_TYPE, f->type);
     } else if (r == DL_ERR_LENGTH) {
-        nack(&f, DL_NACK_BAD_LENGTH, f.payload_len);
+        nack(f, DL_NACK_BAD_LENGTH, f->payload_len);
     } else {
-        handle(&f);
+        handle(f);
     }
+}
+
+void board_rx(uint8_t byte)
+{
+    dl_frame f;
+    dl_result r = dl_rx_push(&B.rx, byte, &f);
+    if (r != DL_NONE) {
+        on_frame(r, &f);
+    }
+}
+
+void board_rx_frame(uint8_t *encoded, uint8_t len)
+{
+    /* What dl_rx_push does at a delimiter. */
+    dl_frame f;
+    int n = dl_cobs_decode(encoded, len, encoded, len);
+    if (n < 0) {
+        B.rx_errors++;
+        return;
+    }
+    on_frame(dl_body_decode(encoded, (size_t)n, &f), &f);
+}
+
+void board_rx_dropped(uint8_t frames)
+{
+    B.rx_errors = (uint8_t)(B.rx_errors + frames);
 }

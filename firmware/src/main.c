@@ -1,6 +1,7 @@
 /*
- * main.c: the board's main loop. It moves received bytes into the link (board_rx), sends what the
- * tick left to send (board_service), and sleeps until the next interrupt; the 1 kHz tick and the
+ * main.c: the board's main loop. It hands each frame the UART's interrupt has received to the
+ * link whole (board_rx_frame), sends what the tick left to send (board_service), and sleeps until the next
+ * interrupt; the 1 kHz tick and the
  * control step run in the Timer3 interrupt (periph.c). Here too are the platform functions board.h
  * asks for, and the identity read at boot.
  *
@@ -92,20 +93,25 @@ int main(void)
     static const uint8_t delimiter = 0x00;
     periph_uart_write(&delimiter, 1, 1);
 
+    static uint8_t frame[DL_MAX_ENCODED];
     for (;;) {
         wdt_reset();
-        /* Bounded: at most one receive buffer's worth before the pending output goes out. */
-        for (uint8_t n = 0; n < 128u; n++) {
-            int16_t c = periph_uart_getc();
-            if (c < 0) {
-                break;
+        if (periph_rx_due) {
+            uint8_t oversize;
+            uint8_t len = periph_uart_frame(frame, sizeof frame, &oversize);
+            if (len) {
+                board_rx_frame(frame, len);
             }
-            board_rx((uint8_t)c);
+            if (oversize) {
+                board_rx_dropped(oversize);
+            }
         }
-        board_service();
+        if (board_due) {
+            board_service();
+        }
 
         cli();
-        if (!periph_uart_available() && !board_pending()) {
+        if (!periph_rx_due && !board_due) {
             sleep_enable();
             sei(); /* the instruction after sei runs before any interrupt: no wake-up is lost */
             sleep_cpu();

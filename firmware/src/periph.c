@@ -109,11 +109,18 @@ ISR(ADC_vect)
 }
 
 /* ---- UART0 --------------------------------------------------------------------------------- */
-#define RX_SIZE 128u
+/* Receiving: the interrupt puts each byte in a 256-byte ring (an 8-bit index wraps by itself) and
+ * counts the frames it completes (0x00 delimiters); the main loop takes whole frames out, so that
+ * a byte costs a store here and a copy there rather than a call into the receiver. 256 bytes hold
+ * 2.5 ms of a 1 Mbaud stream (32 Heartbeats, 7 Setpoints) while the main loop is busy. A byte
+ * that finds the ring full is lost (fault RX_OVERRUN, as for one the UART itself lost). */
 #define TX_SIZE 128u
-static volatile uint8_t rx_buf[RX_SIZE];
+static volatile uint8_t rx_ring[256];
 static volatile uint8_t rx_head, rx_tail;
+static volatile uint8_t rx_frames;  /* delimiters in the ring */
+static volatile uint8_t rx_junk;    /* partial frames dropped for filling the whole ring */
 static volatile uint8_t rx_overrun;
+volatile uint8_t periph_rx_due;     /* a frame waits (rx_frames != 0) */
 static volatile uint8_t tx_buf[TX_SIZE];
 static volatile uint8_t tx_head, tx_tail;
 
@@ -121,13 +128,27 @@ ISR(USART0_RX_vect)
 {
     uint8_t status = UCSR0A;
     uint8_t b = UDR0;
-    uint8_t next = (uint8_t)((rx_head + 1u) & (RX_SIZE - 1u));
-    if ((status & _BV(DOR0)) || next == rx_tail) {
+    if (status & _BV(DOR0)) {
         rx_overrun = 1;
     }
-    if (next != rx_tail) {
-        rx_buf[rx_head] = b;
-        rx_head = next;
+    uint8_t h = rx_head;
+    uint8_t next = (uint8_t)(h + 1u);
+    if (next == rx_tail) {
+        if (rx_frames) {
+            rx_overrun = 1; /* whole frames wait: this byte is lost */
+            return;
+        }
+        /* 255 bytes without a delimiter: no frame of any version, just noise. Drop it and count
+         * it (the rest of it, up to its delimiter, then fails its CRC). */
+        rx_tail = h;
+        rx_junk++;
+        periph_rx_due = 1;
+    }
+    rx_ring[h] = b;
+    rx_head = next;
+    if (b == 0x00) {
+        rx_frames++;
+        periph_rx_due = 1;
     }
 }
 
@@ -142,20 +163,47 @@ ISR(USART0_UDRE_vect)
     tx_tail = (uint8_t)((t + 1u) & (TX_SIZE - 1u));
 }
 
-int16_t periph_uart_getc(void)
+uint8_t periph_uart_frame(uint8_t *buf, uint8_t cap, uint8_t *oversize)
 {
-    uint8_t t = rx_tail;
-    if (t == rx_head) {
-        return -1;
+    uint8_t sreg = SREG;
+    cli();
+    *oversize = rx_junk;
+    rx_junk = 0;
+    if (!rx_frames) {
+        periph_rx_due = 0;
     }
-    uint8_t b = rx_buf[t];
-    rx_tail = (uint8_t)((t + 1u) & (RX_SIZE - 1u));
-    return b;
+    SREG = sreg;
+    if (!rx_frames) {
+        return 0;
+    }
+    /* Copy out to the delimiter (a frame is complete: it is there). */
+    uint8_t t = rx_tail, n = 0, b;
+    while ((b = rx_ring[t]) != 0x00) {
+        if (n < cap) {
+            buf[n] = b;
+        }
+        n++;
+        t++;
+        if (n == 0) {
+            n = 255; /* longer than anything a receiver takes: keep it oversize */
+        }
+    }
+    rx_tail = (uint8_t)(t + 1u);
+    sreg = SREG;
+    cli();
+    rx_frames--;
+    periph_rx_due = (uint8_t)(rx_frames != 0);
+    SREG = sreg;
+    if (n > cap) {
+        (*oversize)++;
+        return 0;
+    }
+    return n; /* 0: an empty frame (0x00 0x00), nothing */
 }
 
-uint8_t periph_uart_available(void)
+uint8_t periph_uart_pending(void)
 {
-    return (uint8_t)(rx_tail != rx_head);
+    return periph_rx_due;
 }
 
 uint8_t periph_uart_write(const uint8_t *bytes, uint8_t len, uint8_t must)

@@ -62,6 +62,7 @@ struct hil_avr {
     watch_t watch[MAX_WATCHED];
     uint8_t watched;
     uint64_t *profile;    /* cycles per flash word, when profiling */
+    uint64_t slept;       /* cycles the core spent asleep (SLEEP until an interrupt) */
     uint8_t top;          /* the vector running now (0: none) */
     uint64_t top_since;   /* since when */
 };
@@ -76,11 +77,15 @@ static void quiet_logger(avr_t *avr, const int level, const char *format, va_lis
 }
 
 /* simavr's own sleep callback usleeps to keep a sleeping AVR in real time; the harness paces
- * itself, so a sleeping AVR just skips ahead. */
+ * itself, so a sleeping AVR just skips ahead (simavr then adds 1 + how_long cycles), and the
+ * skip is counted as time asleep. avr->custom.data (simavr calls custom.init only at avr_init,
+ * before it is set) holds the handle. */
 static void no_sleep(avr_t *avr, avr_cycle_count_t how_long)
 {
-    (void)avr;
-    (void)how_long;
+    hil_avr *h = avr->custom.data;
+    if (h) {
+        h->slept += 1u + how_long;
+    }
 }
 
 static void on_uart_out(struct avr_irq_t *irq, uint32_t value, void *param)
@@ -212,6 +217,7 @@ hil_avr *hil_avr_new(const char *elf_path, const char *mcu, uint32_t frequency, 
     avr->log = LOG_WARNING;
     avr->vcc = avr->avcc = avr->aref = 5000;
     avr->sleep = no_sleep;
+    avr->custom.data = h;
     /* Let simavr run instructions back to back up to the next cycle timer (it stops there and at
      * every interrupt): the same simulated cycles, fewer calls. */
     avr->run_cycle_limit = 4096;
@@ -460,4 +466,10 @@ size_t hil_avr_isr_histogram(const hil_avr *h, uint8_t vector, uint32_t *out, si
         }
     }
     return 0;
+}
+
+/* Cycles the core has spent asleep since reset. */
+uint64_t hil_avr_slept(const hil_avr *h)
+{
+    return h->slept;
 }

@@ -75,6 +75,7 @@ unsafe extern "C" {
     fn hil_avr_stack_peak(h: *const HilAvr) -> u32;
     fn hil_avr_uart_lost(h: *const HilAvr) -> u64;
     fn hil_avr_profile_start(h: *mut HilAvr) -> i32;
+    fn hil_avr_slept(h: *const HilAvr) -> u64;
     fn hil_avr_isr_histogram(h: *const HilAvr, vector: u8, out: *mut u32, n: usize) -> usize;
     fn hil_avr_profile_dump(h: *const HilAvr, path: *const c_char) -> i32;
 }
@@ -244,6 +245,12 @@ impl Avr {
         };
         bins.truncate(n);
         bins
+    }
+
+    /// Cycles the core has spent asleep (in the main loop's SLEEP, waiting for an interrupt).
+    pub fn slept(&self) -> u64 {
+        // SAFETY: live handle.
+        unsafe { hil_avr_slept(self.h.as_ptr()) }
     }
 
     /// The deepest the stack has reached below the top of RAM, bytes (from RAM painted at load).

@@ -89,6 +89,8 @@ mod ffi {
         pub fn board_init(id: *const BoardIdentity);
         pub fn host_tick(input: *const BoardInputs, pwm_out: *mut i16) -> u8;
         pub fn board_rx(byte: u8);
+        pub fn board_rx_frame(encoded: *mut u8, len: u8);
+        pub fn board_rx_dropped(frames: u8);
         pub fn board_service();
         pub fn board_mode() -> u8;
         pub fn board_faults() -> u16;
@@ -199,6 +201,21 @@ impl HostBoard {
             // SAFETY: guarded, see `boot`.
             unsafe { ffi::board_rx(b) }
         }
+    }
+
+    /// One whole frame as the firmware's UART interrupt hands it over: COBS-encoded, without
+    /// its delimiter (at most 255 bytes).
+    pub fn receive_frame(&mut self, encoded: &[u8]) {
+        let mut buf = encoded.to_vec();
+        let len = u8::try_from(buf.len()).expect("a frame of at most 255 bytes");
+        // SAFETY: guarded; board.c decodes `len` bytes of `buf` in place.
+        unsafe { ffi::board_rx_frame(buf.as_mut_ptr(), len) }
+    }
+
+    /// Frames the UART interrupt discarded as oversize.
+    pub fn dropped(&mut self, frames: u8) {
+        // SAFETY: guarded.
+        unsafe { ffi::board_rx_dropped(frames) }
     }
 
     /// One tick; returns the PWM.

@@ -41,6 +41,8 @@ pub struct Report {
     pub tick_histogram: Vec<u32>,
     /// Deepest stack, bytes.
     pub stack_peak: u32,
+    /// Share of the CPU's cycles spent awake during the workout (the rest it slept).
+    pub cpu_busy: f64,
     /// Telemetry frames received.
     pub telemetry: u64,
     /// Setpoints sent.
@@ -190,6 +192,7 @@ pub fn workout(
     }
 
     let mut report = Report::default();
+    let (cycle0, slept0) = (pc.rig.avr_ref().cycle(), pc.rig.avr_ref().slept());
     let low = robot.geometry.joint_range[0];
     let high = robot.geometry.joint_range[1];
     let mid = 0.5 * (low + high);
@@ -254,6 +257,8 @@ pub fn workout(
     report.encoder = avr.isr_stats(board_map::vector::INT4).unwrap_or_default();
     report.adc = avr.isr_stats(board_map::vector::ADC).unwrap_or_default();
     report.stack_peak = avr.stack_peak();
+    let cycles = (avr.cycle() - cycle0) as f64;
+    report.cpu_busy = 1.0 - (avr.slept() - slept0) as f64 / cycles.max(1.0);
     report.tick_histogram = avr.isr_histogram(board_map::vector::TICK);
     report.bad_frames = pc.bad_frames;
     Ok(report)
@@ -281,7 +286,7 @@ impl Report {
         };
         let mut t = format!(
             "workout: {:.2} s simulated in {:.2} s wall ({:.2}x real time), {} telemetry, {} \
-             setpoints, {} bad frames, stack peak {} B\n\
+             setpoints, {} bad frames, stack peak {} B, CPU awake {:.1}% of its cycles\n\
              limit ticks {:?}, saturated ticks {:?}, faults {:?}\n\n\
              | interrupt | runs | max own cycles | max with nesting (of 1 ms) | max from flag to RETI (of 1 ms) | mean own |\n\
              |---|---:|---:|---:|---:|---:|\n",
@@ -292,6 +297,7 @@ impl Report {
             self.setpoints,
             self.bad_frames,
             self.stack_peak,
+            100.0 * self.cpu_busy,
             self.limit_ticks,
             self.saturated_ticks,
             self.faults.names().collect::<Vec<_>>(),

@@ -728,3 +728,47 @@ fn random_bytes_never_upset_the_board_and_it_answers_after_them() {
     );
     assert_eq!(MessageType::from_code(0x81), Some(MessageType::HelloReply));
 }
+
+#[test]
+fn frames_handed_over_whole_are_handled_as_byte_by_byte() {
+    // The firmware's UART interrupt collects frames itself and hands them to board_rx_frame; the
+    // host tests above feed board_rx byte by byte. Both must answer alike.
+    let frames = {
+        let mut pc = pc::Client::new();
+        let mut frames = vec![
+            pc.frame(&Message::Hello(Hello { nonce: 3 })),
+            pc.frame(&Message::Config(config(Mode::Idle))),
+            pc.frame(&Message::ClearFaults(ClearFaults {
+                mask: FaultBits::ALL,
+            })),
+            pc.frame(&Message::Setpoint(Setpoint::default())),
+            raw_frame(2, 0x08, 9, &[]),
+            raw_frame(1, 0x09, 10, &[1, 2]),
+            pc.frame(&Message::Ping(Ping { host_time_us: 5 })),
+        ];
+        let mut bad = pc.frame(&Message::Heartbeat);
+        bad[1] ^= 4;
+        frames.push(bad);
+        frames.push(vec![0x05, 0x01, 0x00]);
+        frames
+    };
+    let run = |whole: bool| {
+        let mut b = Bench::boot();
+        let mut out = Vec::new();
+        for f in &frames {
+            if whole {
+                b.board.receive_frame(&f[..f.len() - 1]);
+            } else {
+                b.board.receive(f);
+            }
+            b.board.service();
+            out.push(b.board.take_output());
+        }
+        b.board.dropped(2);
+        out.push(b.run(1).iter().map(|t| t.rx_errors).collect());
+        out
+    };
+    let (whole, bytes) = (run(true), run(false));
+    assert_eq!(whole, bytes);
+    assert_eq!(whole.last(), Some(&vec![4u8]), "2 corrupt + 2 oversize");
+}

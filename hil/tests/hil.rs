@@ -433,6 +433,29 @@ fn the_firmware_on_its_pty_follows_setpoints_yields_to_a_push_and_stops_on_silen
         assert!(Instant::now() < deadline, "no HelloReply after replug");
     }
 
+    // Noise: 300 bytes without a delimiter (more than the firmware's 256-byte receive ring), then
+    // one. Dropped and counted, not a fault, and the link is in step again after it.
+    let errors = port.telemetry().rx_errors;
+    port.file.write_all(&[0x55; 300]).expect("noise");
+    port.file.write_all(&[0]).expect("delimiter");
+    port.send(&Message::Hello(Hello { nonce: 8 }));
+    port.expect(
+        "HelloReply",
+        |m| matches!(m, Message::HelloReply(r) if r.nonce == 8),
+    );
+    let t = loop {
+        let t = port.telemetry();
+        if t.rx_errors != errors {
+            break t;
+        }
+    };
+    assert!(t.rx_errors.wrapping_sub(errors) >= 1, "counted");
+    assert!(
+        !t.faults.contains(FaultBits::RX_OVERRUN),
+        "noise is no overrun: {:?}",
+        t.faults
+    );
+
     h.ok("quit");
     let status = h.child.wait().expect("exit");
     assert!(status.success(), "{status}");
