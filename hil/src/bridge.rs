@@ -18,6 +18,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
+use delta_core::link::{Decoder, Message, Telemetry};
 use delta_core::robot::RobotDescription;
 
 use crate::board_map;
@@ -62,6 +63,10 @@ pub fn run(options: Options, out: &mut dyn Write) -> anyhow::Result<String> {
 
     let commands = stdin_lines();
     let mut splitter = Splitter::default();
+    // The board's own frames, read as they leave it (before any corruption): its last telemetry
+    // answers `state`.
+    let mut watch = Decoder::new();
+    let mut last_telemetry: Option<Telemetry> = None;
     let mut corrupter = Corrupter::new(options.robot.simulation.seed ^ 0xC0FF_EE00);
     let mut stall_until = 0.0;
     let mut from_pc: VecDeque<u8> = VecDeque::new();
@@ -89,6 +94,13 @@ pub fn run(options: Options, out: &mut dyn Write) -> anyhow::Result<String> {
                 rig.step()?;
                 board_bytes.clear();
                 rig.avr().uart_take(&mut board_bytes);
+                for frame in watch.feed(&board_bytes) {
+                    if let Ok(f) = frame
+                        && let Message::Telemetry(t) = f.message
+                    {
+                        last_telemetry = Some(t);
+                    }
+                }
                 match pty.as_mut() {
                     Some(p) if rig.time() >= stall_until => {
                         let mut failed = None;
@@ -158,7 +170,19 @@ pub fn run(options: Options, out: &mut dyn Write) -> anyhow::Result<String> {
                             rig.pwm_since()
                         )
                     }
-                    Ok(Command::State) => state_line(&rig),
+                    Ok(Command::State) => match &last_telemetry {
+                        Some(t) => format!(
+                            "state {:.6} {} {} {} {} {}",
+                            rig.time(),
+                            t.mode as u8,
+                            t.faults.bits(),
+                            t.counts[0],
+                            t.counts[1],
+                            t.counts[2]
+                        ),
+                        None => "error: the board has sent no telemetry yet".into(),
+                    },
+                    Ok(Command::Plant) => plant_line(&rig),
                     Ok(Command::Isr) => {
                         let s = rig
                             .avr_ref()
@@ -214,18 +238,15 @@ pub fn run(options: Options, out: &mut dyn Write) -> anyhow::Result<String> {
     ))
 }
 
-fn state_line(rig: &Rig) -> String {
+fn plant_line(rig: &Rig) -> String {
     let p = rig.plant();
-    let (theta, current, counts) = (p.theta(), p.current(), rig.shown_counts());
+    let (theta, current) = (p.theta(), p.current());
     format!(
-        "state {:.6} {:.6} {:.6} {:.6} {} {} {} {:.4} {:.4} {:.4}",
+        "plant {:.6} {:.6} {:.6} {:.6} {:.4} {:.4} {:.4}",
         rig.time(),
         theta[0],
         theta[1],
         theta[2],
-        counts[0],
-        counts[1],
-        counts[2],
         current[0],
         current[1],
         current[2]

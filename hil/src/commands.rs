@@ -10,7 +10,8 @@
 //! | `push FX FY FZ` | a hand's force on the platform, N (`push 0 0 0` lets go) |
 //! | `quit` | stops the harness and removes the symlink (so does the end of stdin) |
 //! | `pwm` | answers `pwm T_S P0 P1 P2 SINCE_S`: simulated time, the PWM the firmware drives, and the simulated time it took these values |
-//! | `state` | answers `state T_S θ0 θ1 θ2 C0 C1 C2 I0 I1 I2`: angles (rad), encoder counts, coil currents (A) |
+//! | `state` | answers `state T_S MODE FAULTS C0 C1 C2`: the board's mode (0 Idle, 1 Pwm, 2 JointPid), latched fault bits and encoder counts, from the last telemetry it sent (`error:` before its first) |
+//! | `plant` | answers `plant T_S θ0 θ1 θ2 I0 I1 I2`: the simulated robot's joint angles (rad) and coil currents (A) |
 //! | `isr` | answers `isr N MAX_OWN MAX_RESPONSE`: the 1 kHz tick's runs and worst cycles |
 
 /// One parsed command.
@@ -30,8 +31,10 @@ pub enum Command {
     Quit,
     /// Report the PWM.
     Pwm,
-    /// Report angles, counts and currents.
+    /// Report the board's mode, faults and counts.
     State,
+    /// Report the plant's angles and currents.
+    Plant,
     /// Report the tick's timing.
     Isr,
 }
@@ -60,6 +63,7 @@ impl Command {
             "quit" => none(Command::Quit),
             "pwm" => none(Command::Pwm),
             "state" => none(Command::State),
+            "plant" => none(Command::Plant),
             "isr" => none(Command::Isr),
             "stall" => match args.as_slice() {
                 [ms] => ms
@@ -97,7 +101,7 @@ impl Command {
             },
             other => Err(format!(
                 "unknown command {other:?} (unplug, replug, stall MS, corrupt P, push FX FY FZ, \
-                 quit, pwm, state, isr)"
+                 quit, pwm, state, plant, isr)"
             )),
         }
     }
@@ -118,6 +122,9 @@ mod tests {
     #[test]
     fn commands_parse_and_bad_ones_say_why() {
         assert_eq!(Command::parse("unplug"), Ok(Command::Unplug));
+        assert_eq!(Command::parse("state"), Ok(Command::State));
+        assert_eq!(Command::parse("plant"), Ok(Command::Plant));
+        assert_eq!(Command::parse("pwm"), Ok(Command::Pwm));
         assert_eq!(Command::parse("  stall 120 "), Ok(Command::Stall(120)));
         assert_eq!(Command::parse("corrupt 0.5"), Ok(Command::Corrupt(0.5)));
         assert_eq!(

@@ -315,6 +315,28 @@ fn the_firmware_on_its_pty_follows_setpoints_yields_to_a_push_and_stops_on_silen
         settled >= 100
     });
     assert!(t.status.contains(StatusBits::ENABLED));
+    // The harness reads the board's own report, and the plant agrees with the encoders.
+    let state = h.command("state");
+    let f: Vec<&str> = state.split_whitespace().collect();
+    assert_eq!(
+        (f.len(), f[0], f[2], f[3]),
+        (7, "state", "2", "0"),
+        "{state}"
+    );
+    for j in 0..3 {
+        let c: i32 = f[4 + j].parse().expect("a count");
+        assert!((c - goal).abs() <= 3, "{state}");
+    }
+    let plant = h.command("plant");
+    let p: Vec<f64> = plant
+        .split_whitespace()
+        .skip(1)
+        .map(|v| v.parse().expect("a number"))
+        .collect();
+    assert_eq!(p.len(), 7, "{plant}");
+    for j in 0..3 {
+        assert!((p[1 + j] - mid).abs() < 0.01, "{plant}");
+    }
 
     // A 5 N push down: the current limit pauses at least one joint's PID, which yields.
     h.ok("push 0 0 -5");
