@@ -10,8 +10,8 @@
  * intermediate can overflow int32 with the ranges below.
  *
  * The feedforward is *added* to the PID's output (pwm = sat(acc + ff)); `acc` holds the PID's
- * integrated output only. (Version 1 of SERIAL.md first subtracted every feedforward change from
- * `acc`, "bumpless", which kept a varying feedforward from ever reaching the coil; see section 9.)
+ * integrated output only. (A first draft of section 9 subtracted every feedforward change from
+ * `acc`, "bumpless", which kept a varying feedforward from ever reaching the coil; see there.)
  */
 #ifndef DELTA_CONTROL_H
 #define DELTA_CONTROL_H
@@ -74,7 +74,7 @@ void dc_adopt(dc_joint *s, int16_t pwm);
  * after dc_reset() sets the filter to it. */
 uint8_t dc_current(dc_joint *s, const dc_params *p, uint8_t joint, uint16_t adc);
 
-/* Section 9 steps 3-8: one PID tick towards `sp` at count `n`, with the filtered current of the
+/* Section 9 steps 2-7: one PID tick towards `sp` at count `n`, with the filtered current of the
  * last dc_current(). Returns the PWM to apply, within +-pwm_max; sets or clears DC_LIMITING. */
 int16_t dc_pid(dc_joint *s, const dc_params *p, uint8_t joint, int32_t n, const dc_setpoint *sp);
 

@@ -136,7 +136,7 @@ static inline __attribute__((always_inline)) int16_t pid_body(dc_joint *s, const
                                                                uint8_t joint, int32_t n,
                                                                const dc_setpoint *sp)
 {
-    /* Step 3: error, the measured rate through its filter, and their changes. */
+    /* Step 2: error, the measured rate through its filter, and their changes. */
     int16_t e = diff_sat16(sp->target, n);
     int16_t dn = 0, de = 0;
     if (s->flags & DC_PID_STARTED) {
@@ -154,7 +154,7 @@ static inline __attribute__((always_inline)) int16_t pid_body(dc_joint *s, const
     /* sat(v' − v, 32767) needs no clamp: |v' − v| <= |sat((dn << 8) − v)| <= 32767. */
     int16_t dv = (int16_t)(v_new - v);
 
-    /* Step 4: eq. 11's increment, unless eq. 12's dead band holds the PWM. */
+    /* Step 3: eq. 11's increment, unless eq. 12's dead band holds the PWM. */
     int32_t inc = 0;
     uint16_t mag_e = (uint16_t)(e < 0 ? -e : e);
     if (mag_e >= p->dead_band) {
@@ -163,7 +163,7 @@ static inline __attribute__((always_inline)) int16_t pid_body(dc_joint *s, const
             - sat32(mul_us(p->kd_q8[joint], dv), TERM_MAX);
     }
 
-    /* Step 5: the current limit pauses the PID while the current is outside expected ± margin
+    /* Step 4: the current limit pauses the PID while the current is outside expected ± margin
      * and the PID would push it further out; it steps the PWM back towards the band instead. */
     int32_t dev = (int32_t)s->i_f - sp->ie;
     int32_t margin = (int32_t)p->margin_q4;
@@ -186,7 +186,7 @@ static inline __attribute__((always_inline)) int16_t pid_body(dc_joint *s, const
         s->acc += inc;
     }
 
-    /* Step 6: anti-windup: acc + ff stays within ±pwm_max (the PWM is the integrator). The
+    /* Step 5: anti-windup: acc + ff stays within ±pwm_max (the PWM is the integrator). The
      * bounds have a zero low word: (pwm_max − ff) and (−pwm_max − ff) fit 16 bits. */
     int16_t ff = sp->ff;
     int16_t pwm_max = (int16_t)p->pwm_max;
@@ -200,8 +200,8 @@ static inline __attribute__((always_inline)) int16_t pid_body(dc_joint *s, const
     }
     s->acc = acc;
 
-    /* Step 7: the output, rounded to whole PWM; the feedforward is added, not absorbed. With
-     * |ff| <= pwm_max (the board refuses other setpoints) step 6 keeps it within ±pwm_max
+    /* Step 6: the output, rounded to whole PWM; the feedforward is added, not absorbed. With
+     * |ff| <= pwm_max (the board refuses other setpoints) step 5 keeps it within ±pwm_max
      * already; the clamp holds it there even if a Config has since lowered pwm_max below |ff|. */
     int16_t pwm = (int16_t)((acc + (int32_t)ff * 65536L + 32768L) >> 16);
     if (pwm > pwm_max) {
@@ -210,7 +210,7 @@ static inline __attribute__((always_inline)) int16_t pid_body(dc_joint *s, const
         pwm = (int16_t)-pwm_max;
     }
 
-    /* Step 8. */
+    /* Step 7. */
     s->e_prev = e;
     s->n_prev = n;
     s->v = v_new;
