@@ -9,7 +9,8 @@
 //!   compiled and the `delta-hil` binary only refuses to run, saying why: `cargo xtask test`
 //!   installs the packages first, so the workspace builds and tests everywhere else without them.
 //!
-//! `DELTA_SIMAVR_INCLUDE` and `DELTA_SIMAVR_LIB` point at a simavr installed elsewhere.
+//! `DELTA_SIMAVR_INCLUDE` and `DELTA_SIMAVR_LIB` point at a simavr installed elsewhere;
+//! `DELTA_HIL_NO_SIMAVR=1` builds as if there were none (to check that build).
 
 use std::path::{Path, PathBuf};
 
@@ -21,6 +22,7 @@ fn main() {
     }
     println!("cargo::rerun-if-env-changed=DELTA_SIMAVR_INCLUDE");
     println!("cargo::rerun-if-env-changed=DELTA_SIMAVR_LIB");
+    println!("cargo::rerun-if-env-changed=DELTA_HIL_NO_SIMAVR");
     println!("cargo::rustc-check-cfg=cfg(simavr)");
 
     let mut host = cc::Build::new();
@@ -67,6 +69,9 @@ struct Simavr {
 }
 
 fn find_simavr() -> Option<Simavr> {
+    if std::env::var_os("DELTA_HIL_NO_SIMAVR").is_some_and(|v| v == "1") {
+        return None;
+    }
     let include = std::env::var_os("DELTA_SIMAVR_INCLUDE")
         .map(PathBuf::from)
         .into_iter()
