@@ -2,12 +2,12 @@
 //! commands the app would send (offline, no GPU). The harness is taller than the window's default
 //! so every opened section is on screen without scrolling.
 
-mod common;
+use crate::common;
 
 use delta_app::DeltaApp;
 use delta_core::protocol::{
-    ClientMessage, ComplianceRequest, ErrorFrame, Mode, ModeRequest, ServerMessage, State,
-    TrajectoryRequest, WallRequest,
+    ClientMessage, CommandKind, ComplianceRequest, ErrorFrame, Mode, ModeRequest, ServerMessage,
+    State, TrajectoryRequest, WallRequest,
 };
 use egui::accesskit::Role;
 use egui_kittest::Harness;
@@ -175,7 +175,7 @@ fn a_refused_wall_shows_the_servers_values_again() {
     assert_eq!(h.state().controls().wall.stiffness_n_per_mm.value, 40.0);
     h.state_mut().receive(ServerMessage::Error(ErrorFrame {
         message: "stiffness 40000 N/m is outside 0..=5000 N/m".into(),
-        command: Some("wall".into()),
+        command: Some(CommandKind::Wall),
     }));
     h.state_mut().receive(ServerMessage::State(common::home()));
     h.run();
@@ -241,8 +241,17 @@ fn the_plots_keep_ten_seconds_and_show_the_limit_acting() {
         2,
         "the badge and the legend"
     );
+    // Five seconds on: what is older than ten seconds before it goes, the rest and it stay.
     let mut later = history[history.len() - 1].clone();
     later.t += 5.0;
+    let kept = history
+        .iter()
+        .filter(|s| s.t >= later.t - delta_app::history::WINDOW_S)
+        .count();
+    assert!(
+        kept < history.len() && kept > 0,
+        "the fixture spans the edge"
+    );
     h.state_mut().receive(ServerMessage::State(later));
-    assert!(h.state().history().len() < history.len(), "trimmed to 10 s");
+    assert_eq!(h.state().history().len(), kept + 1, "trimmed to 10 s");
 }

@@ -13,16 +13,17 @@ use axum::extract::{ConnectInfo, Query, State as AppState};
 use axum::http::{HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
 use delta_core::protocol::{
-    Ack, ClientMessage, Dropped, ErrorFrame, Hello, ServerMessage, TraceBatch, TraceSample,
+    Ack, ClientMessage, CommandKind, Dropped, ErrorFrame, Hello, ServerMessage, TraceBatch,
+    TraceSample,
 };
 use futures_util::{SinkExt, StreamExt};
 use serde::Deserialize;
 use tokio::sync::broadcast::error::{RecvError, TryRecvError};
 
-use crate::api::{self, Reply};
 use crate::auth::SUBPROTOCOL_PREFIX;
 use crate::clients::Who;
-use crate::serve::Shared;
+use crate::commands::{self, Reply};
+use crate::shared::Shared;
 use crate::streams::frame;
 
 /// Largest message a client may send, bytes: commands are tiny.
@@ -45,7 +46,8 @@ pub struct StreamQuery {
     traces: bool,
 }
 
-/// The upgrade handler: checks the origin and, where viewing is private, the token.
+/// The upgrade handler: checks the origin (on a private server the router's guard has checked the
+/// token already).
 pub async fn upgrade(
     upgrade: WebSocketUpgrade,
     AppState(shared): AppState<Shared>,
@@ -61,9 +63,6 @@ pub async fn upgrade(
             .into_response();
     }
     let authorised = shared.access.authorised(&headers);
-    if shared.access.viewing_needs_token() && !authorised {
-        return (StatusCode::UNAUTHORIZED, "a token is required").into_response();
-    }
     let hz = query.hz.unwrap_or(shared.stream_hz);
     if !(hz.is_finite() && (1.0..=shared.max_hz).contains(&hz)) {
         let message = format!(
@@ -193,10 +192,10 @@ fn drain(
     }
 }
 
-fn error(message: impl Into<String>, command: Option<&str>) -> ServerMessage {
+fn error(message: impl Into<String>, command: Option<CommandKind>) -> ServerMessage {
     ServerMessage::Error(ErrorFrame {
         message: message.into(),
-        command: command.map(str::to_owned),
+        command,
     })
 }
 
@@ -214,20 +213,20 @@ async fn answer(
     };
     if let ClientMessage::Traces(t) = &message {
         let ack = ServerMessage::Ack(Ack {
-            command: "traces".into(),
+            command: CommandKind::Traces,
             target: shared.source.state().target,
             clamped: false,
         });
         return (ack, Some(t.enabled));
     }
-    let reply = match api::handle(shared, who, authorised, &message).await {
+    let reply = match commands::handle(shared, who, authorised, &message).await {
         Ok(Reply::Moved(outcome)) => ServerMessage::Ack(Ack {
-            command: message.kind().to_owned(),
+            command: message.kind(),
             target: outcome.target.into(),
             clamped: outcome.clamped,
         }),
         Ok(_) => ServerMessage::Ack(Ack {
-            command: message.kind().to_owned(),
+            command: message.kind(),
             target: shared.source.state().target,
             clamped: false,
         }),
