@@ -12,6 +12,9 @@
  * The feedforward is *added* to the PID's output (pwm = sat(acc + ff)); `acc` holds the PID's
  * integrated output only. (A first draft of section 9 subtracted every feedforward change from
  * `acc`, "bumpless", which kept a varying feedforward from ever reaching the coil; see there.)
+ * After a reset the feedforward ramps in (a soft start): dc_pid applies ff times a share of it,
+ * `ff_scale` in Q16 (0 .. DC_FF_FULL), which the caller steps with dc_ramp once a tick. Eq. 12's
+ * dead band pauses the integral only; P and D act inside it.
  */
 #ifndef DELTA_CONTROL_H
 #define DELTA_CONTROL_H
@@ -46,6 +49,11 @@ typedef struct {
     uint8_t limit;   /* nonzero: the current limit may act on this setpoint (Setpoint LIMIT) */
 } dc_setpoint;
 
+/* The whole feedforward (1.0 in Q16), and the soft start's step per tick at 1 kHz: the ramp of
+ * delta-core's FEEDFORWARD_RAMP (0.2 s) as round(65536 · T / 0.2) = 328, so it takes 200 ticks. */
+#define DC_FF_FULL 65536uL
+#define DC_FF_RAMP_STEP_1KHZ 328u
+
 /* Flags of dc_joint.flags. */
 #define DC_PID_STARTED 0x01u /* the PID has run a tick since its reset: e_prev, n_prev are valid */
 #define DC_CUR_STARTED 0x02u /* the current filter has a sample since its reset */
@@ -75,15 +83,20 @@ void dc_adopt(dc_joint *s, int16_t pwm);
 uint8_t dc_current(dc_joint *s, const dc_params *p, uint8_t joint, uint16_t adc);
 
 /* Section 9 steps 2-7: one PID tick towards `sp` at count `n`, with the filtered current of the
- * last dc_current(). Returns the PWM to apply, within +-pwm_max; sets or clears DC_LIMITING. */
-int16_t dc_pid(dc_joint *s, const dc_params *p, uint8_t joint, int32_t n, const dc_setpoint *sp);
+ * last dc_current() and the share `ff_scale` (Q16, at most DC_FF_FULL) of the feedforward.
+ * Returns the PWM to apply, within +-pwm_max; sets or clears DC_LIMITING. */
+int16_t dc_pid(dc_joint *s, const dc_params *p, uint8_t joint, int32_t n, const dc_setpoint *sp,
+               uint32_t ff_scale);
+
+/* The soft start's next share: ff_scale + step, at most DC_FF_FULL (step: DC_FF_RAMP_STEP_1KHZ). */
+uint32_t dc_ramp(uint32_t ff_scale, uint16_t step);
 
 /* dc_current for the three joints at once; bit j of the result: joint j's overcurrent. */
 uint8_t dc_current3(dc_joint s[3], const dc_params *p, const uint16_t adc[3]);
 
 /* dc_pid for the three joints at once (what the firmware's tick calls: one call, not three). */
 void dc_pid3(dc_joint s[3], const dc_params *p, const int32_t n[3], const dc_setpoint sp[3],
-             int16_t pwm[3]);
+             uint32_t ff_scale, int16_t pwm[3]);
 
 #ifdef __cplusplus
 }

@@ -30,6 +30,7 @@ static struct {
     uint16_t faults;
     uint16_t wd_age;          /* ticks since the last valid frame */
     dc_setpoint sp[3];        /* JointPid: the last Setpoint */
+    uint32_t ff_scale;        /* JointPid: the soft start's share of the feedforward, Q16 */
     int16_t pwm_cmd[3];       /* Pwm: the last Pwm */
     dc_joint joints[3];
 
@@ -177,7 +178,8 @@ uint8_t board_tick(void)
     uint16_t status = 0;
     int16_t pwm_max = (int16_t)B.params.pwm_max;
     if (mode == DL_MODE_JOINT_PID) {
-        dc_pid3(B.joints, &B.params, in->counts, B.sp, pwm_out);
+        dc_pid3(B.joints, &B.params, in->counts, B.sp, B.ff_scale, pwm_out);
+        B.ff_scale = dc_ramp(B.ff_scale, DC_FF_RAMP_STEP_1KHZ);
         for (uint8_t j = 0; j < 3; j++) {
             if (B.joints[j].flags & DC_LIMITING) {
                 status |= (uint16_t)(DL_ST_LIMIT_0 << j);
@@ -411,8 +413,10 @@ static void on_config(const dl_frame *f)
     }
     if (mode == DL_MODE_JOINT_PID && B.mode != DL_MODE_JOINT_PID) {
         /* Entering the loop: it starts from the PWM applied now and holds the joints where they
-         * are until the first Setpoint (no feedforward, no limit). In JointPid already, new
-         * gains keep the loop's state. */
+         * are until the first Setpoint (no feedforward, no limit), and the feedforward ramps in
+         * from zero (the soft start: whatever the board did before, this is a restart). In
+         * JointPid already, new gains keep the loop's state. */
+        B.ff_scale = 0;
         for (uint8_t j = 0; j < 3; j++) {
             dc_adopt(&B.joints[j], B.pwm_applied[j]);
             B.sp[j].target = board_in.counts[j];

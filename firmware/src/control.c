@@ -134,7 +134,8 @@ static inline __attribute__((always_inline)) uint8_t current_body(dc_joint *s,
 
 static inline __attribute__((always_inline)) int16_t pid_body(dc_joint *s, const dc_params *p,
                                                                uint8_t joint, int32_t n,
-                                                               const dc_setpoint *sp)
+                                                               const dc_setpoint *sp,
+                                                               uint32_t ff_scale)
 {
     /* Step 2: error, the measured rate through its filter, and their changes. */
     int16_t e = diff_sat16(sp->target, n);
@@ -154,13 +155,14 @@ static inline __attribute__((always_inline)) int16_t pid_body(dc_joint *s, const
     /* sat(v' − v, 32767) needs no clamp: |v' − v| <= |sat((dn << 8) − v)| <= 32767. */
     int16_t dv = (int16_t)(v_new - v);
 
-    /* Step 3: eq. 11's increment, unless eq. 12's dead band holds the PWM. */
-    int32_t inc = 0;
+    /* Step 3: eq. 11's increment. Eq. 12's dead band pauses the integral only: P and D are
+     * differences and keep acting inside it (skipping them too ratchets the output by kp at
+     * every crossing of the band). */
+    int32_t inc = sat32(mul_us(p->kp_q8[joint], de), P_TERM_MAX_Q8) * 256L
+                - sat32(mul_us(p->kd_q8[joint], dv), TERM_MAX);
     uint16_t mag_e = (uint16_t)(e < 0 ? -e : e);
     if (mag_e >= p->dead_band) {
-        inc = sat32(mul_us(p->kp_q8[joint], de), P_TERM_MAX_Q8) * 256L
-            + sat32(mul_us(p->ki_q16[joint], e), TERM_MAX)
-            - sat32(mul_us(p->kd_q8[joint], dv), TERM_MAX);
+        inc += sat32(mul_us(p->ki_q16[joint], e), TERM_MAX);
     }
 
     /* Step 4: the current limit pauses the PID while the current is outside expected ± margin
@@ -186,12 +188,15 @@ static inline __attribute__((always_inline)) int16_t pid_body(dc_joint *s, const
         s->acc += inc;
     }
 
-    /* Step 5: anti-windup: acc + ff stays within ±pwm_max (the PWM is the integrator). The
-     * bounds have a zero low word: (pwm_max − ff) and (−pwm_max − ff) fit 16 bits. */
+    /* Step 5: anti-windup: acc plus the feedforward applied stays within ±pwm_max (the PWM is
+     * the integrator). The feedforward applied is ff times the soft start's share of it, in
+     * Q16: all of it once the ramp after a reset is over. */
     int16_t ff = sp->ff;
+    int32_t ffa = ff_scale >= DC_FF_FULL ? (int32_t)ff * 65536L : mul_us((uint16_t)ff_scale, ff);
     int16_t pwm_max = (int16_t)p->pwm_max;
-    int32_t hi = (int32_t)(int16_t)(pwm_max - ff) * 65536L;
-    int32_t lo = (int32_t)(int16_t)(-pwm_max - ff) * 65536L;
+    int32_t full = (int32_t)pwm_max * 65536L;
+    int32_t hi = full - ffa;
+    int32_t lo = -full - ffa;
     int32_t acc = s->acc;
     if (acc > hi) {
         acc = hi;
@@ -203,7 +208,7 @@ static inline __attribute__((always_inline)) int16_t pid_body(dc_joint *s, const
     /* Step 6: the output, rounded to whole PWM; the feedforward is added, not absorbed. With
      * |ff| <= pwm_max (the board refuses other setpoints) step 5 keeps it within ±pwm_max
      * already; the clamp holds it there even if a Config has since lowered pwm_max below |ff|. */
-    int16_t pwm = (int16_t)((acc + (int32_t)ff * 65536L + 32768L) >> 16);
+    int16_t pwm = (int16_t)((acc + ffa + 32768L) >> 16);
     if (pwm > pwm_max) {
         pwm = pwm_max;
     } else if (pwm < -pwm_max) {
@@ -226,9 +231,16 @@ uint8_t dc_current(dc_joint *s, const dc_params *p, uint8_t joint, uint16_t adc)
     return current_body(s, p, joint, adc);
 }
 
-int16_t dc_pid(dc_joint *s, const dc_params *p, uint8_t joint, int32_t n, const dc_setpoint *sp)
+int16_t dc_pid(dc_joint *s, const dc_params *p, uint8_t joint, int32_t n, const dc_setpoint *sp,
+               uint32_t ff_scale)
 {
-    return pid_body(s, p, joint, n, sp);
+    return pid_body(s, p, joint, n, sp, ff_scale);
+}
+
+uint32_t dc_ramp(uint32_t ff_scale, uint16_t step)
+{
+    uint32_t next = ff_scale + step;
+    return next > DC_FF_FULL ? DC_FF_FULL : next;
 }
 
 uint8_t dc_current3(dc_joint s[3], const dc_params *p, const uint16_t adc[3])
@@ -240,9 +252,9 @@ uint8_t dc_current3(dc_joint s[3], const dc_params *p, const uint16_t adc[3])
 }
 
 void dc_pid3(dc_joint s[3], const dc_params *p, const int32_t n[3], const dc_setpoint sp[3],
-             int16_t pwm[3])
+             uint32_t ff_scale, int16_t pwm[3])
 {
-    pwm[0] = pid_body(&s[0], p, 0, n[0], &sp[0]);
-    pwm[1] = pid_body(&s[1], p, 1, n[1], &sp[1]);
-    pwm[2] = pid_body(&s[2], p, 2, n[2], &sp[2]);
+    pwm[0] = pid_body(&s[0], p, 0, n[0], &sp[0], ff_scale);
+    pwm[1] = pid_body(&s[1], p, 1, n[1], &sp[1], ff_scale);
+    pwm[2] = pid_body(&s[2], p, 2, n[2], &sp[2], ff_scale);
 }

@@ -9,8 +9,8 @@
  *   'R' j                        -> 'r'                      dc_reset
  *   'A' j pwm:i16                -> 'a'                      dc_adopt
  *   'C' j adc:u16                -> 'c' over:u8 state        dc_current
- *   'D' j n:i32 target:i32 ff:i16 ie:i16 limit:u8 -> 'd' pwm:i16 state   dc_pid
- *   'T' (adc:u16 n:i32 target:i32 ff:i16 ie:i16 limit:u8) x 3
+ *   'D' j scale:u32 n:i32 target:i32 ff:i16 ie:i16 limit:u8 -> 'd' pwm:i16 state   dc_pid
+ *   'T' scale:u32 (adc:u16 n:i32 target:i32 ff:i16 ie:i16 limit:u8) x 3
  *                                -> 't' over:u8 (pwm:i16) x 3 state x 3   dc_current3, dc_pid3
  *                                   (the forms the firmware's tick calls)
  * state = acc:i32 n_prev:i32 e_prev:i16 v:i16 i_f:i16 flags:u8 (15 bytes).
@@ -108,6 +108,7 @@ int main(void)
             continue;
         }
         if (op == 'T') {
+            uint32_t scale = rx32();
             uint16_t adc[3];
             int32_t n[3];
             dc_setpoint sp[3];
@@ -121,7 +122,7 @@ int main(void)
             }
             uint8_t over = dc_current3(joint, &p, adc);
             int16_t pwm[3];
-            dc_pid3(joint, &p, n, sp, pwm);
+            dc_pid3(joint, &p, n, sp, scale, pwm);
             tx('t');
             tx(over);
             for (uint8_t j = 0; j < 3; j++) {
@@ -147,13 +148,14 @@ int main(void)
             tx(over);
             tx_state(s);
         } else if (op == 'D') {
+            uint32_t scale = rx32();
             int32_t n = (int32_t)rx32();
             dc_setpoint sp;
             sp.target = (int32_t)rx32();
             sp.ff = (int16_t)rx16();
             sp.ie = (int16_t)rx16();
             sp.limit = rx();
-            int16_t pwm = dc_pid(s, &p, j, n, &sp);
+            int16_t pwm = dc_pid(s, &p, j, n, &sp, scale);
             tx('d');
             tx16((uint16_t)pwm);
             tx_state(s);

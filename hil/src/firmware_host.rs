@@ -49,6 +49,16 @@ pub struct DcJoint {
 
 /// `DC_LIMITING` of control.h.
 pub const DC_LIMITING: u8 = 0x04;
+/// `DC_FF_FULL` of control.h: all of the feedforward, Q16.
+pub const DC_FF_FULL: u32 = 65536;
+/// `DC_FF_RAMP_STEP_1KHZ` of control.h.
+pub const DC_FF_RAMP_STEP_1KHZ: u16 = 328;
+
+/// `dc_ramp`: the soft start's next share of the feedforward.
+pub fn ramp(ff_scale: u32, step: u16) -> u32 {
+    // SAFETY: a pure function of its arguments.
+    unsafe { ffi::dc_ramp(ff_scale, step) }
+}
 
 /// `board_inputs` of board.h.
 #[repr(C)]
@@ -84,7 +94,9 @@ mod ffi {
             joint: u8,
             n: i32,
             sp: *const DcSetpoint,
+            ff_scale: u32,
         ) -> i16;
+        pub fn dc_ramp(ff_scale: u32, step: u16) -> u32;
 
         pub fn board_init(id: *const BoardIdentity);
         pub fn host_tick(input: *const BoardInputs, pwm_out: *mut i16) -> u8;
@@ -157,11 +169,23 @@ impl CJoint {
         unsafe { ffi::dc_current(&mut self.state, params, joint, adc) != 0 }
     }
 
-    /// `dc_pid`: the PWM for this tick.
+    /// `dc_pid` with the whole feedforward: the PWM for this tick.
     pub fn pid(&mut self, params: &DcParams, joint: u8, count: i32, sp: &DcSetpoint) -> i16 {
+        self.pid_scaled(params, joint, count, sp, DC_FF_FULL)
+    }
+
+    /// `dc_pid` with the share `ff_scale` (Q16) of the feedforward.
+    pub fn pid_scaled(
+        &mut self,
+        params: &DcParams,
+        joint: u8,
+        count: i32,
+        sp: &DcSetpoint,
+        ff_scale: u32,
+    ) -> i16 {
         assert!(joint < 3, "joint {joint}");
         // SAFETY: as above.
-        unsafe { ffi::dc_pid(&mut self.state, params, joint, count, sp) }
+        unsafe { ffi::dc_pid(&mut self.state, params, joint, count, sp, ff_scale) }
     }
 
     /// Whether the current limit paused the PID on the last tick.

@@ -12,7 +12,7 @@ use std::process::Command;
 use delta_core::rng::Rng;
 use delta_hil::avr::Avr;
 use delta_hil::board_map;
-use delta_hil::firmware_host::{CJoint, DcJoint, DcParams, DcSetpoint};
+use delta_hil::firmware_host::{CJoint, DC_FF_FULL, DcJoint, DcParams, DcSetpoint};
 
 /// Builds the AVR program, or says why it cannot be (and fails where it must be able to).
 fn build() -> Option<PathBuf> {
@@ -154,6 +154,7 @@ fn avr_gcc_and_the_host_compute_the_same_joint_loop() {
     let mut n = [0i32; 3];
     let mut sp = [DcSetpoint::default(); 3];
     let (mut singles, mut triples, mut limiting, mut saturated) = (0, 0, 0, 0);
+    let mut scale = DC_FF_FULL;
     for step in 0..8000 {
         if rng.uniform() < 0.01 {
             p = params(&mut rng);
@@ -191,6 +192,12 @@ fn avr_gcc_and_the_host_compute_the_same_joint_loop() {
             }
         }
         let adc = [0; 3].map(|_: u16| pick(&mut rng, 400, 620) as u16);
+        // The soft start's share, now and then restarting.
+        scale = if rng.uniform() < 0.01 {
+            0
+        } else {
+            delta_hil::firmware_host::ramp(scale, 328)
+        };
         if u < 0.5 {
             // The per-joint functions.
             singles += 1;
@@ -200,8 +207,9 @@ fn avr_gcc_and_the_host_compute_the_same_joint_loop() {
             let a = board.exchange(&r, 17);
             assert_eq!((a[0], a[1] != 0), (b'c', over));
             assert_eq!(state(&a[2..]), host[j].state, "current, step {step}");
-            let pwm = host[j].pid(&p, j as u8, n[j], &sp[j]);
+            let pwm = host[j].pid_scaled(&p, j as u8, n[j], &sp[j], scale);
             let mut r = vec![b'D', j as u8];
+            r.extend_from_slice(&scale.to_le_bytes());
             setpoint_bytes(&mut r, n[j], &sp[j]);
             let a = board.exchange(&r, 18);
             assert_eq!(a[0], b'd');
@@ -218,6 +226,7 @@ fn avr_gcc_and_the_host_compute_the_same_joint_loop() {
             // The three-joint functions of the firmware's tick.
             triples += 1;
             let mut r = vec![b'T'];
+            r.extend_from_slice(&scale.to_le_bytes());
             for k in 0..3 {
                 r.extend_from_slice(&adc[k].to_le_bytes());
                 setpoint_bytes(&mut r, n[k], &sp[k]);
@@ -230,7 +239,7 @@ fn avr_gcc_and_the_host_compute_the_same_joint_loop() {
                 over |= u8::from(host[k].current(&p, k as u8, adc[k])) << k;
             }
             for k in 0..3 {
-                pwm[k] = host[k].pid(&p, k as u8, n[k], &sp[k]);
+                pwm[k] = host[k].pid_scaled(&p, k as u8, n[k], &sp[k], scale);
             }
             assert_eq!(a[1], over, "step {step}");
             for k in 0..3 {

@@ -4,7 +4,7 @@
 //! every step of long random runs; and the behaviours the loop exists for.
 
 use delta_core::rng::Rng;
-use delta_hil::firmware_host::{CJoint, DcJoint, DcParams, DcSetpoint};
+use delta_hil::firmware_host::{CJoint, DC_FF_FULL, DcJoint, DcParams, DcSetpoint, ramp};
 
 /// Section 9, step by step, in i64.
 #[derive(Debug, Clone, Copy, Default)]
@@ -41,7 +41,7 @@ impl Reference {
         self.i_f.abs() > i64::from(p.overcurrent_q4)
     }
 
-    fn pid(&mut self, p: &DcParams, j: usize, n: i32, sp: &DcSetpoint) -> i16 {
+    fn pid(&mut self, p: &DcParams, j: usize, n: i32, sp: &DcSetpoint, scale: u32) -> i16 {
         let n = i64::from(n);
         let e = sat(i64::from(sp.target) - n, 32767);
         let (dn, de) = if self.pid_started {
@@ -52,14 +52,15 @@ impl Reference {
         let alpha = i64::from(p.derivative_alpha_q16);
         let v_new = self.v + (fits_i32(alpha * sat(dn * 256 - self.v, 32767) + 32768) >> 16);
         let dv = sat(v_new - self.v, 32767);
-        let inc = if e.abs() >= i64::from(p.dead_band) {
-            let pt = sat(fits_i32(i64::from(p.kp_q8[j]) * de), 262_143) * 256;
-            let it = sat(fits_i32(i64::from(p.ki_q16[j]) * e), 1 << 26);
-            let dt = sat(fits_i32(i64::from(p.kd_q8[j]) * dv), 1 << 26);
-            fits_i32(pt + it - dt)
+        // Eq. 12: the dead band pauses the integral only.
+        let pt = sat(fits_i32(i64::from(p.kp_q8[j]) * de), 262_143) * 256;
+        let dt = sat(fits_i32(i64::from(p.kd_q8[j]) * dv), 1 << 26);
+        let it = if e.abs() >= i64::from(p.dead_band) {
+            sat(fits_i32(i64::from(p.ki_q16[j]) * e), 1 << 26)
         } else {
             0
         };
+        let inc = fits_i32(pt + it - dt);
         let dev = self.i_f - i64::from(sp.ie);
         let margin = i64::from(p.margin_q4);
         self.limiting = p.compliance != 0
@@ -74,9 +75,11 @@ impl Reference {
         } else {
             self.acc = fits_i32(self.acc + inc);
         }
+        // The feedforward applied: its soft-start share, Q16.
         let (pm, ff) = (i64::from(p.pwm_max), i64::from(sp.ff));
-        self.acc = fits_i32(self.acc.clamp((-pm - ff) << 16, (pm - ff) << 16));
-        let pwm = sat(fits_i32(self.acc + (ff << 16) + 32768) >> 16, pm);
+        let ffa = ff * i64::from(scale.min(65536));
+        self.acc = fits_i32(self.acc.clamp((-pm << 16) - ffa, (pm << 16) - ffa));
+        let pwm = sat(fits_i32(self.acc + ffa + 32768) >> 16, pm);
         self.e_prev = e;
         self.n_prev = n;
         self.v = v_new;
@@ -148,10 +151,16 @@ fn control_c_is_section_9_to_the_bit_over_a_million_random_ticks() {
         let mut r = [Reference::default(); 3];
         let mut n = [0i32; 3];
         let mut sp = [DcSetpoint::default(); 3];
+        let mut scale = DC_FF_FULL;
         for step in 0..5000 {
             if rng.uniform() < 0.002 {
                 p = random_params(&mut rng);
             }
+            scale = if rng.uniform() < 0.002 {
+                0
+            } else {
+                ramp(scale, 328)
+            };
             for j in 0..3 {
                 // Encoder motion, now and then a jump (homing), rarely the extremes of int32.
                 let u = rng.uniform();
@@ -200,8 +209,8 @@ fn control_c_is_section_9_to_the_bit_over_a_million_random_ticks() {
                 }
                 let jj = j as u8;
                 assert_eq!(c[j].current(&p, jj, adc), r[j].current(&p, j, adc));
-                let got = c[j].pid(&p, jj, n[j], &sp[j]);
-                let want = r[j].pid(&p, j, n[j], &sp[j]);
+                let got = c[j].pid_scaled(&p, jj, n[j], &sp[j], scale);
+                let want = r[j].pid(&p, j, n[j], &sp[j], scale);
                 assert_eq!(
                     got, want,
                     "PWM of joint {j} at tick {ticks}: {p:?} {:?}",
@@ -257,32 +266,76 @@ fn a_varying_feedforward_reaches_the_coil_as_it_varies() {
 }
 
 #[test]
-fn the_pid_adds_to_the_feedforward_and_the_dead_band_holds_its_output() {
-    let p = shipped();
+fn the_dead_band_pauses_the_integral_while_p_and_d_act() {
+    // The integral alone: an error inside the band (|e| < 2) leaves the output where it is, one
+    // at the band's edge integrates.
+    let p = DcParams {
+        dead_band: 2,
+        kp_q8: [0; 3],
+        kd_q8: [0; 3],
+        ki_q16: [6554; 3], // 0.1 PWM per count and tick
+        ..shipped()
+    };
+    let mut j = CJoint::new();
+    for _ in 0..100 {
+        j.current(&p, 0, 512);
+        assert_eq!(
+            j.pid(&p, 0, 9, &hold(10, 40, 0, false)),
+            40,
+            "inside the band"
+        );
+    }
+    let mut last = 0;
+    for _ in 0..100 {
+        j.current(&p, 0, 512);
+        last = j.pid(&p, 0, 8, &hold(10, 40, 0, false));
+    }
+    assert_eq!(last, 60, "0.2 PWM per tick at 2 counts");
+    // P: the error stepping into the band moves the output by kp times the step, and back out
+    // by as much: no ratchet.
+    let p = DcParams {
+        dead_band: 2,
+        ki_q16: [0; 3],
+        kd_q8: [0; 3],
+        kp_q8: [256; 3], // 1 PWM per count
+        ..shipped()
+    };
     let mut j = CJoint::new();
     j.current(&p, 0, 512);
-    // One count of error: inside the band of 1? |e| = 1 >= 1 runs; 0 holds.
-    let first = j.pid(&p, 0, 0, &hold(10, 40, 0, false));
-    assert_eq!(
-        first, 40,
-        "first tick: no history, I of 10 counts < half a PWM"
-    );
-    let mut last = first;
-    for _ in 0..200 {
-        j.current(&p, 0, 512);
-        last = j.pid(&p, 0, 0, &hold(10, 40, 0, false));
-    }
-    assert!(last > 40, "the integral of a held error adds up: {last}");
-    let held = j.state.acc;
+    let first = j.pid(&p, 0, 0, &hold(3, 0, 0, false));
     for _ in 0..50 {
         j.current(&p, 0, 512);
         assert_eq!(
-            j.pid(&p, 0, 10, &hold(10, 40, 0, false)),
-            last,
-            "on target: held"
+            j.pid(&p, 0, 2, &hold(3, 0, 0, false)),
+            first - 2,
+            "into the band"
         );
+        j.current(&p, 0, 512);
+        assert_eq!(j.pid(&p, 0, 0, &hold(3, 0, 0, false)), first, "and out");
     }
-    assert_eq!(j.state.acc, held);
+}
+
+#[test]
+fn after_a_reset_the_feedforward_ramps_in_over_200_ticks() {
+    let p = DcParams {
+        kp_q8: [0; 3],
+        ki_q16: [0; 3],
+        kd_q8: [0; 3],
+        ..shipped()
+    };
+    let mut j = CJoint::new();
+    let mut scale = 0;
+    let mut out = Vec::new();
+    for _ in 0..210 {
+        j.current(&p, 0, 512);
+        out.push(j.pid_scaled(&p, 0, 0, &hold(0, 100, 0, false), scale));
+        scale = ramp(scale, 328);
+    }
+    assert_eq!(out[0], 0, "the first tick after a reset applies none");
+    assert!(out.windows(2).all(|w| (0..=1).contains(&(w[1] - w[0]))));
+    assert_eq!(out[100], 50, "half way: (100·328·100 + 2^15) >> 16");
+    assert_eq!(out[199], 100);
+    assert_eq!(scale, DC_FF_FULL);
 }
 
 #[test]
