@@ -253,9 +253,10 @@ fn plant_line(rig: &Rig) -> String {
     )
 }
 
-/// Lines of stdin, read on their own thread; `None` once stdin ends.
+/// Lines of stdin, read on their own thread; `None` once stdin ends. The queue holds 64 lines: a
+/// client that types faster than the harness answers (one turn, 1 ms) waits at its pipe.
 fn stdin_lines() -> mpsc::Receiver<Option<String>> {
-    let (tx, rx) = mpsc::channel();
+    let (tx, rx) = mpsc::sync_channel(64);
     std::thread::Builder::new()
         .name("delta-hil-stdin".into())
         .spawn(move || {

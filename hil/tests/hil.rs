@@ -69,14 +69,18 @@ impl Harness {
             .expect("start delta-hil");
         let stdin = child.stdin.take().expect("stdin");
         let stdout = child.stdout.take().expect("stdout");
-        let (tx, lines) = mpsc::channel();
-        std::thread::spawn(move || {
-            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    return;
+        // One line per command: 64 answers are far more than a test leaves unread.
+        let (tx, lines) = mpsc::sync_channel(64);
+        std::thread::Builder::new()
+            .name("hil-stdout".into())
+            .spawn(move || {
+                for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                    if tx.send(line).is_err() {
+                        return;
+                    }
                 }
-            }
-        });
+            })
+            .expect("a thread for the harness's stdout");
         let link = PathBuf::from(lines.recv_timeout(WAIT).expect("the link path, first"));
         assert!(link.is_absolute(), "a bare path: {link:?}");
         Self {
