@@ -198,30 +198,18 @@ fn a_jog_stream_that_stops_stops_the_motion_within_250ms() {
         }
     }
     // The measured position moves in whole encoder counts (66-80 µm of platform motion each around
-    // here, depending on the pose) and may dither by one at rest. The motion stopped at the first
-    // sample the encoders then hold for 20 ms, and no joint may stray more than two counts from there
-    // to the end.
-    let stopped = (0..after.len()).find(|&i| {
-        let (t_i, counts_i) = &after[i];
-        let window = || {
-            after[i..]
-                .iter()
-                .take_while(|(t, _)| *t <= t_i + 20_000_000)
-        };
-        window().last().is_some_and(|(t, _)| *t >= t_i + 15_000_000)
-            && window().all(|(_, counts)| counts == counts_i)
-    });
-    let i = stopped.expect("the platform never held still for 20 ms");
-    let (stopped_at_ns, held) = (after[i].0, after[i].1);
-    let wandered = after[i..]
+    // here, depending on the pose; the fastest joint crosses one every 10 ms at this jog) and may
+    // dither by one at rest, or settle a count past its rest and back after the brake. The motion
+    // stopped at the first sample from which no joint is ever more than one count from where it
+    // comes to rest (the last sample, 600 ms after the last jog): a platform still moving, or
+    // creeping, is more than a count from there.
+    let (_, rest) = *after.last().expect("samples");
+    let near_rest = |counts: &[i64; 3]| (0..3).all(|j| (counts[j] - rest[j]).abs() <= 1);
+    let i = after
         .iter()
-        .flat_map(|(_, counts)| (0..3).map(move |j| (counts[j] - held[j]).abs()))
-        .max()
-        .unwrap_or(0);
-    assert!(
-        wandered <= 2,
-        "a joint moved {wandered} counts after stopping"
-    );
+        .rposition(|(_, counts)| !near_rest(counts))
+        .map_or(0, |last_away| last_away + 1);
+    let stopped_at_ns = after[i].0;
     // From the last message of the stream: the deadman's 200 ms, then the brake.
     let stopped_after = Duration::from_nanos(stopped_at_ns - last_sent_ns);
     eprintln!("stopped {stopped_after:?} after the last jog");

@@ -99,12 +99,14 @@ pub const WALL_INERTIA: Limit = Limit::new(0.0, 2.0, "kg");
 pub const COMPLIANCE_MARGIN: Limit = Limit::new(0.05, 3.0, "A");
 /// A joint index, 0-2.
 pub const JOINT: Limit = Limit::new(0.0, 2.0, "");
-/// Proportional gain, PWM/count.
+/// Proportional gain, PWM/count (the board's kp_q8 holds up to 255.99).
 pub const KP: Limit = Limit::new(0.0, 100.0, "PWM/count");
-/// Integral gain, PWM/(count·s).
-pub const KI: Limit = Limit::new(0.0, 5000.0, "PWM/(count·s)");
-/// Derivative gain, PWM·s/count.
-pub const KD: Limit = Limit::new(0.0, 5.0, "PWM·s/count");
+/// Integral gain, PWM/(count·s): at the 1 kHz loop, what the board's per-tick ki_q16 holds
+/// (ki·T < 1). The joint loops run in the board's integers (SERIAL.md section 9).
+pub const KI: Limit = Limit::new(0.0, 999.0, "PWM/(count·s)");
+/// Derivative gain, PWM·s/count: at the 1 kHz loop, what the board's per-tick kd_q8 holds
+/// (kd/T < 256).
+pub const KD: Limit = Limit::new(0.0, 0.25, "PWM·s/count");
 /// Eq. 12's dead band, counts.
 pub const DEAD_BAND: Limit = Limit::new(0.0, 50.0, "counts");
 

@@ -91,6 +91,11 @@ fn impedance_wall_of_2_n_per_mm_under_5_n_sinks_f_over_k() {
     let run = haptic::run(&robot, Mode::Impedance, &options).expect("impedance");
     let penetration = run.held_penetration(&options);
     let expected = options.force / options.stiffness;
+    println!(
+        "impedance wall: penetration {:.3} mm vs F/k {:.3} mm",
+        penetration * 1e3,
+        expected * 1e3
+    );
     assert!(
         (penetration - expected).abs() <= 0.1 * expected,
         "{:.3} mm vs {:.3} mm",
@@ -194,6 +199,11 @@ fn admittance_moves_at_force_over_damping() {
     let x1 = rig.sim.plant().pose().expect("pose").p.x;
     let v = (x1 - x0) / 0.5;
     let expected = force / robot.haptics.admittance_damping;
+    println!(
+        "admittance: {:.2} mm/s vs F/B {:.2} mm/s",
+        v * 1e3,
+        expected * 1e3
+    );
     assert!(
         (v - expected).abs() <= 0.1 * expected,
         "{:.2} mm/s vs F/B = {:.2} mm/s",

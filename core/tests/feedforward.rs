@@ -33,8 +33,8 @@ fn feedforward_cuts_the_circles_tracking_lag() {
     let [(on_rms, on_max, on_lag), (off_rms, off_max, off_lag)] = measured[..] else {
         unreachable!("two runs");
     };
-    // Measured (seeded noise, so every run alike): RMS 0.093 mm with against 0.208 mm without,
-    // max 0.142 against 0.276 mm, lag 13.4 ms against 32.3 ms (what is left with it is about the
+    // Measured (seeded noise, so every run alike): RMS 0.085 mm with against 0.210 mm without,
+    // max 0.133 against 0.279 mm, lag 12.1 ms against 32.4 ms (what is left with it is about the
     // count the integral's dead band leaves: 66 µm at 6.3 mm/s is 10 ms).
     assert!(
         on_rms < 0.6 * off_rms,

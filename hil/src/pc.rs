@@ -4,20 +4,17 @@
 //! The server's serial driver (issue 10) is the full client; this one drives the firmware without
 //! a server.
 
-use delta_core::link::fixed::{current_q4, filter_alpha_q16};
+use delta_core::control::Compliance;
+use delta_core::control::fixed_point::LoopParams;
+use delta_core::link::fixed::current_q4;
 use delta_core::link::{
-    Config, ConfigFlags, ContinuousGains, Decoder, Encoder, FixedGains, Frame, LinkError, Message,
-    Mode, Setpoint, SetpointFlags,
+    Config, Decoder, Encoder, Frame, LinkError, Message, Mode, Setpoint, SetpointFlags,
 };
 use delta_core::robot::RobotDescription;
 use delta_core::statics::StaticModel;
 
 /// The board's loop rate, Hz (HelloReply.loop_hz of this firmware).
 pub const LOOP_HZ: f64 = 1000.0;
-/// The current filter the limit decides on, s (delta-core's joint loop uses the same).
-pub const CURRENT_FILTER: f64 = 0.003;
-/// Share of the excess current the limiter removes per tick.
-pub const LIMITER_GAIN: f64 = 0.5;
 
 /// Frames in and out.
 #[derive(Debug, Default)]
@@ -58,7 +55,8 @@ impl Client {
 pub struct Units {
     /// Encoder counts per radian.
     pub counts_per_radian: f64,
-    /// Amperes per ADC count as the PC converts (nominal sensitivity and the unit's gain error).
+    /// Amperes per ADC count as a driver converts its readings (the nominal sensitivity), and as
+    /// `LoopParams` converts the margin and the limiter's gain.
     pub amps_per_count: f64,
     /// PWM per ampere of holding current: R / (V_supply / pwm_max).
     pub pwm_per_amp: f64,
@@ -74,9 +72,7 @@ impl Units {
         let e = &robot.electronics;
         Self {
             counts_per_radian: s.counts_per_radian(),
-            amps_per_count: s.adc_reference
-                / f64::from(1u32 << s.adc_bits)
-                / (s.current_sensitivity * (1.0 + s.current_gain_error)),
+            amps_per_count: s.amps_per_count(),
             pwm_per_amp: robot.actuator.resistance / (e.supply_voltage / f64::from(e.pwm_max)),
             zero: robot.geometry.joint_range[0],
             statics: StaticModel::new(robot),
@@ -104,43 +100,24 @@ impl Units {
 }
 
 /// The board's `Config` for `robot` in `mode`, telemetry every `divisor` ticks, count limits the
-/// stroke's (counts from the lower stop).
+/// stroke's (counts from the lower stop): the joint loop's integers are delta-core's own
+/// (`LoopParams`, what `JointLoops` runs), so the board runs the simulator's loop to the bit.
 pub fn config(robot: &RobotDescription, mode: Mode, divisor: u16) -> Result<Config, LinkError> {
     let c = &robot.control;
     let units = Units::new(robot);
-    let gains = FixedGains::from_continuous(
-        &ContinuousGains {
-            kp: c.kp,
-            ki: c.ki,
-            kd: c.kd,
-            derivative_filter: c.derivative_filter,
-        },
-        LOOP_HZ,
-    )?;
-    let top = units.count(robot.geometry.joint_range[1]);
-    let limiter = LIMITER_GAIN * units.amps_per_count * units.pwm_per_amp;
+    let compliance = Compliance {
+        enabled: c.compliance,
+        margin: c.compliance_margin,
+    };
     let mut config = Config {
         mode,
-        flags: if c.compliance {
-            ConfigFlags::COMPLIANCE
-        } else {
-            ConfigFlags::EMPTY
-        },
         telemetry_divisor: divisor,
-        pwm_max: robot.electronics.pwm_max,
-        dead_band: u16::try_from(c.dead_band).unwrap_or(u16::MAX),
-        current_alpha_q16: filter_alpha_q16("current_filter", CURRENT_FILTER, LOOP_HZ)?,
-        limiter_gain_q12: delta_core::link::fixed::unsigned_q("limiter_gain", limiter, 12)?,
-        margin_q4: delta_core::link::fixed::unsigned_q(
-            "margin",
-            c.compliance_margin / units.amps_per_count,
-            4,
-        )?,
         count_min: [0; 3],
-        count_max: [top; 3],
+        count_max: [units.count(robot.geometry.joint_range[1]); 3],
         ..Config::default()
     };
-    gains.apply_to(&mut config);
+    config.set_loop_params(&LoopParams::new(robot, c, compliance, 1.0 / LOOP_HZ));
+    config.validate()?;
     Ok(config)
 }
 

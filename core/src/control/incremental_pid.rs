@@ -44,6 +44,13 @@
 //! where the output would otherwise jump for no physical reason: switching the feedforward on or off
 //! (the PID's state takes up the difference once) and [`JointLoops::adopt`] on a mode change.
 //!
+//! **In the board's integers.** The loops compute in the board's fixed point ([`super::fixed_point`],
+//! `docs/SERIAL.md` section 9), the firmware's own step: the measurement and targets become counts,
+//! 1/16 ADC counts and whole PWM, the gains the per-tick coefficients of the cycle's period, so the
+//! simulator, the emulator and the board agree to the bit (`docs/CONTROL.md` lists what the integers
+//! change against the continuous description above: quantised gains, whole-PWM feedforward, a ramp of
+//! 328/65536 a cycle, half-up rounding).
+//!
 //! **Restart after an e-stop or a fault.** [`JointLoops::reset`] clears the loops, PWM included, and
 //! the feedforward then ramps in linearly over [`FEEDFORWARD_RAMP`] instead of stepping to the full
 //! holding current of the new pose: the coils restart from zero PWM, the robot (resting where it
@@ -55,32 +62,13 @@ use crate::control::JointStatus;
 use crate::driver::{ActuatorCommand, Measurement};
 use crate::robot::{Control, RobotDescription};
 
+use super::fixed_point::{self, FF_FULL, JointSetpoint, JointState, LoopParams};
 use super::{Compliance, Gains};
 
-/// Time constant of the current filter the limit decides on, s.
-const CURRENT_FILTER: f64 = 3e-3;
-/// Fraction of the current's excess over the band the limiter removes per cycle.
-const LIMITER_GAIN: f64 = 0.5;
 /// After a [`JointLoops::reset`] (an e-stop or fault cleared) and at power-on the feedforward ramps
 /// from zero to its full value over this long, s: 200 ms is well inside the time the PID takes to
 /// settle (about 0.5 s) and fifty times the coil's L/R, so the current follows the ramp smoothly.
 pub const FEEDFORWARD_RAMP: f64 = 0.2;
-
-/// One joint's loop state.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-struct Joint {
-    /// The PID's PWM (without feedforward): the integrator state.
-    pwm: f64,
-    /// The previous cycle's error, counts, and filtered rate, counts/s: the P and D increments are
-    /// their changes.
-    previous_error: Option<i64>,
-    previous_rate: f64,
-    previous_count: Option<i32>,
-    rate: f64,
-    /// The measured current through [`CURRENT_FILTER`], A.
-    current: Option<f64>,
-    limiting: bool,
-}
 
 /// What a cycle's inputs are, besides the measurement.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -97,41 +85,43 @@ pub struct JointTargets {
 }
 
 /// The three joint loops.
+///
+/// They run in the board's integers ([`fixed_point`], SERIAL.md section 9): each cycle the
+/// measurement and the targets become the board's inputs (encoder counts; the current in 1/16 ADC
+/// counts from the zero; the target as a count; the feedforward as whole PWM; the expected current
+/// in 1/16 counts) and the gains the board's per-tick coefficients for this `dt`, and the step is the
+/// firmware's, so the simulator, the emulator and the board agree to the bit.
 #[derive(Debug, Clone)]
 pub struct JointLoops {
+    robot: RobotDescription,
     control: Control,
-    counts_per_radian: f64,
-    volts_per_pwm: f64,
-    resistance: f64,
-    pwm_max: f64,
     compliance: Compliance,
-    joints: [Joint; 3],
+    joints: [JointState; 3],
     /// The desired pose's model current of the last update, A (kept with the feedforward off too, so
     /// switching it on or off can be made bumpless).
     last_feedforward_current: [f64; 3],
-    /// How much of the feedforward is applied, 0 to 1: ramps up over [`FEEDFORWARD_RAMP`] after a
-    /// reset.
-    feedforward_scale: f64,
+    /// How much of the feedforward is applied, Q16 (0 to [`FF_FULL`]): ramps up over
+    /// [`FEEDFORWARD_RAMP`] after a reset.
+    ff_scale: u32,
+    /// The integers for the last period used, and that period.
+    params: Option<(f64, LoopParams)>,
 }
 
 impl JointLoops {
     /// Loops with the robot's gains, compliance as its description says, at rest (zero PWM, the
     /// feedforward to ramp in).
     pub fn new(robot: &RobotDescription) -> Self {
-        let pwm_max = f64::from(robot.electronics.pwm_max);
         Self {
+            robot: robot.clone(),
             control: robot.control,
-            counts_per_radian: robot.sensors.counts_per_radian(),
-            volts_per_pwm: robot.electronics.supply_voltage / pwm_max,
-            resistance: robot.actuator.resistance,
-            pwm_max,
             compliance: Compliance {
                 enabled: robot.control.compliance,
                 margin: robot.control.compliance_margin,
             },
-            joints: [Joint::default(); 3],
+            joints: [JointState::default(); 3],
             last_feedforward_current: [0.0; 3],
-            feedforward_scale: 0.0,
+            ff_scale: 0,
+            params: None,
         }
     }
 
@@ -145,6 +135,11 @@ impl JointLoops {
         Gains::from(&self.control)
     }
 
+    /// The board's integers these loops run with at a loop period of `dt` s.
+    pub fn params(&self, dt: f64) -> LoopParams {
+        LoopParams::new(&self.robot, &self.control, self.compliance, dt)
+    }
+
     /// Replaces the gains (and the dead band, filter and feedforward); the loops carry on from their
     /// present output. Switching the feedforward on or off moves the difference into the PID's state,
     /// so the output does not jump.
@@ -152,12 +147,13 @@ impl JointLoops {
         if control.feedforward != self.control.feedforward {
             for i in 0..3 {
                 let current = self.last_feedforward_current[i];
-                let before = self.feedforward_pwm(self.control.feedforward, current);
-                let after = self.feedforward_pwm(control.feedforward, current);
-                self.joints[i].pwm += before - after;
+                let before = self.feedforward_applied(self.control.feedforward, current);
+                let after = self.feedforward_applied(control.feedforward, current);
+                self.joints[i].acc += before - after;
             }
         }
         self.control = control;
+        self.params = None;
     }
 
     /// The current limit's settings.
@@ -168,6 +164,7 @@ impl JointLoops {
     /// Turns the current limit on or off and sets its margin, A.
     pub fn set_compliance(&mut self, compliance: Compliance) {
         self.compliance = compliance;
+        self.params = None;
         if !compliance.enabled {
             for j in &mut self.joints {
                 j.limiting = false;
@@ -182,10 +179,11 @@ impl JointLoops {
 
     /// Each joint's status for the last update.
     pub fn status(&self, command: &ActuatorCommand) -> [JointStatus; 3] {
+        let pwm_max = self.robot.electronics.pwm_max;
         [0, 1, 2].map(|i| {
             if self.joints[i].limiting {
                 JointStatus::Limiting
-            } else if f64::from(command.pwm[i]).abs() >= self.pwm_max {
+            } else if command.pwm[i].unsigned_abs() >= pwm_max {
                 JointStatus::Saturated
             } else {
                 JointStatus::Tracking
@@ -196,33 +194,44 @@ impl JointLoops {
     /// Forgets all history, PWM included: after an e-stop or a fault the coils restart from zero, and
     /// the feedforward ramps in again over [`FEEDFORWARD_RAMP`].
     pub fn reset(&mut self) {
-        self.joints = [Joint::default(); 3];
-        self.feedforward_scale = 0.0;
+        self.joints = [JointState::default(); 3];
+        self.ff_scale = 0;
     }
 
     /// Starts the loops from the PWM now applied (when control passes to them from another mode), so
     /// the hand-over has no bump: the PID's state is what the output is beyond the (full) feedforward
-    /// for `feedforward_current`, A.
+    /// for `feedforward_current`, A. The PID's history is cleared and the current filter keeps
+    /// running, as the board's `dc_adopt` does.
     pub fn adopt(&mut self, pwm: [i16; 3], feedforward_current: [f64; 3]) {
-        self.feedforward_scale = 1.0;
+        self.ff_scale = FF_FULL;
         for i in 0..3 {
             let ff = self.feedforward_pwm(self.control.feedforward, feedforward_current[i]);
-            self.joints[i] = Joint {
-                pwm: f64::from(pwm[i]) - ff,
-                ..Joint::default()
-            };
+            self.joints[i].adopt(pwm[i].saturating_sub(ff));
         }
         self.last_feedforward_current =
             feedforward_current.map(|c| if c.is_finite() { c } else { 0.0 });
     }
 
-    /// The feedforward PWM for a model current, A, with the feedforward `on` or off, as far as the
-    /// ramp after a reset has come.
-    fn feedforward_pwm(&self, on: bool, current: f64) -> f64 {
-        if on && current.is_finite() {
-            self.feedforward_scale * current * self.resistance / self.volts_per_pwm
+    /// The feedforward for a model current, A, with the feedforward `on` or off, as whole PWM (what
+    /// a board's Setpoint carries): R·i / (V/pwm_max), rounded, within ±pwm_max.
+    fn feedforward_pwm(&self, on: bool, current: f64) -> i16 {
+        let e = &self.robot.electronics;
+        let max = f64::from(e.pwm_max);
+        let pwm = current * self.robot.actuator.resistance / (e.supply_voltage / max);
+        if on && pwm.is_finite() {
+            pwm.round().clamp(-max, max) as i16
         } else {
-            0.0
+            0
+        }
+    }
+
+    /// The feedforward applied now (the ramp's share of it), PWM in Q16.
+    fn feedforward_applied(&self, on: bool, current: f64) -> i32 {
+        let ff = self.feedforward_pwm(on, current);
+        if self.ff_scale >= FF_FULL {
+            i32::from(ff) * 65536
+        } else {
+            i32::from(ff) * self.ff_scale as i32
         }
     }
 
@@ -238,66 +247,49 @@ impl JointLoops {
             // Nothing trustworthy to act on: unpower rather than let NaN into the loops.
             return ActuatorCommand::OFF;
         }
-        let c = self.control;
-        let Compliance { enabled, margin } = self.compliance;
-        let alpha = dt / (dt + c.derivative_filter);
+        let params = match self.params {
+            Some((period, params)) if period == dt => params,
+            _ => {
+                let params = self.params(dt);
+                self.params = Some((dt, params));
+                params
+            }
+        };
+        let counts_per_radian = self.robot.sensors.counts_per_radian();
+        let q4_per_amp = 16.0 / self.robot.sensors.amps_per_count();
         let mut pwm = [0i16; 3];
         for i in 0..3 {
-            // Added to the PID's output, not absorbed by its state: a changing feedforward reaches
-            // the coil.
-            let ff = self.feedforward_pwm(c.feedforward, targets.feedforward_current[i]);
             if targets.feedforward_current[i].is_finite() {
                 self.last_feedforward_current[i] = targets.feedforward_current[i];
             }
-            let joint = &mut self.joints[i];
-
-            let error = ((targets.theta[i] - m.theta[i]) * self.counts_per_radian).round() as i64;
-            let count = m.encoder_counts[i];
-            let raw_rate = joint
-                .previous_count
-                .map_or(0.0, |p| f64::from(count - p) / dt);
-            joint.rate += alpha * (raw_rate - joint.rate);
-            let previous_error = joint.previous_error.unwrap_or(error);
-
-            let current = joint.current.map_or(m.current[i], |f| {
-                f + dt / (dt + CURRENT_FILTER) * (m.current[i] - f)
-            });
-            joint.current = Some(current);
-            // Eq. 12: an error under the threshold (the encoder's resolution) does not integrate.
-            let integral = if error.unsigned_abs() >= u64::from(c.dead_band) {
-                c.ki[i] * dt * error as f64
-            } else {
-                0.0
+            // The board's inputs: the count; the target as a count (the error in whole counts, as
+            // the encoder resolves it); the current from the zero, the expected current and the
+            // feedforward in the board's units.
+            let n = m.encoder_counts[i];
+            let error = ((targets.theta[i] - m.theta[i]) * counts_per_radian).round();
+            let target = (f64::from(n) + error).clamp(f64::from(i32::MIN), f64::from(i32::MAX));
+            let setpoint = JointSetpoint {
+                target: target as i32,
+                ff: self.feedforward_pwm(self.control.feedforward, targets.feedforward_current[i]),
+                ie: q4(targets.expected_current[i] * q4_per_amp),
+                limit: targets.limit,
             };
-            let increment = c.kp[i] * (error - previous_error) as f64
-                - c.kd[i] * (joint.rate - joint.previous_rate)
-                + integral;
-            // How far the current is outside expected ± margin, signed; zero inside.
-            let deviation = current - targets.expected_current[i];
-            let excess = deviation - margin * deviation.signum();
-            let outside = enabled && targets.limit && deviation.abs() > margin;
-            joint.limiting = outside && increment * deviation > 0.0;
-            if joint.limiting {
-                // Paused: no PID increment; step the PWM back towards the band's edge instead.
-                joint.pwm -= LIMITER_GAIN * excess * self.resistance / self.volts_per_pwm;
-            } else {
-                joint.pwm += increment;
-            }
-            // The PID's PWM is the integrator: keeping it, with this cycle's feedforward added,
-            // within the driver's range is the anti-windup.
-            joint.pwm = joint.pwm.clamp(-self.pwm_max - ff, self.pwm_max - ff);
-            // Inside the dead band the hold keeps the error and rate the P and D increments are
-            // measured from; dropping their change on the way in (and counting it on the way out)
-            // would ratchet the PWM each time the error crosses the band, a limit cycle of a count
-            // or two around the target. Paused by the limit, the increments are dropped: it resumes
-            // from the PWM it finds.
-            joint.previous_error = Some(error);
-            joint.previous_rate = joint.rate;
-            joint.previous_count = Some(count);
-            pwm[i] = (joint.pwm + ff).round().clamp(-self.pwm_max, self.pwm_max) as i16;
+            let joint = &mut self.joints[i];
+            joint.current_q4(&params, q4(m.current[i] * q4_per_amp));
+            pwm[i] = joint.pid(&params, i, n, &setpoint, self.ff_scale);
         }
-        self.feedforward_scale = (self.feedforward_scale + dt / FEEDFORWARD_RAMP).min(1.0);
+        self.ff_scale =
+            fixed_point::ramp(self.ff_scale, fixed_point::ramp_step(dt, FEEDFORWARD_RAMP));
         ActuatorCommand { pwm }
+    }
+}
+
+/// A value in 1/16 ADC counts, rounded, held to an i16 (0 for a value that is not a number).
+fn q4(value: f64) -> i16 {
+    if value.is_finite() {
+        value.round().clamp(-32767.0, 32767.0) as i16
+    } else {
+        0
     }
 }
 
@@ -321,9 +313,10 @@ mod tests {
     /// A measurement `error` counts short of θ = 0.1 rad, and the targets around it.
     fn at(l: &JointLoops, error: i32, feedforward_current: f64) -> (Measurement, JointTargets) {
         let target = 0.1;
-        let counts = (target * l.counts_per_radian).round() as i32 - error;
+        let cpr = l.robot.sensors.counts_per_radian();
+        let counts = (target * cpr).round() as i32 - error;
         let m = Measurement {
-            theta: [f64::from(counts) / l.counts_per_radian; 3],
+            theta: [f64::from(counts) / cpr; 3],
             encoder_counts: [counts; 3],
             ..Measurement::default()
         };
@@ -384,7 +377,9 @@ mod tests {
         let outputs: Vec<i16> = (0..ramp + 10).map(|_| step(&mut l, 0, 0.5)).collect();
         assert_eq!(outputs[0], 0, "no stale feedforward");
         assert!(outputs.windows(2).all(|w| (w[1] - w[0]).abs() <= 1));
-        assert_eq!(outputs[ramp / 2], 21, "half way through the ramp");
+        // Half way: the board's whole-PWM feedforward (0.5 A is 42.5, so 43) times the ramp's share
+        // after 100 steps of 328/65536: 21.52, rounded to 22.
+        assert_eq!(outputs[ramp / 2], 22, "half way through the ramp");
         assert_eq!(*outputs.last().expect("outputs"), 43);
     }
 

@@ -6,6 +6,7 @@
 //! - [`haptics`]: the force-feedback paper's admittance and impedance per Cartesian axis, and the
 //!   virtual wall with its stability guard.
 
+pub mod fixed_point;
 pub mod haptics;
 mod incremental_pid;
 mod joint_status;

@@ -6,6 +6,7 @@ use super::bytes::{Reader, Writer};
 use super::error::LinkError;
 use super::layout::{Field, Ty, offset};
 use super::message::{FieldError, MessageType};
+use crate::control::fixed_point::LoopParams;
 
 /// How long the board waits for a valid frame in a driving mode before it zeroes the PWM, ms (the
 /// issue's 50 ms).
@@ -315,6 +316,49 @@ impl Config {
     }
 }
 
+impl Config {
+    /// The joint loop's integers this configuration carries (what the board runs: SERIAL.md
+    /// section 9).
+    pub fn loop_params(&self) -> LoopParams {
+        LoopParams {
+            pwm_max: self.pwm_max,
+            dead_band: self.dead_band,
+            kp_q8: self.kp_q8,
+            ki_q16: self.ki_q16,
+            kd_q8: self.kd_q8,
+            derivative_alpha_q16: self.derivative_alpha_q16,
+            current_alpha_q16: self.current_alpha_q16,
+            limiter_gain_q12: self.limiter_gain_q12,
+            margin_q4: self.margin_q4,
+            overcurrent_q4: self.overcurrent_q4,
+            adc_zero_q4: self.adc_zero_q4,
+            compliance: self.flags.contains(ConfigFlags::COMPLIANCE),
+        }
+    }
+
+    /// Writes the joint loop's integers into this configuration: the same integers delta-core's
+    /// `JointLoops` runs ([`crate::control::JointLoops::params`]); mode, watchdog, telemetry rate
+    /// and count limits stay as they are.
+    pub fn set_loop_params(&mut self, p: &LoopParams) {
+        self.pwm_max = p.pwm_max;
+        self.dead_band = p.dead_band;
+        self.kp_q8 = p.kp_q8;
+        self.ki_q16 = p.ki_q16;
+        self.kd_q8 = p.kd_q8;
+        self.derivative_alpha_q16 = p.derivative_alpha_q16;
+        self.current_alpha_q16 = p.current_alpha_q16;
+        self.limiter_gain_q12 = p.limiter_gain_q12;
+        self.margin_q4 = p.margin_q4;
+        self.overcurrent_q4 = p.overcurrent_q4;
+        self.adc_zero_q4 = p.adc_zero_q4;
+        self.flags = if p.compliance {
+            self.flags | ConfigFlags::COMPLIANCE
+        } else {
+            ConfigFlags(self.flags.bits() & !ConfigFlags::COMPLIANCE.bits())
+        };
+    }
+}
+
 /// Checks `value` of the field `name` (at byte `element` within it) against `min..=max`.
 pub(crate) fn within(
     msg_type: MessageType,
@@ -342,6 +386,26 @@ pub(crate) fn within(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_loops_integers_go_in_and_come_out_whole() {
+        let robot = crate::robot::RobotDescription::vca_delta();
+        let compliance = crate::control::Compliance {
+            enabled: true,
+            margin: 0.3,
+        };
+        let p = LoopParams::new(&robot, &robot.control, compliance, 1e-3);
+        let mut c = Config::default();
+        c.set_loop_params(&p);
+        assert_eq!(c.loop_params(), p);
+        assert!(c.flags.contains(ConfigFlags::COMPLIANCE));
+        c.validate().expect("a valid config");
+        c.set_loop_params(&LoopParams {
+            compliance: false,
+            ..p
+        });
+        assert!(!c.flags.contains(ConfigFlags::COMPLIANCE));
+    }
 
     #[test]
     fn default_config_is_valid() {

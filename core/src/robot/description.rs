@@ -193,6 +193,12 @@ impl Sensors {
     pub fn counts_per_radian(&self) -> f64 {
         f64::from(self.encoder_ppr * self.encoder_decoding) / std::f64::consts::TAU
     }
+
+    /// Amperes per ADC count with the current sensor's nominal sensitivity: how a driver turns its
+    /// readings into currents (the unit's gain error is what it does not know).
+    pub fn amps_per_count(&self) -> f64 {
+        self.adc_reference / f64::from(1u32 << self.adc_bits) / self.current_sensitivity
+    }
 }
 
 /// The joint controller: the VCA paper's incremental PID per joint (eqs. 11-12) and its current limit.

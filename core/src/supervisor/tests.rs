@@ -55,12 +55,26 @@ fn rises_from_the_end_stops_to_home() {
         distance(first.ee, first.target) > 1e-3,
         "starts resting on the stops"
     );
-    let state = run(&mut sup, &mut sim, 1.5);
-    assert!(
-        distance(state.ee, sup.home().into()) < 0.1e-3,
-        "ee {:?}",
-        state.ee
+    let mut state = run(&mut sup, &mut sim, 1.5);
+    // Settled, each joint rests on a count next to its target, within eq. 12's band of 2 counts,
+    // and the sensor noise moves it between them: at home that is 0.03 mm or 0.10 mm away. So the
+    // check is over half a second: within 0.1 mm on average, never more than two counts' worth.
+    let (mut sum, mut worst) = (0.0, 0.0f64);
+    let samples = 500;
+    for _ in 0..samples {
+        state = sup.cycle(&mut sim, DT);
+        let d = distance(state.ee, sup.home().into());
+        sum += d;
+        worst = worst.max(d);
+    }
+    let mean = sum / f64::from(samples);
+    println!(
+        "settled at home: mean {:.4} mm, worst {:.4} mm over 0.5 s",
+        mean * 1e3,
+        worst * 1e3
     );
+    assert!(mean < 0.1e-3, "mean {:.3} mm from home", mean * 1e3);
+    assert!(worst < 0.2e-3, "{:.3} mm from home", worst * 1e3);
     assert!(
         state
             .joints
