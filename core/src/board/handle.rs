@@ -167,8 +167,12 @@ impl Board {
         // Applied as a whole, between two ticks.
         if c.mode == Mode::JointPid && self.mode != Mode::JointPid {
             // Entering the loop: it starts from the PWM applied now and holds the joints where
-            // they are until the first Setpoint. In JointPid already, new gains keep its state.
-            self.loops.enter(self.pwm_applied);
+            // they are until the first Setpoint, and the feedforward ramps in from zero (the soft
+            // start). In JointPid already, new gains keep its state.
+            self.ff_scale = 0;
+            for (joint, pwm) in self.joints.iter_mut().zip(self.pwm_applied) {
+                joint.adopt(pwm);
+            }
             self.setpoint = self.hold_here();
         }
         if c.mode == Mode::Pwm && self.mode != Mode::Pwm {
@@ -213,7 +217,7 @@ impl Board {
             if s.mask & (1 << j) != 0 {
                 // The jump must not look like motion to the rate filter when the loop starts.
                 self.inputs.counts[j] = s.counts[j];
-                self.loops.adopt_joint(j, self.pwm_applied[j]);
+                self.joints[j].adopt(self.pwm_applied[j]);
             }
         }
         self.encoders_set = true;

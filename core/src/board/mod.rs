@@ -14,8 +14,10 @@
 //!   ticks without a valid frame in a driving mode: PWM 0, `Idle`, fault `WATCHDOG`), telemetry
 //!   every `telemetry_divisor` ticks from the first `Config`, with the board's µs clock;
 //! - per tick, the joint loop of section 9 on the integers the link carries (counts, ADC Q4,
-//!   feedforward PWM), in [`joint`] — a private transcription until delta-core's fixed-point joint
-//!   loop lands (see there).
+//!   feedforward PWM): [`crate::control::fixed_point`], the one implementation of the firmware's
+//!   `control.c` that delta-core's `JointLoops` runs too (bit-exact with the C: `delta-hil`'s
+//!   `equivalence` test), stepped as `board_tick` steps it, with the soft start's share of the
+//!   feedforward reset on entering `JointPid`.
 //!
 //! A board speaking another protocol version ([`Board::with_version`]) stamps it in every frame and
 //! refuses the PC's frames of any other with `Nack` `Version`, as the firmware refuses those that
@@ -30,13 +32,11 @@
 
 pub mod bench;
 mod handle;
-mod joint;
 mod model;
 mod port;
 mod receiver;
 pub mod rig;
 
-pub use joint::RAMP_TICKS;
 pub use model::{Board, FIRMWARE_VERSION, Identity, JOINTS, LOOP_HZ, RESET_POWER_ON};
 pub use port::{Inputs, MemoryPort, Port};
 pub use receiver::MAX_ENCODED;

@@ -6,7 +6,8 @@ use crate::link::{
     SetpointFlags, StatusBits, Telemetry, frame, report::NO_JOINT,
 };
 
-use super::joint::FixedLoops;
+use crate::control::fixed_point::{self, FF_RAMP_STEP_1KHZ, JointState};
+
 use super::port::{Inputs, Port};
 use super::receiver::Receiver;
 
@@ -71,7 +72,11 @@ pub struct Board {
     pub(super) setpoint: Setpoint,
     /// `Pwm`: the last `Pwm`.
     pub(super) pwm_cmd: [i16; 3],
-    pub(super) loops: FixedLoops,
+    /// The joint loops' state (`B.joints`): delta-core's fixed-point step, the firmware's to the
+    /// bit (`control::fixed_point`).
+    pub(super) joints: [JointState; 3],
+    /// `JointPid`: the soft start's share of the feedforward, Q16 (`B.ff_scale`).
+    pub(super) ff_scale: u32,
 
     /// `board_in`: the last tick's inputs (telemetry reports them; `SetEncoders` writes counts).
     pub(super) inputs: Inputs,
@@ -116,7 +121,8 @@ impl Board {
             wd_age: 0,
             setpoint: Setpoint::default(),
             pwm_cmd: [0; 3],
-            loops: FixedLoops::default(),
+            joints: [JointState::default(); 3],
+            ff_scale: 0,
             inputs: Inputs::default(),
             pwm_out: [0; 3],
             time_us: 0,
@@ -229,7 +235,13 @@ impl Board {
         }
         if inputs.adc_valid {
             // The current filter runs in every mode: the overcurrent fault guards Pwm too.
-            let over = self.loops.current(&self.config, inputs.adc);
+            let params = self.config.loop_params();
+            let mut over = 0u8;
+            for (j, joint) in self.joints.iter_mut().enumerate() {
+                if joint.current(&params, j, inputs.adc[j]) {
+                    over |= 1 << j;
+                }
+            }
             for j in 0..3 {
                 let adc = inputs.adc[j];
                 if adc == 0 || adc >= 1023 {
@@ -246,12 +258,16 @@ impl Board {
         let mut status = StatusBits::EMPTY;
         self.pwm_out = match self.mode {
             Mode::JointPid => {
-                let pwm = self.loops.pid(&self.config, inputs.counts, &self.setpoint);
-                for (j, limiting) in self.loops.limiting().into_iter().enumerate() {
-                    if limiting {
+                let params = self.config.loop_params();
+                let mut pwm = [0; 3];
+                for (j, joint) in self.joints.iter_mut().enumerate() {
+                    let sp = self.setpoint.joint(j);
+                    pwm[j] = joint.pid(&params, j, inputs.counts[j], &sp, self.ff_scale);
+                    if joint.limiting {
                         status |= StatusBits::limit(j);
                     }
                 }
+                self.ff_scale = fixed_point::ramp(self.ff_scale, FF_RAMP_STEP_1KHZ);
                 pwm
             }
             // Checked against the pwm_max of its day; a later Config may have lowered it.

@@ -367,4 +367,98 @@ mod tests {
         }
         assert!(last > 40, "{last}");
     }
+
+    /// The board's defaults (`Config::default`: no gains, α = 1, no compliance) with `f` applied.
+    fn board(f: impl FnOnce(&mut LoopParams)) -> LoopParams {
+        let mut p = crate::link::Config::default().loop_params();
+        f(&mut p);
+        p
+    }
+
+    fn hold(target: i32, ff: i16) -> JointSetpoint {
+        JointSetpoint {
+            target,
+            ff,
+            ..JointSetpoint::default()
+        }
+    }
+
+    /// One tick as `board_tick` runs it in `JointPid`: the PID at this share, then the ramp.
+    fn tick(j: &mut JointState, p: &LoopParams, s: &mut u32, n: i32, sp: &JointSetpoint) -> i16 {
+        let pwm = j.pid(p, 0, n, sp, *s);
+        *s = ramp(*s, FF_RAMP_STEP_1KHZ);
+        pwm
+    }
+
+    #[test]
+    fn the_feedforward_ramps_in_over_200_ticks_and_then_passes_changes_through() {
+        let p = board(|_| {});
+        let (mut j, mut s) = (JointState::default(), 0);
+        j.adopt(0);
+        let out: Vec<i16> = (0..210)
+            .map(|_| tick(&mut j, &p, &mut s, 0, &hold(0, 100)))
+            .collect();
+        assert_eq!(out[0], 0, "the first tick applies none");
+        assert_eq!(out[100], 50);
+        assert!(out.windows(2).all(|w| (w[1] - w[0]).abs() <= 1));
+        assert_eq!(out[200], 100);
+        let pwm = tick(&mut j, &p, &mut s, 0, &hold(0, 40));
+        assert_eq!(pwm, 40, "added, not absorbed");
+    }
+
+    #[test]
+    fn the_dead_band_pauses_the_integral_only_and_p_does_not_ratchet() {
+        let p = board(|p| {
+            p.kp_q8 = [256; 3]; // kp = 1 PWM/count
+            p.ki_q16 = [6554; 3]; // 0.1 PWM/count/tick
+            p.dead_band = 2;
+        });
+        let (mut j, mut s) = (JointState::default(), 0);
+        j.adopt(0);
+        let first = tick(&mut j, &p, &mut s, 0, &hold(1, 0));
+        assert_eq!(first, 0, "inside the band, no P change on the first tick");
+        for _ in 0..100 {
+            let back = tick(&mut j, &p, &mut s, 1, &hold(1, 0));
+            assert_eq!(back, -1, "e 1 → 0: P steps back");
+            let forth = tick(&mut j, &p, &mut s, 0, &hold(1, 0));
+            assert_eq!(forth, 0, "and forth, no ratchet");
+        }
+        // Outside the band the integral acts: 0.2 PWM a tick at e = 2 (on top of P's +1).
+        let out: Vec<i16> = (0..10)
+            .map(|_| tick(&mut j, &p, &mut s, 0, &hold(2, 0)))
+            .collect();
+        assert_eq!(out[0], 1);
+        assert_eq!(out[9], 3);
+    }
+
+    #[test]
+    fn the_anti_windup_holds_the_sum_and_the_limit_steps_back() {
+        let p = board(|p| {
+            p.kp_q8 = [50 * 256; 3];
+            p.compliance = true;
+            p.margin_q4 = 16;
+            p.limiter_gain_q12 = 4096;
+        });
+        let (mut j, mut s) = (JointState::default(), 0);
+        j.adopt(0);
+        for _ in 0..200 {
+            tick(&mut j, &p, &mut s, 0, &hold(0, 85));
+        }
+        for e in 1..10 {
+            let pwm = tick(&mut j, &p, &mut s, -e, &hold(0, 85));
+            assert_eq!(pwm, 255.min(85 + 50 * e as i16));
+        }
+        let off = tick(&mut j, &p, &mut s, -8, &hold(0, 85));
+        assert_eq!(off, 205, "off the limit at once");
+        // 3 counts of current above the expected, the PID pushing up: paused, stepped back.
+        j.current(&p, 0, 515);
+        let sp = JointSetpoint {
+            limit: true,
+            ..hold(0, 85)
+        };
+        let before = tick(&mut j, &p, &mut s, -8, &sp);
+        let after = tick(&mut j, &p, &mut s, -9, &sp);
+        assert!(j.limiting);
+        assert!(after < before, "{before} → {after}");
+    }
 }

@@ -2,6 +2,8 @@
 //! acknowledges (`Config`, `SetEncoders`, `ClearFaults`, `EStop`) is idempotent, so a PC that
 //! misses the `Ack` may send it again.
 
+use crate::control::fixed_point::JointSetpoint;
+
 use super::bits::{FaultBits, JOINT_MASK, SetpointFlags};
 use super::bytes::{Reader, Writer};
 use super::config::{Config, within};
@@ -113,6 +115,16 @@ impl Setpoint {
             within(t, f, "feedforward_pwm", j * 2, ff, -pwm_max, pwm_max)?;
         }
         Ok(())
+    }
+
+    /// Joint `j`'s share of it, as the joint loop takes it (`dc_setpoint`: SERIAL.md section 9).
+    pub fn joint(&self, j: usize) -> JointSetpoint {
+        JointSetpoint {
+            target: self.target[j],
+            ff: self.feedforward_pwm[j],
+            ie: self.expected_current_q4[j],
+            limit: self.flags.contains(SetpointFlags::LIMIT),
+        }
     }
 }
 
