@@ -21,6 +21,14 @@ fn state_has_the_documented_fields() {
         assert!(state.get(key).is_some(), "missing {key}: {state}");
     }
     assert_eq!(state["mode"], "position");
+    // The shapes every driver reports (issue 10): the simulator is ready at once, with no fault.
+    assert_eq!(
+        state["driver"],
+        serde_json::json!({"kind": "sim"}),
+        "{state}"
+    );
+    assert_eq!(state["startup"], "ready", "{state}");
+    assert!(state["fault"].is_null(), "{state}");
     let joints = state["joints"].as_array().expect("joints");
     assert_eq!(joints.len(), 3);
     for j in joints {

@@ -58,6 +58,7 @@ impl From<CommandError> for ApiError {
             CommandError::EstopLatched
             | CommandError::Faulted { .. }
             | CommandError::Unsupported(_)
+            | CommandError::StartingUp { .. }
             | CommandError::WrongMode { .. } => StatusCode::CONFLICT,
             _ => StatusCode::UNPROCESSABLE_ENTITY,
         };

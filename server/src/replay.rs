@@ -7,6 +7,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::{Context, bail};
+use delta_core::driver::{DriverInfo, DriverKind, Startup};
 use delta_core::protocol::{ReplayControl, ReplayStatus, State};
 use tokio::sync::{broadcast, mpsc, watch};
 
@@ -43,8 +44,14 @@ pub fn load(path: &Path) -> anyhow::Result<Vec<State>> {
         // A truncated last chunk ends the stream; everything before it is good.
         let Ok(message) = message else { break };
         if message.channel.topic == "/delta/state"
-            && let Ok(state) = serde_json::from_slice::<State>(&message.data)
+            && let Ok(mut state) = serde_json::from_slice::<State>(&message.data)
         {
+            // What drives the states now is the recording, whatever drove the robot then.
+            state.driver = DriverInfo {
+                kind: DriverKind::Replay,
+                ..DriverInfo::default()
+            };
+            state.startup = Startup::Ready;
             states.push(state);
         }
     }

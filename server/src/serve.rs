@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use anyhow::Context;
 use axum::serve::ListenerExt;
-use delta_core::driver::Driver;
+use delta_core::driver::{self, Driver};
 use delta_core::protocol::{Hello, PROTOCOL_VERSION};
 use delta_core::sim::SimDriver;
 use delta_core::supervisor::{Command, Supervisor};
@@ -62,7 +62,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     let hello = Hello {
         protocol: PROTOCOL_VERSION,
         server: env!("CARGO_PKG_VERSION").to_owned(),
-        driver: driver.name().to_owned(),
+        driver: driver.info().kind.name().to_owned(),
         robot: robot.clone(),
     };
     let control = ControlLoop::spawn(supervisor, driver, args.rate)
@@ -111,7 +111,7 @@ pub fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     let hello = Hello {
         protocol: PROTOCOL_VERSION,
         server: env!("CARGO_PKG_VERSION").to_owned(),
-        driver: "replay".into(),
+        driver: driver::DriverKind::Replay.name().into(),
         robot,
     };
     let runtime = runtime()?;

@@ -1,6 +1,7 @@
 //! Fixed robot states for the app's tests, built from the real kinematics so every pose drawn is
 //! one the robot can take.
 
+use delta_core::driver::{DriverInfo, Startup};
 use delta_core::kinematics::DeltaKinematics;
 use delta_core::protocol::{
     Compliance, Gains, JointState, JointStatus, Mode, ReplayStatus, Snapshot, State,
@@ -57,6 +58,9 @@ pub fn state(
         target: target.into(),
         estop: false,
         fault: None,
+        driver: DriverInfo::sim(),
+        startup: Startup::Ready,
+        link: None,
         force_ext: [0.0; 3],
         setpoint: target.into(),
         force_sensor: Some([0.0; 3]),

@@ -33,8 +33,19 @@ pub const BOARD_RX_CYCLES_PER_BYTE: f64 = 135.0;
 /// The most of the board's cycles the periodic streams' framing may take.
 pub const BOARD_FRAMING_SHARE: f64 = 0.375;
 
-/// Where the joint loop closes (the server's `--inner-loop`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+/// Where the joint loop closes (the server's `--inner-loop`; the state's `driver.inner_loop`).
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
 pub enum InnerLoop {
     /// The board runs the PID; the PC streams `Setpoint`s.
     Board,

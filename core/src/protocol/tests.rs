@@ -1,6 +1,9 @@
 //! The wire's shapes: tags, field names, the flattened state frame, structured faults, kinds.
 
 use super::*;
+use crate::driver::{
+    BoardFault, DriverError, DriverInfo, DriverKind, InnerLoop, LinkQuality, Startup,
+};
 
 #[test]
 fn client_messages_are_tagged() {
@@ -139,6 +142,9 @@ fn state() -> State {
             target: [0.0, 0.0, 0.16],
             estop: false,
             fault: None,
+            driver: DriverInfo::sim(),
+            startup: Startup::Ready,
+            link: None,
             force_ext: [0.0; 3],
             setpoint: [0.0, 0.0, 0.16],
             force_sensor: None,
@@ -176,6 +182,8 @@ fn state_frames_carry_the_type_and_all_fields_flat() {
         "target",
         "estop",
         "fault",
+        "driver",
+        "startup",
         "force_ext",
         "setpoint",
         "compliance",
@@ -226,6 +234,66 @@ fn a_fault_is_structured_and_round_trips() {
     v["added_later"] = serde_json::json!(1);
     let back: State = serde_json::from_value(v).expect("tolerant");
     assert_eq!(back.fault, None);
+}
+
+#[test]
+fn driver_startup_and_fault_have_the_pinned_shapes() {
+    let v = serde_json::to_value(state()).expect("json");
+    assert_eq!(v["driver"], serde_json::json!({"kind": "sim"}));
+    assert_eq!(v["startup"], "ready");
+    assert!(v.get("link").is_none(), "no link on the simulator");
+    let mut serial = state();
+    serial.driver = DriverInfo {
+        kind: DriverKind::Serial,
+        port: Some("/dev/ttyACM0".into()),
+        baud: Some(1_000_000),
+        inner_loop: Some(InnerLoop::Board),
+    };
+    serial.startup = Startup::Homing;
+    serial.link = Some(LinkQuality {
+        telemetry_hz: 500.0,
+        ..LinkQuality::default()
+    });
+    serial.fault = Some(Fault::from(&DriverError::Board {
+        fault: BoardFault::Overcurrent,
+        joint: Some(2),
+        message: "board: joint 2 overcurrent".into(),
+    }));
+    let v = serde_json::to_value(&serial).expect("json");
+    assert_eq!(
+        v["driver"],
+        serde_json::json!({"kind": "serial", "port": "/dev/ttyACM0", "baud": 1000000, "inner_loop": "board"})
+    );
+    assert_eq!(v["startup"], "homing");
+    assert_eq!(v["link"]["telemetry_hz"], 500.0);
+    assert_eq!(
+        v["fault"],
+        serde_json::json!({"kind": "board_overcurrent", "joint": 2, "message": "board: joint 2 overcurrent"})
+    );
+    for (step, name) in [
+        (Startup::Handshake, "handshake"),
+        (Startup::Calibrating, "calibrating"),
+        (Startup::Homing, "homing"),
+        (Startup::Ready, "ready"),
+    ] {
+        assert_eq!(
+            serde_json::to_value(step).expect("step"),
+            serde_json::json!(name)
+        );
+        assert_eq!(step.name(), name);
+    }
+    let back: State = serde_json::from_value(v).expect("back");
+    assert_eq!(back, serial);
+    // A recording from before these fields reads as the simulator, ready.
+    let mut old = serde_json::to_value(state()).expect("json");
+    for key in ["driver", "startup"] {
+        old.as_object_mut().map(|o| o.remove(key));
+    }
+    let back: State = serde_json::from_value(old).expect("old frame");
+    assert_eq!(
+        (back.driver.kind, back.startup),
+        (DriverKind::Sim, Startup::Ready)
+    );
 }
 
 #[test]

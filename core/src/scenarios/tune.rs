@@ -100,8 +100,8 @@ struct Relay {
 }
 
 impl Driver for Relay {
-    fn name(&self) -> &'static str {
-        "relay"
+    fn info(&self) -> crate::driver::DriverInfo {
+        self.inner.info()
     }
 
     fn read(&mut self, period: f64) -> Result<Measurement, DriverError> {

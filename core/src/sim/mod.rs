@@ -11,7 +11,9 @@ pub use plant::Plant;
 
 use nalgebra::Vector3;
 
-use crate::driver::{ActuatorCommand, Driver, DriverError, Measurement, SimFault};
+use crate::driver::{
+    ActuatorCommand, Driver, DriverError, DriverInfo, Measurement, SimControls, SimFault,
+};
 use crate::rng::Rng;
 use crate::robot::RobotDescription;
 use sensors::{CurrentSensor, Encoder};
@@ -70,8 +72,8 @@ impl SimDriver {
 }
 
 impl Driver for SimDriver {
-    fn name(&self) -> &'static str {
-        "sim"
+    fn info(&self) -> DriverInfo {
+        DriverInfo::sim()
     }
 
     fn read(&mut self, period: f64) -> Result<Measurement, DriverError> {
@@ -115,6 +117,7 @@ impl Driver for SimDriver {
             encoder_counts,
             current_counts,
             force,
+            board_loop: None,
         })
     }
 
@@ -123,14 +126,18 @@ impl Driver for SimDriver {
         Ok(())
     }
 
-    fn set_external_force(&mut self, force: [f64; 3]) -> Result<(), DriverError> {
+    fn sim(&mut self) -> Option<&mut dyn SimControls> {
+        Some(self)
+    }
+}
+
+impl SimControls for SimDriver {
+    fn set_external_force(&mut self, force: [f64; 3]) {
         self.plant.set_external_force(Vector3::from(force));
-        Ok(())
     }
 
-    fn inject_fault(&mut self, fault: SimFault) -> Result<(), DriverError> {
+    fn act_out(&mut self, fault: SimFault) {
         self.stalled = fault == SimFault::Stall;
-        Ok(())
     }
 }
 

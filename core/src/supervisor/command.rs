@@ -180,6 +180,14 @@ pub enum CommandError {
     /// The driver or robot cannot do this (e.g. real hardware cannot be pushed by the server).
     #[error("{0}")]
     Unsupported(String),
+    /// The driver's start-up (handshake, calibration, homing) has not finished.
+    #[error(
+        "the robot is starting up ({step}): motion waits until start-up is ready (see the state's `startup`)"
+    )]
+    StartingUp {
+        /// The step it is in.
+        step: crate::driver::Startup,
+    },
     /// The command does not apply in the current mode.
     #[error("{command} needs {needs} mode; the robot is in {mode} mode")]
     WrongMode {

@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 
 use super::{Fault, Mode, Motion, Snapshot, Supervisor};
 use crate::control::JointTargets;
-use crate::driver::{ActuatorCommand, Driver};
+use crate::driver::{Actuation, ActuatorCommand, Driver, Startup};
 use crate::kinematics::Pose;
 
 /// A continuous jog whose deadman ran out brakes this many times harder than the acceleration limit:
@@ -18,6 +18,14 @@ const RATE_FILTER: f64 = 2e-3;
 impl Supervisor {
     /// One control cycle `dt` seconds after the last: read, update, write. A driver error latches a
     /// fault and unpowers the coils; the returned snapshot is always finite.
+    ///
+    /// Each cycle computes the joint demand (the θ targets, the static model's expected current for
+    /// the limit and feedforward current, whether the limit may act); then either the supervisor's
+    /// own [`JointLoops`](crate::control::JointLoops) turn it into PWM, or, where the driver runs
+    /// the joint loop on its board, the driver sends the demand there and reports back the PWM the
+    /// board applied and what its loops did. Until the driver's start-up is ready the supervisor
+    /// demands nothing but allows power ([`Actuation::Standby`]: homing may run); with the e-stop or
+    /// a fault latched it demands [`Actuation::Off`].
     pub fn cycle(&mut self, driver: &mut dyn Driver, dt: f64) -> Snapshot {
         let dt = if dt.is_finite() && dt > 0.0 {
             dt
@@ -34,6 +42,7 @@ impl Supervisor {
             },
             Err(e) => self.latch_fault(Fault::from(&e)),
         }
+        self.sync_driver(driver);
         let alpha = dt / (dt + RATE_FILTER);
         for i in 0..3 {
             self.joint_rate[i] +=
@@ -43,7 +52,13 @@ impl Supervisor {
         if let Some(pose) = &pose {
             self.ee = pose.p;
         }
-        if !self.started && self.fault.is_none() {
+        let ready = self.startup == Startup::Ready;
+        if !ready {
+            // The encoders are not homed yet: wherever they say the robot is means nothing until
+            // they are, so the setpoint is placed once start-up is done.
+            self.started = false;
+        }
+        if !self.started && ready && self.fault.is_none() {
             // Power-on: the robot rests wherever it is (on its stops); start the setpoint there, so
             // it travels to the target within the motion limits instead of stepping.
             let here = self
@@ -60,30 +75,51 @@ impl Supervisor {
             .map_or([0.0; 3], |s| s.map(|j| j.current));
         self.expected = expected;
 
-        let command = if self.estop || self.fault.is_some() {
+        let actuation = if self.estop || self.fault.is_some() {
             self.loops.reset();
-            ActuatorCommand::OFF
+            Actuation::Off
+        } else if !ready {
+            self.loops.reset();
+            Actuation::Standby
         } else {
             match self.mode {
                 Mode::Position => {
                     let setpoint = self.position_setpoint(dt);
-                    self.joint_command(setpoint.as_ref(), expected, dt)
+                    self.joint_demand(setpoint.as_ref(), expected, dt)
                 }
                 Mode::Admittance => {
                     let setpoint = self.admittance_setpoint(dt);
-                    self.joint_command(setpoint.as_ref(), expected, dt)
+                    self.joint_demand(setpoint.as_ref(), expected, dt)
                 }
-                Mode::Impedance => self.impedance_command(pose.as_ref()),
+                Mode::Impedance => Actuation::Pwm(self.impedance_command(pose.as_ref())),
             }
         };
-        self.command = command;
-        if let Err(e) = driver.write(&command) {
+        let on_board = self.loop_on_board();
+        self.command = self.applied(&actuation, on_board);
+        if let Err(e) = driver.actuate(&actuation) {
             self.latch_fault(Fault::from(&e));
             // Best effort: the link just failed, but try to leave the coils unpowered.
-            let _ = driver.write(&ActuatorCommand::OFF);
-            self.command = ActuatorCommand::OFF;
+            let _ = driver.actuate(&Actuation::Off);
+            if !on_board {
+                self.command = ActuatorCommand::OFF;
+            }
         }
         self.snapshot()
+    }
+
+    /// The PWM the coils get this cycle: what this supervisor commands, or, with the loop on the
+    /// board, what the board's telemetry says it applied.
+    fn applied(&self, actuation: &Actuation, on_board: bool) -> ActuatorCommand {
+        if on_board {
+            return self
+                .last
+                .board_loop
+                .map_or(ActuatorCommand::OFF, |b| ActuatorCommand { pwm: b.pwm });
+        }
+        match actuation {
+            Actuation::Pwm(command) => *command,
+            Actuation::Off | Actuation::Standby | Actuation::Joints(_) => ActuatorCommand::OFF,
+        }
     }
 
     /// The position-mode setpoint: the shaper towards the target, a trajectory, or a continuous jog;
@@ -158,13 +194,9 @@ impl Supervisor {
         pose
     }
 
-    /// The joint loops driving towards `setpoint` (where it has no pose, towards the last target).
-    fn joint_command(
-        &mut self,
-        setpoint: Option<&Pose>,
-        expected: [f64; 3],
-        dt: f64,
-    ) -> ActuatorCommand {
+    /// The joint demand towards `setpoint` (where it has no pose, towards the last target), turned
+    /// into PWM by the joint loops here, or handed to the driver for the loop on its board.
+    fn joint_demand(&mut self, setpoint: Option<&Pose>, expected: [f64; 3], dt: f64) -> Actuation {
         if let Some(pose) = setpoint {
             self.theta_target = pose.theta();
         }
@@ -177,7 +209,11 @@ impl Supervisor {
             feedforward_current: feedforward,
             limit: self.mode == Mode::Position,
         };
-        self.loops.update(&self.last, &targets, dt)
+        if self.loop_on_board() {
+            Actuation::Joints(targets)
+        } else {
+            Actuation::Pwm(self.loops.update(&self.last, &targets, dt))
+        }
     }
 
     /// Impedance mode: F = virtual spring-damper + wall at the measured platform, τ = Jᵀ F plus the

@@ -4,7 +4,7 @@
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-use crate::driver::{DriverError, Measurement};
+use crate::driver::{BoardFault, DriverError, Measurement, Startup};
 
 /// What went wrong.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
@@ -21,9 +21,57 @@ pub enum FaultKind {
     DriverUnsupported,
     /// The driver reported a NaN or infinite measurement.
     NonFiniteMeasurement,
+    /// No telemetry from the board within the link timeout; the driver is reconnecting.
+    LinkTimeout,
+    /// The serial port went away (unplugged); the driver is reopening it.
+    LinkLost,
+    /// A flood of corrupt frames from the board.
+    CorruptFrames,
+    /// The board speaks another version of the link protocol.
+    VersionMismatch,
+    /// The board's watchdog: it heard nothing valid from the server in time and unpowered.
+    BoardWatchdog,
+    /// The board measured a joint's current beyond its overcurrent limit.
+    BoardOvercurrent,
+    /// The board's hardware e-stop input.
+    BoardEstop,
+    /// The board's 1 kHz tick overran, or its UART lost a byte.
+    BoardOverrun,
+    /// The board saw an impossible encoder step on a joint.
+    BoardEncoder,
+    /// A current sensor on the board read 0 or full scale.
+    BoardAdc,
+    /// The board reset while running: its encoders must be homed again.
+    BoardReset,
+    /// The current sensors' calibration at rest failed.
+    Calibration,
+    /// Homing failed.
+    Homing,
 }
 
 impl FaultKind {
+    /// Every kind.
+    pub const ALL: [FaultKind; 18] = [
+        FaultKind::DriverTimeout,
+        FaultKind::DriverLink,
+        FaultKind::DriverProtocol,
+        FaultKind::DriverUnsupported,
+        FaultKind::NonFiniteMeasurement,
+        FaultKind::LinkTimeout,
+        FaultKind::LinkLost,
+        FaultKind::CorruptFrames,
+        FaultKind::VersionMismatch,
+        FaultKind::BoardWatchdog,
+        FaultKind::BoardOvercurrent,
+        FaultKind::BoardEstop,
+        FaultKind::BoardOverrun,
+        FaultKind::BoardEncoder,
+        FaultKind::BoardAdc,
+        FaultKind::BoardReset,
+        FaultKind::Calibration,
+        FaultKind::Homing,
+    ];
+
     /// The kind's name in the API.
     pub fn name(self) -> &'static str {
         match self {
@@ -32,6 +80,19 @@ impl FaultKind {
             FaultKind::DriverProtocol => "driver_protocol",
             FaultKind::DriverUnsupported => "driver_unsupported",
             FaultKind::NonFiniteMeasurement => "non_finite_measurement",
+            FaultKind::LinkTimeout => "link_timeout",
+            FaultKind::LinkLost => "link_lost",
+            FaultKind::CorruptFrames => "corrupt_frames",
+            FaultKind::VersionMismatch => "version_mismatch",
+            FaultKind::BoardWatchdog => "board_watchdog",
+            FaultKind::BoardOvercurrent => "board_overcurrent",
+            FaultKind::BoardEstop => "board_estop",
+            FaultKind::BoardOverrun => "board_overrun",
+            FaultKind::BoardEncoder => "board_encoder",
+            FaultKind::BoardAdc => "board_adc",
+            FaultKind::BoardReset => "board_reset",
+            FaultKind::Calibration => "calibration",
+            FaultKind::Homing => "homing",
         }
     }
 }
@@ -62,15 +123,39 @@ impl std::fmt::Display for Fault {
 
 impl From<&DriverError> for Fault {
     fn from(e: &DriverError) -> Self {
-        let kind = match e {
-            DriverError::Timeout { .. } => FaultKind::DriverTimeout,
-            DriverError::Link { .. } => FaultKind::DriverLink,
-            DriverError::Protocol { .. } => FaultKind::DriverProtocol,
-            DriverError::Unsupported { .. } => FaultKind::DriverUnsupported,
+        let (kind, joint) = match e {
+            DriverError::Timeout { .. } => (FaultKind::DriverTimeout, None),
+            DriverError::Link { .. } => (FaultKind::DriverLink, None),
+            DriverError::Protocol { .. } => (FaultKind::DriverProtocol, None),
+            DriverError::Unsupported { .. } => (FaultKind::DriverUnsupported, None),
+            DriverError::LinkTimeout { .. } => (FaultKind::LinkTimeout, None),
+            DriverError::LinkLost { .. } => (FaultKind::LinkLost, None),
+            DriverError::CorruptFlood { .. } => (FaultKind::CorruptFrames, None),
+            DriverError::VersionMismatch { .. } => (FaultKind::VersionMismatch, None),
+            DriverError::Board { fault, joint, .. } => {
+                let kind = match fault {
+                    BoardFault::Watchdog => FaultKind::BoardWatchdog,
+                    BoardFault::Overcurrent => FaultKind::BoardOvercurrent,
+                    BoardFault::Estop => FaultKind::BoardEstop,
+                    BoardFault::Overrun => FaultKind::BoardOverrun,
+                    BoardFault::Encoder => FaultKind::BoardEncoder,
+                    BoardFault::Adc => FaultKind::BoardAdc,
+                    BoardFault::Reset => FaultKind::BoardReset,
+                };
+                (kind, *joint)
+            }
+            DriverError::Startup { step, joint, .. } => {
+                let kind = match step {
+                    Startup::Calibrating => FaultKind::Calibration,
+                    Startup::Homing => FaultKind::Homing,
+                    Startup::Handshake | Startup::Ready => FaultKind::DriverProtocol,
+                };
+                (kind, *joint)
+            }
         };
         Self {
             kind,
-            joint: None,
+            joint,
             message: e.to_string(),
         }
     }
@@ -118,13 +203,7 @@ mod tests {
         assert_eq!(v["kind"], "driver_timeout");
         assert!(v.get("joint").is_none());
         assert_eq!(Fault::non_finite(&Measurement::default()), None);
-        for kind in [
-            FaultKind::DriverTimeout,
-            FaultKind::DriverLink,
-            FaultKind::DriverProtocol,
-            FaultKind::DriverUnsupported,
-            FaultKind::NonFiniteMeasurement,
-        ] {
+        for kind in FaultKind::ALL {
             assert_eq!(
                 serde_json::to_value(kind).expect("kind"),
                 serde_json::json!(kind.name())

@@ -30,7 +30,9 @@ pub use trajectory::TrajectoryRequest;
 
 use crate::control::JointLoops;
 use crate::control::haptics::{Admittance, Impedance, Wall};
-use crate::driver::{ActuatorCommand, Driver, Measurement};
+use crate::driver::{
+    ActuatorCommand, Driver, DriverInfo, LinkQuality, LoopSettings, Measurement, Startup,
+};
 use crate::kinematics::{DeltaKinematics, KinematicsError};
 use crate::motion::{Shaper, Trajectory};
 use crate::robot::RobotDescription;
@@ -94,6 +96,12 @@ pub struct Supervisor {
     command: ActuatorCommand,
     /// A first good measurement has placed the setpoint where the robot is.
     started: bool,
+    /// What the driver is, asked once; `None` until the first cycle or command.
+    driver: Option<DriverInfo>,
+    /// The driver's start-up step, as of the last cycle or command.
+    startup: Startup,
+    /// The driver's link quality, as of the last cycle.
+    link: Option<LinkQuality>,
 }
 
 impl Supervisor {
@@ -140,6 +148,9 @@ impl Supervisor {
             force_ext: Vector3::zeros(),
             command: ActuatorCommand::OFF,
             started: false,
+            driver: None,
+            startup: Startup::Ready,
+            link: None,
             kinematics,
         })
     }
@@ -197,26 +208,30 @@ impl Supervisor {
         )
     }
 
-    /// Applies a command between cycles; `driver` is the robot the loop drives (only a push and a
-    /// simulated fault talk to it). Every number is checked first ([`Command::check_numbers`]). On
-    /// error nothing changed.
+    /// Applies a command between cycles; `driver` is the robot the loop drives (a push and a
+    /// simulated fault go to its [`SimControls`](crate::driver::SimControls), the e-stop and new
+    /// loop settings to the driver itself). Every number is checked first
+    /// ([`Command::check_numbers`]). On error nothing changed.
     pub fn apply(
         &mut self,
         command: Command,
         driver: &mut dyn Driver,
     ) -> Result<Outcome, CommandError> {
         command.check_numbers()?;
+        self.sync_driver(driver);
         let mut clamped = false;
         match command {
             Command::Estop => {
                 self.estop = true;
                 self.loops.reset();
+                // The board stops its coils now, not at the next cycle's zero. Should the link be
+                // down, the zero demands that follow and the board's own watchdog still stop it.
+                let _ = driver.estop();
             }
             Command::Reset => self.reset()?,
             Command::Push(force) => {
-                driver
-                    .set_external_force(force.into())
-                    .map_err(|e| CommandError::Unsupported(e.to_string()))?;
+                self.sim_controls(driver, "push the platform")?
+                    .set_external_force(force.into());
                 self.force_ext = force;
             }
             Command::Home => {
@@ -250,12 +265,10 @@ impl Supervisor {
                 self.start_trajectory(&request)?;
             }
             Command::Hold => self.hold(),
-            Command::Fault(fault) => driver
-                .inject_fault(fault)
-                .map_err(|e| CommandError::Unsupported(e.to_string()))?,
+            Command::Fault(fault) => self.sim_controls(driver, "act out faults")?.act_out(fault),
             Command::Mode(request) => self.set_mode(&request)?,
-            Command::Compliance(request) => self.set_compliance(&request)?,
-            Command::Gains(request) => self.set_gains(&request)?,
+            Command::Compliance(request) => self.set_compliance(&request, driver)?,
+            Command::Gains(request) => self.set_gains(&request, driver)?,
             Command::Wall(request) => self.set_wall(&request)?,
         }
         Ok(Outcome {
@@ -264,7 +277,66 @@ impl Supervisor {
         })
     }
 
+    /// The simulator's extras, or a refusal naming the driver that has none.
+    fn sim_controls<'d>(
+        &self,
+        driver: &'d mut dyn Driver,
+        what: &str,
+    ) -> Result<&'d mut dyn crate::driver::SimControls, CommandError> {
+        let kind = self.driver_info().kind;
+        driver.sim().ok_or_else(|| {
+            CommandError::Unsupported(format!(
+                "the {} driver cannot {what}: only the simulator can (a real robot is pushed by \
+                 hand; on the board emulator, type `push FX FY FZ` into it)",
+                kind.name()
+            ))
+        })
+    }
+
+    /// Asks the driver what it is (once) and how far its start-up has come.
+    fn sync_driver(&mut self, driver: &dyn Driver) {
+        if self.driver.is_none() {
+            self.driver = Some(driver.info());
+        }
+        self.startup = driver.startup();
+        self.link = driver.link_quality();
+    }
+
+    /// What the driver is (the simulator's until it has been asked).
+    pub fn driver_info(&self) -> DriverInfo {
+        self.driver.clone().unwrap_or_default()
+    }
+
+    /// Whether the joint loop runs on the board rather than in [`JointLoops`] here.
+    fn loop_on_board(&self) -> bool {
+        self.driver.as_ref().is_some_and(DriverInfo::loop_on_board)
+    }
+
+    /// The loop settings in force, as a driver with the loop on its board needs them.
+    fn loop_settings(&self) -> LoopSettings {
+        LoopSettings {
+            control: *self.loops.control(),
+            compliance: self.loops.compliance(),
+        }
+    }
+
+    /// Hands new loop settings to the driver (the board's loop) before they take effect here; a
+    /// driver that refuses them (a gain the board's fixed-point field cannot hold) refuses the
+    /// command.
+    fn configure_driver(
+        &self,
+        settings: &LoopSettings,
+        driver: &mut dyn Driver,
+    ) -> Result<(), CommandError> {
+        driver
+            .configure(settings)
+            .map_err(|e| CommandError::Unsupported(e.to_string()))
+    }
+
     fn require_armed(&self) -> Result<(), CommandError> {
+        if self.startup != Startup::Ready {
+            return Err(CommandError::StartingUp { step: self.startup });
+        }
         if self.estop {
             return Err(CommandError::EstopLatched);
         }
@@ -388,3 +460,6 @@ fn device_damping_along_z(
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod board_loop_tests;

@@ -130,6 +130,19 @@ impl Supervisor {
                 }
             }
             Mode::Impedance => {
+                if self.loop_on_board() {
+                    // Impedance commands the coils' PWM from τ = Jᵀ F every cycle: with the joint
+                    // loop on the board that force loop would close through the serial link and
+                    // its USB latency, which the wall's and the impedance's stability bound
+                    // (computed for the loop period alone) does not cover.
+                    return Err(CommandError::Unsupported(
+                        "impedance mode needs the joint loop in the server: it commands the coils \
+                         (τ = Jᵀ F) every cycle, which with --inner-loop board would close a force \
+                         loop through the serial link's latency; start the server with \
+                         --inner-loop pc on a fast link"
+                            .into(),
+                    ));
+                }
                 if request.mass.is_some() {
                     return Err(CommandError::Unsupported(
                         "impedance mode takes stiffness and damping, not mass".into(),

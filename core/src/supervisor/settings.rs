@@ -9,6 +9,7 @@ use super::Supervisor;
 use super::command::{CommandError, check};
 use crate::control::Compliance;
 use crate::control::haptics::Wall;
+use crate::driver::{Driver, LoopSettings};
 use crate::limits::{self, Field};
 
 /// Set the current limit (`POST /api/compliance`, `{"type": "compliance"}`). Missing fields stay.
@@ -124,18 +125,31 @@ impl Supervisor {
     pub(super) fn set_compliance(
         &mut self,
         request: &ComplianceRequest,
+        driver: &mut dyn Driver,
     ) -> Result<(), CommandError> {
         let now = self.loops.compliance();
         let margin =
             check(limits::COMPLIANCE_MARGIN.field("margin", request.margin.unwrap_or(now.margin)))?;
-        self.loops.set_compliance(Compliance {
+        let compliance = Compliance {
             enabled: request.enabled.unwrap_or(now.enabled),
             margin,
-        });
+        };
+        self.configure_driver(
+            &LoopSettings {
+                compliance,
+                ..self.loop_settings()
+            },
+            driver,
+        )?;
+        self.loops.set_compliance(compliance);
         Ok(())
     }
 
-    pub(super) fn set_gains(&mut self, request: &GainsRequest) -> Result<(), CommandError> {
+    pub(super) fn set_gains(
+        &mut self,
+        request: &GainsRequest,
+        driver: &mut dyn Driver,
+    ) -> Result<(), CommandError> {
         let joints: Vec<usize> = match request.joint {
             Some(j) => {
                 check(limits::JOINT.field("joint", j as f64))?;
@@ -162,6 +176,13 @@ impl Supervisor {
         if let Some(ff) = request.feedforward {
             control.feedforward = ff;
         }
+        self.configure_driver(
+            &LoopSettings {
+                control,
+                ..self.loop_settings()
+            },
+            driver,
+        )?;
         self.loops.set_control(control);
         Ok(())
     }

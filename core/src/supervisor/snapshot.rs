@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::{Fault, Mode, Motion, Supervisor};
 use crate::control::haptics::Wall;
 use crate::control::{Compliance, Gains, JointStatus};
+use crate::driver::{DriverInfo, LinkQuality, Startup};
 use crate::motion::{TrajectoryKind, TrajectoryState};
 use crate::sim::loads::spring;
 
@@ -29,6 +30,18 @@ pub struct Snapshot {
     /// The latched driver fault, `null` when there is none.
     #[serde(default)]
     pub fault: Option<Fault>,
+    /// What drives the robot: `{"kind": "sim" | "serial" | "replay", "port"?, "baud"?,
+    /// "inner_loop"?}`.
+    #[serde(default)]
+    pub driver: DriverInfo,
+    /// How far the driver's start-up has come: `"handshake" | "calibrating" | "homing" |
+    /// "ready"`; motion commands are refused until `ready`.
+    #[serde(default)]
+    pub startup: Startup,
+    /// The serial link's quality in brief (absent without a link; the full figures are in
+    /// `GET /api/metrics`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link: Option<LinkQuality>,
     /// External force applied to the platform by `push` (simulator only), N.
     #[serde(default)]
     pub force_ext: [f64; 3],
@@ -92,8 +105,23 @@ impl Supervisor {
         let clamp = self.robot.electronics.current_clamp;
         let compliance = self.loops.compliance();
         let limited = compliance.enabled && self.mode == Mode::Position;
-        let statuses = self.loops.status(&self.command);
-        let paused = self.loops.paused();
+        // The joint loops' own report, or the board's where the loop runs there.
+        let (statuses, paused) = match (self.loop_on_board(), self.last.board_loop) {
+            (true, Some(board)) => (
+                [0, 1, 2].map(|i| {
+                    if board.limiting[i] {
+                        JointStatus::Limiting
+                    } else if board.saturated[i] {
+                        JointStatus::Saturated
+                    } else {
+                        JointStatus::Tracking
+                    }
+                }),
+                board.limiting,
+            ),
+            (true, None) => ([JointStatus::Tracking; 3], [false; 3]),
+            (false, _) => (self.loops.status(&self.command), self.loops.paused()),
+        };
         let pwm_max = i32::from(self.robot.electronics.pwm_max);
         let joints = [0, 1, 2].map(|i| {
             let status = if self.fault.is_some() {
@@ -145,6 +173,9 @@ impl Supervisor {
             target: self.target.into(),
             estop: self.estop,
             fault: self.fault.clone(),
+            driver: self.driver_info(),
+            startup: self.startup,
+            link: self.link,
             force_ext: self.force_ext.into(),
             setpoint: self.shaper.position().into(),
             force_sensor: self.last.force,

@@ -4,7 +4,7 @@ use nalgebra::Vector3;
 
 use super::*;
 use crate::control::JointStatus;
-use crate::driver::DriverError;
+use crate::driver::{DriverError, DriverInfo, DriverKind};
 use crate::sim::SimDriver;
 
 const DT: f64 = 1e-3;
@@ -215,8 +215,11 @@ struct Breaking {
 }
 
 impl Driver for Breaking {
-    fn name(&self) -> &'static str {
-        "breaking"
+    fn info(&self) -> DriverInfo {
+        DriverInfo {
+            kind: DriverKind::Serial,
+            ..DriverInfo::default()
+        }
     }
     fn read(&mut self, period: f64) -> Result<Measurement, DriverError> {
         if self.reads_left == 0 {
@@ -269,7 +272,9 @@ fn pushes_are_refused_by_drivers_that_cannot_push() {
         last_write: None,
     };
     match sup.apply(Command::Push(Vector3::x()), &mut hardware_like) {
-        Err(CommandError::Unsupported(why)) => assert!(why.contains("external force"), "{why}"),
+        Err(CommandError::Unsupported(why)) => {
+            assert!(why.contains("serial driver cannot push"), "{why}")
+        }
         other => panic!("expected Unsupported, got {other:?}"),
     }
     let state = sup.cycle(&mut hardware_like, DT);
