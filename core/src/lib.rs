@@ -17,6 +17,7 @@
 
 pub mod control;
 pub mod driver;
+pub mod host_link;
 pub mod kinematics;
 pub mod limits;
 pub mod link;
