@@ -29,6 +29,11 @@ fn state_has_the_documented_fields() {
     );
     assert_eq!(state["startup"], "ready", "{state}");
     assert!(state["fault"].is_null(), "{state}");
+    let metrics = server.metrics();
+    assert!(
+        metrics["link"].is_null(),
+        "no link on the simulator: {metrics}"
+    );
     let joints = state["joints"].as_array().expect("joints");
     assert_eq!(joints.len(), 3);
     for j in joints {

@@ -14,4 +14,5 @@ mod load;
 mod operate;
 mod private;
 mod recording;
+mod serial;
 mod websocket;

@@ -73,10 +73,58 @@ pub struct RobotArg {
     pub robot: String,
 }
 
-#[derive(Debug, Clone, ValueEnum, PartialEq, Eq)]
-pub enum DriverKind {
+/// Which robot the loop drives: `sim`, or `serial:PATH` (the board on a serial port).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum DriverChoice {
     /// The physics simulator.
     Sim,
+    /// The board on this serial port (`/dev/ttyACM0`, or the emulator's link).
+    Serial(String),
+}
+
+impl std::str::FromStr for DriverChoice {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.split_once(':') {
+            None if s == "sim" => Ok(Self::Sim),
+            Some(("serial", path)) if !path.is_empty() => Ok(Self::Serial(path.to_owned())),
+            Some(("serial", _)) => Err("serial needs a port: serial:/dev/ttyACM0".into()),
+            _ => Err(format!(
+                "`{s}` is not a driver: sim, or serial:PATH (serial:/dev/ttyACM0)"
+            )),
+        }
+    }
+}
+
+/// Where the joint loop runs on a serial link.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum InnerLoopArg {
+    /// On the board (its 1 kHz PID and current limit); the server streams setpoints.
+    Board,
+    /// In the server, which streams PWM: for fast links only (the round trip is measured at start).
+    Pc,
+}
+
+/// The serial driver's options (ignored by the simulator).
+#[derive(Debug, Clone, Args)]
+pub struct SerialArgs {
+    /// Serial baud rate (8N1).
+    #[arg(long, default_value_t = 1_000_000, value_parser = clap::value_parser!(u32).range(9600..=4_000_000))]
+    pub baud: u32,
+
+    /// Where the joint loop runs: on the board, or in the server.
+    #[arg(long = "inner-loop", value_enum, default_value_t = InnerLoopArg::Board)]
+    pub inner_loop: InnerLoopArg,
+
+    /// No telemetry for this long is a link fault, ms.
+    #[arg(long = "link-timeout-ms", default_value_t = 50, value_parser = clap::value_parser!(u64).range(5..=10_000))]
+    pub link_timeout_ms: u64,
+
+    /// How long to wait for the board's hello at start, ms (a stock Mega spends 1-2 s in its
+    /// bootloader after the port opens).
+    #[arg(long = "handshake-timeout-ms", default_value_t = 3000, value_parser = clap::value_parser!(u64).range(100..=60_000))]
+    pub handshake_timeout_ms: u64,
 }
 
 #[derive(Debug, Clone, Args)]
@@ -87,9 +135,12 @@ pub struct ServeArgs {
     #[command(flatten)]
     pub robot: RobotArg,
 
-    /// Which robot the control loop drives.
-    #[arg(long, value_enum, default_value_t = DriverKind::Sim)]
-    pub driver: DriverKind,
+    /// Which robot the control loop drives: `sim`, or `serial:PATH` for the board on a serial port.
+    #[arg(long, default_value = "sim")]
+    pub driver: DriverChoice,
+
+    #[command(flatten)]
+    pub serial: SerialArgs,
 
     /// Control loop rate, Hz.
     #[arg(long, default_value_t = 1000.0, value_parser = rate_in(10.0, 20_000.0))]

@@ -26,6 +26,9 @@
 //! record                     the MCAP recorder thread
 //! replay                     a recording played back
 //! control_loop               the control loop thread
+//! drivers                    the drivers the server adds to delta-core's simulator
+//! drivers::serial            the board on a serial port: the link session over a port thread
+//! drivers::serial::port      the port's thread: read, write, reopen
 //! control_loop::stats        the loop's timing histograms
 //! realtime                   SCHED_FIFO and mlockall requests
 //! clock                      the one wall clock (now_ns)
@@ -39,6 +42,7 @@ pub mod clients;
 pub mod clock;
 pub mod commands;
 pub mod control_loop;
+pub mod drivers;
 pub mod error;
 pub mod http;
 pub mod json_body;

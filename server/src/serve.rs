@@ -17,9 +17,10 @@ use delta_core::supervisor::{Command, Supervisor};
 use tokio::sync::watch;
 
 use crate::auth::Access;
-use crate::cli::{AccessArgs, DriverKind, ListenArgs, ReplayArgs, ServeArgs};
+use crate::cli::{AccessArgs, DriverChoice, InnerLoopArg, ListenArgs, ReplayArgs, ServeArgs};
 use crate::clients::Clients;
 use crate::control_loop::ControlLoop;
+use crate::drivers::serial::{LinkCell, SerialDriver, SerialOptions};
 use crate::http::web;
 use crate::record::Recorder;
 use crate::replay;
@@ -56,8 +57,25 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     let supervisor = Supervisor::new(&robot)
         .context("the robot has no usable home pose")?
         .with_period(1.0 / args.rate);
-    let driver: Box<dyn Driver> = match args.driver {
-        DriverKind::Sim => Box::new(SimDriver::new(&robot)),
+    let (driver, link): (Box<dyn Driver>, Option<LinkCell>) = match &args.driver {
+        DriverChoice::Sim => (Box::new(SimDriver::new(&robot)), None),
+        DriverChoice::Serial(port) => {
+            let options = SerialOptions {
+                port: port.clone(),
+                baud: args.serial.baud,
+                inner_loop: match args.serial.inner_loop {
+                    InnerLoopArg::Board => driver::InnerLoop::Board,
+                    InnerLoopArg::Pc => driver::InnerLoop::Pc,
+                },
+                link_timeout: Duration::from_millis(args.serial.link_timeout_ms),
+                handshake_timeout: Duration::from_millis(args.serial.handshake_timeout_ms),
+                loop_period: Duration::from_secs_f64(1.0 / args.rate),
+            };
+            tracing::info!("serial: opening {port} at {} baud", options.baud);
+            let serial = SerialDriver::open(&robot, &options)?;
+            let link = serial.metrics();
+            (Box::new(serial), Some(link))
+        }
     };
     let hello = Hello {
         protocol: PROTOCOL_VERSION,
@@ -86,6 +104,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         &args.access,
         args.rate,
         Some(recorder.clone()),
+        link,
     ));
     // Coils off (the loop latches the e-stop and runs its last cycles unpowered), then the recording,
     // which so ends with the currents at zero.
@@ -124,6 +143,7 @@ pub fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
             &args.access,
             1000.0,
             None,
+            None,
         )
         .await
     });
@@ -137,6 +157,7 @@ async fn serve(
     access: &AccessArgs,
     max_hz: f64,
     recorder: Option<Recorder>,
+    link: Option<LinkCell>,
 ) -> anyhow::Result<()> {
     let (addr, stream_hz, web_dir) = (listen.addr, listen.stream_hz, listen.web_dir.as_deref());
     let listener = tokio::net::TcpListener::bind(addr)
@@ -167,6 +188,7 @@ async fn serve(
         stream_hz: stream_hz.min(max_hz),
         max_hz,
         recorder,
+        link,
         shutdown,
         web_dir: Arc::new(web::locate(web_dir)),
     };

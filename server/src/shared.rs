@@ -9,6 +9,7 @@ use tokio::sync::watch;
 
 use crate::auth::Access;
 use crate::clients::Clients;
+use crate::drivers::serial::LinkCell;
 use crate::record::Recorder;
 use crate::source::Source;
 use crate::streams::Hub;
@@ -25,6 +26,8 @@ pub struct Shared {
     /// The fastest stream a client may ask for: the loop rate.
     pub max_hz: f64,
     pub recorder: Option<Recorder>,
+    /// The serial link's metrics (`GET /api/metrics`'s `link`); `None` without a link.
+    pub link: Option<LinkCell>,
     pub shutdown: watch::Receiver<bool>,
     /// The web front end's files.
     pub web_dir: Arc<PathBuf>,

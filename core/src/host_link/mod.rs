@@ -38,8 +38,8 @@ mod startup;
 mod stats;
 mod units;
 
-#[cfg(test)]
-mod test_board;
+// Public for the serial driver's tests in `delta-server` (over a real pty); no I/O, like the rest.
+pub mod test_board;
 #[cfg(test)]
 mod tests;
 

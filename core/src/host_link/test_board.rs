@@ -1,4 +1,5 @@
-//! A board for the session's tests, written from SERIAL.md with `delta_core::link`: it answers
+//! A board for the host side's tests (this session's, and the serial driver's over a pty in
+//! `delta-server`), written from SERIAL.md with `delta_core::link`: it answers
 //! every command as section 6 says (Ack, Nack with reason), keeps its faults latched, trips its
 //! watchdog, sends telemetry every `telemetry_divisor` ticks from the first `Config`. Its joints do
 //! not move unless a test moves them, and in `JointPid` it applies `feedforward + (target − count)`

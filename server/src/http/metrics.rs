@@ -22,6 +22,8 @@ pub async fn json(AppState(shared): AppState<Shared>) -> Json<serde_json::Value>
             "list": clients,
         },
         "recording": shared.recorder.as_ref().and_then(|r| r.active()),
+        // The serial link's counters, rates and round trip; `null` on the simulator.
+        "link": shared.link.as_ref().and_then(|l| l.lock().ok().map(|m| *m)),
     }))
 }
 
