@@ -28,7 +28,7 @@ const LEASE_IDLE: Duration = Duration::from_secs(60);
 /// Commands per second a client may send, sustained.
 pub const COMMAND_RATE: f64 = 200.0;
 /// Commands a client may send in a burst.
-const COMMAND_BURST: f64 = 100.0;
+pub const COMMAND_BURST: f64 = 100.0;
 
 /// An HTTP client's hold on control, sent back as `X-Delta-Lease`. A secret: compared in constant
 /// time, shown by `Debug` as `Lease(<redacted>)`, and read out only by [`Lease::reveal`].
