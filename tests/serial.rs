@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 use delta_core::host_link::test_board::TestBoard;
 use delta_core::link::LINK_VERSION;
 
+use crate::common::board::Emulator;
 use crate::common::{Server, TIMEOUT, run, wait_for};
 
 /// A pty pair: the master for the board, the slave's path for the server. The slave stays open
@@ -217,4 +218,164 @@ fn the_driver_option_is_checked() {
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("not a driver"), "{stderr}");
+}
+
+/// The server on the board emulator's port (`delta-server emulate-board`, the real binary: the
+/// board's model at 1 kHz against the physics), with a link timeout lenient enough for a loaded
+/// machine where that is not what is tested.
+fn on_the_emulator(extra: &[&str]) -> (Emulator, Server) {
+    let emulator = Emulator::start(&[]);
+    let port = format!("serial:{}", emulator.link.display());
+    let mut args = vec!["--driver", port.as_str()];
+    args.extend_from_slice(extra);
+    let server = Server::start_with(&args);
+    (emulator, server)
+}
+
+#[test]
+fn on_the_emulator_it_starts_up_tracks_a_target_and_estops() {
+    let (_emulator, server) = on_the_emulator(&["--link-timeout-ms", "500"]);
+    let state = server.wait_state("start-up to ready", |s| s["startup"] == "ready");
+    assert_eq!(state["driver"]["kind"], "serial", "{state}");
+    assert_eq!(state["driver"]["inner_loop"], "board", "{state}");
+    assert!(state["fault"].is_null(), "{state}");
+    // Homed: the robot rises from its stops to the home target and settles there.
+    server.wait_settled(0.5e-3, Duration::from_secs(20));
+    let here = server.state();
+    let ee = crate::common::vec3(&here["ee"]);
+    let body = format!(
+        r#"{{"x": {}, "y": {}, "z": {}}}"#,
+        ee[0] + 0.003,
+        ee[1],
+        ee[2]
+    );
+    let (status, reply) = server.post("/api/target", &body);
+    assert_eq!(status, 200, "{reply}");
+    let settled = server.wait_settled(0.5e-3, Duration::from_secs(20));
+    assert!(settled["fault"].is_null(), "{settled}");
+    let link = server.metrics()["link"].clone();
+    assert!(link["frames_rx"].as_u64().unwrap_or(0) > 100, "{link}");
+    // E-stop: the board's PWM goes to zero; reset re-arms.
+    let (status, _) = server.post("/api/estop", "");
+    assert_eq!(status, 200);
+    server.wait_state("zero PWM after the e-stop", |s| {
+        s["estop"] == true
+            && s["joints"]
+                .as_array()
+                .is_some_and(|j| j.iter().all(|j| j["pwm"] == 0))
+    });
+    let (status, _) = server.post("/api/reset", "");
+    assert_eq!(status, 200);
+    server.wait_state("re-armed", |s| s["estop"] == false);
+    server.wait_settled(0.5e-3, Duration::from_secs(20));
+}
+
+#[test]
+fn on_the_emulator_an_unplug_is_a_fault_and_a_replug_reconnects_holding_zero_until_reset() {
+    let (mut emulator, server) = on_the_emulator(&["--link-timeout-ms", "500"]);
+    server.wait_state("start-up to ready", |s| s["startup"] == "ready");
+    server.wait_settled(0.5e-3, Duration::from_secs(20));
+    let before = server.state();
+    let (unplugged_at, driving, _) = emulator.pwm();
+    assert!(
+        driving.iter().any(|&p| p != 0),
+        "holding against the springs: {driving:?}"
+    );
+    emulator.ok("unplug");
+    let faulted = server.wait_state("a link fault after unplug", |s| !s["fault"].is_null());
+    let kind = faulted["fault"]["kind"]
+        .as_str()
+        .unwrap_or_default()
+        .to_owned();
+    assert!(kind == "link_lost" || kind == "link_timeout", "{faulted}");
+    // Detected in loop time: the cycles between the last good state and the fault.
+    let cycles = crate::common::seq(&faulted) - crate::common::seq(&before);
+    assert!(cycles > 0, "{faulted}");
+    assert!(
+        faulted["joints"]
+            .as_array()
+            .is_some_and(|j| j.iter().all(|j| j["pwm"] == 0)),
+        "zero current commanded: {faulted}"
+    );
+    // The board stops its coils by itself (its watchdog) within 100 ms of simulated time.
+    let stopped_at = wait_for(TIMEOUT, "the board's PWM at zero", || {
+        let (_, pwm, since) = emulator.pwm();
+        if pwm == [0; 3] { Ok(since) } else { Err(pwm) }
+    });
+    assert!(
+        stopped_at - unplugged_at < 0.1,
+        "zero current {:.3} s after the unplug",
+        stopped_at - unplugged_at
+    );
+    emulator.ok("replug");
+    let metrics = wait_for(TIMEOUT, "a reconnection", || {
+        let m = server.metrics();
+        if m["link"]["reconnects"].as_u64().unwrap_or(0) >= 1 {
+            Ok(m)
+        } else {
+            Err(m)
+        }
+    });
+    assert!(metrics["link"]["reconnects"].as_u64() >= Some(1));
+    let back = server.wait_state("start-up again to ready", |s| s["startup"] == "ready");
+    assert!(
+        !back["fault"].is_null(),
+        "the fault holds until Reset: {back}"
+    );
+    let (status, _) = server.post("/api/reset", "");
+    assert_eq!(status, 200);
+    server.wait_state("the fault cleared", |s| s["fault"].is_null());
+    server.wait_settled(0.5e-3, Duration::from_secs(20));
+}
+
+#[test]
+fn on_the_emulator_the_current_limit_yields_under_a_push_and_recovers() {
+    let (mut emulator, server) = on_the_emulator(&["--link-timeout-ms", "500"]);
+    server.wait_state("start-up to ready", |s| s["startup"] == "ready");
+    let held = server.wait_settled(0.5e-3, Duration::from_secs(20));
+    // The hand on the board's platform: the emulator's stdin, as a person's on the bench.
+    emulator.ok("push 0 0 -5");
+    let yielded = server.wait_state("a joint limiting under the push", |s| {
+        s["joints"]
+            .as_array()
+            .is_some_and(|j| j.iter().any(|j| j["status"] == "limiting"))
+    });
+    assert!(yielded["fault"].is_null(), "{yielded}");
+    assert!(
+        crate::common::distance(&yielded["ee"], &held["ee"]) > 0.2e-3,
+        "the platform gave way: {held} → {yielded}"
+    );
+    emulator.ok("push 0 0 0");
+    let back = server.wait_settled(0.5e-3, Duration::from_secs(20));
+    assert!(back["fault"].is_null(), "{back}");
+}
+
+#[test]
+fn on_the_emulator_corrupt_frames_are_counted_and_survived() {
+    let (mut emulator, server) = on_the_emulator(&["--link-timeout-ms", "500"]);
+    server.wait_state("start-up to ready", |s| s["startup"] == "ready");
+    server.wait_settled(0.5e-3, Duration::from_secs(20));
+    emulator.ok("corrupt 0.05");
+    let counted = wait_for(TIMEOUT, "CRC errors counted", || {
+        let m = server.metrics();
+        if m["link"]["crc_errors"].as_u64().unwrap_or(0) >= 20 {
+            Ok(m)
+        } else {
+            Err(m)
+        }
+    });
+    assert!(server.state()["fault"].is_null(), "{counted}");
+    // Still tracking: a new target is reached through the noise.
+    let ee = crate::common::vec3(&server.state()["ee"]);
+    let body = format!(
+        r#"{{"x": {}, "y": {}, "z": {}}}"#,
+        ee[0],
+        ee[1] + 0.003,
+        ee[2]
+    );
+    let (status, reply) = server.post("/api/target", &body);
+    assert_eq!(status, 200, "{reply}");
+    let settled = server.wait_settled(0.5e-3, Duration::from_secs(20));
+    assert!(settled["fault"].is_null(), "{settled}");
+    emulator.ok("corrupt 0");
 }

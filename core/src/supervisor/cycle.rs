@@ -35,13 +35,22 @@ impl Supervisor {
         self.seq += 1;
         self.t += dt;
         let previous = self.last.theta;
-        match driver.read(dt) {
+        let fresh = match driver.read(dt) {
             Ok(m) => match Fault::non_finite(&m) {
-                None => self.last = m,
-                Some(fault) => self.latch_fault(fault),
+                None => {
+                    self.last = m;
+                    true
+                }
+                Some(fault) => {
+                    self.latch_fault(fault);
+                    false
+                }
             },
-            Err(e) => self.latch_fault(Fault::from(&e)),
-        }
+            Err(e) => {
+                self.latch_fault(Fault::from(&e));
+                false
+            }
+        };
         self.sync_driver(driver);
         let alpha = dt / (dt + RATE_FILTER);
         for i in 0..3 {
@@ -95,7 +104,7 @@ impl Supervisor {
             }
         };
         let on_board = self.loop_on_board();
-        self.command = self.applied(&actuation, on_board);
+        self.command = self.applied(&actuation, on_board && fresh);
         if let Err(e) = driver.actuate(&actuation) {
             self.latch_fault(Fault::from(&e));
             // Best effort: the link just failed, but try to leave the coils unpowered.
@@ -108,9 +117,11 @@ impl Supervisor {
     }
 
     /// The PWM the coils get this cycle: what this supervisor commands, or, with the loop on the
-    /// board, what the board's telemetry says it applied.
-    fn applied(&self, actuation: &Actuation, on_board: bool) -> ActuatorCommand {
-        if on_board {
+    /// board and fresh telemetry, what the board says it applied. Without fresh telemetry (the
+    /// link is down: a fault is latched and `Off` demanded) it is zero, as commanded and as the
+    /// board's watchdog enforces, not the last frame's figures repeated.
+    fn applied(&self, actuation: &Actuation, board_reports: bool) -> ActuatorCommand {
+        if board_reports {
             return self
                 .last
                 .board_loop
