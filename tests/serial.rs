@@ -379,3 +379,46 @@ fn on_the_emulator_corrupt_frames_are_counted_and_survived() {
     assert!(settled["fault"].is_null(), "{settled}");
     emulator.ok("corrupt 0");
 }
+
+#[test]
+fn on_the_emulator_at_1_mbaud_the_telemetry_rate_is_the_one_serial_md_computes() {
+    use delta_core::link::rates::{InnerLoop, budget};
+    let (_emulator, server) = on_the_emulator(&["--link-timeout-ms", "500"]);
+    server.wait_state("start-up to ready", |s| s["startup"] == "ready");
+    let computed = budget(InnerLoop::Board, 1_000_000, 1000).telemetry_hz;
+    // Measured on the board's clock (its µs stamps), over its last second: a loaded machine
+    // delays the frames, not the count per second of board time.
+    let metrics = wait_for(TIMEOUT, "a full second of telemetry", || {
+        let m = server.metrics();
+        let hz = m["link"]["telemetry_hz"].as_f64().unwrap_or(0.0);
+        if (hz - computed).abs() <= 0.1 * computed {
+            Ok(m)
+        } else {
+            Err(m)
+        }
+    });
+    let link = &metrics["link"];
+    assert_eq!(
+        link["telemetry_expected_hz"].as_f64(),
+        Some(computed),
+        "{link}"
+    );
+}
+
+#[test]
+fn a_board_emulated_in_another_protocol_version_is_a_start_up_error_naming_both() {
+    let emulator = Emulator::start(&["--protocol-version", "2"]);
+    let out = run(&[
+        "serve",
+        "--addr",
+        "127.0.0.1:0",
+        "--driver",
+        &format!("serial:{}", emulator.link.display()),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "served a version-2 board");
+    assert!(
+        stderr.contains("version 2") && stderr.contains(&format!("speaks {LINK_VERSION}")),
+        "{stderr}"
+    );
+}
