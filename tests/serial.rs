@@ -422,3 +422,28 @@ fn a_board_emulated_in_another_protocol_version_is_a_start_up_error_naming_both(
         "{stderr}"
     );
 }
+
+#[test]
+fn inner_loop_pc_is_refused_giving_the_round_trip_where_the_link_cannot_keep_the_loop_rate() {
+    // The emulated board answers a Ping at its next 1 kHz tick, and each frame takes its bytes'
+    // time at 1 Mbaud: the round trip's p99 exceeds a 1 kHz loop's 1 ms period by construction.
+    let emulator = Emulator::start(&[]);
+    let out = run(&[
+        "serve",
+        "--addr",
+        "127.0.0.1:0",
+        "--driver",
+        &format!("serial:{}", emulator.link.display()),
+        "--inner-loop",
+        "pc",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "served --inner-loop pc: {stderr}");
+    assert!(
+        stderr.contains("--inner-loop pc")
+            && stderr.contains("p50")
+            && stderr.contains("p99")
+            && stderr.contains("1000 µs"),
+        "{stderr}"
+    );
+}
