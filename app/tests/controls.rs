@@ -255,3 +255,25 @@ fn the_plots_keep_ten_seconds_and_show_the_limit_acting() {
     h.state_mut().receive(ServerMessage::State(later));
     assert_eq!(h.state().history().len(), kept + 1, "trimmed to 10 s");
 }
+
+#[test]
+fn the_panel_shows_the_boards_start_up_and_link_quality_beside_the_connection() {
+    let mut state = common::home();
+    state.snapshot.startup = delta_core::driver::Startup::Homing;
+    state.snapshot.link = Some(delta_core::driver::LinkQuality {
+        telemetry_hz: 500.0,
+        crc_errors: 3,
+        dropped: 1,
+        reconnects: 2,
+        degraded: false,
+    });
+    let mut h = harness_with(state);
+    h.run();
+    h.get_by_label("homing");
+    h.get_by_label("500 Hz, 3 CRC errors, 1 dropped, 2 reconnects");
+    // The simulator has neither row.
+    let mut h = harness(&[]);
+    h.run();
+    assert!(h.query_by_label("Board link").is_none());
+    assert!(h.query_by_label("Start-up").is_none());
+}

@@ -18,6 +18,7 @@ pub mod readouts;
 pub mod synced;
 pub mod wall;
 
+use delta_core::driver::{LinkQuality, Startup};
 use delta_core::protocol::{ClientMessage, CommandKind, Fault, State};
 use egui::{Button, CollapsingHeader, Color32, Grid, Response, RichText, Ui};
 
@@ -205,6 +206,35 @@ fn section(ui: &mut Ui, title: &str, open: bool, body: impl FnOnce(&mut Ui)) {
         .show(ui, body);
 }
 
+/// Beside the connection: the board's start-up step until it is ready, and the serial link's
+/// quality (the simulator has neither, so its panel is unchanged).
+fn board(ui: &mut Ui, state: &State) {
+    if state.startup != Startup::Ready {
+        ui.label("Start-up");
+        ui.label(RichText::new(state.startup.name()).color(AMBER).strong())
+            .on_hover_text("The board is starting up: motion waits until it is ready");
+        ui.end_row();
+    }
+    if let Some(quality) = &state.link {
+        ui.label("Board link");
+        let colour = if quality.degraded { AMBER } else { GREEN };
+        ui.label(RichText::new(board_link(quality)).color(colour))
+            .on_hover_text(
+                "Telemetry per second of the board's clock, frames dropped (bad CRC, other), \
+                 reconnections; GET /api/metrics has the rest",
+            );
+        ui.end_row();
+    }
+}
+
+/// The serial link's quality in a line.
+fn board_link(q: &LinkQuality) -> String {
+    format!(
+        "{:.0} Hz, {} CRC errors, {} dropped, {} reconnects",
+        q.telemetry_hz, q.crc_errors, q.dropped, q.reconnects
+    )
+}
+
 /// The link, and what the controller is doing in a word each: mode, limit, wall, trajectory.
 fn link(ui: &mut Ui, model: &PanelModel<'_>) {
     Grid::new("link").num_columns(2).show(ui, |ui| {
@@ -218,6 +248,9 @@ fn link(ui: &mut Ui, model: &PanelModel<'_>) {
         };
         ui.label(RichText::new(text).color(colour).strong());
         ui.end_row();
+        if let Some(state) = model.state {
+            board(ui, state);
+        }
         if let Some(url) = model.url {
             ui.label("Server");
             ui.label(url);
