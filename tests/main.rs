@@ -15,4 +15,5 @@ mod load;
 mod operate;
 mod private;
 mod recording;
+mod serial;
 mod websocket;

@@ -21,6 +21,7 @@
 pub mod board;
 pub mod control;
 pub mod driver;
+pub mod host_link;
 pub mod kinematics;
 pub mod limits;
 pub mod link;

@@ -27,6 +27,9 @@
 //! record                     the MCAP recorder thread
 //! replay                     a recording played back
 //! control_loop               the control loop thread
+//! drivers                    the drivers the server adds to delta-core's simulator
+//! drivers::serial            the board on a serial port: the link session over a port thread
+//! drivers::serial::port      the port's thread: read, write, reopen
 //! control_loop::stats        the loop's timing histograms
 //! emulator                   the board emulator: the board model on a pty against the physics
 //! emulator::pty emulator::wire   its pty and symlink; the line: pace, UART ring, corruption
@@ -42,6 +45,7 @@ pub mod clients;
 pub mod clock;
 pub mod commands;
 pub mod control_loop;
+pub mod drivers;
 pub mod emulator;
 pub mod error;
 pub mod http;

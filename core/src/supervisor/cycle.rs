@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 
 use super::{Fault, Mode, Motion, Snapshot, Supervisor};
 use crate::control::JointTargets;
-use crate::driver::{ActuatorCommand, Driver};
+use crate::driver::{Actuation, ActuatorCommand, Driver, Startup};
 use crate::kinematics::Pose;
 
 /// A continuous jog whose deadman ran out brakes this many times harder than the acceleration limit:
@@ -18,6 +18,14 @@ const RATE_FILTER: f64 = 2e-3;
 impl Supervisor {
     /// One control cycle `dt` seconds after the last: read, update, write. A driver error latches a
     /// fault and unpowers the coils; the returned snapshot is always finite.
+    ///
+    /// Each cycle computes the joint demand (the θ targets, the static model's expected current for
+    /// the limit and feedforward current, whether the limit may act); then either the supervisor's
+    /// own [`JointLoops`](crate::control::JointLoops) turn it into PWM, or, where the driver runs
+    /// the joint loop on its board, the driver sends the demand there and reports back the PWM the
+    /// board applied and what its loops did. Until the driver's start-up is ready the supervisor
+    /// demands nothing but allows power ([`Actuation::Standby`]: homing may run); with the e-stop or
+    /// a fault latched it demands [`Actuation::Off`].
     pub fn cycle(&mut self, driver: &mut dyn Driver, dt: f64) -> Snapshot {
         let dt = if dt.is_finite() && dt > 0.0 {
             dt
@@ -27,13 +35,23 @@ impl Supervisor {
         self.seq += 1;
         self.t += dt;
         let previous = self.last.theta;
-        match driver.read(dt) {
+        let fresh = match driver.read(dt) {
             Ok(m) => match Fault::non_finite(&m) {
-                None => self.last = m,
-                Some(fault) => self.latch_fault(fault),
+                None => {
+                    self.last = m;
+                    true
+                }
+                Some(fault) => {
+                    self.latch_fault(fault);
+                    false
+                }
             },
-            Err(e) => self.latch_fault(Fault::from(&e)),
-        }
+            Err(e) => {
+                self.latch_fault(Fault::from(&e));
+                false
+            }
+        };
+        self.sync_driver(driver);
         let alpha = dt / (dt + RATE_FILTER);
         for i in 0..3 {
             self.joint_rate[i] +=
@@ -43,7 +61,13 @@ impl Supervisor {
         if let Some(pose) = &pose {
             self.ee = pose.p;
         }
-        if !self.started && self.fault.is_none() {
+        let ready = self.startup == Startup::Ready;
+        if !ready {
+            // The encoders are not homed yet: wherever they say the robot is means nothing until
+            // they are, so the setpoint is placed once start-up is done.
+            self.started = false;
+        }
+        if !self.started && ready && self.fault.is_none() {
             // Power-on: the robot rests wherever it is (on its stops); start the setpoint there, so
             // it travels to the target within the motion limits instead of stepping.
             let here = self
@@ -60,30 +84,53 @@ impl Supervisor {
             .map_or([0.0; 3], |s| s.map(|j| j.current));
         self.expected = expected;
 
-        let command = if self.estop || self.fault.is_some() {
+        let actuation = if self.estop || self.fault.is_some() {
             self.loops.reset();
-            ActuatorCommand::OFF
+            Actuation::Off
+        } else if !ready {
+            self.loops.reset();
+            Actuation::Standby
         } else {
             match self.mode {
                 Mode::Position => {
                     let setpoint = self.position_setpoint(dt);
-                    self.joint_command(setpoint.as_ref(), expected, dt)
+                    self.joint_demand(setpoint.as_ref(), expected, dt)
                 }
                 Mode::Admittance => {
                     let setpoint = self.admittance_setpoint(dt);
-                    self.joint_command(setpoint.as_ref(), expected, dt)
+                    self.joint_demand(setpoint.as_ref(), expected, dt)
                 }
-                Mode::Impedance => self.impedance_command(pose.as_ref()),
+                Mode::Impedance => Actuation::Pwm(self.impedance_command(pose.as_ref())),
             }
         };
-        self.command = command;
-        if let Err(e) = driver.write(&command) {
+        let on_board = self.loop_on_board();
+        self.command = self.applied(&actuation, on_board && fresh);
+        if let Err(e) = driver.actuate(&actuation) {
             self.latch_fault(Fault::from(&e));
             // Best effort: the link just failed, but try to leave the coils unpowered.
-            let _ = driver.write(&ActuatorCommand::OFF);
-            self.command = ActuatorCommand::OFF;
+            let _ = driver.actuate(&Actuation::Off);
+            if !on_board {
+                self.command = ActuatorCommand::OFF;
+            }
         }
         self.snapshot()
+    }
+
+    /// The PWM the coils get this cycle: what this supervisor commands, or, with the loop on the
+    /// board and fresh telemetry, what the board says it applied. Without fresh telemetry (the
+    /// link is down: a fault is latched and `Off` demanded) it is zero, as commanded and as the
+    /// board's watchdog enforces, not the last frame's figures repeated.
+    fn applied(&self, actuation: &Actuation, board_reports: bool) -> ActuatorCommand {
+        if board_reports {
+            return self
+                .last
+                .board_loop
+                .map_or(ActuatorCommand::OFF, |b| ActuatorCommand { pwm: b.pwm });
+        }
+        match actuation {
+            Actuation::Pwm(command) => *command,
+            Actuation::Off | Actuation::Standby | Actuation::Joints(_) => ActuatorCommand::OFF,
+        }
     }
 
     /// The position-mode setpoint: the shaper towards the target, a trajectory, or a continuous jog;
@@ -158,13 +205,9 @@ impl Supervisor {
         pose
     }
 
-    /// The joint loops driving towards `setpoint` (where it has no pose, towards the last target).
-    fn joint_command(
-        &mut self,
-        setpoint: Option<&Pose>,
-        expected: [f64; 3],
-        dt: f64,
-    ) -> ActuatorCommand {
+    /// The joint demand towards `setpoint` (where it has no pose, towards the last target), turned
+    /// into PWM by the joint loops here, or handed to the driver for the loop on its board.
+    fn joint_demand(&mut self, setpoint: Option<&Pose>, expected: [f64; 3], dt: f64) -> Actuation {
         if let Some(pose) = setpoint {
             self.theta_target = pose.theta();
         }
@@ -177,7 +220,11 @@ impl Supervisor {
             feedforward_current: feedforward,
             limit: self.mode == Mode::Position,
         };
-        self.loops.update(&self.last, &targets, dt)
+        if self.loop_on_board() {
+            Actuation::Joints(targets)
+        } else {
+            Actuation::Pwm(self.loops.update(&self.last, &targets, dt))
+        }
     }
 
     /// Impedance mode: F = virtual spring-damper + wall at the measured platform, τ = Jᵀ F plus the

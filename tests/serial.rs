@@ -1,0 +1,449 @@
+//! `--driver serial:PATH` on a real pseudo-terminal: the test holds the master side and answers as
+//! a board (`delta_core::host_link::test_board`, on `delta_core::link`'s encoders, ticking at
+//! 1 kHz); the server opens the slave side by its path as it would `/dev/ttyACM0`. The board
+//! emulator (`delta-server emulate-board`) is another helper's; once it lands these tests gain the
+//! jog, circle, push and fault cases against it.
+
+use std::io::{Read, Write};
+use std::os::fd::{AsFd, OwnedFd};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use delta_core::host_link::test_board::TestBoard;
+use delta_core::link::LINK_VERSION;
+
+use crate::common::board::Emulator;
+use crate::common::{Server, TIMEOUT, run, wait_for};
+
+/// A pty pair: the master for the board, the slave's path for the server. The slave stays open
+/// here too, so the master never reads a hang-up before the server opens it.
+struct Pty {
+    master: Option<OwnedFd>,
+    _slave: OwnedFd,
+    path: String,
+}
+
+fn pty() -> Pty {
+    use nix::sys::termios::{SetArg, cfmakeraw, tcgetattr, tcsetattr};
+    let pair = nix::pty::openpty(None, None).expect("openpty");
+    let path = nix::unistd::ttyname(pair.slave.as_fd()).expect("ttyname");
+    let mut t = tcgetattr(pair.slave.as_fd()).expect("tcgetattr");
+    cfmakeraw(&mut t);
+    tcsetattr(pair.slave.as_fd(), SetArg::TCSANOW, &t).expect("tcsetattr");
+    Pty {
+        master: Some(pair.master),
+        _slave: pair.slave,
+        path: path.to_string_lossy().into_owned(),
+    }
+}
+
+/// `board` on the master side, ticking with the wall clock, until dropped.
+struct Board {
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Board {
+    fn start(master: OwnedFd, mut board: TestBoard) -> Self {
+        use nix::fcntl::{FcntlArg, OFlag, fcntl};
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        let thread = std::thread::Builder::new()
+            .name("test-board".into())
+            .spawn(move || {
+                let mut file = std::fs::File::from(master);
+                let flags = fcntl(file.as_fd(), FcntlArg::F_GETFL).expect("F_GETFL");
+                let flags = OFlag::from_bits_truncate(flags) | OFlag::O_NONBLOCK;
+                fcntl(file.as_fd(), FcntlArg::F_SETFL(flags)).expect("F_SETFL");
+                let mut buf = [0u8; 512];
+                let start = Instant::now();
+                let mut ticks: u64 = 0;
+                while !flag.load(Ordering::Relaxed) {
+                    while let Ok(n @ 1..) = file.read(&mut buf) {
+                        board.receive(&buf[..n]);
+                    }
+                    let due = start.elapsed().as_millis() as u64;
+                    while ticks < due {
+                        board.tick();
+                        ticks += 1;
+                    }
+                    let out = board.take_output();
+                    if !out.is_empty() {
+                        let _ = file.write_all(&out);
+                    }
+                    std::thread::sleep(Duration::from_micros(200));
+                }
+            })
+            .expect("board thread");
+        Self {
+            stop,
+            thread: Some(thread),
+        }
+    }
+}
+
+impl Drop for Board {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+#[test]
+fn a_board_on_a_pty_is_handshaken_calibrated_homed_and_its_link_measured() {
+    let mut pty = pty();
+    let _board = Board::start(
+        pty.master.take().expect("master"),
+        TestBoard::new(LINK_VERSION),
+    );
+    let port = format!("serial:{}", pty.path);
+    // A lenient link timeout: this test shares a loaded machine, and what it checks is the
+    // start-up and the figures, not the 50 ms detection (the session's tests check that in board
+    // time).
+    let server = Server::start_with(&["--driver", &port, "--link-timeout-ms", "1000"]);
+    let state = server.wait_state("start-up to ready", |s| s["startup"] == "ready");
+    assert_eq!(
+        state["driver"],
+        serde_json::json!({"kind": "serial", "port": pty.path, "baud": 1000000, "inner_loop": "board"}),
+        "{state}"
+    );
+    assert!(state["fault"].is_null(), "{state}");
+    // A push is the simulator's: refused, naming the driver.
+    let (status, body) = server.post("/api/push", r#"{"fx": 1.0}"#);
+    assert_eq!(status, 409, "{body}");
+    assert!(
+        body.to_string().contains("serial driver cannot push"),
+        "{body}"
+    );
+    let link = wait_for(TIMEOUT, "link metrics with telemetry", || {
+        let m = server.metrics();
+        if m["link"]["telemetry_hz"].as_f64().unwrap_or(0.0) > 0.0 {
+            Ok(m)
+        } else {
+            Err(m)
+        }
+    });
+    let link = &link["link"];
+    for key in [
+        "frames_rx",
+        "frames_tx",
+        "bytes_rx",
+        "bytes_tx",
+        "crc_errors",
+        "dropped",
+        "telemetry_hz",
+        "reconnects",
+    ] {
+        assert!(link[key].is_number(), "missing link.{key}: {link}");
+    }
+    assert!(link["rtt_us"]["p50"].is_number() && link["rtt_us"]["p99"].is_number());
+    assert!(link["frames_rx"].as_u64().unwrap_or(0) > 100, "{link}");
+    assert_eq!(link["crc_errors"], 0, "{link}");
+}
+
+#[test]
+fn a_silent_port_is_a_start_up_error_naming_the_port() {
+    let pty = pty();
+    let started = Instant::now();
+    let out = run(&[
+        "serve",
+        "--addr",
+        "127.0.0.1:0",
+        "--driver",
+        &format!("serial:{}", pty.path),
+        "--handshake-timeout-ms",
+        "500",
+    ]);
+    let took = started.elapsed();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "a silent board, yet it served");
+    assert!(stderr.contains(&pty.path), "{stderr}");
+    assert!(took >= Duration::from_millis(500), "{took:?}: {stderr}");
+    assert!(
+        !String::from_utf8_lossy(&out.stdout).contains("listening"),
+        "it must not listen before the board answers"
+    );
+}
+
+#[test]
+fn a_board_of_another_version_is_a_start_up_error_naming_both() {
+    let mut pty = pty();
+    let other = LINK_VERSION + 1;
+    let _board = Board::start(pty.master.take().expect("master"), TestBoard::new(other));
+    let out = run(&[
+        "serve",
+        "--addr",
+        "127.0.0.1:0",
+        "--driver",
+        &format!("serial:{}", pty.path),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "served a board of version {other}");
+    assert!(
+        stderr.contains(&format!("version {other}"))
+            && stderr.contains(&format!("speaks {LINK_VERSION}"))
+            && stderr.contains(&pty.path),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn a_port_that_does_not_exist_is_named() {
+    let out = run(&[
+        "serve",
+        "--addr",
+        "127.0.0.1:0",
+        "--driver",
+        "serial:/dev/delta-no-such-port",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        stderr.contains("cannot open the serial port /dev/delta-no-such-port"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn the_driver_option_is_checked() {
+    let out = run(&["serve", "--addr", "127.0.0.1:0", "--driver", "serial:"]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("serial needs a port"), "{stderr}");
+    let out = run(&["serve", "--addr", "127.0.0.1:0", "--driver", "usb"]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("not a driver"), "{stderr}");
+}
+
+/// The server on the board emulator's port (`delta-server emulate-board`, the real binary: the
+/// board's model at 1 kHz against the physics), with a link timeout lenient enough for a loaded
+/// machine where that is not what is tested.
+fn on_the_emulator(extra: &[&str]) -> (Emulator, Server) {
+    let emulator = Emulator::start(&[]);
+    let port = format!("serial:{}", emulator.link.display());
+    let mut args = vec!["--driver", port.as_str()];
+    args.extend_from_slice(extra);
+    let server = Server::start_with(&args);
+    (emulator, server)
+}
+
+#[test]
+fn on_the_emulator_it_starts_up_tracks_a_target_and_estops() {
+    let (_emulator, server) = on_the_emulator(&["--link-timeout-ms", "500"]);
+    let state = server.wait_state("start-up to ready", |s| s["startup"] == "ready");
+    assert_eq!(state["driver"]["kind"], "serial", "{state}");
+    assert_eq!(state["driver"]["inner_loop"], "board", "{state}");
+    assert!(state["fault"].is_null(), "{state}");
+    // Homed: the robot rises from its stops to the home target and settles there.
+    server.wait_settled(0.5e-3, Duration::from_secs(20));
+    let here = server.state();
+    let ee = crate::common::vec3(&here["ee"]);
+    let body = format!(
+        r#"{{"x": {}, "y": {}, "z": {}}}"#,
+        ee[0] + 0.003,
+        ee[1],
+        ee[2]
+    );
+    let (status, reply) = server.post("/api/target", &body);
+    assert_eq!(status, 200, "{reply}");
+    let settled = server.wait_settled(0.5e-3, Duration::from_secs(20));
+    assert!(settled["fault"].is_null(), "{settled}");
+    let link = server.metrics()["link"].clone();
+    assert!(link["frames_rx"].as_u64().unwrap_or(0) > 100, "{link}");
+    // E-stop: the board's PWM goes to zero; reset re-arms.
+    let (status, _) = server.post("/api/estop", "");
+    assert_eq!(status, 200);
+    server.wait_state("zero PWM after the e-stop", |s| {
+        s["estop"] == true
+            && s["joints"]
+                .as_array()
+                .is_some_and(|j| j.iter().all(|j| j["pwm"] == 0))
+    });
+    let (status, _) = server.post("/api/reset", "");
+    assert_eq!(status, 200);
+    server.wait_state("re-armed", |s| s["estop"] == false);
+    server.wait_settled(0.5e-3, Duration::from_secs(20));
+}
+
+#[test]
+fn on_the_emulator_an_unplug_is_a_fault_and_a_replug_reconnects_holding_zero_until_reset() {
+    let (mut emulator, server) = on_the_emulator(&["--link-timeout-ms", "500"]);
+    server.wait_state("start-up to ready", |s| s["startup"] == "ready");
+    server.wait_settled(0.5e-3, Duration::from_secs(20));
+    let before = server.state();
+    let (unplugged_at, driving, _) = emulator.pwm();
+    assert!(
+        driving.iter().any(|&p| p != 0),
+        "holding against the springs: {driving:?}"
+    );
+    emulator.ok("unplug");
+    let faulted = server.wait_state("a link fault after unplug", |s| !s["fault"].is_null());
+    let kind = faulted["fault"]["kind"]
+        .as_str()
+        .unwrap_or_default()
+        .to_owned();
+    assert!(kind == "link_lost" || kind == "link_timeout", "{faulted}");
+    // Detected in loop time: the cycles between the last good state and the fault.
+    let cycles = crate::common::seq(&faulted) - crate::common::seq(&before);
+    assert!(cycles > 0, "{faulted}");
+    assert!(
+        faulted["joints"]
+            .as_array()
+            .is_some_and(|j| j.iter().all(|j| j["pwm"] == 0)),
+        "zero current commanded: {faulted}"
+    );
+    // The board stops its coils by itself (its watchdog) within 100 ms of simulated time.
+    let stopped_at = wait_for(TIMEOUT, "the board's PWM at zero", || {
+        let (_, pwm, since) = emulator.pwm();
+        if pwm == [0; 3] { Ok(since) } else { Err(pwm) }
+    });
+    assert!(
+        stopped_at - unplugged_at < 0.1,
+        "zero current {:.3} s after the unplug",
+        stopped_at - unplugged_at
+    );
+    emulator.ok("replug");
+    let metrics = wait_for(TIMEOUT, "a reconnection", || {
+        let m = server.metrics();
+        if m["link"]["reconnects"].as_u64().unwrap_or(0) >= 1 {
+            Ok(m)
+        } else {
+            Err(m)
+        }
+    });
+    assert!(metrics["link"]["reconnects"].as_u64() >= Some(1));
+    let back = server.wait_state("start-up again to ready", |s| s["startup"] == "ready");
+    assert!(
+        !back["fault"].is_null(),
+        "the fault holds until Reset: {back}"
+    );
+    let (status, _) = server.post("/api/reset", "");
+    assert_eq!(status, 200);
+    server.wait_state("the fault cleared", |s| s["fault"].is_null());
+    server.wait_settled(0.5e-3, Duration::from_secs(20));
+}
+
+#[test]
+fn on_the_emulator_the_current_limit_yields_under_a_push_and_recovers() {
+    let (mut emulator, server) = on_the_emulator(&["--link-timeout-ms", "500"]);
+    server.wait_state("start-up to ready", |s| s["startup"] == "ready");
+    let held = server.wait_settled(0.5e-3, Duration::from_secs(20));
+    // The hand on the board's platform: the emulator's stdin, as a person's on the bench.
+    emulator.ok("push 0 0 -5");
+    let yielded = server.wait_state("a joint limiting under the push", |s| {
+        s["joints"]
+            .as_array()
+            .is_some_and(|j| j.iter().any(|j| j["status"] == "limiting"))
+    });
+    assert!(yielded["fault"].is_null(), "{yielded}");
+    assert!(
+        crate::common::distance(&yielded["ee"], &held["ee"]) > 0.2e-3,
+        "the platform gave way: {held} → {yielded}"
+    );
+    emulator.ok("push 0 0 0");
+    let back = server.wait_settled(0.5e-3, Duration::from_secs(20));
+    assert!(back["fault"].is_null(), "{back}");
+}
+
+#[test]
+fn on_the_emulator_corrupt_frames_are_counted_and_survived() {
+    let (mut emulator, server) = on_the_emulator(&["--link-timeout-ms", "500"]);
+    server.wait_state("start-up to ready", |s| s["startup"] == "ready");
+    server.wait_settled(0.5e-3, Duration::from_secs(20));
+    emulator.ok("corrupt 0.05");
+    let counted = wait_for(TIMEOUT, "CRC errors counted", || {
+        let m = server.metrics();
+        if m["link"]["crc_errors"].as_u64().unwrap_or(0) >= 20 {
+            Ok(m)
+        } else {
+            Err(m)
+        }
+    });
+    assert!(server.state()["fault"].is_null(), "{counted}");
+    // Still tracking: a new target is reached through the noise.
+    let ee = crate::common::vec3(&server.state()["ee"]);
+    let body = format!(
+        r#"{{"x": {}, "y": {}, "z": {}}}"#,
+        ee[0],
+        ee[1] + 0.003,
+        ee[2]
+    );
+    let (status, reply) = server.post("/api/target", &body);
+    assert_eq!(status, 200, "{reply}");
+    let settled = server.wait_settled(0.5e-3, Duration::from_secs(20));
+    assert!(settled["fault"].is_null(), "{settled}");
+    emulator.ok("corrupt 0");
+}
+
+#[test]
+fn on_the_emulator_at_1_mbaud_the_telemetry_rate_is_the_one_serial_md_computes() {
+    use delta_core::link::rates::{InnerLoop, budget};
+    let (_emulator, server) = on_the_emulator(&["--link-timeout-ms", "500"]);
+    server.wait_state("start-up to ready", |s| s["startup"] == "ready");
+    let computed = budget(InnerLoop::Board, 1_000_000, 1000).telemetry_hz;
+    // Measured on the board's clock (its µs stamps), over its last second: a loaded machine
+    // delays the frames, not the count per second of board time.
+    let metrics = wait_for(TIMEOUT, "a full second of telemetry", || {
+        let m = server.metrics();
+        let hz = m["link"]["telemetry_hz"].as_f64().unwrap_or(0.0);
+        if (hz - computed).abs() <= 0.1 * computed {
+            Ok(m)
+        } else {
+            Err(m)
+        }
+    });
+    let link = &metrics["link"];
+    assert_eq!(
+        link["telemetry_expected_hz"].as_f64(),
+        Some(computed),
+        "{link}"
+    );
+}
+
+#[test]
+fn a_board_emulated_in_another_protocol_version_is_a_start_up_error_naming_both() {
+    let emulator = Emulator::start(&["--protocol-version", "2"]);
+    let out = run(&[
+        "serve",
+        "--addr",
+        "127.0.0.1:0",
+        "--driver",
+        &format!("serial:{}", emulator.link.display()),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "served a version-2 board");
+    assert!(
+        stderr.contains("version 2") && stderr.contains(&format!("speaks {LINK_VERSION}")),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn inner_loop_pc_is_refused_giving_the_round_trip_where_the_link_cannot_keep_the_loop_rate() {
+    // The emulated board answers a Ping at its next 1 kHz tick, and each frame takes its bytes'
+    // time at 1 Mbaud: the round trip's p99 exceeds a 1 kHz loop's 1 ms period by construction.
+    let emulator = Emulator::start(&[]);
+    let out = run(&[
+        "serve",
+        "--addr",
+        "127.0.0.1:0",
+        "--driver",
+        &format!("serial:{}", emulator.link.display()),
+        "--inner-loop",
+        "pc",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "served --inner-loop pc: {stderr}");
+    assert!(
+        stderr.contains("--inner-loop pc")
+            && stderr.contains("p50")
+            && stderr.contains("p99")
+            && stderr.contains("1000 µs"),
+        "{stderr}"
+    );
+}
