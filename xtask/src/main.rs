@@ -60,6 +60,13 @@ fn main() -> anyhow::Result<()> {
                 "delta-server",
                 "--bench",
                 "serve",
+            ]))?;
+            cmd::run(cmd::cargo(&root).args([
+                "bench",
+                "--package",
+                "delta-server",
+                "--bench",
+                "link",
             ]))
         }
         Some("firmware") => {
