@@ -16,4 +16,5 @@ mod operate;
 mod private;
 mod recording;
 mod serial;
+mod sides;
 mod websocket;

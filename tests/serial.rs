@@ -1,8 +1,10 @@
 //! `--driver serial:PATH` on a real pseudo-terminal: the test holds the master side and answers as
 //! a board (`delta_core::host_link::test_board`, on `delta_core::link`'s encoders, ticking at
-//! 1 kHz); the server opens the slave side by its path as it would `/dev/ttyACM0`. The board
-//! emulator (`delta-server emulate-board`) is another helper's; once it lands these tests gain the
-//! jog, circle, push and fault cases against it.
+//! 1 kHz); the server opens the slave side by its path as it would `/dev/ttyACM0`. Then the
+//! serial-only cases on the board emulator (`delta-server emulate-board`): unplug and replug,
+//! corrupt frames, the telemetry rate, a wrong protocol version, `--inner-loop pc` refused. The
+//! scenarios every driver shares (start-up, jog, circle, push, e-stop) are in `sides.rs`, on the
+//! simulator, the emulator and the HIL alike.
 
 use std::io::{Read, Write};
 use std::os::fd::{AsFd, OwnedFd};
@@ -233,44 +235,6 @@ fn on_the_emulator(extra: &[&str]) -> (Emulator, Server) {
 }
 
 #[test]
-fn on_the_emulator_it_starts_up_tracks_a_target_and_estops() {
-    let (_emulator, server) = on_the_emulator(&["--link-timeout-ms", "500"]);
-    let state = server.wait_state("start-up to ready", |s| s["startup"] == "ready");
-    assert_eq!(state["driver"]["kind"], "serial", "{state}");
-    assert_eq!(state["driver"]["inner_loop"], "board", "{state}");
-    assert!(state["fault"].is_null(), "{state}");
-    // Homed: the robot rises from its stops to the home target and settles there.
-    server.wait_settled(0.5e-3, Duration::from_secs(20));
-    let here = server.state();
-    let ee = crate::common::vec3(&here["ee"]);
-    let body = format!(
-        r#"{{"x": {}, "y": {}, "z": {}}}"#,
-        ee[0] + 0.003,
-        ee[1],
-        ee[2]
-    );
-    let (status, reply) = server.post("/api/target", &body);
-    assert_eq!(status, 200, "{reply}");
-    let settled = server.wait_settled(0.5e-3, Duration::from_secs(20));
-    assert!(settled["fault"].is_null(), "{settled}");
-    let link = server.metrics()["link"].clone();
-    assert!(link["frames_rx"].as_u64().unwrap_or(0) > 100, "{link}");
-    // E-stop: the board's PWM goes to zero; reset re-arms.
-    let (status, _) = server.post("/api/estop", "");
-    assert_eq!(status, 200);
-    server.wait_state("zero PWM after the e-stop", |s| {
-        s["estop"] == true
-            && s["joints"]
-                .as_array()
-                .is_some_and(|j| j.iter().all(|j| j["pwm"] == 0))
-    });
-    let (status, _) = server.post("/api/reset", "");
-    assert_eq!(status, 200);
-    server.wait_state("re-armed", |s| s["estop"] == false);
-    server.wait_settled(0.5e-3, Duration::from_secs(20));
-}
-
-#[test]
 fn on_the_emulator_an_unplug_is_a_fault_and_a_replug_reconnects_holding_zero_until_reset() {
     let (mut emulator, server) = on_the_emulator(&["--link-timeout-ms", "500"]);
     server.wait_state("start-up to ready", |s| s["startup"] == "ready");
@@ -326,28 +290,6 @@ fn on_the_emulator_an_unplug_is_a_fault_and_a_replug_reconnects_holding_zero_unt
     assert_eq!(status, 200);
     server.wait_state("the fault cleared", |s| s["fault"].is_null());
     server.wait_settled(0.5e-3, Duration::from_secs(20));
-}
-
-#[test]
-fn on_the_emulator_the_current_limit_yields_under_a_push_and_recovers() {
-    let (mut emulator, server) = on_the_emulator(&["--link-timeout-ms", "500"]);
-    server.wait_state("start-up to ready", |s| s["startup"] == "ready");
-    let held = server.wait_settled(0.5e-3, Duration::from_secs(20));
-    // The hand on the board's platform: the emulator's stdin, as a person's on the bench.
-    emulator.ok("push 0 0 -5");
-    let yielded = server.wait_state("a joint limiting under the push", |s| {
-        s["joints"]
-            .as_array()
-            .is_some_and(|j| j.iter().any(|j| j["status"] == "limiting"))
-    });
-    assert!(yielded["fault"].is_null(), "{yielded}");
-    assert!(
-        crate::common::distance(&yielded["ee"], &held["ee"]) > 0.2e-3,
-        "the platform gave way: {held} → {yielded}"
-    );
-    emulator.ok("push 0 0 0");
-    let back = server.wait_settled(0.5e-3, Duration::from_secs(20));
-    assert!(back["fault"].is_null(), "{back}");
 }
 
 #[test]

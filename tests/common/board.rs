@@ -3,7 +3,9 @@
 //! stdout line), the PC's end of that port ([`Port`]: raw, non-blocking, framed with delta-core's
 //! link), and the PC's conversions of the robot description into the board's integers
 //! (`docs/SERIAL.md` section 9, "Converting on the PC"). `delta-hil` prints its port and answers
-//! the same commands, so a test written on [`Emulator`]'s methods can drive either.
+//! the same commands, so a test written on [`Emulator`]'s methods can drive either
+//! ([`Emulator::start_hil`], found by [`Hil::find`]); [`BoardSide`] names the three a server may
+//! drive.
 
 use std::fs::File;
 use std::io::{BufRead, BufReader, Read, Write};
@@ -25,7 +27,9 @@ use nix::poll::{PollFd, PollFlags, PollTimeout, poll};
 
 use super::{SERVER, TIMEOUT, machine};
 
-/// A running `delta-server emulate-board`, quit (or killed) when dropped.
+/// A running board process, quit (or killed) when dropped: `delta-server emulate-board`
+/// ([`Emulator::start`]) or `delta-hil`, the firmware in simavr ([`Emulator::start_hil`]), which
+/// print their port's path first and answer the same stdin commands.
 pub struct Emulator {
     child: Child,
     stdin: Option<ChildStdin>,
@@ -38,15 +42,26 @@ pub struct Emulator {
 impl Emulator {
     /// Starts `delta-server emulate-board ARGS` and reads the port's path.
     pub fn start(args: &[&str]) -> Self {
+        let mut command = Command::new(SERVER);
+        command.arg("emulate-board").args(args);
+        Self::spawn(command, "delta-server emulate-board")
+    }
+
+    /// Starts `delta-hil` on the firmware (see [`Hil::find`]) and reads the port's path.
+    pub fn start_hil(hil: &Hil) -> Self {
+        let mut command = Command::new(&hil.exe);
+        command.arg("--elf").arg(&hil.elf);
+        Self::spawn(command, "delta-hil")
+    }
+
+    fn spawn(mut command: Command, what: &str) -> Self {
         let machine = machine::share();
-        let mut child = Command::new(SERVER)
-            .arg("emulate-board")
-            .args(args)
+        let mut child = command
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
             .spawn()
-            .expect("spawn delta-server emulate-board");
+            .unwrap_or_else(|e| panic!("spawn {what}: {e}"));
         let stdin = child.stdin.take();
         let stdout = child.stdout.take().expect("stdout");
         let (tx, lines) = sync_channel(64);
@@ -60,7 +75,11 @@ impl Emulator {
                 }
             })
             .expect("stdout reader");
-        let link = PathBuf::from(lines.recv_timeout(TIMEOUT).expect("the port's path, first"));
+        let link = PathBuf::from(
+            lines
+                .recv_timeout(TIMEOUT)
+                .unwrap_or_else(|_| panic!("{what} printed no port path")),
+        );
         assert!(link.is_absolute(), "a bare path: {link:?}");
         Self {
             child,
@@ -150,6 +169,85 @@ impl Drop for Emulator {
             }
             let _ = self.child.kill();
             let _ = self.child.wait();
+        }
+    }
+}
+
+/// Which board the server drives ([`super::side::OnSide`]): the end-to-end scenarios of
+/// `tests/sides.rs` run on each.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BoardSide {
+    /// `--driver sim`: the simulator in the server.
+    Sim,
+    /// `--driver serial:PTY` on `delta-server emulate-board`.
+    Emulator,
+    /// `--driver serial:PTY` on `delta-hil`: the real firmware in simavr against the plant.
+    Hil,
+}
+
+/// Where `delta-hil` and the firmware are, found beside the server under test.
+pub struct Hil {
+    /// `delta-hil`, next to `delta-server` in the target directory (cargo builds it with the
+    /// workspace; `cargo build -p delta-hil` alone after a change to it).
+    pub exe: PathBuf,
+    /// `$DELTA_FIRMWARE_ELF`, else `firmware/delta.elf` in the target directory (`cargo xtask
+    /// firmware`).
+    pub elf: PathBuf,
+}
+
+impl Hil {
+    /// The harness and firmware, or `None` with the reason on stderr where either is missing
+    /// (or `delta-hil` was built without simavr) — hil/tests/hil.rs's convention: the tests say
+    /// so and pass, unless `DELTA_HIL_REQUIRED` is set (`cargo xtask test` sets it after
+    /// installing the AVR packages and building the firmware), when they fail saying why.
+    pub fn find() -> Option<Self> {
+        let exe = Path::new(SERVER).with_file_name("delta-hil");
+        let elf = std::env::var_os("DELTA_FIRMWARE_ELF").map_or_else(
+            || {
+                let target = Path::new(SERVER).parent().and_then(Path::parent);
+                target
+                    .unwrap_or(Path::new("target"))
+                    .join("firmware/delta.elf")
+            },
+            PathBuf::from,
+        );
+        let built_with_simavr = || {
+            Command::new(&exe)
+                .arg("--version")
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .status()
+                .is_ok_and(|s| s.success())
+        };
+        let missing = if !exe.is_file() {
+            Some(format!(
+                "no harness at {} (cargo build -p delta-hil)",
+                exe.display()
+            ))
+        } else if !built_with_simavr() {
+            Some(format!(
+                "{} was built without simavr (install libsimavr-dev, rebuild)",
+                exe.display()
+            ))
+        } else if !elf.is_file() {
+            Some(format!(
+                "no firmware at {} (cargo xtask firmware)",
+                elf.display()
+            ))
+        } else {
+            None
+        };
+        match missing {
+            None => Some(Self { exe, elf }),
+            Some(why) if std::env::var_os("DELTA_HIL_REQUIRED").is_some() => {
+                panic!("the hardware-in-the-loop case cannot run: {why}")
+            }
+            Some(why) => {
+                eprintln!(
+                    "skipped: {why}; cargo xtask test installs simavr and builds the firmware"
+                );
+                None
+            }
         }
     }
 }

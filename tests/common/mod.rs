@@ -1,10 +1,12 @@
 //! The one harness of the end-to-end tests: it starts the real `delta-server` binary (a server on
 //! a free loopback port, or a one-shot CLI command), talks to it over HTTP and WebSocket, and waits
 //! for what the tests expect to happen (see [`wait`]: never for a fixed time). [`machine`] says
-//! which tests may run side by side in this one test binary.
+//! which tests may run side by side in this one test binary; [`board`] starts the board processes
+//! (the emulator, the HIL harness) and [`side`] a server on any of them or on the simulator.
 
 pub mod board;
 pub mod machine;
+pub mod side;
 pub mod wait;
 pub mod ws;
 

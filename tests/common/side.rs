@@ -1,0 +1,90 @@
+//! A server on one [`BoardSide`]: the simulator, or the serial driver on a board process (the
+//! emulator or the HIL harness), started together and stopped together, with what differs
+//! between the sides (how a push is applied, how long a wait may take) in one place.
+
+use std::time::Duration;
+
+use super::board::{BoardSide, Emulator, Hil};
+use super::{Server, TIMEOUT, machine};
+
+/// The server's `--link-timeout-ms` on a serial side: lenient, for a loaded machine where the
+/// 50 ms detection is not what a scenario tests (the HIL runs slower than the wall clock, so its
+/// telemetry comes further apart in the server's time).
+const fn link_timeout_ms(side: BoardSide) -> &'static str {
+    match side {
+        BoardSide::Hil => "1000",
+        _ => "500",
+    }
+}
+
+/// A server on one side, with its board process where there is one; both stopped when dropped.
+pub struct OnSide {
+    pub side: BoardSide,
+    pub server: Server,
+    /// The emulator or the HIL harness (none on the simulator).
+    pub board: Option<Emulator>,
+    /// Held for as long as both run (a HIL side is heavy: simavr takes a core).
+    _machine: machine::Machine,
+}
+
+impl OnSide {
+    /// The server on `side`, started; `None` where the HIL cannot run here and may be skipped
+    /// ([`Hil::find`]).
+    pub fn start(side: BoardSide) -> Option<Self> {
+        let (machine, board) = match side {
+            BoardSide::Sim => (machine::share(), None),
+            BoardSide::Emulator => (machine::share(), Some(Emulator::start(&[]))),
+            BoardSide::Hil => {
+                let hil = Hil::find()?;
+                let machine = machine::heavy();
+                (machine, Some(Emulator::start_hil(&hil)))
+            }
+        };
+        let server = match &board {
+            None => Server::start(),
+            Some(board) => {
+                let port = format!("serial:{}", board.link.display());
+                Server::start_with(&[
+                    "--driver",
+                    &port,
+                    "--link-timeout-ms",
+                    link_timeout_ms(side),
+                ])
+            }
+        };
+        Some(Self {
+            side,
+            server,
+            board,
+            _machine: machine,
+        })
+    }
+
+    /// How long a wall-clock wait for the robot may take here: the HIL runs slower than real
+    /// time on a loaded machine (0.4-1.3x), and a deadline only turns a hang into a failure.
+    pub fn patience(&self) -> Duration {
+        match self.side {
+            BoardSide::Hil => 3 * TIMEOUT,
+            _ => TIMEOUT,
+        }
+    }
+
+    /// A hand on the platform, N: `/api/push` on the simulator, `push FX FY FZ` on the board's
+    /// stdin on a serial side (the server of a real board cannot push).
+    pub fn push(&mut self, force: [f64; 3]) {
+        let [fx, fy, fz] = force;
+        match self.board.as_mut() {
+            None => {
+                let body = format!(r#"{{"fx": {fx}, "fy": {fy}, "fz": {fz}}}"#);
+                let (status, reply) = self.server.post("/api/push", &body);
+                assert_eq!(status, 200, "{reply}");
+            }
+            Some(board) => board.ok(&format!("push {fx} {fy} {fz}")),
+        }
+    }
+
+    /// The PWM the board drives, by its own account (`pwm`); `None` on the simulator.
+    pub fn board_pwm(&mut self) -> Option<[i16; 3]> {
+        self.board.as_mut().map(|b| b.pwm().1)
+    }
+}
