@@ -167,6 +167,7 @@ fn delta_cores_joint_loop_and_the_firmwares_command_the_same_pwm_to_the_bit() {
             encoder_counts: n,
             current_counts: adc,
             force: None,
+            board_loop: None,
         };
         let targets = JointTargets {
             theta: target.map(|t| f64::from(t) / cpr),

@@ -251,7 +251,10 @@ fn gains_and_the_limit_reach_the_board_or_are_refused_whole() {
         }),
         &mut board,
     ) {
+        // The board's per-tick field holds kd up to 0.25 PWM·s/count at 1 kHz; since the shared
+        // ranges of `limits.rs` match the board's fields, the range check refuses it first.
         Err(CommandError::Unsupported(why)) => assert!(why.contains("kd"), "{why}"),
+        Err(CommandError::OutOfRange { field: "kd", .. }) => {}
         other => panic!("expected a refusal, got {other:?}"),
     }
     assert_eq!(sup.joint_loops().gains(), before, "nothing changed");
