@@ -1,5 +1,5 @@
 //! The harness as a board on a port: the [`Rig`] in lockstep, UART0 bridged to the harness's own
-//! pty behind a stable symlink, stdin commands ([`crate::commands`]), paced to the wall clock
+//! pty behind a stable symlink, stdin commands ([`delta_core::board::bench`], shared with `emulate-board`), paced to the wall clock
 //! (or not: `--unpaced` runs as fast as it can).
 //!
 //! Time is the chip's: one simulated millisecond (ten substeps) per turn of the loop; commands are
@@ -22,10 +22,10 @@ use delta_core::link::{Decoder, Message, Telemetry};
 use delta_core::robot::RobotDescription;
 
 use crate::board_map;
-use crate::commands::{self, Command};
 use crate::frames::{Corrupter, Splitter};
 use crate::pty::{Link, Pty};
 use crate::rig::Rig;
+use delta_core::board::bench::{self, Command};
 
 /// How the harness runs.
 #[derive(Debug, Clone)]
@@ -126,14 +126,14 @@ pub fn run(options: Options, out: &mut dyn Write) -> anyhow::Result<String> {
                 let reply = match Command::parse(&line) {
                     Err(why) => format!("error: {why}"),
                     Ok(Command::Quit) => {
-                        writeln!(out, "{}", commands::ok(&line))?;
+                        writeln!(out, "{}", bench::ok(&line))?;
                         out.flush()?;
                         return Ok(());
                     }
                     Ok(Command::Unplug) => match pty.take() {
                         Some(_) => {
                             from_pc.clear();
-                            commands::ok(&line)
+                            bench::ok(&line)
                         }
                         None => "error: already unplugged".into(),
                     },
@@ -144,44 +144,23 @@ pub fn run(options: Options, out: &mut dyn Write) -> anyhow::Result<String> {
                             let p = Pty::open().context("opening a pty")?;
                             link.point(p.slave_path()).context("re-pointing the link")?;
                             pty = Some(p);
-                            commands::ok(&line)
+                            bench::ok(&line)
                         }
                     }
                     Ok(Command::Stall(ms)) => {
                         stall_until = rig.time() + f64::from(ms) / 1000.0;
-                        commands::ok(&line)
+                        bench::ok(&line)
                     }
                     Ok(Command::Corrupt(share)) => {
                         corrupter.set_share(share);
-                        commands::ok(&line)
+                        bench::ok(&line)
                     }
                     Ok(Command::Push(force)) => {
                         rig.push(force);
-                        commands::ok(&line)
+                        bench::ok(&line)
                     }
-                    Ok(Command::Pwm) => {
-                        let p = rig.pwm();
-                        format!(
-                            "pwm {:.6} {} {} {} {:.6}",
-                            rig.time(),
-                            p[0],
-                            p[1],
-                            p[2],
-                            rig.pwm_since()
-                        )
-                    }
-                    Ok(Command::State) => match &last_telemetry {
-                        Some(t) => format!(
-                            "state {:.6} {} {} {} {} {}",
-                            rig.time(),
-                            t.mode as u8,
-                            t.faults.bits(),
-                            t.counts[0],
-                            t.counts[1],
-                            t.counts[2]
-                        ),
-                        None => "error: the board has sent no telemetry yet".into(),
-                    },
+                    Ok(Command::Pwm) => bench::pwm_line(rig.time(), rig.pwm(), rig.pwm_since()),
+                    Ok(Command::State) => bench::state_line(rig.time(), last_telemetry.as_ref()),
                     Ok(Command::Plant) => plant_line(&rig),
                     Ok(Command::Isr) => {
                         let s = rig
@@ -240,17 +219,7 @@ pub fn run(options: Options, out: &mut dyn Write) -> anyhow::Result<String> {
 
 fn plant_line(rig: &Rig) -> String {
     let p = rig.plant();
-    let (theta, current) = (p.theta(), p.current());
-    format!(
-        "plant {:.6} {:.6} {:.6} {:.6} {:.4} {:.4} {:.4}",
-        rig.time(),
-        theta[0],
-        theta[1],
-        theta[2],
-        current[0],
-        current[1],
-        current[2]
-    )
+    bench::plant_line(rig.time(), p.theta(), p.current())
 }
 
 /// Lines of stdin, read on their own thread; `None` once stdin ends. The queue holds 64 lines: a

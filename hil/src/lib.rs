@@ -9,7 +9,6 @@
 //! quadrature and frame helpers, and the binary's refusal to run.
 
 pub mod board_map;
-pub mod commands;
 pub mod firmware_host;
 pub mod frames;
 pub mod pc;
