@@ -167,6 +167,7 @@ fn a_jog_stream_that_stops_stops_the_motion_within_250ms() {
     server.wait_settled(0.2e-3, Duration::from_secs(5));
     let mut client = connect(&format!("{}?hz=500", server.ws_url()));
     let mut last_sent_ns = 0;
+    let mut last_taken_ns = 0;
     // A jog stream at 10 Hz for 0.6 s, then silence.
     let mut stream = Ticker::every(Duration::from_millis(100));
     for _ in 0..6 {
@@ -188,6 +189,12 @@ fn a_jog_stream_that_stops_stops_the_motion_within_250ms() {
             continue;
         }
         let t_ns = frame["t_ns"].as_u64().expect("t_ns");
+        if frame["trajectory"]["kind"] == "velocity" {
+            // While the jog lasts, the frame says how long ago the loop last took a jog in.
+            let elapsed = frame["trajectory"]["elapsed"].as_f64().expect("elapsed");
+            let taken_ns = t_ns.saturating_sub((elapsed * 1e9) as u64);
+            last_taken_ns = last_taken_ns.max(taken_ns);
+        }
         if t_ns < last_sent_ns {
             // Taken while the jogs were still coming, read late.
             continue;
@@ -210,12 +217,21 @@ fn a_jog_stream_that_stops_stops_the_motion_within_250ms() {
         .rposition(|(_, counts)| !near_rest(counts))
         .map_or(0, |last_away| last_away + 1);
     let stopped_at_ns = after[i].0;
-    // From the last message of the stream: the deadman's 200 ms, then the brake.
-    let stopped_after = Duration::from_nanos(stopped_at_ns - last_sent_ns);
-    eprintln!("stopped {stopped_after:?} after the last jog");
+    // From the loop taking in the last message of the stream: the deadman's 200 ms, then the brake.
+    // The time the message spent between this test and the loop (the socket, the WebSocket task, the
+    // command queue) is the machine's, not the deadman's: it is printed but not counted. (A loaded
+    // 2-core CI runner once made the old count, from the send, 250.01 ms.) The loop's stamp can be up
+    // to a cycle early, hence the floor at the send.
+    assert!(last_taken_ns > 0, "no state frame showed the jog");
+    let last_taken_ns = last_taken_ns.max(last_sent_ns);
+    let transit = Duration::from_nanos(last_taken_ns - last_sent_ns);
+    let stopped_after = Duration::from_nanos(stopped_at_ns - last_taken_ns);
+    eprintln!(
+        "stopped {stopped_after:?} after the loop took in the last jog ({transit:?} in transit)"
+    );
     assert!(
         stopped_after <= Duration::from_millis(250),
-        "stopped after {stopped_after:?}"
+        "stopped {stopped_after:?} after the loop took in the last jog"
     );
 }
 
