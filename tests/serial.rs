@@ -1,108 +1,32 @@
-//! `--driver serial:PATH` on a real pseudo-terminal: the test holds the master side and answers as
-//! a board (`delta_core::host_link::test_board`, on `delta_core::link`'s encoders, ticking at
-//! 1 kHz); the server opens the slave side by its path as it would `/dev/ttyACM0`. Then the
+//! `--driver serial:PATH` on a real pseudo-terminal: a board (`delta_core::host_link::test_board`,
+//! on `delta_core::link`'s encoders) answers on its master side at 1 kHz
+//! (`delta_pty::ClockedBoard`); the server opens the slave side by its path as it would `/dev/ttyACM0`. Then the
 //! serial-only cases on the board emulator (`delta-server emulate-board`): unplug and replug,
 //! corrupt frames, the telemetry rate, a wrong protocol version, `--inner-loop pc` refused. The
 //! scenarios every driver shares (start-up, jog, circle, push, e-stop) are in `sides.rs`, on the
 //! simulator, the emulator and the HIL alike.
 
-use std::io::{Read, Write};
-use std::os::fd::{AsFd, OwnedFd};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use delta_core::host_link::test_board::TestBoard;
 use delta_core::link::LINK_VERSION;
+use delta_pty::{ClockedBoard, Pty};
 
 use crate::common::board::Emulator;
 use crate::common::{Server, TIMEOUT, run, wait_for};
 
-/// A pty pair: the master for the board, the slave's path for the server. The slave stays open
-/// here too, so the master never reads a hang-up before the server opens it.
-struct Pty {
-    master: Option<OwnedFd>,
-    _slave: OwnedFd,
-    path: String,
-}
-
-fn pty() -> Pty {
-    use nix::sys::termios::{SetArg, cfmakeraw, tcgetattr, tcsetattr};
-    let pair = nix::pty::openpty(None, None).expect("openpty");
-    let path = nix::unistd::ttyname(pair.slave.as_fd()).expect("ttyname");
-    let mut t = tcgetattr(pair.slave.as_fd()).expect("tcgetattr");
-    cfmakeraw(&mut t);
-    tcsetattr(pair.slave.as_fd(), SetArg::TCSANOW, &t).expect("tcsetattr");
-    Pty {
-        master: Some(pair.master),
-        _slave: pair.slave,
-        path: path.to_string_lossy().into_owned(),
-    }
-}
-
-/// `board` on the master side, ticking with the wall clock, until dropped.
-struct Board {
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
-}
-
-impl Board {
-    fn start(master: OwnedFd, mut board: TestBoard) -> Self {
-        use nix::fcntl::{FcntlArg, OFlag, fcntl};
-        let stop = Arc::new(AtomicBool::new(false));
-        let flag = stop.clone();
-        let thread = std::thread::Builder::new()
-            .name("test-board".into())
-            .spawn(move || {
-                let mut file = std::fs::File::from(master);
-                let flags = fcntl(file.as_fd(), FcntlArg::F_GETFL).expect("F_GETFL");
-                let flags = OFlag::from_bits_truncate(flags) | OFlag::O_NONBLOCK;
-                fcntl(file.as_fd(), FcntlArg::F_SETFL(flags)).expect("F_SETFL");
-                let mut buf = [0u8; 512];
-                let start = Instant::now();
-                let mut ticks: u64 = 0;
-                while !flag.load(Ordering::Relaxed) {
-                    while let Ok(n @ 1..) = file.read(&mut buf) {
-                        board.receive(&buf[..n]);
-                    }
-                    let due = start.elapsed().as_millis() as u64;
-                    while ticks < due {
-                        board.tick();
-                        ticks += 1;
-                    }
-                    let out = board.take_output();
-                    if !out.is_empty() {
-                        let _ = file.write_all(&out);
-                    }
-                    std::thread::sleep(Duration::from_micros(200));
-                }
-            })
-            .expect("board thread");
-        Self {
-            stop,
-            thread: Some(thread),
-        }
-    }
-}
-
-impl Drop for Board {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
+/// A pty for the board, and its slave's path for the server.
+fn pty() -> (Pty, String) {
+    let pty = Pty::open().expect("openpty");
+    let path = pty.slave_path().to_string_lossy().into_owned();
+    (pty, path)
 }
 
 #[test]
 fn a_board_on_a_pty_is_handshaken_calibrated_homed_and_its_link_measured() {
-    let mut pty = pty();
-    let _board = Board::start(
-        pty.master.take().expect("master"),
-        TestBoard::new(LINK_VERSION),
-    );
-    let port = format!("serial:{}", pty.path);
+    let (pty, path) = pty();
+    let _board = ClockedBoard::start(pty, TestBoard::new(LINK_VERSION)).expect("board");
+    let port = format!("serial:{path}");
     // A lenient link timeout: this test shares a loaded machine, and what it checks is the
     // start-up and the figures, not the 50 ms detection (the session's tests check that in board
     // time).
@@ -110,7 +34,7 @@ fn a_board_on_a_pty_is_handshaken_calibrated_homed_and_its_link_measured() {
     let state = server.wait_state("start-up to ready", |s| s["startup"] == "ready");
     assert_eq!(
         state["driver"],
-        serde_json::json!({"kind": "serial", "port": pty.path, "baud": 1000000, "inner_loop": "board"}),
+        serde_json::json!({"kind": "serial", "port": path, "baud": 1000000, "inner_loop": "board"}),
         "{state}"
     );
     assert!(state["fault"].is_null(), "{state}");
@@ -149,21 +73,21 @@ fn a_board_on_a_pty_is_handshaken_calibrated_homed_and_its_link_measured() {
 
 #[test]
 fn a_silent_port_is_a_start_up_error_naming_the_port() {
-    let pty = pty();
+    let (_pty, path) = pty();
     let started = Instant::now();
     let out = run(&[
         "serve",
         "--addr",
         "127.0.0.1:0",
         "--driver",
-        &format!("serial:{}", pty.path),
+        &format!("serial:{path}"),
         "--handshake-timeout-ms",
         "500",
     ]);
     let took = started.elapsed();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "a silent board, yet it served");
-    assert!(stderr.contains(&pty.path), "{stderr}");
+    assert!(stderr.contains(&path), "{stderr}");
     assert!(took >= Duration::from_millis(500), "{took:?}: {stderr}");
     assert!(
         !String::from_utf8_lossy(&out.stdout).contains("listening"),
@@ -173,22 +97,22 @@ fn a_silent_port_is_a_start_up_error_naming_the_port() {
 
 #[test]
 fn a_board_of_another_version_is_a_start_up_error_naming_both() {
-    let mut pty = pty();
+    let (pty, path) = pty();
     let other = LINK_VERSION + 1;
-    let _board = Board::start(pty.master.take().expect("master"), TestBoard::new(other));
+    let _board = ClockedBoard::start(pty, TestBoard::new(other)).expect("board");
     let out = run(&[
         "serve",
         "--addr",
         "127.0.0.1:0",
         "--driver",
-        &format!("serial:{}", pty.path),
+        &format!("serial:{path}"),
     ]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "served a board of version {other}");
     assert!(
         stderr.contains(&format!("version {other}"))
             && stderr.contains(&format!("speaks {LINK_VERSION}"))
-            && stderr.contains(&pty.path),
+            && stderr.contains(&path),
         "{stderr}"
     );
 }

@@ -18,12 +18,12 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
+use delta_core::link::tamper::{Corrupter, Splitter};
 use delta_core::link::{Decoder, Message, Telemetry};
 use delta_core::robot::RobotDescription;
+use delta_pty::{Link, Pty};
 
 use crate::board_map;
-use crate::frames::{Corrupter, Splitter};
-use crate::pty::{Link, Pty};
 use crate::rig::Rig;
 use delta_core::board::bench::{self, Command};
 
@@ -52,7 +52,7 @@ pub const MAX_CATCH_UP: f64 = 0.005;
 pub fn run(options: Options, out: &mut dyn Write) -> anyhow::Result<String> {
     let mut rig = Rig::new(&options.elf, &options.robot)
         .with_context(|| format!("loading {}", options.elf.display()))?;
-    let link = Link::new(options.link.clone()).context("making the link path")?;
+    let link = Link::new(options.link.clone(), "delta-hil").context("making the link path")?;
     let mut pty = Some(Pty::open().context("opening a pty")?);
     if let Some(p) = &pty {
         link.point(p.slave_path())
@@ -82,7 +82,8 @@ pub fn run(options: Options, out: &mut dyn Write) -> anyhow::Result<String> {
             for _ in 0..TURN_SUBSTEPS {
                 if let Some(p) = pty.as_mut() {
                     read_buf.clear();
-                    p.read_into(&mut read_buf).context("reading the pty")?;
+                    p.read_into(&mut read_buf, usize::MAX)
+                        .context("reading the pty")?;
                     from_pc.extend(&read_buf);
                 }
                 while let Some(&b) = from_pc.front() {

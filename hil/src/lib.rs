@@ -6,13 +6,11 @@
 //!
 //! Where simavr is not installed (no `cfg(simavr)`, see build.rs) only the parts that need no
 //! simulator are built: the firmware's C compiled for the host ([`firmware_host`]), the
-//! quadrature and frame helpers, and the binary's refusal to run.
+//! quadrature helpers, and the binary's refusal to run.
 
 pub mod board_map;
 pub mod firmware_host;
-pub mod frames;
 pub mod pc;
-pub mod pty;
 pub mod quadrature;
 
 #[cfg(simavr)]

@@ -32,7 +32,7 @@
 //! drivers::serial::port      the port's thread: read, write, reopen
 //! control_loop::stats        the loop's timing histograms
 //! emulator                   the board emulator: the board model on a pty against the physics
-//! emulator::pty emulator::wire   its pty and symlink; the line: pace, UART ring, corruption
+//! emulator::wire             the line: pace, UART ring (its pty is delta-pty's, corruption core's)
 //! realtime                   SCHED_FIFO and mlockall requests
 //! clock                      the one wall clock (now_ns)
 //! cli                        the command line's options

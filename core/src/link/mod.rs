@@ -15,6 +15,7 @@
 //!   buffer, and yields `Result<Frame, LinkError>` per frame, counting each kind of error.
 //! - [`fixed`]: the board's fixed-point formats and the PC's conversions into them.
 //! - [`rates`]: what each baud rate carries, from the frame sizes; [`seq`]: lost-frame counting.
+//! - [`tamper`]: the benches' deliberate damage to the line (`corrupt P`).
 //!
 //! What runs where: in `--inner-loop board` (the default on serial) the board closes the joint PID
 //! and the current limit at 1 kHz, the PC streams `Setpoint`s and supervises; in `--inner-loop pc`
@@ -35,6 +36,7 @@ pub mod message;
 pub mod rates;
 pub mod report;
 pub mod seq;
+pub mod tamper;
 
 #[cfg(test)]
 mod c_host;

@@ -22,7 +22,6 @@
 //! under a PC that sends at wall-clock rate (50 ms of the board's
 //! watchdog could pass between two of its frames).
 
-pub mod pty;
 pub mod wire;
 
 use std::io::{BufRead, Write};
@@ -34,9 +33,9 @@ use anyhow::Context;
 use delta_core::board::bench::{self, Command};
 use delta_core::board::{Board, Identity, Rig};
 use delta_core::robot::RobotDescription;
+use delta_pty::{Link, Pty};
 
 use crate::cli::EmulateBoardArgs;
-use pty::{Link, Pty};
 use wire::{BoardTx, PcTx};
 
 /// The most simulated time a paced emulator runs ahead of a slipped clock to catch up, s.
@@ -116,7 +115,7 @@ impl Emulator {
         let mut rig = Rig::new(robot, board);
         let mut tx = BoardTx::new(args.baud, version, robot.simulation.seed ^ 0xC0FF_EE00);
         rig.boot(&mut tx);
-        let link = Link::new(args.link.clone()).context("making the link path")?;
+        let link = Link::new(args.link.clone(), "delta-board").context("making the link path")?;
         let pty = Pty::open().context("opening a pseudo-terminal")?;
         link.point(pty.slave_path())
             .with_context(|| format!("linking {}", link.path().display()))?;
@@ -268,7 +267,7 @@ impl Emulator {
             self.worst_lag,
             self.slipped,
             self.tx.dropped,
-            self.pty.as_ref().map_or(0, |p| p.dropped),
+            self.pty.as_ref().map_or(0, Pty::dropped),
             self.tx.corrupted(),
         )
     }

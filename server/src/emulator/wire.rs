@@ -8,8 +8,8 @@ use std::collections::VecDeque;
 
 use delta_core::board::Uart;
 use delta_core::link::rates::bytes_per_second;
+use delta_core::link::tamper::Corrupter;
 use delta_core::link::{Decoder, Message, Telemetry};
-use delta_core::rng::Rng;
 
 /// The firmware's transmit ring: 128 bytes, of which 127 hold bytes.
 pub const TX_RING: usize = 127;
@@ -165,48 +165,6 @@ impl PcTx {
     }
 }
 
-/// Corrupts a share of frames: one bit of one byte (never the delimiter) flipped (the harness's
-/// `corrupt P`, as `delta-hil` does it).
-#[derive(Debug)]
-pub struct Corrupter {
-    share: f64,
-    rng: Rng,
-    corrupted: u64,
-}
-
-impl Corrupter {
-    /// Corrupts nothing until told to; `seed` makes the choice of frames and bits repeatable.
-    pub fn new(seed: u64) -> Self {
-        Self {
-            share: 0.0,
-            rng: Rng::new(seed),
-            corrupted: 0,
-        }
-    }
-
-    /// The share of frames to corrupt, 0..=1.
-    pub fn set_share(&mut self, share: f64) {
-        self.share = share.clamp(0.0, 1.0);
-    }
-
-    /// Frames corrupted so far.
-    pub fn corrupted(&self) -> u64 {
-        self.corrupted
-    }
-
-    /// Maybe flips a bit in `frame` (its last byte is the delimiter).
-    pub fn apply(&mut self, frame: &mut [u8]) {
-        let body = frame.len().saturating_sub(1);
-        if body == 0 || self.share <= 0.0 || self.rng.uniform() >= self.share {
-            return;
-        }
-        let at = ((self.rng.uniform() * body as f64) as usize).min(body - 1);
-        let bit = ((self.rng.uniform() * 8.0) as u32).min(7);
-        frame[at] ^= 1 << bit;
-        self.corrupted += 1;
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -232,29 +190,5 @@ mod tests {
         let mut out = Vec::new();
         tx.drain(1e-3, &mut out);
         assert_eq!(out.len(), 11, "11.52 bytes a millisecond");
-    }
-
-    #[test]
-    fn the_share_of_corrupted_frames_is_the_share_asked_and_only_one_bit_moves() {
-        let mut c = Corrupter::new(7);
-        let clean = [5u8, 6, 7, 8, 0];
-        let mut f = clean;
-        c.apply(&mut f);
-        assert_eq!(f, clean, "share 0 corrupts nothing");
-        c.set_share(0.25);
-        let n = 4000;
-        for _ in 0..n {
-            let mut f = clean;
-            c.apply(&mut f);
-            let flipped: u32 = f
-                .iter()
-                .zip(&clean)
-                .map(|(a, b)| (a ^ b).count_ones())
-                .sum();
-            assert!(flipped <= 1);
-            assert_eq!(f[4], 0, "the delimiter stays");
-        }
-        let share = c.corrupted() as f64 / f64::from(n);
-        assert!((share - 0.25).abs() < 0.03, "{share}");
     }
 }

@@ -284,19 +284,16 @@ impl Driver for SerialDriver {
 
 #[cfg(test)]
 mod tests {
-    // The serial driver over a real pseudo-terminal: the test holds the master side and answers as a
-    // board (`delta_core::host_link::test_board`, built on `delta_core::link`'s encoders) at 1 kHz; the
-    // driver opens the slave side by its path, as it would `/dev/ttyACM0`.
+    // The serial driver over a real pseudo-terminal: a board (`delta_core::host_link::test_board`,
+    // built on `delta_core::link`'s encoders) answers on the master side at 1 kHz
+    // (`delta_pty::ClockedBoard`); the driver opens the slave side by its path.
 
-    use std::io::{Read, Write};
-    use std::os::fd::{AsFd, OwnedFd};
-    use std::sync::Arc;
-    use std::sync::atomic::{AtomicBool, Ordering};
     use std::time::{Duration, Instant};
 
     use delta_core::driver::{Actuation, Driver, DriverError, DriverKind, InnerLoop, Startup};
     use delta_core::host_link::test_board::TestBoard;
     use delta_core::link::LINK_VERSION;
+    use delta_pty::{ClockedBoard, Pty};
 
     use super::*;
 
@@ -317,86 +314,11 @@ mod tests {
         }
     }
 
-    /// A pty pair: the master for the board, the slave's path for the driver. The slave stays open
-    /// here too, so the master reads nothing but EOF-free silence before the driver opens it.
-    struct Pty {
-        master: OwnedFd,
-        _slave: OwnedFd,
-        path: String,
-    }
-
-    fn pty() -> Pty {
-        let pair = nix::pty::openpty(None, None).expect("openpty");
-        let path = nix::unistd::ttyname(pair.slave.as_fd()).expect("ttyname");
-        // Raw mode on the slave, as a serial port is: no echo, no line discipline.
-        let mut t = nix::sys::termios::tcgetattr(pair.slave.as_fd()).expect("tcgetattr");
-        nix::sys::termios::cfmakeraw(&mut t);
-        nix::sys::termios::tcsetattr(pair.slave.as_fd(), nix::sys::termios::SetArg::TCSANOW, &t)
-            .expect("tcsetattr");
-        Pty {
-            master: pair.master,
-            _slave: pair.slave,
-            path: path.to_string_lossy().into_owned(),
-        }
-    }
-
-    /// Runs `board` on the master side at 1 kHz until dropped.
-    struct BoardThread {
-        stop: Arc<AtomicBool>,
-        thread: Option<JoinHandle<()>>,
-    }
-
-    impl BoardThread {
-        fn start(master: OwnedFd, mut board: TestBoard) -> Self {
-            let stop = Arc::new(AtomicBool::new(false));
-            let flag = stop.clone();
-            let thread = std::thread::Builder::new()
-                .name("test-board".into())
-                .spawn(move || {
-                    let mut file = std::fs::File::from(master);
-                    set_nonblocking(&file);
-                    let mut buf = [0u8; 512];
-                    let start = Instant::now();
-                    let mut ticks: u64 = 0;
-                    while !flag.load(Ordering::Relaxed) {
-                        while let Ok(n @ 1..) = file.read(&mut buf) {
-                            board.receive(&buf[..n]);
-                        }
-                        // The board's clock is its tick count: catch up with the wall clock.
-                        let due = start.elapsed().as_millis() as u64;
-                        while ticks < due {
-                            board.tick();
-                            ticks += 1;
-                        }
-                        let out = board.take_output();
-                        if !out.is_empty() {
-                            let _ = file.write_all(&out);
-                        }
-                        std::thread::sleep(Duration::from_micros(200));
-                    }
-                })
-                .expect("board thread");
-            Self {
-                stop,
-                thread: Some(thread),
-            }
-        }
-    }
-
-    impl Drop for BoardThread {
-        fn drop(&mut self) {
-            self.stop.store(true, Ordering::Relaxed);
-            if let Some(t) = self.thread.take() {
-                let _ = t.join();
-            }
-        }
-    }
-
-    fn set_nonblocking(file: &std::fs::File) {
-        use nix::fcntl::{FcntlArg, OFlag, fcntl};
-        let flags = fcntl(file.as_fd(), FcntlArg::F_GETFL).expect("F_GETFL");
-        let flags = OFlag::from_bits_truncate(flags) | OFlag::O_NONBLOCK;
-        fcntl(file.as_fd(), FcntlArg::F_SETFL(flags)).expect("F_SETFL");
+    /// A pty for the board, and its slave's path for the driver (as it would open `/dev/ttyACM0`).
+    fn pty() -> (Pty, String) {
+        let pty = Pty::open().expect("openpty");
+        let path = pty.slave_path().to_string_lossy().into_owned();
+        (pty, path)
     }
 
     /// Runs the driver as the control loop would (1 ms cycles, power allowed) until `done`, or fails
@@ -423,12 +345,12 @@ mod tests {
 
     #[test]
     fn over_a_pty_it_handshakes_calibrates_homes_and_counts_the_link() {
-        let pty = pty();
-        let _board = BoardThread::start(pty.master, TestBoard::new(LINK_VERSION));
-        let mut driver = SerialDriver::open(&robot(), &options(&pty.path)).expect("handshake");
+        let (pty, path) = pty();
+        let _board = ClockedBoard::start(pty, TestBoard::new(LINK_VERSION)).expect("board");
+        let mut driver = SerialDriver::open(&robot(), &options(&path)).expect("handshake");
         let info = driver.info();
         assert_eq!(info.kind, DriverKind::Serial);
-        assert_eq!(info.port.as_deref(), Some(pty.path.as_str()));
+        assert_eq!(info.port.as_deref(), Some(path.as_str()));
         assert_eq!(info.inner_loop, Some(InnerLoop::Board));
         // The handshake is done; configuring still reads as `handshake` until the first telemetry.
         let mut steps = vec![driver.startup()];
@@ -469,37 +391,36 @@ mod tests {
 
     #[test]
     fn a_silent_port_is_a_start_up_error_naming_the_port_within_the_handshake_timeout() {
-        let pty = pty();
+        let (_pty, path) = pty();
         let started = Instant::now();
-        let e = match SerialDriver::open(&robot(), &options(&pty.path)) {
+        let e = match SerialDriver::open(&robot(), &options(&path)) {
             Ok(_) => panic!("nothing answered, yet the handshake passed"),
             Err(e) => e,
         };
         let took = started.elapsed();
         let message = e.to_string();
-        assert!(message.contains(&pty.path), "{message}");
+        assert!(message.contains(&path), "{message}");
         assert!(
             matches!(e, SerialStartError::Handshake(_)),
             "a handshake error: {message}"
         );
         // The timeout is 400 ms; the session counts it from the first Hello.
         assert!(took >= Duration::from_millis(400), "{took:?}");
-        drop(pty.master);
     }
 
     #[test]
     fn a_board_of_another_version_is_refused_naming_both_versions() {
-        let pty = pty();
+        let (pty, path) = pty();
         let other = LINK_VERSION + 1;
-        let _board = BoardThread::start(pty.master, TestBoard::new(other));
-        let e = match SerialDriver::open(&robot(), &options(&pty.path)) {
+        let _board = ClockedBoard::start(pty, TestBoard::new(other)).expect("board");
+        let e = match SerialDriver::open(&robot(), &options(&path)) {
             Ok(_) => panic!("a board of version {other} passed the handshake"),
             Err(e) => e,
         };
         match &e {
             SerialStartError::Handshake(DriverError::VersionMismatch { board, host, port }) => {
                 assert_eq!((*board, *host), (other, LINK_VERSION));
-                assert_eq!(port, &pty.path);
+                assert_eq!(port, &path);
             }
             _ => panic!("expected a version mismatch, got {e}"),
         }

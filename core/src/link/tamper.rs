@@ -1,7 +1,10 @@
-//! The board's outgoing byte stream cut into frames at their 0x00 delimiters, so that the
-//! harness can act on whole frames: pass them on, or flip a bit in a share of them (`corrupt P`).
+//! Damage done to the line on purpose, by the benches that stand in for a board
+//! (`delta-server emulate-board`, `delta-hil`): their `corrupt P` flips one bit in a share of the
+//! board's frames, so the PC's decoder, its counters and the session's recovery meet real CRC
+//! errors. [`Splitter`] cuts a raw byte stream into frames at their 0x00 delimiters, so that a
+//! bench can act on whole frames; [`Corrupter`] picks the frames and the bits, repeatably.
 
-use delta_core::rng::Rng;
+use crate::rng::Rng;
 
 /// Collects bytes into frames.
 #[derive(Debug, Default)]
