@@ -30,5 +30,10 @@ void periph_pwm_off(void);
 void periph_set_counts(const int32_t counts[3], uint8_t mask);
 /* The board clock, µs since boot (wraps). */
 uint32_t periph_time_us(void);
+/* Holds the 1 kHz tick back (its interrupt masked; a compare that comes meanwhile runs at
+ * periph_tick_release) while every other interrupt runs on: the main loop's critical sections
+ * against the tick. Main loop only, not nested. */
+void periph_tick_hold(void);
+void periph_tick_release(void);
 
 #endif /* DELTA_PERIPH_H */

@@ -35,8 +35,6 @@ void save_reset_cause(void)
 
 /* ---- The platform functions of board.h ---------------------------------------------------- */
 
-static uint8_t lock_sreg;
-
 uint8_t board_port_write(const uint8_t *bytes, uint8_t len, uint8_t must)
 {
     return periph_uart_write(bytes, len, must);
@@ -57,15 +55,18 @@ uint32_t board_port_time_us(void)
     return periph_time_us();
 }
 
+/* The main loop's sections against the tick hold back the tick alone, not every interrupt: a
+ * Config takes about 870 cycles (54 us) to apply, and with interrupts off that long an encoder
+ * turning faster than one count per 54 us (the robot dropping onto its stops) changed both
+ * channels before its handler read them: fault ENCODER and a count lost. */
 void board_port_lock(void)
 {
-    lock_sreg = SREG;
-    cli();
+    periph_tick_hold();
 }
 
 void board_port_unlock(void)
 {
-    SREG = lock_sreg;
+    periph_tick_release();
 }
 
 /* ---- Main loop ---------------------------------------------------------------------------- */

@@ -77,16 +77,19 @@ ISR(INT2_vect)
 }
 ISR(INT3_vect, ISR_ALIASOF(INT2_vect));
 
+/* Each count set with interrupts off for its own few cycles (its handler must not run halfway
+ * through the four bytes), not the three together: the encoders' handlers wait for no more. */
 void periph_set_counts(const int32_t counts[3], uint8_t mask)
 {
-    uint8_t sreg = SREG;
-    cli();
     for (uint8_t j = 0; j < 3; j++) {
         if (mask & (1u << j)) {
-            enc_count[j] = counts[j];
+            int32_t c = counts[j];
+            uint8_t sreg = SREG;
+            cli();
+            enc_count[j] = c;
+            SREG = sreg;
         }
     }
-    SREG = sreg;
 }
 
 /* ---- ADC: the three channels converted in turn, continuously --------------------------------- */
@@ -281,6 +284,22 @@ uint32_t periph_time_us(void)
     }
     SREG = sreg;
     return ms * 1000u + (t >> 1);
+}
+
+/* TIMSK3 holds nothing but OCIE3A, so plain stores (one instruction each) set and clear it:
+ * no read-modify-write for the tick to interrupt. The tick itself masks OCIE3A while it runs,
+ * and the main loop only runs between ticks. The barriers keep the compiler from moving the
+ * section's memory accesses across the mask. */
+void periph_tick_hold(void)
+{
+    TIMSK3 = 0;
+    __asm__ __volatile__("" ::: "memory");
+}
+
+void periph_tick_release(void)
+{
+    __asm__ __volatile__("" ::: "memory");
+    TIMSK3 = _BV(OCIE3A);
 }
 
 ISR(TIMER3_COMPA_vect)
