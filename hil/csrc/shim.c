@@ -14,6 +14,7 @@
 
 #include <avr_adc.h>
 #include <avr_eeprom.h>
+#include <avr_extint.h>
 #include <avr_ioport.h>
 #include <avr_uart.h>
 #include <sim_avr.h>
@@ -22,7 +23,7 @@
 #include <sim_irq.h>
 
 #define OUT_SIZE 8192u /* bytes the firmware sent, not yet taken (a power of two) */
-#define MAX_WATCHED 4u
+#define MAX_WATCHED 10u
 #define PAINT 0xC5u
 #define RAM_START 0x200u
 #define HIST_BINS 256u
@@ -41,11 +42,13 @@ typedef struct {
     uint64_t max_own;       /* entry to RETI, nested interrupts excluded */
     uint64_t max_response;  /* flag raised to RETI: latency, nesting and body */
     uint64_t total_own;
+    uint64_t max_latency;   /* flag raised to entry: what the handler waited for */
+    uint8_t running;        /* between entry and RETI */
     uint32_t hist[HIST_BINS]; /* runs by own cycles, HIST_WIDTH cycles a bin (the last: beyond) */
 } watch_t;
 
 typedef struct {
-    uint64_t count, max_inclusive, max_own, max_response, total_own;
+    uint64_t count, max_inclusive, max_own, max_response, total_own, max_latency;
 } hil_isr_stats;
 
 typedef struct hil_avr hil_avr;
@@ -65,6 +68,14 @@ struct hil_avr {
     uint64_t slept;       /* cycles the core spent asleep (SLEEP until an interrupt) */
     uint8_t top;          /* the vector running now (0: none) */
     uint64_t top_since;   /* since when */
+    uint64_t cli_since;   /* the main loop has had interrupts off since (0: it has not) */
+    uint32_t cli_pc;      /* where that began (a byte address) */
+    uint64_t max_cli;     /* the main loop's longest stretch with interrupts off, cycles */
+    uint32_t max_cli_pc;  /* where it began */
+    uint8_t booted;       /* the firmware has enabled interrupts once (its set-up is done) */
+    avr_int_vector_t *level[MAX_WATCHED]; /* vectors requested by flag and enable (see below) */
+    uint8_t levels;
+    uint8_t driven_mask[26], driven_value[26]; /* input pins the harness drives, by port */
 };
 
 static void quiet_logger(avr_t *avr, const int level, const char *format, va_list ap)
@@ -142,8 +153,17 @@ static void on_vector_pending(struct avr_irq_t *irq, uint32_t value, void *param
 {
     (void)irq;
     watch_t *w = param;
+    if (!w->h->booted) {
+        /* Flags that rise during the firmware's set-up (interrupts still off, their modes
+         * being chosen) say nothing about how long a handler waits once it runs. */
+        return;
+    }
     if (value && !w->pending_at) {
         w->pending_at = w->h->avr->cycle;
+    } else if (!value && !w->running) {
+        /* Its flag cleared without its handler running (written off, as the firmware's set-up
+         * does, or raised while masked): the next run waits from its next flag. */
+        w->pending_at = 0;
     }
 }
 
@@ -154,13 +174,18 @@ static void on_vector_running(struct avr_irq_t *irq, uint32_t value, void *param
     hil_avr *h = w->h;
     uint64_t now = h->avr->cycle;
     if (value) {
+        w->running = 1;
         w->entered_at = now;
         w->own = 0;
         if (!w->pending_at) {
             w->pending_at = now;
         }
+        if (now - w->pending_at > w->max_latency) {
+            w->max_latency = now - w->pending_at;
+        }
         return;
     }
+    w->running = 0;
     /* RETI: the global signal has not moved yet; count the last stretch on top. */
     if (h->top == w->vector) {
         w->own += now - h->top_since;
@@ -221,6 +246,14 @@ hil_avr *hil_avr_new(const char *elf_path, const char *mcu, uint32_t frequency, 
     /* Let simavr run instructions back to back up to the next cycle timer (it stops there and at
      * every interrupt): the same simulated cycles, fewer calls. */
     avr->run_cycle_limit = 4096;
+    /* simavr's "strict" low-level triggering of INT0-INT7 (on by default) starts a poll when a
+     * pin goes low in level mode (the reset mode, before the firmware sets any-edge) that
+     * raises the interrupt every cycle for as long as the pin stays low, whatever mode the
+     * firmware sets meanwhile: an encoder channel resting low kept its handler running
+     * back to back (the simulation some 70 times slower). The firmware uses edges only. */
+    for (uint8_t i = 0; i < 8; i++) {
+        avr_extint_set_strict_lvl_trig(avr, i, 0);
+    }
 
     uint32_t flags = 0; /* no stdout echo of UART text, no usleep when polled */
     avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
@@ -289,6 +322,32 @@ int hil_avr_run_until(hil_avr *h, uint64_t cycle)
         } else {
             state = avr_run(avr);
         }
+        /* The main loop's sections with interrupts off (the global flag clear, no handler
+         * running), once its set-up is done: each holds every interrupt back, the encoders'
+         * included. */
+        h->booted |= avr->sreg[S_I];
+        if (h->booted && !avr->sreg[S_I] && h->top == 0 && avr->state == cpu_Running) {
+            if (!h->cli_since) {
+                h->cli_since = avr->cycle;
+                h->cli_pc = avr->pc;
+            }
+        } else if (h->cli_since) {
+            if (avr->cycle - h->cli_since > h->max_cli) {
+                h->max_cli = avr->cycle - h->cli_since;
+                h->max_cli_pc = h->cli_pc;
+            }
+            h->cli_since = 0;
+        }
+        /* The chip requests an interrupt while its flag and its enable bit are both set; simavr
+         * 1.6 queues one only if it is enabled when the flag rises (and drops a queued one that
+         * is masked meanwhile). For the vectors the firmware masks and unmasks, the chip's rule:
+         * a flag that rose while masked is served once unmasked. */
+        for (uint8_t i = 0; i < h->levels; i++) {
+            avr_int_vector_t *v = h->level[i];
+            if (!v->pending && avr_regbit_get(avr, v->raised) && avr_regbit_get(avr, v->enable)) {
+                avr_raise_interrupt(avr, v);
+            }
+        }
         if (state == cpu_Done || state == cpu_Crashed) {
             break;
         }
@@ -305,12 +364,66 @@ uint64_t hil_avr_cycle(const hil_avr *h)
     return h->avr->cycle;
 }
 
+static void redrive(hil_avr *h);
+
+static avr_cycle_count_t redrive_soon(avr_t *avr, avr_cycle_count_t when, void *param)
+{
+    (void)avr;
+    (void)when;
+    redrive(param);
+    return 0;
+}
+
+static void on_port_write(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq;
+    (void)value;
+    hil_avr *h = param;
+    /* simavr signals the write before it updates the pins: put the levels back once the
+     * instruction is done (a cycle timer also ends simavr's run of back-to-back instructions
+     * there; a check after each avr_run came 700 cycles late). */
+    avr_cycle_timer_register(h->avr, 1, redrive_soon, h);
+}
+
+/* The levels the harness drives, put back on their pins. */
+static void redrive(hil_avr *h)
+{
+    for (uint8_t p = 0; p < 26; p++) {
+        for (uint8_t pin = 0; pin < 8; pin++) {
+            if (h->driven_mask[p] & (1u << pin)) {
+                avr_irq_t *irq =
+                    avr_io_getirq(h->avr, AVR_IOCTL_IOPORT_GETIRQ((char)('A' + p)), pin);
+                avr_raise_irq(irq, (h->driven_value[p] >> pin) & 1u);
+            }
+        }
+    }
+}
+
+/* A pin the harness drives keeps its level when the firmware writes its port: simavr 1.6 raises
+ * an input pin to 1 at every PORTx write that sets its pull-up bit, as if nothing drove it (its
+ * "external" port state would prevent that). So after any write to such a port the harness
+ * puts its levels back, before the next instruction.
+ * An encoder's output overrides the chip's pull-up, as on the bench: without this, the
+ * firmware's set-up (pull-ups on) turned both channels high behind the harness's back, and the
+ * first two edges after it changed nothing the firmware could see (two counts lost). */
 void hil_avr_pin_in(hil_avr *h, char port, uint8_t pin, uint8_t level)
 {
     avr_irq_t *irq = avr_io_getirq(h->avr, AVR_IOCTL_IOPORT_GETIRQ(port), pin);
-    if (irq) {
-        avr_raise_irq(irq, level ? 1 : 0);
+    if (!irq || port < 'A' || port > 'Z' || pin > 7) {
+        return;
     }
+    uint8_t p = (uint8_t)(port - 'A');
+    uint8_t bit = (uint8_t)(1u << pin);
+    if (!h->driven_mask[p]) {
+        avr_irq_t *written =
+            avr_io_getirq(h->avr, AVR_IOCTL_IOPORT_GETIRQ(port), IOPORT_IRQ_REG_PORT);
+        if (written) {
+            avr_irq_register_notify(written, on_port_write, h);
+        }
+    }
+    h->driven_mask[p] |= bit;
+    h->driven_value[p] = (uint8_t)(level ? h->driven_value[p] | bit : h->driven_value[p] & ~bit);
+    avr_raise_irq(irq, level ? 1 : 0);
 }
 
 int hil_avr_port(hil_avr *h, char port, uint8_t *out, uint8_t *ddr, uint8_t *pin)
@@ -388,6 +501,22 @@ int hil_avr_watch_isr(hil_avr *h, uint8_t vector)
     return 0;
 }
 
+int hil_avr_level_vector(hil_avr *h, uint8_t vector)
+{
+    if (h->levels >= MAX_WATCHED) {
+        return -1;
+    }
+    avr_int_table_p table = &h->avr->interrupts;
+    for (uint8_t i = 0; i < table->vector_count; i++) {
+        avr_int_vector_t *v = table->vector[i];
+        if (v->vector == vector && v->raised.reg && v->enable.reg) {
+            h->level[h->levels++] = v;
+            return 0;
+        }
+    }
+    return -1;
+}
+
 int hil_avr_isr_stats(const hil_avr *h, uint8_t vector, hil_isr_stats *out)
 {
     for (uint8_t i = 0; i < h->watched; i++) {
@@ -398,6 +527,7 @@ int hil_avr_isr_stats(const hil_avr *h, uint8_t vector, hil_isr_stats *out)
             out->max_own = w->max_own;
             out->max_response = w->max_response;
             out->total_own = w->total_own;
+            out->max_latency = w->max_latency;
             return 0;
         }
     }
@@ -469,6 +599,12 @@ size_t hil_avr_isr_histogram(const hil_avr *h, uint8_t vector, uint32_t *out, si
 }
 
 /* Cycles the core has spent asleep since reset. */
+uint64_t hil_avr_max_cli(const hil_avr *h, uint32_t *pc)
+{
+    *pc = h->max_cli_pc;
+    return h->max_cli;
+}
+
 uint64_t hil_avr_slept(const hil_avr *h)
 {
     return h->slept;

@@ -45,6 +45,9 @@ pub struct IsrStats {
     pub max_response: u64,
     /// Sum of the handler's own cycles over all runs.
     pub total_own: u64,
+    /// Longest from the interrupt flag being raised to the handler's entry: how long it waited
+    /// (for an instruction to finish, a section with interrupts off, other handlers).
+    pub max_latency: u64,
 }
 
 #[repr(C)]
@@ -71,11 +74,13 @@ unsafe extern "C" {
     fn hil_avr_uart_out(h: *mut HilAvr, buf: *mut u8, cap: usize) -> usize;
     fn hil_avr_eeprom_write(h: *mut HilAvr, offset: u16, bytes: *const u8, len: u32) -> i32;
     fn hil_avr_watch_isr(h: *mut HilAvr, vector: u8) -> i32;
+    fn hil_avr_level_vector(h: *mut HilAvr, vector: u8) -> i32;
     fn hil_avr_isr_stats(h: *const HilAvr, vector: u8, out: *mut IsrStats) -> i32;
     fn hil_avr_stack_peak(h: *const HilAvr) -> u32;
     fn hil_avr_uart_lost(h: *const HilAvr) -> u64;
     fn hil_avr_profile_start(h: *mut HilAvr) -> i32;
     fn hil_avr_slept(h: *const HilAvr) -> u64;
+    fn hil_avr_max_cli(h: *const HilAvr, pc: *mut u32) -> u64;
     fn hil_avr_isr_histogram(h: *const HilAvr, vector: u8, out: *mut u32, n: usize) -> usize;
     fn hil_avr_profile_dump(h: *const HilAvr, path: *const c_char) -> i32;
 }
@@ -216,7 +221,7 @@ impl Avr {
         }
     }
 
-    /// Starts timing interrupt `vector` (up to four).
+    /// Starts timing interrupt `vector` (up to ten).
     pub fn watch_isr(&mut self, vector: u8) -> Result<(), AvrError> {
         // SAFETY: live handle.
         if unsafe { hil_avr_watch_isr(self.h.as_ptr(), vector) } == 0 {
@@ -228,10 +233,25 @@ impl Avr {
         }
     }
 
+    /// Serves `vector` as the chip does: requested while its flag and its enable bit are both
+    /// set, so that a flag that rose while the firmware had the vector masked is served once it
+    /// unmasks it (simavr 1.6 drops it: it queues an interrupt only if it is enabled when its
+    /// flag rises).
+    pub fn serve_as_level(&mut self, vector: u8) -> Result<(), AvrError> {
+        // SAFETY: live handle.
+        if unsafe { hil_avr_level_vector(self.h.as_ptr(), vector) } == 0 {
+            Ok(())
+        } else {
+            Err(AvrError::Refused {
+                what: format!("serving vector {vector} by flag and enable"),
+            })
+        }
+    }
+
     /// The timing of a watched vector.
     pub fn isr_stats(&self, vector: u8) -> Option<IsrStats> {
         let mut s = IsrStats::default();
-        // SAFETY: live handle; `s` has the C struct's layout (five u64).
+        // SAFETY: live handle; `s` has the C struct's layout (six u64).
         (unsafe { hil_avr_isr_stats(self.h.as_ptr(), vector, &mut s) } == 0).then_some(s)
     }
 
@@ -245,6 +265,15 @@ impl Avr {
         };
         bins.truncate(n);
         bins
+    }
+
+    /// The main loop's longest stretch with interrupts off (global flag clear, no handler
+    /// running), cycles, and the byte address in flash where it began.
+    pub fn max_main_cli(&self) -> (u64, u32) {
+        let mut pc = 0u32;
+        // SAFETY: live handle; `pc` is a valid u32 to write.
+        let cycles = unsafe { hil_avr_max_cli(self.h.as_ptr(), &mut pc) };
+        (cycles, pc)
     }
 
     /// Cycles the core has spent asleep (in the main loop's SLEEP, waiting for an interrupt).
