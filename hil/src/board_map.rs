@@ -68,6 +68,8 @@ pub mod vector {
     pub const INT4: u8 = 5;
     /// ADC conversion complete.
     pub const ADC: u8 = 29;
+    /// Each encoder's two vectors (channel A, channel B): INT4/INT5, INT0/INT1, INT2/INT3.
+    pub const ENCODERS: [[u8; 2]; 3] = [[5, 6], [1, 2], [3, 4]];
 }
 
 /// EEPROM: board_id (u32 LE) at 0, the EMULATED mark at 4 (`firmware/src/main.c`).

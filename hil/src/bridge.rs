@@ -199,10 +199,13 @@ pub fn run(options: Options, out: &mut dyn Write) -> anyhow::Result<String> {
         .avr_ref()
         .isr_stats(board_map::vector::TICK)
         .unwrap_or_default();
+    let enc = rig.encoder_timing();
+    let cli = rig.avr_ref().max_main_cli();
     Ok(format!(
         "summary sim_s={:.3} wall_s={:.3} speed={:.2} worst_lag_s={:.3} slipped_s={:.3} \
          tick_runs={} tick_max_own={} tick_max_response={} stack_peak={} pty_dropped={} \
-         corrupted={}",
+         corrupted={} enc_min_edge_gap={} enc_max_latency={} enc_max_response={} \
+         enc_max_substep_counts={} main_cli_max={} main_cli_pc={:#x}",
         rig.time(),
         wall,
         rig.time() / wall.max(1e-9),
@@ -214,6 +217,12 @@ pub fn run(options: Options, out: &mut dyn Write) -> anyhow::Result<String> {
         rig.avr_ref().stack_peak(),
         pty.as_ref().map_or(0, Pty::dropped),
         corrupter.corrupted(),
+        enc.min_edge_gap.map_or("none".into(), |g| g.to_string()),
+        enc.max_latency,
+        enc.max_response,
+        enc.max_substep_counts,
+        cli.0,
+        cli.1,
     ))
 }
 

@@ -13,8 +13,10 @@
 //!    ⌊mV·1023/5000⌋, so the harness feeds the smallest millivolt value that converts to the
 //!    model's count (⌊V·1024/5⌋), and the firmware reads exactly what the simulator's driver would;
 //! 4. each encoder's count at the plant's new angle (delta-core's encoder model) is reached by
-//!    quadrature edges on the INT pins, one channel at a time, spread evenly over the substep's
-//!    1600 cycles; the firmware counts them in its interrupts like any edge;
+//!    quadrature edges on the INT pins, one channel at a time, each at the cycle at which the
+//!    joint, moving linearly from its old angle to its new one over the substep's 1600 cycles,
+//!    crosses that edge's window boundary (as a real disc spaces them: a joint at 20 counts/ms
+//!    gets an edge every 800 cycles); the firmware counts them in its interrupts like any edge;
 //! 5. the chip runs to the end of the substep.
 //!
 //! The encoder and ADC therefore lag the physics by at most one substep (100 µs), as a 10 kHz
@@ -42,6 +44,10 @@ pub struct Rig {
     avr: Avr,
     plant: Plant,
     encoders: [Encoder; 3],
+    /// Each encoder's zero (the joint's power-on angle), rad, and its counts per radian: the
+    /// encoders' continuous reading, which places each edge within a substep.
+    zero: [f64; 3],
+    counts_per_radian: f64,
     sensors: [CurrentSensor; 3],
     rng: Rng,
     /// The count each encoder's pins show.
@@ -50,6 +56,27 @@ pub struct Rig {
     /// When `pwm` took its present values, s.
     pwm_since: f64,
     pwm_max: i16,
+    /// When each encoder's pins last changed, cycles.
+    last_edge: [Option<u64>; 3],
+    /// The closest two edges of one encoder have come, cycles.
+    min_edge_gap: Option<u64>,
+    /// The most counts one encoder moved in one substep.
+    max_substep_counts: u32,
+}
+
+/// How close the harness has driven encoder edges, and how long the firmware's encoder
+/// interrupts waited: an edge that comes before the handler of the one before it has read the
+/// pins makes both channels change at once for the firmware (fault `ENCODER`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct EncoderTiming {
+    /// The closest two successive edges of one encoder, cycles (`None`: fewer than two).
+    pub min_edge_gap: Option<u64>,
+    /// The longest any encoder interrupt waited from its flag to its entry, cycles.
+    pub max_latency: u64,
+    /// The longest from an encoder interrupt's flag to its RETI, cycles.
+    pub max_response: u64,
+    /// The most counts one encoder moved in one substep (×10 for counts per ms).
+    pub max_substep_counts: u32,
 }
 
 impl Rig {
@@ -58,19 +85,21 @@ impl Rig {
         let mut avr = Avr::load(elf, map::MCU, map::F_CPU)?;
         avr.write_eeprom(map::EEPROM_BOARD_ID, &map::HIL_BOARD_ID.to_le_bytes())?;
         avr.write_eeprom(map::EEPROM_EMULATED, &[map::EMULATED_MARK])?;
-        for vector in [
-            map::vector::TICK,
-            map::vector::USART0_RX,
-            map::vector::INT4,
-            map::vector::ADC,
-        ] {
+        for vector in [map::vector::TICK, map::vector::USART0_RX, map::vector::ADC]
+            .into_iter()
+            .chain(map::vector::ENCODERS.into_iter().flatten())
+        {
             avr.watch_isr(vector)?;
         }
+        // The firmware masks the tick while the main loop updates what the tick reads.
+        avr.serve_as_level(map::vector::TICK)?;
         let plant = Plant::new(robot);
         let mut rng = Rng::new(robot.simulation.seed);
         let noise = robot.simulation.noise;
         let theta = plant.theta();
         let mut rig = Self {
+            zero: theta,
+            counts_per_radian: robot.sensors.counts_per_radian(),
             encoders: [0, 1, 2].map(|j| Encoder::new(robot, theta[j])),
             sensors: [0, 1, 2].map(|_| CurrentSensor::new(robot, noise, &mut rng)),
             rng,
@@ -80,6 +109,9 @@ impl Rig {
             pwm: [0; 3],
             pwm_since: 0.0,
             pwm_max: i16::try_from(robot.electronics.pwm_max).unwrap_or(255),
+            last_edge: [None; 3],
+            min_edge_gap: None,
+            max_substep_counts: 0,
         };
         for j in 0..3 {
             rig.show_count(j, 0);
@@ -128,6 +160,23 @@ impl Rig {
         self.shown
     }
 
+    /// The encoder edges' spacing and the encoder interrupts' latency so far.
+    pub fn encoder_timing(&self) -> EncoderTiming {
+        let stats = map::vector::ENCODERS
+            .into_iter()
+            .flatten()
+            .filter_map(|v| self.avr.isr_stats(v));
+        let (max_latency, max_response) = stats.fold((0, 0), |(l, r), s| {
+            (l.max(s.max_latency), r.max(s.max_response))
+        });
+        EncoderTiming {
+            min_edge_gap: self.min_edge_gap,
+            max_latency,
+            max_response,
+            max_substep_counts: self.max_substep_counts,
+        }
+    }
+
     /// One substep (see the module's documentation).
     pub fn step(&mut self) -> Result<(), AvrError> {
         let pwm = self.read_pwm();
@@ -136,16 +185,36 @@ impl Rig {
             self.pwm_since = self.time();
         }
         self.plant.set_pwm(self.pwm);
+        let before = self.plant.theta();
         self.plant.step(SUBSTEP);
         self.feed_adc();
         let theta = self.plant.theta();
         let target = [0, 1, 2].map(|j| self.encoders[j].count(theta[j]));
+        for j in 0..3 {
+            let moved = target[j].abs_diff(self.shown[j]);
+            self.max_substep_counts = self.max_substep_counts.max(moved);
+        }
+        // The joints' positions in counts (the encoder's continuous reading, its windows
+        // centred on the counts), linear over the substep: each edge at its own moment.
+        let reading = |theta: [f64; 3], zero: [f64; 3]| {
+            [0, 1, 2].map(|j| (theta[j] - zero[j]) * self.counts_per_radian)
+        };
+        let edges = quadrature::edges(
+            self.shown,
+            target,
+            reading(before, self.zero),
+            reading(theta, self.zero),
+        );
         let start = self.avr.cycle();
-        let steps = quadrature::steps(self.shown, target);
-        let gap = SUBSTEP_CYCLES / (steps.len() as u64 + 1);
-        for (i, s) in steps.iter().enumerate() {
-            self.avr.run_until(start + gap.max(1) * (i as u64 + 1))?;
-            self.show_count(s.joint, self.shown[s.joint] + s.direction);
+        // A joint's next edge at least a cycle after its last (at any speed a real disc keeps
+        // its edges apart); the joints' edges may share a cycle.
+        let mut last = [0u64; 3];
+        for e in edges {
+            let offset = ((e.at * SUBSTEP_CYCLES as f64).ceil() as u64).clamp(1, SUBSTEP_CYCLES);
+            let offset = offset.max(last[e.joint] + 1);
+            last[e.joint] = offset;
+            self.avr.run_until(start + offset)?;
+            self.show_count(e.joint, self.shown[e.joint] + e.direction);
         }
         self.avr.run_until(start + SUBSTEP_CYCLES)
     }
@@ -154,6 +223,14 @@ impl Rig {
         let pins = map::ENCODERS[joint];
         let (a, b) = quadrature::levels(count);
         let (a0, b0) = quadrature::levels(self.shown[joint]);
+        if count != self.shown[joint] {
+            let now = self.avr.cycle();
+            if let Some(last) = self.last_edge[joint] {
+                let gap = now - last;
+                self.min_edge_gap = Some(self.min_edge_gap.map_or(gap, |g| g.min(gap)));
+            }
+            self.last_edge[joint] = Some(now);
+        }
         if a != a0 || count == self.shown[joint] {
             self.avr.set_pin(pins.port, pins.a, a);
         }

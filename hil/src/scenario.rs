@@ -1,9 +1,13 @@
 //! `delta-hil --workout`: the harness drives its own firmware with an in-process PC (no pty, no
 //! server): handshake, calibration-free start-up, homing in `Pwm`, then the joint loop at 500 Hz
 //! of setpoints through holds, a push that makes the current limit act, steps that saturate the
-//! PWM and one-count steps inside the dead band, over and over. It exists to measure what needs
-//! the loop busy: the 1 kHz tick's worst case with every path taken and telemetry going out, the
-//! stack's depth, and the harness's speed.
+//! PWM and one-count steps inside the dead band, over and over; then the drop: held at the top of
+//! the stroke, e-stopped, re-armed 20 ms into the fall (a `Config` arriving as the encoders turn
+//! fastest, as the server's Reset sends it), held at the top again, e-stopped and left to fall
+//! onto the stops. It exists to measure what needs the loop busy: the 1 kHz tick's worst case with
+//! every path taken and telemetry going out, the stack's depth, the encoder interrupts' latency
+//! against the edges' spacing, and the harness's speed; and to check, at rest after the drop, that
+//! the firmware counted every edge the harness drove.
 
 use std::collections::VecDeque;
 use std::time::Instant;
@@ -17,6 +21,7 @@ use delta_core::robot::RobotDescription;
 use crate::avr::IsrStats;
 use crate::board_map;
 use crate::pc::{self, Client, Units};
+use crate::rig::EncoderTiming;
 use crate::rig::Rig;
 
 /// Telemetry (and setpoints) every second tick: 500 Hz, what SERIAL.md section 13 gives 1 Mbaud.
@@ -51,8 +56,16 @@ pub struct Report {
     pub limit_ticks: [u64; 3],
     /// Ticks (in telemetry) with each joint's PWM saturated.
     pub saturated_ticks: [u64; 3],
-    /// Faults seen latched after start-up.
+    /// Faults seen latched from power-on (its `RESET` and the drop's own `ESTOP` left out).
     pub faults: FaultBits,
+    /// At rest after the drop, the firmware's counts less the counts the harness's pins show
+    /// (less where they stood when homing set the firmware's to zero): a lost edge shows here.
+    pub count_error: [i32; 3],
+    /// The encoder edges' closest spacing and the encoder interrupts' worst latency.
+    pub encoders: EncoderTiming,
+    /// The main loop's longest stretch with interrupts off, cycles, and where (flash byte
+    /// address).
+    pub main_interrupts_off: (u64, u32),
     /// Frames the PC could not decode.
     pub bad_frames: u64,
 }
@@ -64,6 +77,8 @@ struct Pc {
     out: Vec<u8>,
     inbox: VecDeque<Frame>,
     bad_frames: u64,
+    /// Faults in every telemetry and `Fault` frame since this was last cleared.
+    faults_seen: FaultBits,
 }
 
 impl Pc {
@@ -86,7 +101,14 @@ impl Pc {
         let out = std::mem::take(&mut self.out);
         for frame in self.client.decode(&out) {
             match frame {
-                Ok(f) => self.inbox.push_back(f),
+                Ok(f) => {
+                    match &f.message {
+                        Message::Telemetry(t) => self.faults_seen |= t.faults,
+                        Message::Fault(r) => self.faults_seen |= r.raised,
+                        _ => {}
+                    }
+                    self.inbox.push_back(f);
+                }
                 Err(_) => self.bad_frames += 1,
             }
         }
@@ -125,6 +147,34 @@ impl Pc {
             other => bail!("{name} refused: {other:?}"),
         }
     }
+
+    /// Runs for `seconds` of simulated time; in `JointPid` (`target` given), answers each
+    /// telemetry with a setpoint for `target`. Returns the last telemetry.
+    fn hold(
+        &mut self,
+        units: &Units,
+        pwm_max: u16,
+        target: Option<[f64; 3]>,
+        seconds: f64,
+    ) -> anyhow::Result<Option<Telemetry>> {
+        let until = self.rig.time() + seconds;
+        let mut last = None;
+        while self.rig.time() < until {
+            self.step()?;
+            while let Some(f) = self.inbox.pop_front() {
+                if let Message::Telemetry(t) = f.message {
+                    if let Some(target) = &target {
+                        let measured = t.counts.map(|c| units.angle(c));
+                        self.send(Message::Setpoint(pc::setpoint(
+                            units, pwm_max, target, &measured, true,
+                        )));
+                    }
+                    last = Some(t);
+                }
+            }
+        }
+        Ok(last)
+    }
 }
 
 /// Runs the workout for `seconds` of simulated time.
@@ -141,6 +191,7 @@ pub fn workout(
         out: Vec::new(),
         inbox: VecDeque::new(),
         bad_frames: 0,
+        faults_seen: FaultBits::EMPTY,
     };
     let started = Instant::now();
     let units = Units::new(robot);
@@ -179,13 +230,23 @@ pub fn workout(
             pc.step()?;
         }
     }
-    pc.send(Message::Pwm(Pwm { pwm: [0; 3] }));
+    // At rest on the stops before the counts are set (100 ms, the watchdog fed), so that the
+    // pins' count then is the firmware's zero.
+    for _ in 0..5 {
+        pc.send(Message::Pwm(Pwm { pwm: [0; 3] }));
+        for _ in 0..200 {
+            pc.step()?;
+        }
+    }
+    let homed_at = pc.rig.shown_counts();
     pc.command(Message::SetEncoders(SetEncoders {
         counts: [0; 3],
         mask: 0b111,
     }))?;
     pc.command(Message::Config(pc::config(robot, Mode::JointPid, DIVISOR)?))?;
     pc.inbox.clear();
+    // Power-on's RESET is expected (and cleared above); any other fault of the start-up counts.
+    pc.faults_seen = FaultBits(pc.faults_seen.bits() & !FaultBits::RESET.bits());
     let profile = std::env::var_os("DELTA_HIL_PROFILE");
     if profile.is_some() {
         pc.rig.avr().profile_start()?;
@@ -209,7 +270,6 @@ pub fn workout(
                 report.limit_ticks[j] += u64::from(t.status.contains(StatusBits::limit(j)));
                 report.saturated_ticks[j] += u64::from(t.status.contains(StatusBits::saturated(j)));
             }
-            report.faults |= t.faults;
             last = Some(t);
             // One setpoint per telemetry, as the server streams them.
             // Phases of 3 s: hold mid-stroke; a 5 N push down that the current limit yields to;
@@ -244,6 +304,30 @@ pub fn workout(
     if last.is_none() {
         bail!("no telemetry during the workout");
     }
+
+    // The drop (see the module's documentation), no hand on the platform.
+    pc.rig.push([0.0; 3]);
+    let top = Some([high; 3]);
+    pc.hold(&units, pwm_max, top, 0.4)?;
+    pc.command(Message::EStop)?;
+    // 20 ms into the fall from the top (the fall's fastest is at 25 ms, 22 counts/ms, just
+    // before the stops; a `ClearFaults` and the `Config` follow in the next 2 ms).
+    pc.hold(&units, pwm_max, None, 0.020)?;
+    pc.command(Message::ClearFaults(ClearFaults {
+        mask: FaultBits::ALL,
+    }))?;
+    pc.command(Message::Config(pc::config(robot, Mode::JointPid, DIVISOR)?))?;
+    pc.hold(&units, pwm_max, top, 0.4)?;
+    pc.command(Message::EStop)?;
+    let rest = pc
+        .hold(&units, pwm_max, None, 0.5)?
+        .context("no telemetry after the drop")?;
+    let shown = pc.rig.shown_counts();
+    report.count_error = [0, 1, 2].map(|j| rest.counts[j] - (shown[j] - homed_at[j]));
+    report.faults = FaultBits(pc.faults_seen.bits() & !FaultBits::ESTOP.bits());
+    report.encoders = pc.rig.encoder_timing();
+    report.main_interrupts_off = pc.rig.avr_ref().max_main_cli();
+
     let avr = pc.rig.avr_ref();
     if let Some(path) = profile {
         avr.profile_dump(std::path::Path::new(&path))?;
@@ -287,7 +371,10 @@ impl Report {
         let mut t = format!(
             "workout: {:.2} s simulated in {:.2} s wall ({:.2}x real time), {} telemetry, {} \
              setpoints, {} bad frames, stack peak {} B, CPU awake {:.1}% of its cycles\n\
-             limit ticks {:?}, saturated ticks {:?}, faults {:?}\n\n\
+             limit ticks {:?}, saturated ticks {:?}, faults {:?}\n\
+             after the drop: count error {:?}; encoder edges at least {} cycles apart, their \
+             interrupts waited at most {} cycles (flag to RETI {}), most counts in a substep {}; \
+             main loop's interrupts off at most {} cycles (at {:#x})\n\n\
              | interrupt | runs | max own cycles | max with nesting (of 1 ms) | max from flag to RETI (of 1 ms) | mean own |\n\
              |---|---:|---:|---:|---:|---:|\n",
             self.sim_seconds,
@@ -301,6 +388,13 @@ impl Report {
             self.limit_ticks,
             self.saturated_ticks,
             self.faults.names().collect::<Vec<_>>(),
+            self.count_error,
+            self.encoders.min_edge_gap.unwrap_or(0),
+            self.encoders.max_latency,
+            self.encoders.max_response,
+            self.encoders.max_substep_counts,
+            self.main_interrupts_off.0,
+            self.main_interrupts_off.1,
         );
         t.push_str(&row("1 kHz tick (TIMER3_COMPA)", &self.tick));
         t.push_str(&row("UART0 receive", &self.uart_rx));

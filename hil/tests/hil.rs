@@ -493,7 +493,7 @@ fn the_firmware_on_its_pty_follows_setpoints_yields_to_a_push_and_stops_on_silen
 
 #[cfg(simavr)]
 #[test]
-fn the_1khz_tick_stays_within_a_quarter_of_its_period_with_every_path_taken() {
+fn the_workout_keeps_the_tick_in_budget_and_counts_every_encoder_edge() {
     let Some(elf) = firmware() else { return };
     let robot = RobotDescription::vca_delta();
     let report = delta_hil::scenario::workout(&elf, &robot, 3.0).expect("workout");
@@ -501,6 +501,19 @@ fn the_1khz_tick_stays_within_a_quarter_of_its_period_with_every_path_taken() {
     assert!(report.telemetry > 1000, "telemetry at 500 Hz");
     assert_eq!(report.bad_frames, 0);
     assert!(report.faults.is_empty(), "{:?}", report.faults);
+    // Every edge the harness drove counted, through the drop and its re-arming Config.
+    assert_eq!(report.count_error, [0; 3], "counts lost");
+    // The main loop never holds interrupts off long (a Config's 870 cycles once did: an encoder
+    // at the drop's 22 counts/ms changed both channels before its handler ran, fault ENCODER).
+    let (off, at) = report.main_interrupts_off;
+    assert!(off <= 200, "interrupts off {off} cycles at {at:#x}");
+    // The encoder handlers run before the next edge of the same encoder can come.
+    let gap = report.encoders.min_edge_gap.expect("edges");
+    assert!(
+        report.encoders.max_latency < gap,
+        "an encoder interrupt waited {} cycles; edges came {gap} apart",
+        report.encoders.max_latency
+    );
     assert!(report.limit_ticks.iter().all(|&n| n > 0), "the limit acted");
     assert!(report.saturated_ticks.iter().all(|&n| n > 0), "saturation");
     assert!(
