@@ -335,14 +335,11 @@ mod emulator {
 mod hil {
     every_scenario_on!(Hil);
 
-    /// Ignored until the cause is found and fixed: in about one run of ten, as the robot drops
-    /// onto its stops with the coils off, the firmware raises ENCODER ("an impossible encoder
-    /// step") on one joint, and once that happened after the Reset the robot did not settle again.
-    /// Whether the edges the harness drives per 100 µs substep come too close for the firmware's
-    /// INT handlers (the plant at its stop) or the firmware misses them is not known yet. The
-    /// emulator's side passes. Run it with `--ignored`.
+    /// The drop onto the stops after the e-stop, with the server's Reset re-arming the board
+    /// mid-fall, once raised ENCODER in about one run of twenty: the firmware applied the
+    /// re-arming `Config` with interrupts off for 870 cycles, longer than an encoder at the
+    /// drop's speed takes between edges (see docs/FIRMWARE.md, "Encoders").
     #[test]
-    #[ignore = "firmware: the drop after an e-stop raises ENCODER in ~1 run of 10"]
     fn estops_and_resets() {
         super::estops_and_resets(BoardSide::Hil);
     }
