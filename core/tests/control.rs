@@ -3,7 +3,7 @@
 
 use delta_core::motion::TrajectoryKind;
 use delta_core::robot::RobotDescription;
-use delta_core::scenarios::{Rig, fig8, fig9, haptic, tune};
+use delta_core::scenarios::{Rig, fig8, fig9, haptic, score, tune};
 use delta_core::supervisor::{Command, CommandError, Mode, ModeRequest, WallRequest};
 use nalgebra::Vector3;
 
@@ -11,18 +11,107 @@ fn robot() -> RobotDescription {
     RobotDescription::vca_delta()
 }
 
+/// Prints a circle's scores in every view, mm.
+fn print_scores(label: &str, fig: &fig8::Fig8) {
+    for view in [
+        fig8::View::True,
+        fig8::View::Registered,
+        fig8::View::Encoders,
+    ] {
+        let s = fig.score(view);
+        println!(
+            "{label} {view:?}: tracking RMS {:.3} max {:.3} mm, contour RMS {:.3} max {:.3} mm",
+            s.tracking_rms * 1e3,
+            s.tracking_max * 1e3,
+            s.contour_rms * 1e3,
+            s.contour_max * 1e3
+        );
+    }
+}
+
 #[test]
-fn the_4mm_circle_is_followed_within_0_15mm_rms_and_0_3mm_max() {
+fn the_4mm_circle_passes_the_tracking_and_contour_thresholds() {
     let robot = robot();
     assert!(
         robot.simulation.noise,
         "with the encoders and sensor noise on"
     );
+    assert!(
+        robot.plant != delta_core::robot::PlantDeviations::none(),
+        "on the robot as built, deviations and friction included"
+    );
     let fig = fig8::run(&robot, &fig8::Options::default()).expect("circle");
     assert!(fig.samples.len() >= 7000, "two laps at 1 kHz");
-    let (rms, max) = fig.radial_error_stats();
-    assert!(rms <= 0.15e-3, "RMS radial error {:.3} mm", rms * 1e3);
-    assert!(max <= 0.3e-3, "max radial error {:.3} mm", max * 1e3);
+    print_scores("circle", &fig);
+    println!(
+        "registration (static error at the centre) {:.3?} mm",
+        fig.registration.map(|x| x * 1e3)
+    );
+    // The loop's own error, the robot's static calibration error at the centre taken out (see
+    // `fig8::View::Registered`); the thresholds and why are at `score::CIRCLE`.
+    if let Err(over) = fig.score(fig8::View::Registered).check(&score::CIRCLE) {
+        panic!("the circle fails: {over:?}");
+    }
+}
+
+/// A loop that follows the right circle 0.8 mm late: the reference delayed by the time it takes
+/// to travel a 0.8 mm chord along it.
+fn lagging_circle(lag_mm: f64) -> fig8::Fig8 {
+    let options = fig8::Options::default();
+    let (r, w) = (options.radius, std::f64::consts::TAU / options.period);
+    let delay = 2.0 * (0.5 * lag_mm * 1e-3 / r).asin() / w;
+    let centre = [0.0, 0.0, 0.2];
+    let at = |t: f64| {
+        [
+            centre[0] + r * (w * t).cos(),
+            centre[1] + r * (w * t).sin(),
+            centre[2],
+        ]
+    };
+    let samples = (0..8000)
+        .map(|k| {
+            let t = f64::from(k) * 1e-3;
+            fig8::Sample {
+                t,
+                desired: at(t),
+                actual: at(t - delay),
+                measured: at(t - delay),
+            }
+        })
+        .collect();
+    fig8::Fig8 {
+        centre,
+        radius: r,
+        registration: [0.0; 3],
+        samples,
+    }
+}
+
+#[test]
+fn a_loop_lagging_0_8mm_fails_the_circle() {
+    let fig = lagging_circle(0.8);
+    print_scores("lagging 0.8 mm", &fig);
+    let score = fig.score(fig8::View::Registered);
+    assert!((score.tracking_rms - 0.8e-3).abs() < 1e-6, "{score:?}");
+    // The old radial score sees nothing wrong: the path is right, only late ...
+    let (radial_rms, radial_max) = fig.radial_error_stats();
+    assert!(radial_rms < 1e-9 && radial_max < 1e-9);
+    assert!(score.contour_max < 1e-9);
+    // ... the time-indexed one rejects it.
+    let over = score
+        .check(&score::CIRCLE)
+        .expect_err("a 0.8 mm lag must fail");
+    assert!(
+        over.iter().any(|o| o.starts_with("tracking RMS")),
+        "{over:?}"
+    );
+    // And the threshold is not so tight that a small lag fails: 0.1 mm passes.
+    assert!(
+        lagging_circle(0.1)
+            .score(fig8::View::Registered)
+            .check(&score::CIRCLE)
+            .is_ok()
+    );
 }
 
 #[test]
@@ -82,12 +171,20 @@ fn the_current_limit_yields_to_a_push_and_returns_after_it() {
 
 #[test]
 fn impedance_wall_of_2_n_per_mm_under_5_n_sinks_f_over_k() {
-    let robot = robot();
     let options = haptic::Options {
         stiffness: 2000.0,
         force: 5.0,
         ..Default::default()
     };
+    // Impedance is open loop (τ = Jᵀ F plus the static model's compensation): on the robot as built
+    // the model's errors go straight into the wall. Measured, not asserted (docs/MODELS.md).
+    let built = haptic::run(&robot(), Mode::Impedance, &options).expect("impedance, as built");
+    println!(
+        "impedance wall as built: penetration {:.3} mm",
+        built.held_penetration(&options) * 1e3
+    );
+    // The wall's law itself, on a plant that matches the model.
+    let robot = robot().ideal();
     let run = haptic::run(&robot, Mode::Impedance, &options).expect("impedance");
     let penetration = run.held_penetration(&options);
     let expected = options.force / options.stiffness;

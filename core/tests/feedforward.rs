@@ -19,7 +19,10 @@ fn feedforward_cuts_the_circles_tracking_lag() {
     let mut measured = Vec::new();
     for on in [true, false] {
         let fig = fig8::run(&with_feedforward(on), &options).expect("circle");
-        let (rms, max) = fig.tracking_error_stats();
+        // The loop's own tracking error: the robot as built has a static error at the centre
+        // (encoder zero and link length errors) that no loop can see (`fig8::View::Registered`).
+        let score = fig.score(fig8::View::Registered);
+        let (rms, max) = (score.tracking_rms, score.tracking_max);
         let lag = fig.phase_lag(options.period);
         println!(
             "feedforward {}: tracking error RMS {:.4} mm, max {:.4} mm; phase lag {:.1} ms",
@@ -33,17 +36,18 @@ fn feedforward_cuts_the_circles_tracking_lag() {
     let [(on_rms, on_max, on_lag), (off_rms, off_max, off_lag)] = measured[..] else {
         unreachable!("two runs");
     };
-    // Measured (seeded noise, so every run alike): RMS 0.085 mm with against 0.210 mm without,
-    // max 0.133 against 0.279 mm, lag 12.1 ms against 32.4 ms (what is left with it is about the
-    // count the integral's dead band leaves: 66 µm at 6.3 mm/s is 10 ms).
+    // Measured on the robot as built (seeded noise, so every run alike): RMS 0.137 mm with against
+    // 0.229 mm without, max 0.230 against 0.330 mm, lag 7.8 ms against 33.7 ms. (On the ideal
+    // plant it was 0.085 against 0.210 mm: the feedforward is the nominal model's, so the plant's
+    // deviations take some of its gain away.)
     assert!(
-        on_rms < 0.6 * off_rms,
+        on_rms < 0.7 * off_rms,
         "RMS {:.4} mm with, {:.4} mm without",
         on_rms * 1e3,
         off_rms * 1e3
     );
     assert!(
-        on_max < 0.7 * off_max,
+        on_max < 0.8 * off_max,
         "max {:.4} vs {:.4} mm",
         on_max * 1e3,
         off_max * 1e3

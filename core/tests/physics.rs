@@ -8,15 +8,17 @@ use delta_core::statics::StaticModel;
 use delta_core::supervisor::Command;
 use nalgebra::Vector3;
 
+/// The shipped robot without noise, and with an ideal plant (no `[plant]` deviations, no friction):
+/// these tests check the simulator against the model, which agree exactly only then.
 fn quiet() -> RobotDescription {
-    let mut robot = RobotDescription::vca_delta();
+    let mut robot = RobotDescription::vca_delta().ideal();
     robot.simulation.noise = false;
     robot
 }
 
 /// One ADC count in amperes, as the firmware converts it.
 fn count(robot: &RobotDescription) -> f64 {
-    CurrentSensor::new(robot, false, &mut delta_core::rng::Rng::new(0)).amps_per_count()
+    CurrentSensor::new(robot, 0, false, &mut delta_core::rng::Rng::new(0)).amps_per_count()
 }
 
 /// Points spread over the workspace: a grid around home, each pulled inside the workspace.
@@ -61,7 +63,8 @@ fn held_poses_draw_the_current_the_static_model_expects() {
 
 #[test]
 fn with_noise_the_mean_over_half_a_second_agrees() {
-    let robot = RobotDescription::vca_delta();
+    // The ideal plant: the noise is what is under test, not the deviations.
+    let robot = RobotDescription::vca_delta().ideal();
     assert!(robot.simulation.noise);
     let mut rig = Rig::new(&robot, 1000.0).expect("rig");
     let home = rig.supervisor.home();

@@ -71,8 +71,8 @@ impl Rig {
         let noise = robot.simulation.noise;
         let theta = plant.theta();
         let mut rig = Self {
-            encoders: [0, 1, 2].map(|j| Encoder::new(robot, theta[j])),
-            sensors: [0, 1, 2].map(|_| CurrentSensor::new(robot, noise, &mut rng)),
+            encoders: [0, 1, 2].map(|j| Encoder::new(robot, j, theta[j])),
+            sensors: [0, 1, 2].map(|j| CurrentSensor::new(robot, j, noise, &mut rng)),
             rng,
             avr,
             plant,

@@ -1,7 +1,7 @@
 //! The forces on the robot as parts of the 3D view: each leg's tension spring, and an arrow for
 //! the external push on the platform.
 //!
-//! Spring geometry is the simulator's (delta-core `sim::loads::spring`, VCA paper §2.3): in the
+//! Spring geometry is the static model's (delta-core `statics::loads::spring`, VCA paper §2.3): in the
 //! plane of leg i (radial u_i, up Z) the fixed end is S_i = B_i + base_mount[0]·u_i +
 //! base_mount[1]·Z and the link end P_i = B_i + link_mount·(cos θ_i·u_i + sin θ_i·Z), θ_i the
 //! measured angle. So the drawn spring stretches exactly as the modelled one does.

@@ -3,7 +3,7 @@
 
 use delta_core::kinematics::DeltaKinematics;
 use delta_core::robot::{RobotDescription, Spring};
-use delta_core::sim::loads;
+use delta_core::statics::loads;
 
 /// Tension the spring tint saturates at when the robot's own full-stroke tension is unusable, N.
 const FALLBACK_SPRING_FULL_SCALE_N: f64 = 5.0;

@@ -8,7 +8,7 @@ use delta_core::protocol::{
     TrajectoryKind, TrajectoryState, Wall,
 };
 use delta_core::robot::RobotDescription;
-use delta_core::sim::loads;
+use delta_core::statics::loads;
 
 /// The robot every test draws.
 pub fn robot() -> RobotDescription {

@@ -106,8 +106,8 @@ impl Rig {
             .ceil()
             .clamp(1.0, 1e4) as u32;
         Self {
-            encoders: [0, 1, 2].map(|j| Encoder::new(robot, theta[j])),
-            sensors: [0, 1, 2].map(|_| CurrentSensor::new(robot, noise, &mut rng)),
+            encoders: [0, 1, 2].map(|j| Encoder::new(robot, j, theta[j])),
+            sensors: [0, 1, 2].map(|j| CurrentSensor::new(robot, j, noise, &mut rng)),
             rng,
             board,
             plant,

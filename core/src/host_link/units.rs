@@ -28,8 +28,9 @@ pub const SENSOR_OFFSET_MAX: f64 = 0.040;
 pub struct Units {
     /// Encoder counts per radian.
     pub counts_per_radian: f64,
-    /// Amperes per ADC count: the reference over the steps over this unit's sensitivity (nominal
-    /// × (1 + gain error)), as section 9 converts.
+    /// Amperes per ADC count: the reference over the steps over the nominal sensitivity, as
+    /// section 9 converts (a unit's own gain error is the plant's, `[plant]`, which the PC does not
+    /// know).
     pub amps_per_count: f64,
     /// PWM per ampere of holding current: R / (V_supply / pwm_max).
     pub pwm_per_amp: f64,
@@ -56,8 +57,7 @@ impl Units {
         let count = |theta: f64| (theta * counts_per_radian).round() as i32;
         Self {
             counts_per_radian,
-            amps_per_count: volts_per_count
-                / (s.current_sensitivity * (1.0 + s.current_gain_error)),
+            amps_per_count: volts_per_count / s.current_sensitivity,
             pwm_per_amp: robot.actuator.resistance / (e.supply_voltage / f64::from(e.pwm_max)),
             pwm_max: e.pwm_max,
             adc_mid: steps / 2.0,
@@ -252,9 +252,9 @@ mod tests {
         assert_eq!((c.count_min, c.count_max), ([0; 3], [333; 3]));
         assert_eq!(c.dead_band, 2);
         assert_eq!(c.telemetry_divisor, 2);
-        // Section 9's worked figures use the nominal sensitivity; this unit's 1% gain error makes
-        // a count 1% fewer amperes.
-        assert!((u.amps_per_count - 5.0 / 1024.0 / (0.185 * 1.01)).abs() < 1e-12);
+        // Section 9's worked figures: the nominal sensitivity (the unit's gain error is the
+        // plant's, which the PC does not know).
+        assert!((u.amps_per_count - 5.0 / 1024.0 / 0.185).abs() < 1e-12);
     }
 
     #[test]

@@ -43,6 +43,10 @@ pub struct RobotDescription {
     /// How the simulator runs this robot.
     #[serde(default)]
     pub simulation: Simulation,
+    /// How the robot as built departs from everything above: read by the simulator's plant only
+    /// (see [`PlantDeviations`]). Absent, the plant is the nominal robot with no friction.
+    #[serde(default)]
+    pub plant: PlantDeviations,
 }
 
 /// Delta geometry in the VCA paper's terms (§2.4, Fig. 2).
@@ -129,12 +133,6 @@ pub struct Actuator {
     pub inductance: f64,
     /// Moving coil and hub inertia about the actuator axis, kg·m².
     pub rotor_inertia: f64,
-    /// Viscous friction, N·m·s/rad.
-    #[serde(default)]
-    pub viscous_friction: f64,
-    /// Dry (Coulomb) friction, N·m.
-    #[serde(default)]
-    pub coulomb_friction: f64,
     /// Stiffness of the end stops at the ends of the stroke, N·m/rad.
     pub end_stop_stiffness: f64,
     /// Damping of the end stops, N·m·s/rad.
@@ -172,12 +170,9 @@ pub struct Sensors {
     pub encoder_ppr: u32,
     /// Quadrature decoding factor: 1, 2 or 4.
     pub encoder_decoding: u32,
-    /// Nominal current sensor sensitivity, V/A (what the firmware divides by).
+    /// Nominal current sensor sensitivity, V/A (what the firmware divides by). Each unit's own
+    /// error and zero offset are in [`PlantDeviations`].
     pub current_sensitivity: f64,
-    /// This sensor's actual sensitivity error, as a fraction of nominal.
-    pub current_gain_error: f64,
-    /// This sensor's zero-current output offset from half the supply, V.
-    pub current_offset: f64,
     /// Output noise, V peak to peak (taken as 6σ of a Gaussian).
     pub current_noise_pp: f64,
     /// Output bandwidth (first-order), Hz.
@@ -282,7 +277,77 @@ impl Default for Simulation {
     }
 }
 
+/// `[plant]`: how this particular robot, as built, departs from its nominal description.
+///
+/// The simulator's plant builds its physics and sensors from the nominal description plus these;
+/// the static model, the controllers, the supervisor and the board link see the nominal values only,
+/// as they would on the bench, where nobody knows this unit's errors until it is calibrated. So a
+/// test in simulation meets the mismatch between model and robot that the current limit meets on the
+/// bench. Per-leg arrays are legs 0, 1, 2; fractions are (actual − nominal) / nominal. The shipped
+/// values and their sources (data sheet tolerances, tolerance classes) are in `docs/MODELS.md`.
+///
+/// The one exception is [`Friction::viscous`]: the supervisor may also use it, as the device's own
+/// damping in the virtual wall's stability bound (a damping the device really has; the bound is
+/// then only as good as the figure).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PlantDeviations {
+    /// Torque constant error per actuator, fraction of `actuator.torque_constant` (also the
+    /// back-EMF constant).
+    pub torque_constant: [f64; 3],
+    /// Coil resistance error per actuator, fraction of `actuator.resistance`.
+    pub resistance: [f64; 3],
+    /// Spring rate error per leg, fraction of `spring.stiffness`.
+    pub spring_rate: [f64; 3],
+    /// Spring preload per leg, N: the tension the spring has already at its nominal free length
+    /// (a shorter installed length, or the initial tension of a close-wound spring). Negative: slack
+    /// until stretched that much further.
+    pub spring_preload: [f64; 3],
+    /// Upper link length error, m (all three links alike: the kinematics takes one length).
+    pub l1: f64,
+    /// Lower link length error, m (all three alike).
+    pub l2: f64,
+    /// Encoder zero error per joint, rad: the link sits this much higher on its hub than nominal,
+    /// so its stops, and the angle where its encoder starts counting, are this much higher.
+    pub encoder_zero: [f64; 3],
+    /// Current sensor zero-current output offset from half the ADC reference, per sensor, V
+    /// (calibrated away at power-on with the coils off, up to the ADC's resolution and noise).
+    pub current_offset: [f64; 3],
+    /// Current sensor sensitivity error per sensor, fraction of `sensors.current_sensitivity`.
+    pub current_gain_error: [f64; 3],
+    /// Friction in the actuator bearings and flexures.
+    pub friction: Friction,
+}
+
+/// Joint friction of the plant, the same on every joint: a Karnopp model (stiction at rest, Coulomb
+/// and viscous friction in motion; see `crate::sim` for the model and why).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Friction {
+    /// Dry (Coulomb) friction in motion, N·m.
+    pub coulomb: f64,
+    /// Static friction: the largest torque a joint at rest resists without moving, N·m (at least
+    /// `coulomb`).
+    pub stiction: f64,
+    /// Viscous friction, N·m·s/rad.
+    pub viscous: f64,
+}
+
+impl PlantDeviations {
+    /// No deviations and no friction: the plant is the nominal description, exactly (for tests
+    /// that need an ideal plant, such as energy conservation).
+    pub fn none() -> Self {
+        Self::default()
+    }
+}
+
 impl RobotDescription {
+    /// This description with an ideal plant: [`PlantDeviations::none`].
+    pub fn ideal(mut self) -> Self {
+        self.plant = PlantDeviations::none();
+        self
+    }
+
     /// Stall current: the current with the full supply across a coil at rest, limited by the
     /// driver's clamp, A.
     pub fn stall_current(&self) -> f64 {

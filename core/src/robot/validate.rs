@@ -103,8 +103,6 @@ fn description(d: &RobotDescription) -> Result {
     positive("actuator.resistance", a.resistance, "Ω")?;
     positive("actuator.inductance", a.inductance, "H")?;
     positive("actuator.rotor_inertia", a.rotor_inertia, "kg·m²")?;
-    non_negative("actuator.viscous_friction", a.viscous_friction, "N·m·s/rad")?;
-    non_negative("actuator.coulomb_friction", a.coulomb_friction, "N·m")?;
     positive(
         "actuator.end_stop_stiffness",
         a.end_stop_stiffness,
@@ -156,17 +154,6 @@ fn description(d: &RobotDescription) -> Result {
     }
 
     positive("sensors.current_sensitivity", se.current_sensitivity, "V/A")?;
-    finite("sensors.current_gain_error", se.current_gain_error)?;
-    if se.current_gain_error.abs() >= 0.5 {
-        return Err(DescriptionError::invalid(
-            "sensors.current_gain_error",
-            format!(
-                "{} is not a plausible sensitivity error (a fraction, e.g. 0.015)",
-                se.current_gain_error
-            ),
-        ));
-    }
-    finite("sensors.current_offset", se.current_offset)?;
     non_negative("sensors.current_noise_pp", se.current_noise_pp, "V")?;
     positive("sensors.current_bandwidth", se.current_bandwidth, "Hz")?;
     if !(1..=16).contains(&se.adc_bits) {
@@ -176,15 +163,7 @@ fn description(d: &RobotDescription) -> Result {
         ));
     }
     positive("sensors.adc_reference", se.adc_reference, "V")?;
-    if se.current_offset.abs() >= 0.5 * se.adc_reference {
-        return Err(DescriptionError::invalid(
-            "sensors.current_offset",
-            format!(
-                "{} V puts the zero-current output outside the ADC range",
-                se.current_offset
-            ),
-        ));
-    }
+    plant(d)?;
 
     let sim = &d.simulation;
     positive("simulation.physics_rate", sim.physics_rate, "Hz")?;
@@ -242,6 +221,82 @@ pub(super) fn assumed_paths_exist(raw: &toml::Table, assumed: &[String]) -> Resu
                 format!("names `{path}`, which is not a field of this description"),
             ));
         }
+    }
+    Ok(())
+}
+
+/// A fraction that a tolerance could plausibly give: finite and within ±50%.
+fn fraction(field: &str, value: f64) -> Result {
+    finite(field, value)?;
+    if value.abs() < 0.5 {
+        Ok(())
+    } else {
+        Err(DescriptionError::invalid(
+            field,
+            format!("{value} is not a plausible error (a fraction, e.g. 0.05 for 5%)"),
+        ))
+    }
+}
+
+/// `[plant]`: deviations a robot as built could have, with the as-built robot still a robot.
+fn plant(d: &RobotDescription) -> Result {
+    let p = &d.plant;
+    for (field, values) in [
+        ("plant.torque_constant", p.torque_constant),
+        ("plant.resistance", p.resistance),
+        ("plant.spring_rate", p.spring_rate),
+        ("plant.current_gain_error", p.current_gain_error),
+    ] {
+        for v in values {
+            fraction(field, v)?;
+        }
+    }
+    for v in p.spring_preload {
+        finite("plant.spring_preload", v)?;
+    }
+    let g = &d.geometry;
+    for (field, error, length) in [("plant.l1", p.l1, g.l1), ("plant.l2", p.l2, g.l2)] {
+        finite(field, error)?;
+        if error.abs() >= 0.05 * length {
+            return Err(DescriptionError::invalid(
+                field,
+                format!(
+                    "{error} m is not a machining error of a {length} m link (keep it under 5%)"
+                ),
+            ));
+        }
+    }
+    let stroke = g.joint_range[1] - g.joint_range[0];
+    for v in p.encoder_zero {
+        finite("plant.encoder_zero", v)?;
+        if v.abs() >= 0.25 * stroke {
+            return Err(DescriptionError::invalid(
+                "plant.encoder_zero",
+                format!("{v} rad is more than a quarter of the {stroke} rad stroke"),
+            ));
+        }
+    }
+    for v in p.current_offset {
+        finite("plant.current_offset", v)?;
+        if v.abs() >= 0.5 * d.sensors.adc_reference {
+            return Err(DescriptionError::invalid(
+                "plant.current_offset",
+                format!("{v} V puts the zero-current output outside the ADC range"),
+            ));
+        }
+    }
+    let f = &p.friction;
+    non_negative("plant.friction.coulomb", f.coulomb, "N·m")?;
+    non_negative("plant.friction.stiction", f.stiction, "N·m")?;
+    non_negative("plant.friction.viscous", f.viscous, "N·m·s/rad")?;
+    if f.stiction < f.coulomb {
+        return Err(DescriptionError::invalid(
+            "plant.friction.stiction",
+            format!(
+                "{} N·m is below the Coulomb friction {} N·m: a joint that slides must also stick",
+                f.stiction, f.coulomb
+            ),
+        ));
     }
     Ok(())
 }
@@ -335,6 +390,19 @@ mod tests {
         assert_eq!(
             with("joint_range", "joint_range = [-2.0, 0.1]").field(),
             Some("geometry.joint_range")
+        );
+        assert_eq!(
+            with("stiction", "stiction = 1.0e-3").field(),
+            Some("plant.friction.stiction"),
+            "stiction below Coulomb friction"
+        );
+        assert_eq!(
+            with("torque_constant = [", "torque_constant = [0.6, 0.0, 0.0]").field(),
+            Some("plant.torque_constant")
+        );
+        assert_eq!(
+            with("encoder_zero", "encoder_zero = [0.1, 0.0, 0.0]").field(),
+            Some("plant.encoder_zero")
         );
     }
 }

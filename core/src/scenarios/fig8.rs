@@ -6,6 +6,7 @@ use nalgebra::Vector3;
 use serde::Serialize;
 
 use super::Rig;
+use super::score::TrackingScore;
 use crate::kinematics::KinematicsError;
 use crate::robot::RobotDescription;
 use crate::supervisor::Command;
@@ -55,11 +56,61 @@ pub struct Fig8 {
     pub centre: [f64; 3],
     /// Radius, m.
     pub radius: f64,
+    /// True platform position less the setpoint while holding the centre before the circle, m: the
+    /// static error that the robot as built has there (encoder zero and link length errors the
+    /// controller cannot know, and the dead band), which a camera registered on the robot at rest
+    /// would take out.
+    pub registration: [f64; 3],
     /// The measured laps, every control cycle.
     pub samples: Vec<Sample>,
 }
 
+/// Which position of the platform a score judges.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum View {
+    /// The true platform position (the paper's camera), as it is.
+    True,
+    /// The true position less [`Fig8::registration`]: the loop's own error, without the static
+    /// calibration error of the robot as built.
+    Registered,
+    /// The encoder-based estimate (the nominal kinematics of the measured angles): what the loop
+    /// itself sees.
+    Encoders,
+}
+
 impl Fig8 {
+    /// Distance from `p` to the reference circle (in 3-D: the radial and the vertical error), m.
+    pub fn contour_error(&self, p: &[f64; 3]) -> f64 {
+        let c = &self.centre;
+        let rho = (p[0] - c[0]).hypot(p[1] - c[1]);
+        (rho - self.radius).hypot(p[2] - c[2])
+    }
+
+    /// The platform position of `sample` as `view` sees it, m.
+    pub fn position(&self, sample: &Sample, view: View) -> [f64; 3] {
+        match view {
+            View::True => sample.actual,
+            View::Registered => [0, 1, 2].map(|i| sample.actual[i] - self.registration[i]),
+            View::Encoders => sample.measured,
+        }
+    }
+
+    /// Time-indexed tracking error ‖p(t) − p_ref(t)‖ and contour error of every sample, as `view`
+    /// sees the platform, m.
+    pub fn errors(&self, view: View) -> impl Iterator<Item = (f64, f64)> + '_ {
+        self.samples.iter().map(move |s| {
+            let p = self.position(s, view);
+            let tracking = (Vector3::from(p) - Vector3::from(s.desired)).norm();
+            (tracking, self.contour_error(&p))
+        })
+    }
+
+    /// The run's tracking and contour scores as `view` sees the platform.
+    pub fn score(&self, view: View) -> TrackingScore {
+        TrackingScore::of(self.errors(view))
+    }
+
     /// Radial error of each true sample, |p − c|_xy − r, m.
     pub fn radial_errors(&self) -> impl Iterator<Item = f64> + '_ {
         self.samples.iter().map(|s| {
@@ -116,7 +167,17 @@ impl Fig8 {
 /// Runs the circle on a fresh simulated `robot` in position mode.
 pub fn run(robot: &RobotDescription, options: &Options) -> Result<Fig8, KinematicsError> {
     let mut rig = Rig::new(robot, 1000.0)?;
-    rig.run(1.0);
+    rig.run(0.8);
+    // Holding the centre: the static error of the robot as built, averaged over 0.2 s.
+    let (mut offset, mut n) = (Vector3::zeros(), 0.0);
+    for _ in 0..(0.2 / rig.dt).round() as usize {
+        rig.run(rig.dt);
+        if let (Some(state), Ok(pose)) = (rig.state.as_ref(), rig.sim.plant().pose()) {
+            offset += pose.p - Vector3::from(state.setpoint);
+            n += 1.0;
+        }
+    }
+    let registration = (offset / f64::max(n, 1.0)).into();
     let centre = rig.supervisor.home();
     let request = TrajectoryRequest::Circle {
         center: Some(centre.into()),
@@ -149,6 +210,7 @@ pub fn run(robot: &RobotDescription, options: &Options) -> Result<Fig8, Kinemati
     Ok(Fig8 {
         centre: centre.into(),
         radius: options.radius,
+        registration,
         samples,
     })
 }

@@ -19,13 +19,11 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::as_built::AsBuilt;
+use super::friction::friction_torque;
 use super::loads::{GRAVITY, spring_at};
 use crate::kinematics::{DeltaKinematics, KinematicsError, Singularity};
 use crate::robot::RobotDescription;
-
-/// Velocity over which Coulomb friction ramps from zero to full, rad/s: a linear ramp through zero
-/// (a steep viscous band) keeps the integrator from chattering at rest.
-const COULOMB_RAMP: f64 = 0.01;
 
 /// The mechanical energy of the whole robot, J.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -51,6 +49,8 @@ impl Energy {
 #[derive(Debug, Clone)]
 pub struct Dynamics {
     robot: RobotDescription,
+    /// The robot as built: what the physics integrates (the description plus its `[plant]`).
+    built: AsBuilt,
     kinematics: DeltaKinematics,
     axis_inertia: f64,
     platform_mass: f64,
@@ -86,10 +86,12 @@ impl Dynamics {
     /// The model of `robot`.
     pub fn new(robot: &RobotDescription) -> Self {
         let m = &robot.masses;
-        let l1 = robot.geometry.l1;
+        let built = AsBuilt::new(robot);
+        let l1 = built.geometry.l1;
         Self {
             robot: robot.clone(),
-            kinematics: DeltaKinematics::new(&robot.geometry),
+            built,
+            kinematics: DeltaKinematics::new(&built.geometry),
             axis_inertia: robot.actuator.rotor_inertia
                 + m.upper_link * l1 * l1 / 3.0
                 + 0.5 * m.lower_link * l1 * l1,
@@ -105,13 +107,18 @@ impl Dynamics {
         &self.robot
     }
 
-    /// Its kinematics.
+    /// The robot as built, which the physics integrates.
+    pub fn as_built(&self) -> &AsBuilt {
+        &self.built
+    }
+
+    /// Its kinematics (as built).
     pub fn kinematics(&self) -> &DeltaKinematics {
         &self.kinematics
     }
 
     fn legs(&self, theta: &[f64; 3]) -> Result<Legs, KinematicsError> {
-        let l1 = self.robot.geometry.l1;
+        let l1 = self.built.geometry.l1;
         let frames = self.kinematics.legs();
         let sin_cos = theta.map(f64::sin_cos);
         let elbows = [0, 1, 2].map(|i| {
@@ -173,12 +180,10 @@ impl Dynamics {
         let mut torque = motor
             + j.transpose() * (external + self.platform_mass * (self.gravity - velocity_product));
         let a = &self.robot.actuator;
-        let [lo, hi] = self.robot.geometry.joint_range;
         for i in 0..3 {
             mass[(i, i)] += self.axis_inertia;
+            let [lo, hi] = self.built.stops[i];
             let arm_weight = self.arm_mass * self.gravity.dot(&legs.rates[i]);
-            let friction = a.viscous_friction * w[i]
-                + a.coulomb_friction * (w[i] / COULOMB_RAMP).clamp(-1.0, 1.0);
             let stop = if theta[i] < lo {
                 (a.end_stop_stiffness * (lo - theta[i]) - a.end_stop_damping * w[i]).max(0.0)
             } else if theta[i] > hi {
@@ -187,7 +192,10 @@ impl Dynamics {
                 0.0
             };
             let (sin, cos) = legs.sin_cos[i];
-            torque[i] += arm_weight - spring_at(&self.robot, sin, cos).torque - friction + stop;
+            let applied =
+                torque[i] + arm_weight - spring_at(&self.built.springs[i], sin, cos).torque + stop;
+            // Karnopp friction takes the rest of the joint's torque (see `friction`).
+            torque[i] = applied - friction_torque(&self.built.friction, w[i], applied);
         }
         // A 3×3 inverse by cofactors: cheaper than a general Cholesky at this size; M is symmetric
         // positive definite whenever the legs assemble.
@@ -210,7 +218,6 @@ impl Dynamics {
         let w = Vector3::from(*omega);
         let kinetic = 0.5 * self.axis_inertia * w.norm_squared()
             + 0.5 * self.platform_mass * (legs.jacobian * w).norm_squared();
-        let g = &self.robot.geometry;
         let m = &self.robot.masses;
         let mut gravity = -self.platform_mass * self.gravity.dot(&legs.p);
         let mut springs = 0.0;
@@ -223,10 +230,10 @@ impl Dynamics {
                 .gravity
                 .dot(&(m.upper_link * upper_centre + 0.5 * m.lower_link * legs.elbows[i]));
             let (sin, cos) = legs.sin_cos[i];
-            let s = spring_at(&self.robot, sin, cos);
-            springs += 0.5 * self.robot.spring.stiffness * s.extension * s.extension;
-            let past =
-                (g.joint_range[0] - theta[i]).max(0.0) + (theta[i] - g.joint_range[1]).max(0.0);
+            let s = spring_at(&self.built.springs[i], sin, cos);
+            springs += 0.5 * self.built.springs[i].stiffness * s.extension * s.extension;
+            let [lo, hi] = self.built.stops[i];
+            let past = (lo - theta[i]).max(0.0) + (theta[i] - hi).max(0.0);
             stops += 0.5 * k_stop * past * past;
         }
         Ok(Energy {

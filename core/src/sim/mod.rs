@@ -1,11 +1,14 @@
 //! The simulated robot: physics and sensors behind the same [`Driver`] interface as the bench
 //! hardware.
 
+mod as_built;
 mod dynamics;
+pub mod friction;
 pub mod loads;
 mod plant;
 pub mod sensors;
 
+pub use as_built::AsBuilt;
 pub use dynamics::{Dynamics, Energy};
 pub use plant::Plant;
 
@@ -52,8 +55,8 @@ impl SimDriver {
         let noise = robot.simulation.noise;
         let theta = plant.theta();
         Self {
-            encoders: [0, 1, 2].map(|i| Encoder::new(&robot, theta[i])),
-            current_sensors: [0, 1, 2].map(|_| CurrentSensor::new(&robot, noise, &mut rng)),
+            encoders: [0, 1, 2].map(|i| Encoder::new(&robot, i, theta[i])),
+            current_sensors: [0, 1, 2].map(|i| CurrentSensor::new(&robot, i, noise, &mut rng)),
             plant,
             rng,
             stalled: false,

@@ -7,7 +7,9 @@
 //!   the driver's current limit. V is the supply times the signed PWM duty (H-bridge direction pins
 //!   and 8-bit PWM). Open coils carry no current.
 //! - **Mechanics**: the lumped-mass delta model (see [`super::dynamics`]),
-//!   M(θ) θ̈ + m_p Jᵀ J̇θ̇ = M_t i − G(θ) − τ_spring(θ) − τ_friction(ω) + τ_stop(θ, ω) + Jᵀ F_ext.
+//!   M(θ) θ̈ + m_p Jᵀ J̇θ̇ = M_t i − G(θ) − τ_spring(θ) − τ_friction(ω, τ) + τ_stop(θ, ω) + Jᵀ F_ext,
+//!   with Karnopp friction ([`super::friction`]) and every parameter as built ([`super::AsBuilt`]:
+//!   the description plus its `[plant]` deviations, per leg).
 //! - **Integrator**: velocity Verlet (kick, drift, kick) with one evaluation of the dynamics per step,
 //!   second order, so energy is kept to (hω)² between stops, and stable at the stiff end stops for
 //!   h·√(k_stop / I) ≪ 2. Velocity-dependent terms are evaluated at the half-step velocity.
@@ -16,6 +18,7 @@
 
 use nalgebra::Vector3;
 
+use super::as_built::AsBuilt;
 use super::dynamics::{Dynamics, Energy};
 use crate::kinematics::{DeltaKinematics, KinematicsError, Pose};
 use crate::robot::RobotDescription;
@@ -62,33 +65,37 @@ struct ForceSensorState {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct StepFactors {
     h: f64,
-    /// e^(−R h / L): how much of the coil's transient survives a step.
-    coil_decay: f64,
+    /// e^(−R h / L) per coil: how much of its transient survives a step.
+    coil_decay: [f64; 3],
     /// 1 − e^(−2π f_c h): how far the sensor's filtered current moves towards the coil current.
     sensor_pass: f64,
 }
 
 impl StepFactors {
-    fn new(robot: &RobotDescription, h: f64) -> Self {
-        let a = &robot.actuator;
+    fn new(robot: &RobotDescription, built: &AsBuilt, h: f64) -> Self {
+        let inductance = robot.actuator.inductance;
         Self {
             h,
-            coil_decay: (-a.resistance * h / a.inductance).exp(),
+            coil_decay: built.resistance.map(|r| (-r * h / inductance).exp()),
             sensor_pass: 1.0 - (-std::f64::consts::TAU * robot.sensors.current_bandwidth * h).exp(),
         }
     }
 }
 
 impl Plant {
-    /// The robot at rest on its lower end stops with the coils off, as it is at power-on.
+    /// The robot at rest on its lower end stops with the coils off, as it is at power-on (each stop
+    /// where the robot as built has it: nominal plus the encoder zero error).
     pub fn new(robot: &RobotDescription) -> Self {
-        Self::at_rest(robot, [robot.geometry.joint_range[0]; 3])
+        let stops = AsBuilt::new(robot).stops;
+        Self::at_rest(robot, stops.map(|s| s[0]))
     }
 
     /// The robot at rest at `theta` with the coils off.
     pub fn at_rest(robot: &RobotDescription, theta: [f64; 3]) -> Self {
+        let dynamics = Dynamics::new(robot);
+        let factors = StepFactors::new(robot, dynamics.as_built(), super::DEFAULT_SUBSTEP);
         let mut plant = Self {
-            dynamics: Dynamics::new(robot),
+            dynamics,
             theta,
             omega: [0.0; 3],
             current: [0.0; 3],
@@ -99,7 +106,7 @@ impl Plant {
             coils_open: false,
             accel: Vector3::zeros(),
             time: 0.0,
-            factors: StepFactors::new(robot, super::DEFAULT_SUBSTEP),
+            factors,
         };
         if robot.force_sensor.enabled {
             let (p, _) = plant
@@ -123,12 +130,18 @@ impl Plant {
         self.sensor.map(|s| s.transmitted)
     }
 
-    /// The robot being simulated.
+    /// The robot being simulated: its nominal description, with the `[plant]` deviations that the
+    /// physics adds to it.
     pub fn robot(&self) -> &RobotDescription {
         self.dynamics.robot()
     }
 
-    /// Its kinematics.
+    /// The robot as built: the parameters the physics integrates.
+    pub fn as_built(&self) -> &AsBuilt {
+        self.dynamics.as_built()
+    }
+
+    /// Its kinematics, as built (the true platform position).
     pub fn kinematics(&self) -> &DeltaKinematics {
         self.dynamics.kinematics()
     }
@@ -225,7 +238,8 @@ impl Plant {
     /// it transmits), or zero where the legs cannot assemble (never reached within the stroke and
     /// stops; zero keeps the state finite if it were).
     fn evaluate(&mut self, omega: &[f64; 3]) -> Vector3<f64> {
-        let torque = Vector3::from(self.current) * self.robot().actuator.torque_constant;
+        let m = self.dynamics.as_built().torque_constant;
+        let torque = Vector3::from_fn(|i, _| self.current[i] * m[i]);
         let hand = self.external_force;
         let fs = self.dynamics.robot().force_sensor;
         let mut sensor = self.sensor;
@@ -251,7 +265,7 @@ impl Plant {
             return;
         }
         if self.factors.h != h {
-            self.factors = StepFactors::new(self.robot(), h);
+            self.factors = StepFactors::new(self.robot(), self.dynamics.as_built(), h);
         }
         self.step_coils();
         let half: [f64; 3] = [0, 1, 2].map(|i| self.omega[i] + 0.5 * h * self.accel[i]);
@@ -281,9 +295,9 @@ impl Plant {
             self.current = [0.0; 3];
             return;
         }
-        let robot = self.dynamics.robot();
-        let (m, r) = (robot.actuator.torque_constant, robot.actuator.resistance);
-        let e = robot.electronics;
+        let built = self.dynamics.as_built();
+        let (m, r) = (built.torque_constant, built.resistance);
+        let e = self.dynamics.robot().electronics;
         let decay = self.factors.coil_decay;
         let pwm_max = f64::from(e.pwm_max);
         for i in 0..3 {
@@ -291,12 +305,12 @@ impl Plant {
                 // Zero duty disables the bridge: the coil is disconnected, its current dies away
                 // through the freewheel path, and a back-driven coil cannot brake. This is the
                 // e-stop's "zero current".
-                self.current[i] *= decay;
+                self.current[i] *= decay[i];
                 continue;
             }
             let volts = e.supply_voltage * f64::from(self.pwm[i]) / pwm_max;
-            let steady = (volts - m * self.omega[i]) / r;
-            let current = steady + (self.current[i] - steady) * decay;
+            let steady = (volts - m[i] * self.omega[i]) / r[i];
+            let current = steady + (self.current[i] - steady) * decay[i];
             self.current[i] = current.clamp(-e.current_clamp, e.current_clamp);
         }
     }

@@ -9,15 +9,23 @@ use crate::robot::RobotDescription;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Encoder {
     counts_per_radian: f64,
+    /// The true angle at power-on, where it counts from.
     zero: f64,
+    /// The angle the firmware takes the power-on position to be: the true one less the joint's
+    /// encoder zero error (`plant.encoder_zero`).
+    assumed_zero: f64,
 }
 
 impl Encoder {
-    /// An encoder that reads zero at angle `zero` (the joint's angle at power-on).
-    pub fn new(robot: &RobotDescription, zero: f64) -> Self {
+    /// The encoder of joint `leg`, reading zero at true angle `zero` (the joint's angle at
+    /// power-on). The angles it reports are off by the joint's `plant.encoder_zero`: the firmware
+    /// believes the power-on position to be the nominal one.
+    pub fn new(robot: &RobotDescription, leg: usize, zero: f64) -> Self {
+        let error = robot.plant.encoder_zero.get(leg).copied().unwrap_or(0.0);
         Self {
             counts_per_radian: robot.sensors.counts_per_radian(),
             zero,
+            assumed_zero: zero - error,
         }
     }
 
@@ -32,7 +40,7 @@ impl Encoder {
 
     /// The angle the firmware computes from a count.
     pub fn angle(&self, count: i32) -> f64 {
-        self.zero + f64::from(count) / self.counts_per_radian
+        self.assumed_zero + f64::from(count) / self.counts_per_radian
     }
 }
 
@@ -58,13 +66,17 @@ pub struct CurrentSensor {
 const CALIBRATION_SAMPLES: u32 = 256;
 
 impl CurrentSensor {
-    /// The sensor as described, its offset calibrated with `rng` (as the firmware does at power-on
-    /// with the coils off). With `noise` false the output is noiseless.
-    pub fn new(robot: &RobotDescription, noise: bool, rng: &mut Rng) -> Self {
+    /// The sensor of actuator `leg`, with that unit's gain error and offset from `[plant]`, its
+    /// offset calibrated with `rng` (as the firmware does at power-on with the coils off). With
+    /// `noise` false the output is noiseless.
+    pub fn new(robot: &RobotDescription, leg: usize, noise: bool, rng: &mut Rng) -> Self {
         let s = &robot.sensors;
+        let p = &robot.plant;
+        let gain_error = p.current_gain_error.get(leg).copied().unwrap_or(0.0);
+        let offset = p.current_offset.get(leg).copied().unwrap_or(0.0);
         let mut sensor = Self {
-            sensitivity: s.current_sensitivity * (1.0 + s.current_gain_error),
-            zero_volts: 0.5 * s.adc_reference + s.current_offset,
+            sensitivity: s.current_sensitivity * (1.0 + gain_error),
+            zero_volts: 0.5 * s.adc_reference + offset,
             // Peak-to-peak noise of a Gaussian, read off a scope, spans about ±3σ.
             sigma: if noise { s.current_noise_pp / 6.0 } else { 0.0 },
             adc_steps: f64::from(1u32 << s.adc_bits),
@@ -117,7 +129,7 @@ mod tests {
 
     #[test]
     fn encoders_count_whole_counts_of_8000_per_turn() {
-        let e = Encoder::new(&robot(), 0.0);
+        let e = Encoder::new(&robot().ideal(), 0, 0.0);
         let per_count = std::f64::consts::TAU / 8000.0;
         assert_eq!(e.count(0.0), 0);
         assert_eq!(e.count(0.49 * per_count), 0);
@@ -125,26 +137,37 @@ mod tests {
         assert_eq!(e.count(-0.51 * per_count), -1);
         assert_eq!(e.count(10.0 * per_count), 10);
         assert!((e.angle(10) - 10.0 * per_count).abs() < 1e-15);
-        let mut x1 = robot();
+        let mut x1 = robot().ideal();
         x1.sensors.encoder_decoding = 1;
         assert_eq!(
-            Encoder::new(&x1, 0.0).count(10.0 * per_count),
+            Encoder::new(&x1, 0, 0.0).count(10.0 * per_count),
             3,
             "×1 decoding: 2000 per turn"
         );
     }
 
     #[test]
+    fn an_encoder_zero_error_shifts_every_reported_angle() {
+        let r = robot();
+        let error = r.plant.encoder_zero[1];
+        assert!(error != 0.0, "the shipped robot has one");
+        let e = Encoder::new(&r, 1, 0.1);
+        assert_eq!(e.count(0.1), 0);
+        assert!((e.angle(0) - (0.1 - error)).abs() < 1e-15);
+        assert!((e.angle(7) - e.angle(0) - 7.0 / r.sensors.counts_per_radian()).abs() < 1e-15);
+    }
+
+    #[test]
     fn offset_and_noise_are_what_the_description_says() {
         let r = robot();
         let mut rng = Rng::new(42);
-        let sensor = CurrentSensor::new(&r, true, &mut rng);
+        let sensor = CurrentSensor::new(&r, 2, true, &mut rng);
         let n = 100_000;
         let volts: Vec<f64> = (0..n).map(|_| sensor.output(0.0, &mut rng)).collect();
         let mean = volts.iter().sum::<f64>() / f64::from(n);
         let sd = (volts.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / f64::from(n)).sqrt();
         assert!(
-            (mean - 2.5 - r.sensors.current_offset).abs() < 1e-4,
+            (mean - 2.5 - r.plant.current_offset[2]).abs() < 1e-4,
             "offset {mean}"
         );
         assert!(
@@ -163,7 +186,7 @@ mod tests {
         let var = counts.iter().map(|c| (c - mean).powi(2)).sum::<f64>() / f64::from(n);
         let sd = (var - 1.0 / 12.0).max(0.0).sqrt() * lsb;
         assert!(
-            ((mean + 0.5) * lsb - 2.5 - r.sensors.current_offset).abs() < 0.5e-3,
+            ((mean + 0.5) * lsb - 2.5 - r.plant.current_offset[2]).abs() < 0.5e-3,
             "ADC offset"
         );
         assert!(
@@ -177,14 +200,14 @@ mod tests {
     fn readings_convert_back_with_the_gain_error_and_the_calibrated_offset() {
         let r = robot();
         let mut rng = Rng::new(1);
-        let sensor = CurrentSensor::new(&r, false, &mut rng);
+        let sensor = CurrentSensor::new(&r, 1, false, &mut rng);
         assert!(
             (sensor.amps_per_count() - 0.0264).abs() < 1e-4,
             "about 26 mA per count"
         );
         for amps in [-2.0, -0.3, 0.0, 0.7, 1.2, 3.0] {
             let read = sensor.current(sensor.sample(amps, &mut rng));
-            let expected = amps * (1.0 + r.sensors.current_gain_error);
+            let expected = amps * (1.0 + r.plant.current_gain_error[1]);
             assert!(
                 (read - expected).abs() <= sensor.amps_per_count(),
                 "{amps} A read as {read} A"
@@ -200,8 +223,8 @@ mod tests {
         let r = robot();
         let (mut a, mut b) = (Rng::new(9), Rng::new(9));
         let (sa, sb) = (
-            CurrentSensor::new(&r, true, &mut a),
-            CurrentSensor::new(&r, true, &mut b),
+            CurrentSensor::new(&r, 0, true, &mut a),
+            CurrentSensor::new(&r, 0, true, &mut b),
         );
         for _ in 0..1000 {
             assert_eq!(sa.sample(1.0, &mut a), sb.sample(1.0, &mut b));

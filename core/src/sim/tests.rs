@@ -1,7 +1,7 @@
 //! The plant on its own: at rest, free motion, sensors through the driver.
 
 use super::*;
-use crate::robot::Mounting;
+use crate::robot::{Mounting, PlantDeviations};
 
 #[test]
 fn at_power_on_it_rests_on_its_lower_stops() {
@@ -12,10 +12,10 @@ fn at_power_on_it_rests_on_its_lower_stops() {
         m = sim.read(1e-3).expect("read");
     }
     assert_eq!(m.encoder_counts, [0; 3], "resting where it powered on");
-    let sinks = sim
-        .plant()
-        .theta()
-        .map(|t| robot.geometry.joint_range[0] - t);
+    // Each on its own stop, as built (nominal plus its encoder zero error).
+    let stops = sim.plant().as_built().stops;
+    let theta = sim.plant().theta();
+    let sinks = [0, 1, 2].map(|i| stops[i][0] - theta[i]);
     let per_count = std::f64::consts::TAU / 8000.0;
     assert!(
         sinks.iter().all(|s| *s >= 0.0 && *s < 0.25 * per_count),
@@ -58,8 +58,8 @@ fn measurements_are_whole_counts() {
 fn lossless() -> Plant {
     let mut robot = RobotDescription::vca_delta();
     robot.geometry.mounting = Mounting::BaseAbove;
-    robot.actuator.viscous_friction = 0.0;
-    robot.actuator.coulomb_friction = 0.0;
+    // An ideal plant, explicitly: no deviations and no friction.
+    robot.plant = PlantDeviations::none();
     robot.actuator.end_stop_damping = 0.0;
     robot.force_sensor.damping = 0.0;
     let mut plant = Plant::at_rest(
@@ -105,7 +105,7 @@ fn free_motion_keeps_its_energy() {
 fn losses_take_energy_out() {
     let mut plant = lossless();
     let mut robot = plant.robot().clone();
-    robot.actuator.viscous_friction = 1e-3;
+    robot.plant.friction.viscous = 1e-3;
     let mut lossy = Plant::at_rest(&robot, plant.theta());
     lossy.set_coils_open(true);
     for p in [&mut plant, &mut lossy] {

@@ -446,7 +446,7 @@ fn device_damping_along_z(
     pose: &crate::kinematics::Pose,
 ) -> Result<f64, KinematicsError> {
     let a = &robot.actuator;
-    let b = a.viscous_friction + a.torque_constant * a.torque_constant / a.resistance;
+    let b = robot.plant.friction.viscous + a.torque_constant * a.torque_constant / a.resistance;
     let j = kinematics.jacobian(pose)?;
     let j_inv = j.try_inverse().ok_or(KinematicsError::NearSingular {
         kind: crate::kinematics::Singularity::Parallel,

@@ -10,7 +10,7 @@ use crate::control::haptics::Wall;
 use crate::control::{Compliance, Gains, JointStatus};
 use crate::driver::{DriverInfo, LinkQuality, Startup};
 use crate::motion::{TrajectoryKind, TrajectoryState};
-use crate::sim::loads::spring;
+use crate::statics::loads::spring;
 
 /// One snapshot of the robot, as the control loop took it.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]

@@ -141,6 +141,14 @@ fn the_counts_follow_setpoints_on_the_physics_and_a_push_makes_the_limit_yield()
         counts: [0; 3],
         mask: 0b111,
     }));
+    // Calibrate the current sensors' zeros at rest with the coils off, as the PC's start-up does
+    // (each unit's offset is the plant's, `[plant].current_offset`).
+    let idle = pc.track(pc.robot.geometry.joint_range[0], 300);
+    let adc_zero_q4 = [0, 1, 2].map(|j| {
+        let sum: f64 = idle.iter().map(|t| f64::from(t.adc[j])).sum();
+        (16.0 * sum / idle.len().max(1) as f64).round() as u16
+    });
+    let c = Config { adc_zero_q4, ..c };
     pc.acked(&Message::Config(Config {
         mode: Mode::JointPid,
         ..c
@@ -166,7 +174,9 @@ fn the_counts_follow_setpoints_on_the_physics_and_a_push_makes_the_limit_yield()
             "{:?} vs {goal}",
             last.counts
         );
-        let theta = pc.rig.plant().theta()[j];
+        // The encoders count from the stops as built: the true angle is the target plus the
+        // joint's encoder zero error (`[plant]`), which the board does not know.
+        let theta = pc.rig.plant().theta()[j] - pc.robot.plant.encoder_zero[j];
         assert!(
             (theta - mid).abs() < 0.002,
             "the plant agrees: {theta} vs {mid}"

@@ -22,14 +22,18 @@
 //!   pose (virtual work).
 //! - **Sum and current, eqs. 9-10.** τ_eq = τ_l + τ_s + τ_m and i = τ_eq / M, as printed.
 //!
-//! These are exactly the conservative loads the simulator integrates ([`crate::sim::loads`]), so a held
-//! pose draws the current this model expects.
+//! The loads are computed from the nominal description ([`loads`]). The simulator integrates the
+//! robot as built, nominal plus its `[plant]` deviations, so a held pose draws a current that differs
+//! from this model's by what the deviations make (measured in `docs/MODELS.md`); with
+//! [`crate::robot::PlantDeviations::none`] the two agree exactly.
+
+pub mod loads;
 
 use serde::{Deserialize, Serialize};
 
 use crate::kinematics::{DeltaKinematics, KinematicsError, Pose};
 use crate::robot::RobotDescription;
-use crate::sim::loads::{arm_gravity_torques, platform_gravity_torques, spring};
+use loads::{arm_gravity_torques, platform_gravity_torques, spring};
 
 /// The static torque of one joint, split by cause, N·m; and the current it takes, A.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -103,8 +107,8 @@ impl StaticModel {
 mod tests {
     use nalgebra::Vector3;
 
+    use super::loads::GRAVITY;
     use super::*;
-    use crate::sim::loads::GRAVITY;
 
     fn model() -> StaticModel {
         StaticModel::new(&RobotDescription::vca_delta())
