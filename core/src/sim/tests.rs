@@ -132,3 +132,67 @@ fn same_seed_same_run() {
     };
     assert_eq!(run(), run());
 }
+
+/// A robot whose joints feel only their motors and friction: no weights, no springs, no force
+/// sensor, mid-stroke; Karnopp friction with 10 mN·m of stiction and 5 mN·m of Coulomb friction.
+fn on_friction_alone() -> Plant {
+    let mut robot = RobotDescription::vca_delta().ideal();
+    robot.masses.upper_link = 0.0;
+    robot.masses.lower_link = 0.0;
+    robot.masses.platform = 0.0;
+    robot.spring.stiffness = 0.0;
+    robot.force_sensor.enabled = false;
+    robot.plant.friction = crate::robot::Friction {
+        coulomb: 5e-3,
+        stiction: 10e-3,
+        viscous: 1e-4,
+    };
+    let mid = robot.geometry.mid_stroke();
+    Plant::at_rest(&robot, [mid; 3])
+}
+
+/// The torque one PWM count gives at rest, N·m: M · V / pwm_max / R.
+fn torque_per_pwm(plant: &Plant) -> f64 {
+    let r = plant.robot();
+    r.actuator.torque_constant * r.electronics.supply_voltage
+        / f64::from(r.electronics.pwm_max)
+        / r.actuator.resistance
+}
+
+#[test]
+fn stiction_holds_a_joint_at_rest_under_a_small_torque() {
+    let mut plant = on_friction_alone();
+    // 2 counts: 7.1 mN·m, under the 10 mN·m of stiction.
+    assert!(2.0 * torque_per_pwm(&plant) < 10e-3);
+    let start = plant.theta();
+    plant.set_pwm([2, 2, 2]);
+    for _ in 0..10_000 {
+        plant.step(1e-4);
+    }
+    let moved = (0..3).map(|i| (plant.theta()[i] - start[i]).abs());
+    let moved = moved.fold(0.0f64, f64::max);
+    // Under a hundredth of an encoder count (0.79 mrad) in a second: still. (The old friction, a
+    // Coulomb ramp through zero with no stiction, let it slide: 7.1 mN·m is over 5 mN·m.)
+    assert!(moved < 1e-5, "crept {moved:e} rad in 1 s");
+}
+
+#[test]
+fn above_the_stiction_a_joint_breaks_away() {
+    let mut plant = on_friction_alone();
+    // 4 counts: 14.1 mN·m, over the stiction.
+    assert!(4.0 * torque_per_pwm(&plant) > 10e-3);
+    let start = plant.theta();
+    plant.set_pwm([4, 0, 0]);
+    for _ in 0..1000 {
+        plant.step(1e-4);
+    }
+    assert!(
+        plant.theta()[0] - start[0] > 1e-3,
+        "joint 0 moved {:e} rad in 0.1 s",
+        plant.theta()[0] - start[0]
+    );
+    assert!(
+        (plant.theta()[1] - start[1]).abs() < 1e-5,
+        "the unpowered joints stay"
+    );
+}
