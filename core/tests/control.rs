@@ -3,7 +3,7 @@
 
 use delta_core::motion::TrajectoryKind;
 use delta_core::robot::RobotDescription;
-use delta_core::scenarios::{Rig, fig8, fig9, haptic, score, tune};
+use delta_core::scenarios::{Rig, fig8, fig9, haptic, score, trips, tune};
 use delta_core::supervisor::{Command, CommandError, Mode, ModeRequest, WallRequest};
 use nalgebra::Vector3;
 
@@ -353,4 +353,61 @@ fn the_relay_test_finds_an_ultimate_gain_and_period() {
     assert!((u[0].gain - u[1].gain).abs() < 0.2 * u[0].gain);
     let (kp, ki, kd) = tune::RULES[0].gains(&u[0]);
     assert!((kp - 0.6 * u[0].gain).abs() < 1e-12 && ki > 0.0 && kd > 0.0);
+}
+
+#[test]
+fn the_current_limit_on_the_robot_as_built_against_the_ideal_plant() {
+    let built = robot();
+    let ideal = robot().ideal();
+    let (b, i) = (
+        trips::unforced(&built).expect("as built"),
+        trips::unforced(&ideal).expect("ideal"),
+    );
+    let (bp, ip) = (
+        trips::push(&built).expect("as built"),
+        trips::push(&ideal).expect("ideal"),
+    );
+    for (label, u, p) in [("as built", &b, &bp), ("ideal", &i, &ip)] {
+        println!(
+            "{label}: unforced {} trips, {} of {} cycles paused ({} on the circle), worst hold \
+             mismatch {:.3} A at {:.1?} mm joint {} (margin {:.2} A); push: first trip at {:.2?} N, \
+             {:.3?} s after it began",
+            u.trips,
+            u.paused_cycles,
+            u.cycles,
+            u.circle_paused_cycles,
+            u.worst_hold_mismatch,
+            u.worst_hold.0.map(|x| x * 1e3),
+            u.worst_hold.1,
+            u.margin,
+            p.force_at_first_trip,
+            p.time_to_first_trip
+        );
+    }
+    // Measured (seeded, so every run alike), written in docs/MODELS.md: as built, 517 false trips,
+    // 1383 of 46500 cycles paused, all in the holds, none on the circle; the worst settled hold is
+    // misjudged by 0.296 A of the 0.30 A margin; the push's first trip comes at 1.73 N after 52 ms
+    // against 1.37 N after 41 ms on the ideal plant.
+    // The ideal plant: the model is right, so nothing trips without a hand.
+    assert_eq!((i.trips, i.paused_cycles), (0, 0));
+    assert!(i.worst_hold_mismatch < 0.02);
+    // As built, the model misjudges the holding current by most of the margin ...
+    assert!(
+        b.worst_hold_mismatch > 0.5 * b.margin,
+        "the deviations are felt: {:.3} A",
+        b.worst_hold_mismatch
+    );
+    // ... so the limit trips falsely now and then in holds, but rarely, and never on the circle;
+    assert!(b.paused_cycles * 20 < b.cycles, "under 5% of cycles paused");
+    assert_eq!(b.circle_paused_cycles, 0);
+    // and it still acts on a push, a little late: within 2× the ideal plant's force, under 2.5 N of
+    // the 10 N push.
+    let (bf, if_) = (
+        bp.force_at_first_trip.expect("trips as built"),
+        ip.force_at_first_trip.expect("trips ideal"),
+    );
+    assert!(
+        bf >= if_ && bf < 2.0 * if_ && bf < 2.5,
+        "{bf:.2} N vs {if_:.2} N"
+    );
 }

@@ -7,6 +7,7 @@ pub mod fig8;
 pub mod fig9;
 pub mod haptic;
 pub mod score;
+pub mod trips;
 pub mod tune;
 
 use crate::driver::Driver;
