@@ -6,6 +6,7 @@ mod fig7;
 mod fig8;
 mod fig9;
 mod haptic;
+mod limit;
 mod plot;
 
 use std::path::Path;
@@ -24,6 +25,7 @@ pub fn run(robot: &str, out: &Path) -> anyhow::Result<ExitCode> {
     summary.insert("fig8".into(), fig8::write(&robot, out)?);
     summary.insert("fig9".into(), fig9::write(&robot, out)?);
     summary.insert("haptics".into(), haptic::write(&robot, out)?);
+    summary.insert("current_limit".into(), limit::write(&robot)?);
     let path = out.join("summary.json");
     let text = serde_json::to_string_pretty(&Value::Object(summary))?;
     std::fs::write(&path, text + "\n")
