@@ -48,8 +48,9 @@ fn connect(emulator: &Emulator, nonce: u32) -> Port {
 }
 
 /// Section 11 after the handshake: Idle with the telemetry divisor, faults cleared, homed where
-/// the robot rests (on its stops), then the joint loop.
-fn start_up(port: &mut Port, units: &Units, divisor: u16) {
+/// the robot rests (on its stops), the current sensors' zeros calibrated there, then the joint
+/// loop.
+fn start_up(port: &mut Port, units: &mut Units, divisor: u16) {
     port.acked(&Message::Config(units.config(
         Mode::Idle,
         divisor,
@@ -62,6 +63,11 @@ fn start_up(port: &mut Port, units: &Units, divisor: u16) {
         counts: [0; 3],
         mask: 0b111,
     }));
+    let mut rest = Vec::new();
+    while rest.len() < 100 {
+        rest.extend(port.telemetry());
+    }
+    units.calibrate(&rest);
     port.acked(&Message::Config(units.config(
         Mode::JointPid,
         divisor,
@@ -104,11 +110,11 @@ fn settles(goal: i32, tolerance: i32, frames: usize) -> impl FnMut(&Telemetry) -
 
 #[test]
 fn the_emulated_board_follows_setpoints_at_serial_mds_telemetry_rate_and_quits_cleanly() {
-    let units = Units::shipped();
+    let mut units = Units::shipped();
     let mut emulator = Emulator::start(&[]);
     let mut port = connect(&emulator, 0xC0DE);
     let budget = rates::budget(InnerLoop::Board, rates::FIRMWARE_BAUD, 1000);
-    start_up(&mut port, &units, budget.telemetry_divisor);
+    start_up(&mut port, &mut units, budget.telemetry_divisor);
 
     let goal = units.count(units.mid());
     let seen = track(&mut port, &units, units.mid(), settles(goal, 2, 100));
@@ -150,7 +156,8 @@ fn the_emulated_board_follows_setpoints_at_serial_mds_telemetry_rate_and_quits_c
     }
     let (_, theta, _) = emulator.plant();
     assert!(
-        theta.iter().all(|t| (t - units.mid()).abs() < 0.005),
+        (0..3)
+            .all(|j| (theta[j] - units.robot().plant.encoder_zero[j] - units.mid()).abs() < 0.005),
         "{theta:?}"
     );
 
@@ -171,10 +178,10 @@ fn the_emulated_board_follows_setpoints_at_serial_mds_telemetry_rate_and_quits_c
 
 #[test]
 fn stall_silences_the_board_but_it_still_hears_the_pc_whose_heartbeats_feed_its_watchdog() {
-    let units = Units::shipped();
+    let mut units = Units::shipped();
     let mut emulator = Emulator::start(&[]);
     let mut port = connect(&emulator, 1);
-    start_up(&mut port, &units, 2);
+    start_up(&mut port, &mut units, 2);
     let goal = units.count(units.mid());
     track(&mut port, &units, units.mid(), settles(goal, 3, 20));
     // New gains in JointPid keep the loop running; the watchdog at 200 ms, half the stall.
@@ -229,10 +236,10 @@ fn stall_silences_the_board_but_it_still_hears_the_pc_whose_heartbeats_feed_its_
 
 #[test]
 fn a_silent_pc_trips_the_boards_watchdog_zero_pwm_and_a_latched_fault_in_its_time() {
-    let units = Units::shipped();
+    let mut units = Units::shipped();
     let emulator = Emulator::start(&[]);
     let mut port = connect(&emulator, 9);
-    start_up(&mut port, &units, 2);
+    start_up(&mut port, &mut units, 2);
     let goal = units.count(units.mid());
     track(&mut port, &units, units.mid(), settles(goal, 3, 20));
     // New gains in JointPid keep the loop running, the watchdog at 100 ms; then the PC goes quiet.
@@ -432,10 +439,10 @@ fn unplug_makes_the_port_vanish_and_replug_brings_it_back_with_the_board_running
 
 #[test]
 fn push_moves_the_platform_and_the_current_limit_yields() {
-    let units = Units::shipped();
+    let mut units = Units::shipped();
     let mut emulator = Emulator::start(&[]);
     let mut port = connect(&emulator, 5);
-    start_up(&mut port, &units, 2);
+    start_up(&mut port, &mut units, 2);
     let goal = units.count(units.mid());
     track(&mut port, &units, units.mid(), settles(goal, 2, 50));
     let (_, held, _) = emulator.plant();

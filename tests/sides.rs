@@ -121,7 +121,7 @@ fn jogs_and_settles(side: BoardSide) {
     let moved = distance(&after["ee"], &before["ee"]);
     assert!(
         (moved - 3e-3).abs() < SETTLED,
-        "moved {:.3} mm for a 3 mm jog",
+        "moved {:.3} mm for a 3 mm jog: {after}",
         moved * 1e3
     );
 }
@@ -195,12 +195,16 @@ fn yields_to_a_push_and_recovers(side: BoardSide) {
     });
     assert!(gave["fault"].is_null(), "{gave}");
     on.push([0.0; 3]);
-    let back = on.settled();
+    // Released: every joint's PID runs again and the platform is back at its target (the held
+    // position itself is only known within SETTLED of the target).
+    let back = on.wait("every joint tracking again, back at the target", |s| {
+        s["joints"]
+            .as_array()
+            .is_some_and(|j| j.iter().all(|j| j["status"] == "tracking"))
+            && distance(&s["ee"], &s["target"]) < SETTLED
+    });
     assert!(back["fault"].is_null(), "{back}");
-    assert!(
-        distance(&back["ee"], &held["ee"]) < SETTLED,
-        "{held} → {back}"
-    );
+    assert_eq!(back["target"], held["target"], "{held} → {back}");
 }
 
 /// E-stop: zero PWM commanded, and driven by the board itself; a motion command is refused until

@@ -355,19 +355,34 @@ fn the_relay_test_finds_an_ultimate_gain_and_period() {
     assert!((kp - 0.6 * u[0].gain).abs() < 1e-12 && ki > 0.0 && kd > 0.0);
 }
 
+/// The shipped robot with deviations at its parts' tolerance limits (about 2-3σ; the shipped
+/// `[plant]` is a typical 1-1.5σ draw): the case where the limit's margin runs out.
+fn at_the_tolerance_limits() -> RobotDescription {
+    let mut r = robot();
+    let p = &mut r.plant;
+    p.torque_constant = [-0.06, 0.03, 0.08];
+    p.resistance = [0.05, -0.04, 0.08];
+    p.spring_rate = [0.08, -0.06, 0.10];
+    p.spring_preload = [0.10, -0.05, 0.12];
+    p.l1 = 0.0002;
+    p.l2 = -0.0003;
+    p.encoder_zero = [0.0052, -0.0035, 0.0026];
+    p.current_offset = [0.012, -0.025, 0.031];
+    p.current_gain_error = [0.010, -0.013, 0.015];
+    r.validate().expect("still a robot");
+    r
+}
+
 #[test]
 fn the_current_limit_on_the_robot_as_built_against_the_ideal_plant() {
-    let built = robot();
-    let ideal = robot().ideal();
-    let (b, i) = (
-        trips::unforced(&built).expect("as built"),
-        trips::unforced(&ideal).expect("ideal"),
-    );
-    let (bp, ip) = (
-        trips::push(&built).expect("as built"),
-        trips::push(&ideal).expect("ideal"),
-    );
-    for (label, u, p) in [("as built", &b, &bp), ("ideal", &i, &ip)] {
+    let mut measured = Vec::new();
+    for (label, r) in [
+        ("as built", robot()),
+        ("at the tolerance limits", at_the_tolerance_limits()),
+        ("ideal", robot().ideal()),
+    ] {
+        let u = trips::unforced(&r).expect("unforced");
+        let p = trips::push(&r).expect("push");
         println!(
             "{label}: unforced {} trips, {} of {} cycles paused ({} on the circle), worst hold \
              mismatch {:.3} A at {:.1?} mm joint {} (margin {:.2} A); push: first trip at {:.2?} N, \
@@ -383,31 +398,38 @@ fn the_current_limit_on_the_robot_as_built_against_the_ideal_plant() {
             p.force_at_first_trip,
             p.time_to_first_trip
         );
+        measured.push((u, p.force_at_first_trip.expect("the push trips the limit")));
     }
-    // Measured (seeded, so every run alike), written in docs/MODELS.md: as built, 517 false trips,
-    // 1383 of 46500 cycles paused, all in the holds, none on the circle; the worst settled hold is
-    // misjudged by 0.296 A of the 0.30 A margin; the push's first trip comes at 1.73 N after 52 ms
-    // against 1.37 N after 41 ms on the ideal plant.
+    let [(built, built_f), (limits, limits_f), (ideal, ideal_f)] = measured[..] else {
+        unreachable!("three runs");
+    };
+    // Measured (seeded, so every run alike), written in docs/MODELS.md:
+    //   as built               0 trips,   0 cycles paused, worst hold 0.177 A, push trips at 1.60 N
+    //   at the tolerance limits 517 trips, 1383 of 46500 paused, worst 0.296 A, push at 1.73 N
+    //   ideal                  0 trips,   0 cycles paused, worst hold 0.004 A, push trips at 1.37 N
     // The ideal plant: the model is right, so nothing trips without a hand.
-    assert_eq!((i.trips, i.paused_cycles), (0, 0));
-    assert!(i.worst_hold_mismatch < 0.02);
-    // As built, the model misjudges the holding current by most of the margin ...
+    assert_eq!((ideal.trips, ideal.paused_cycles), (0, 0));
+    assert!(ideal.worst_hold_mismatch < 0.02);
+    // The shipped robot as built: the model misjudges the holding current by a good part of the
+    // margin, but the limit never trips without a hand ...
+    assert!(built.worst_hold_mismatch > 0.3 * built.margin);
+    assert!(built.worst_hold_mismatch < built.margin);
+    assert_eq!(built.trips, 0);
+    // ... while at the tolerance limits the misjudgement spends the whole margin and the limit
+    // trips falsely in holds, though rarely, and never on the circle.
+    assert!(limits.worst_hold_mismatch > 0.9 * limits.margin);
+    assert!(limits.trips > 0, "false trips at the tolerance limits");
     assert!(
-        b.worst_hold_mismatch > 0.5 * b.margin,
-        "the deviations are felt: {:.3} A",
-        b.worst_hold_mismatch
+        limits.paused_cycles * 20 < limits.cycles,
+        "under 5% of cycles paused"
     );
-    // ... so the limit trips falsely now and then in holds, but rarely, and never on the circle;
-    assert!(b.paused_cycles * 20 < b.cycles, "under 5% of cycles paused");
-    assert_eq!(b.circle_paused_cycles, 0);
-    // and it still acts on a push, a little late: within 2× the ideal plant's force, under 2.5 N of
-    // the 10 N push.
-    let (bf, if_) = (
-        bp.force_at_first_trip.expect("trips as built"),
-        ip.force_at_first_trip.expect("trips ideal"),
-    );
-    assert!(
-        bf >= if_ && bf < 2.0 * if_ && bf < 2.5,
-        "{bf:.2} N vs {if_:.2} N"
-    );
+    assert_eq!(limits.circle_paused_cycles, 0);
+    // A push still trips the limit in every case, late by the model's error: within 2× the ideal
+    // plant's force and under 2.5 N of the 10 N push.
+    for f in [built_f, limits_f] {
+        assert!(
+            f >= ideal_f && f < 2.0 * ideal_f && f < 2.5,
+            "{f:.2} N vs {ideal_f:.2} N"
+        );
+    }
 }

@@ -393,6 +393,9 @@ pub struct Units {
     pub amps_per_count: f64,
     /// PWM per ampere of holding current: R / (V / pwm_max).
     pub pwm_per_amp: f64,
+    /// The current sensors' zero readings, Q4 ADC counts, that `config` sends: mid-scale until the
+    /// PC calibrates them at rest ([`Units::calibrate`]), as section 11's start-up does.
+    pub adc_zero_q4: [u16; 3],
 }
 
 impl Units {
@@ -406,7 +409,18 @@ impl Units {
             pwm_per_amp: robot.actuator.resistance / (e.supply_voltage / f64::from(e.pwm_max)),
             statics: StaticModel::new(&robot),
             robot,
+            adc_zero_q4: [8192; 3],
         }
+    }
+
+    /// Takes each sensor's zero as the mean raw reading of `frames` (the coils off, at rest): each
+    /// unit's offset is the plant's own (`[plant].current_offset`), up to ±40 mV.
+    pub fn calibrate(&mut self, frames: &[Telemetry]) {
+        let n = frames.len().max(1) as f64;
+        self.adc_zero_q4 = [0, 1, 2].map(|j| {
+            let sum: f64 = frames.iter().map(|t| f64::from(t.adc[j])).sum();
+            (16.0 * sum / n).round() as u16
+        });
     }
 
     /// The robot.
@@ -460,6 +474,7 @@ impl Units {
                 .expect("margin"),
             count_min: [0; 3],
             count_max: [self.count(self.robot.geometry.joint_range[1]); 3],
+            adc_zero_q4: self.adc_zero_q4,
             ..Config::default()
         };
         gains.apply_to(&mut config);

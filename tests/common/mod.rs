@@ -260,10 +260,17 @@ impl Server {
     /// Waits until the end-effector is within `tolerance` of the target (after start-up, the robot
     /// rises from its end stops).
     pub fn wait_settled(&self, tolerance: f64, timeout: Duration) -> Value {
-        let what = format!("the end-effector to settle within {tolerance} m of the target");
+        let what = format!(
+            "the setpoint to reach the target and the end-effector to settle within {tolerance} m \
+             of it"
+        );
         wait_for(timeout, &what, || {
             let state = self.state();
-            if distance(&state["ee"], &state["target"]) < tolerance {
+            // The setpoint first: an end-effector passing within the tolerance while the setpoint
+            // still moves towards the target has not settled.
+            if distance(&state["setpoint"], &state["target"]) < 1e-6
+                && distance(&state["ee"], &state["target"]) < tolerance
+            {
                 Ok(state)
             } else {
                 Err(state)

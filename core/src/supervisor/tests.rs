@@ -57,8 +57,10 @@ fn rises_from_the_end_stops_to_home() {
     );
     let mut state = run(&mut sup, &mut sim, 1.5);
     // Settled, each joint rests on a count next to its target, within eq. 12's band of 2 counts,
-    // and the sensor noise moves it between them: at home that is 0.03 mm or 0.10 mm away. So the
-    // check is over half a second: within 0.1 mm on average, never more than two counts' worth.
+    // and the sensor noise moves it between them: at home that is 0.03 mm or 0.10 mm away. With
+    // stiction (`[plant.friction]`) a joint stays on whichever of them it lands, so all three may
+    // rest a count off. So the check is over half a second: within 0.15 mm on average (measured
+    // 0.104 mm on the robot as built), never more than two counts' worth.
     let (mut sum, mut worst) = (0.0, 0.0f64);
     let samples = 500;
     for _ in 0..samples {
@@ -73,7 +75,7 @@ fn rises_from_the_end_stops_to_home() {
         mean * 1e3,
         worst * 1e3
     );
-    assert!(mean < 0.1e-3, "mean {:.3} mm from home", mean * 1e3);
+    assert!(mean < 0.15e-3, "mean {:.3} mm from home", mean * 1e3);
     assert!(worst < 0.2e-3, "{:.3} mm from home", worst * 1e3);
     assert!(
         state
