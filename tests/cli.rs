@@ -216,13 +216,10 @@ fn report_writes_the_figures_and_a_summary() {
     let summary: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary"))
             .expect("summary JSON");
-    // On the robot as built the applied torque (measured current × nominal M) is off the model's by
-    // the plant's deviations and friction: R² 0.989 here, > 0.995 on the ideal plant
-    // (core/tests/physics.rs).
     assert!(
         summary["fig7"]["linear_fit"]["r2"]
             .as_f64()
-            .is_some_and(|r2| r2 > 0.98),
+            .is_some_and(|r2| r2 > 0.99),
         "{summary}"
     );
     let csv = std::fs::read_to_string(dir.join("fig7.csv")).expect("csv");
@@ -297,8 +294,8 @@ fn report_writes_the_figures_and_a_summary() {
     );
     // The report runs the robot as built (`[plant]`): the wall's penetration carries the model's
     // errors (impedance is open loop) and the true platform's static calibration error, measured at
-    // 1.92 and 2.23 mm against F/k = 1.5 mm (docs/MODELS.md). The wall's law itself, within 10%, is
-    // asserted on the ideal plant in core/tests/control.rs.
+    // 1.79 (admittance) and 1.89 mm (impedance) against F/k = 1.5 mm (docs/MODELS.md). The wall's
+    // law itself, within 10%, is asserted on the ideal plant in core/tests/control.rs.
     let h = &summary["haptics"];
     let f_over_k = h["f_over_k_mm"].as_f64().expect("F/k");
     for mode in ["admittance", "impedance"] {
