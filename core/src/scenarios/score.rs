@@ -81,7 +81,8 @@ impl TrackingScore {
             ("contour max", self.contour_max, limits.contour_max),
         ]
         .into_iter()
-        .filter(|(_, value, limit)| !(value <= limit))
+        // NaN is over every limit: a run that produced one does not pass.
+        .filter(|(_, value, limit)| value.is_nan() || value > limit)
         .map(|(name, value, limit)| {
             format!("{name} {:.3} mm over {:.3} mm", value * 1e3, limit * 1e3)
         })
