@@ -152,3 +152,53 @@ fn a_held_push_costs_the_current_that_j_transpose_says() {
         Some([1.5, -1.0, -2.0])
     );
 }
+
+/// Standard deviation of each joint's measured current over `seconds` of a hold, A.
+fn current_spread(robot: &RobotDescription, seconds: f64) -> [f64; 3] {
+    let mut rig = Rig::new(robot, 1000.0).expect("rig");
+    rig.run(1.5);
+    let mut samples: [Vec<f64>; 3] = Default::default();
+    rig.run_with(seconds, |s| {
+        for i in 0..3 {
+            samples[i].push(s.joints[i].current);
+        }
+    });
+    samples.map(|v| {
+        let n = v.len().max(1) as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt()
+    })
+}
+
+#[test]
+fn the_loop_meets_the_current_sensors_data_sheet_noise() {
+    // What the joint loop and the current limit are given to work with, holding home: the ACS712's
+    // 21 mV p-p (σ = 3.5 mV, 19 mA at 185 mV/A) through the 10-bit ADC (26 mA a count, σ 7.6 mA of
+    // quantisation), on the robot as built. With noise off only quantisation and the loop's own
+    // count-to-count motion are left.
+    let robot = RobotDescription::vca_delta();
+    assert!(robot.simulation.noise);
+    let sigma_sensor = robot.sensors.current_noise_pp / 6.0 / robot.sensors.current_sensitivity;
+    let lsb = count(&robot);
+    let expected = (sigma_sensor.powi(2) + lsb * lsb / 12.0).sqrt();
+    let noisy = current_spread(&robot, 1.0);
+    let mut quiet_robot = robot.clone();
+    quiet_robot.simulation.noise = false;
+    let quiet = current_spread(&quiet_robot, 1.0);
+    println!(
+        "measured current σ holding home: {:.1?} mA with noise (expected {:.1} mA), {:.1?} mA \
+         without",
+        noisy.map(|s| s * 1e3),
+        expected * 1e3,
+        quiet.map(|s| s * 1e3)
+    );
+    for i in 0..3 {
+        assert!(
+            (noisy[i] - expected).abs() < 0.25 * expected,
+            "joint {i}: σ {:.1} mA, data sheet {:.1} mA",
+            noisy[i] * 1e3,
+            expected * 1e3
+        );
+        assert!(quiet[i] < 0.5 * expected, "joint {i} without noise");
+    }
+}
