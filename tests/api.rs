@@ -58,7 +58,9 @@ fn state_has_the_documented_fields() {
 #[test]
 fn a_1mm_jog_settles_within_0_2mm_after_2s() {
     let server = Server::start();
-    let before = server.wait_settled(0.05e-3, Duration::from_secs(5));
+    // Settled at home: within two counts' worth. Stiction lets each joint rest on whichever count
+    // next to its target it lands (eq. 12's dead band), so all three may sit a count off: 0.1 mm.
+    let before = server.wait_settled(0.15e-3, Duration::from_secs(5));
     let (status, reply) = server.post("/api/jog", r#"{"dx": 0.001}"#);
     assert_eq!(status, 200, "{reply}");
     assert_eq!(reply["ok"], true);

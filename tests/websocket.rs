@@ -60,7 +60,9 @@ fn hello_then_state_frames_at_the_stream_rate() {
 #[test]
 fn jog_over_the_websocket_moves_the_robot() {
     let server = Server::start();
-    server.wait_settled(0.05e-3, Duration::from_secs(5));
+    // Settled at home: within two counts' worth. Stiction lets each joint rest on whichever count
+    // next to its target it lands (eq. 12's dead band), so all three may sit a count off: 0.1 mm.
+    server.wait_settled(0.15e-3, Duration::from_secs(5));
     let mut socket = connect(&server);
     let before = next_of(&mut socket, "state");
     send(&mut socket, r#"{"type": "jog", "dy": -0.001}"#);
