@@ -165,7 +165,7 @@ fn bad_input_is_refused_and_changes_nothing() {
 #[test]
 fn estop_latches_until_reset() {
     let server = Server::start();
-    server.wait_settled(0.1e-3, Duration::from_secs(5));
+    server.wait_settled(0.15e-3, Duration::from_secs(5));
     let (status, _) = server.post("/api/estop", "");
     assert_eq!(status, 200);
     // Answered once the loop has published a state with the latch: at once, no current commanded.
@@ -210,7 +210,7 @@ fn the_page_says_how_to_build_the_front_end_when_it_is_missing() {
 #[test]
 fn a_push_deflects_the_platform_and_shows_in_the_state() {
     let server = Server::start();
-    let settled = server.wait_settled(0.1e-3, Duration::from_secs(5));
+    let settled = server.wait_settled(0.15e-3, Duration::from_secs(5));
     let expected_before: Vec<f64> = settled["joints"]
         .as_array()
         .expect("joints")

@@ -210,7 +210,8 @@ async fn the_browser_app_connects_and_a_key_press_jogs_the_robot() {
     })
     .await;
 
-    let mut target = vec3(&server.wait_settled(0.1e-3, Duration::from_secs(10))["target"]);
+    // Settled: within two counts' worth (stiction may rest every joint a count off, 0.1 mm).
+    let mut target = vec3(&server.wait_settled(0.15e-3, Duration::from_secs(10))["target"]);
     // Click the canvas, as a user would, and wait for a frame that has the keyboard: eframe drops
     // key events while the page has not given the canvas focus.
     let canvas = client

@@ -166,7 +166,7 @@ fn estop_home_and_reset_over_the_websocket() {
 fn a_client_that_does_not_read_is_still_heard() {
     const STEP: f64 = 1e-5;
     let server = Server::start();
-    let x0 = vec3(&server.wait_settled(0.1e-3, Duration::from_secs(10))["target"])[0];
+    let x0 = vec3(&server.wait_settled(0.15e-3, Duration::from_secs(10))["target"])[0];
     // Every sample and the traces, never read: the socket's buffers fill within seconds, then the
     // server's writes wait, and after 3 s it closes the socket.
     let mut socket =
