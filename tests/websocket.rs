@@ -60,7 +60,9 @@ fn hello_then_state_frames_at_the_stream_rate() {
 #[test]
 fn jog_over_the_websocket_moves_the_robot() {
     let server = Server::start();
-    server.wait_settled(0.05e-3, Duration::from_secs(5));
+    // Settled at home: within two counts' worth. Stiction lets each joint rest on whichever count
+    // next to its target it lands (eq. 12's dead band), so all three may sit a count off: 0.1 mm.
+    server.wait_settled(0.15e-3, Duration::from_secs(5));
     let mut socket = connect(&server);
     let before = next_of(&mut socket, "state");
     send(&mut socket, r#"{"type": "jog", "dy": -0.001}"#);
@@ -164,7 +166,7 @@ fn estop_home_and_reset_over_the_websocket() {
 fn a_client_that_does_not_read_is_still_heard() {
     const STEP: f64 = 1e-5;
     let server = Server::start();
-    let x0 = vec3(&server.wait_settled(0.1e-3, Duration::from_secs(10))["target"])[0];
+    let x0 = vec3(&server.wait_settled(0.15e-3, Duration::from_secs(10))["target"])[0];
     // Every sample and the traces, never read: the socket's buffers fill within seconds, then the
     // server's writes wait, and after 3 s it closes the socket.
     let mut socket =

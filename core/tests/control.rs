@@ -3,7 +3,7 @@
 
 use delta_core::motion::TrajectoryKind;
 use delta_core::robot::RobotDescription;
-use delta_core::scenarios::{Rig, fig8, fig9, haptic, tune};
+use delta_core::scenarios::{Rig, fig8, fig9, haptic, score, trips, tune};
 use delta_core::supervisor::{Command, CommandError, Mode, ModeRequest, WallRequest};
 use nalgebra::Vector3;
 
@@ -11,18 +11,107 @@ fn robot() -> RobotDescription {
     RobotDescription::vca_delta()
 }
 
+/// Prints a circle's scores in every view, mm.
+fn print_scores(label: &str, fig: &fig8::Fig8) {
+    for view in [
+        fig8::View::True,
+        fig8::View::Registered,
+        fig8::View::Encoders,
+    ] {
+        let s = fig.score(view);
+        println!(
+            "{label} {view:?}: tracking RMS {:.3} max {:.3} mm, contour RMS {:.3} max {:.3} mm",
+            s.tracking_rms * 1e3,
+            s.tracking_max * 1e3,
+            s.contour_rms * 1e3,
+            s.contour_max * 1e3
+        );
+    }
+}
+
 #[test]
-fn the_4mm_circle_is_followed_within_0_15mm_rms_and_0_3mm_max() {
+fn the_4mm_circle_passes_the_tracking_and_contour_thresholds() {
     let robot = robot();
     assert!(
         robot.simulation.noise,
         "with the encoders and sensor noise on"
     );
+    assert!(
+        robot.plant != delta_core::robot::PlantDeviations::none(),
+        "on the robot as built, deviations and friction included"
+    );
     let fig = fig8::run(&robot, &fig8::Options::default()).expect("circle");
     assert!(fig.samples.len() >= 7000, "two laps at 1 kHz");
-    let (rms, max) = fig.radial_error_stats();
-    assert!(rms <= 0.15e-3, "RMS radial error {:.3} mm", rms * 1e3);
-    assert!(max <= 0.3e-3, "max radial error {:.3} mm", max * 1e3);
+    print_scores("circle", &fig);
+    println!(
+        "registration (static error at the centre) {:.3?} mm",
+        fig.registration.map(|x| x * 1e3)
+    );
+    // The loop's own error, the robot's static calibration error at the centre taken out (see
+    // `fig8::View::Registered`); the thresholds and why are at `score::CIRCLE`.
+    if let Err(over) = fig.score(fig8::View::Registered).check(&score::CIRCLE) {
+        panic!("the circle fails: {over:?}");
+    }
+}
+
+/// A loop that follows the right circle 0.8 mm late: the reference delayed by the time it takes
+/// to travel a 0.8 mm chord along it.
+fn lagging_circle(lag_mm: f64) -> fig8::Fig8 {
+    let options = fig8::Options::default();
+    let (r, w) = (options.radius, std::f64::consts::TAU / options.period);
+    let delay = 2.0 * (0.5 * lag_mm * 1e-3 / r).asin() / w;
+    let centre = [0.0, 0.0, 0.2];
+    let at = |t: f64| {
+        [
+            centre[0] + r * (w * t).cos(),
+            centre[1] + r * (w * t).sin(),
+            centre[2],
+        ]
+    };
+    let samples = (0..8000)
+        .map(|k| {
+            let t = f64::from(k) * 1e-3;
+            fig8::Sample {
+                t,
+                desired: at(t),
+                actual: at(t - delay),
+                measured: at(t - delay),
+            }
+        })
+        .collect();
+    fig8::Fig8 {
+        centre,
+        radius: r,
+        registration: [0.0; 3],
+        samples,
+    }
+}
+
+#[test]
+fn a_loop_lagging_0_8mm_fails_the_circle() {
+    let fig = lagging_circle(0.8);
+    print_scores("lagging 0.8 mm", &fig);
+    let score = fig.score(fig8::View::Registered);
+    assert!((score.tracking_rms - 0.8e-3).abs() < 1e-6, "{score:?}");
+    // The old radial score sees nothing wrong: the path is right, only late ...
+    let (radial_rms, radial_max) = fig.radial_error_stats();
+    assert!(radial_rms < 1e-9 && radial_max < 1e-9);
+    assert!(score.contour_max < 1e-9);
+    // ... the time-indexed one rejects it.
+    let over = score
+        .check(&score::CIRCLE)
+        .expect_err("a 0.8 mm lag must fail");
+    assert!(
+        over.iter().any(|o| o.starts_with("tracking RMS")),
+        "{over:?}"
+    );
+    // And the threshold is not so tight that a small lag fails: 0.1 mm passes.
+    assert!(
+        lagging_circle(0.1)
+            .score(fig8::View::Registered)
+            .check(&score::CIRCLE)
+            .is_ok()
+    );
 }
 
 #[test]
@@ -82,12 +171,20 @@ fn the_current_limit_yields_to_a_push_and_returns_after_it() {
 
 #[test]
 fn impedance_wall_of_2_n_per_mm_under_5_n_sinks_f_over_k() {
-    let robot = robot();
     let options = haptic::Options {
         stiffness: 2000.0,
         force: 5.0,
         ..Default::default()
     };
+    // Impedance is open loop (τ = Jᵀ F plus the static model's compensation): on the robot as built
+    // the model's errors go straight into the wall. Measured, not asserted (docs/MODELS.md).
+    let built = haptic::run(&robot(), Mode::Impedance, &options).expect("impedance, as built");
+    println!(
+        "impedance wall as built: penetration {:.3} mm",
+        built.held_penetration(&options) * 1e3
+    );
+    // The wall's law itself, on a plant that matches the model.
+    let robot = robot().ideal();
     let run = haptic::run(&robot, Mode::Impedance, &options).expect("impedance");
     let penetration = run.held_penetration(&options);
     let expected = options.force / options.stiffness;
@@ -256,4 +353,83 @@ fn the_relay_test_finds_an_ultimate_gain_and_period() {
     assert!((u[0].gain - u[1].gain).abs() < 0.2 * u[0].gain);
     let (kp, ki, kd) = tune::RULES[0].gains(&u[0]);
     assert!((kp - 0.6 * u[0].gain).abs() < 1e-12 && ki > 0.0 && kd > 0.0);
+}
+
+/// The shipped robot with deviations at its parts' tolerance limits (about 2-3σ; the shipped
+/// `[plant]` is a typical 1-1.5σ draw): the case where the limit's margin runs out.
+fn at_the_tolerance_limits() -> RobotDescription {
+    let mut r = robot();
+    let p = &mut r.plant;
+    p.torque_constant = [-0.06, 0.03, 0.08];
+    p.resistance = [0.05, -0.04, 0.08];
+    p.spring_rate = [0.08, -0.06, 0.10];
+    p.spring_preload = [0.10, -0.05, 0.12];
+    p.l1 = 0.0002;
+    p.l2 = -0.0003;
+    p.encoder_zero = [0.0052, -0.0035, 0.0026];
+    p.current_offset = [0.012, -0.025, 0.031];
+    p.current_gain_error = [0.010, -0.013, 0.015];
+    r.validate().expect("still a robot");
+    r
+}
+
+#[test]
+fn the_current_limit_on_the_robot_as_built_against_the_ideal_plant() {
+    let mut measured = Vec::new();
+    for (label, r) in [
+        ("as built", robot()),
+        ("at the tolerance limits", at_the_tolerance_limits()),
+        ("ideal", robot().ideal()),
+    ] {
+        let u = trips::unforced(&r).expect("unforced");
+        let p = trips::push(&r).expect("push");
+        println!(
+            "{label}: unforced {} trips, {} of {} cycles paused ({} on the circle), worst hold \
+             mismatch {:.3} A at {:.1?} mm joint {} (margin {:.2} A); push: first trip at {:.2?} N, \
+             {:.3?} s after it began",
+            u.trips,
+            u.paused_cycles,
+            u.cycles,
+            u.circle_paused_cycles,
+            u.worst_hold_mismatch,
+            u.worst_hold.0.map(|x| x * 1e3),
+            u.worst_hold.1,
+            u.margin,
+            p.force_at_first_trip,
+            p.time_to_first_trip
+        );
+        measured.push((u, p.force_at_first_trip.expect("the push trips the limit")));
+    }
+    let [(built, built_f), (limits, limits_f), (ideal, ideal_f)] = measured[..] else {
+        unreachable!("three runs");
+    };
+    // Measured (seeded, so every run alike), written in docs/MODELS.md:
+    //   as built               0 trips,   0 cycles paused, worst hold 0.177 A, push trips at 1.60 N
+    //   at the tolerance limits 517 trips, 1383 of 46500 paused, worst 0.296 A, push at 1.73 N
+    //   ideal                  0 trips,   0 cycles paused, worst hold 0.004 A, push trips at 1.37 N
+    // The ideal plant: the model is right, so nothing trips without a hand.
+    assert_eq!((ideal.trips, ideal.paused_cycles), (0, 0));
+    assert!(ideal.worst_hold_mismatch < 0.02);
+    // The shipped robot as built: the model misjudges the holding current by a good part of the
+    // margin, but the limit never trips without a hand ...
+    assert!(built.worst_hold_mismatch > 0.3 * built.margin);
+    assert!(built.worst_hold_mismatch < built.margin);
+    assert_eq!(built.trips, 0);
+    // ... while at the tolerance limits the misjudgement spends the whole margin and the limit
+    // trips falsely in holds, though rarely, and never on the circle.
+    assert!(limits.worst_hold_mismatch > 0.9 * limits.margin);
+    assert!(limits.trips > 0, "false trips at the tolerance limits");
+    assert!(
+        limits.paused_cycles * 20 < limits.cycles,
+        "under 5% of cycles paused"
+    );
+    assert_eq!(limits.circle_paused_cycles, 0);
+    // A push still trips the limit in every case, late by the model's error: within 2× the ideal
+    // plant's force and under 2.5 N of the 10 N push.
+    for f in [built_f, limits_f] {
+        assert!(
+            f >= ideal_f && f < 2.0 * ideal_f && f < 2.5,
+            "{f:.2} N vs {ideal_f:.2} N"
+        );
+    }
 }

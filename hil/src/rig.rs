@@ -100,8 +100,8 @@ impl Rig {
         let mut rig = Self {
             zero: theta,
             counts_per_radian: robot.sensors.counts_per_radian(),
-            encoders: [0, 1, 2].map(|j| Encoder::new(robot, theta[j])),
-            sensors: [0, 1, 2].map(|_| CurrentSensor::new(robot, noise, &mut rng)),
+            encoders: [0, 1, 2].map(|j| Encoder::new(robot, j, theta[j])),
+            sensors: [0, 1, 2].map(|j| CurrentSensor::new(robot, j, noise, &mut rng)),
             rng,
             avr,
             plant,
