@@ -365,3 +365,48 @@ fn tune_prints_the_ziegler_nichols_table_and_writes_gains_back() {
     let info = one(&run(&["info", "--robot", path]));
     assert_eq!(info["robot"], "vca-delta");
 }
+
+#[test]
+fn calibrate_fits_the_static_model_and_writes_a_description_that_loads() {
+    let out = std::env::temp_dir().join(format!("delta-calibrated-{}.toml", std::process::id()));
+    let path = out.to_str().expect("utf-8");
+    let output = run(&["calibrate", "--repeats", "2", "--out", path]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let text = String::from_utf8_lossy(&output.stdout);
+    for word in [
+        "fitted / plant",
+        "| 0 |",
+        "| 2 |",
+        "nominal",
+        "calibrated",
+        "wrote",
+    ] {
+        assert!(text.contains(word), "missing {word}: {text}");
+    }
+    let written = std::fs::read_to_string(&out).expect("written");
+    assert!(written.contains("[calibration]"), "{written}");
+    assert!(written.contains("[plant]"), "the rest is kept: {written}");
+    // The written description loads, and the static model now uses it.
+    let nominal = one(&run(&["statics", "0", "0", &home()[2].to_string()]));
+    let calibrated = one(&run(&[
+        "statics",
+        "--robot",
+        path,
+        "0",
+        "0",
+        &home()[2].to_string(),
+    ]));
+    assert_ne!(
+        nominal, calibrated,
+        "the fitted model predicts other currents"
+    );
+    let _ = std::fs::remove_file(&out);
+    // A bad argument is refused by clap, naming it.
+    let bad = run(&["calibrate", "--repeats", "0"]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--repeats"));
+}

@@ -19,6 +19,7 @@
 //! - [`protocol`]: the messages the server and the app exchange, built on the domain types.
 
 pub mod board;
+pub mod calibration;
 pub mod control;
 pub mod driver;
 pub mod host_link;

@@ -355,22 +355,8 @@ fn the_relay_test_finds_an_ultimate_gain_and_period() {
     assert!((kp - 0.6 * u[0].gain).abs() < 1e-12 && ki > 0.0 && kd > 0.0);
 }
 
-/// The shipped robot with deviations at its parts' tolerance limits (about 2-3σ; the shipped
-/// `[plant]` is a typical 1-1.5σ draw): the case where the limit's margin runs out.
 fn at_the_tolerance_limits() -> RobotDescription {
-    let mut r = robot();
-    let p = &mut r.plant;
-    p.torque_constant = [-0.06, 0.03, 0.08];
-    p.resistance = [0.05, -0.04, 0.08];
-    p.spring_rate = [0.08, -0.06, 0.10];
-    p.spring_preload = [0.10, -0.05, 0.12];
-    p.l1 = 0.0002;
-    p.l2 = -0.0003;
-    p.encoder_zero = [0.0052, -0.0035, 0.0026];
-    p.current_offset = [0.012, -0.025, 0.031];
-    p.current_gain_error = [0.010, -0.013, 0.015];
-    r.validate().expect("still a robot");
-    r
+    trips::at_the_tolerance_limits(&robot())
 }
 
 #[test]

@@ -35,6 +35,10 @@ pub enum Command {
     /// Tune the joint PIDs in simulation (Ziegler-Nichols from a relay test), print the table and
     /// optionally write the gains back into the robot's TOML.
     Tune(TuneArgs),
+    /// Fit the robot's static model (torque constants, springs, friction) from a sweep of slow moves
+    /// on the simulator, print it beside the plant's values and the false trips before and after,
+    /// and optionally write the robot's TOML with a `[calibration]` section.
+    Calibrate(CalibrateArgs),
     /// Emulate the board on a pseudo-terminal: its firmware's model against the physics, for
     /// `--driver serial:PATH` without hardware. Prints the port's path first; then takes
     /// `unplug`, `replug`, `stall MS`, `corrupt P`, `push FX FY FZ`, `pwm`, `state`, `plant` and
@@ -74,6 +78,21 @@ pub struct TuneArgs {
     /// Skip the refinement (quicker: the relay test and the rules only).
     #[arg(long)]
     pub quick: bool,
+
+    #[command(flatten)]
+    pub robot: RobotArg,
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct CalibrateArgs {
+    /// Write the robot's description with the fitted `[calibration]` here (its comments and
+    /// layout kept).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+
+    /// Times each line of the sweep is travelled up and back.
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u16).range(1..=50))]
+    pub repeats: u16,
 
     #[command(flatten)]
     pub robot: RobotArg,

@@ -7,7 +7,7 @@ use clap::Parser;
 use delta_server::cli::{Cli, Command};
 use delta_server::{emulator, serve};
 
-use tools::{kinematics, report, tune};
+use tools::{calibrate, kinematics, report, tune};
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
@@ -20,6 +20,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Statics(args)) => kinematics::run(kinematics::Direction::Statics, &args),
         Some(Command::Report(args)) => report::run(&args.robot.robot, &args.out),
         Some(Command::Tune(args)) => tune::run(&args),
+        Some(Command::Calibrate(args)) => calibrate::run(&args),
         Some(Command::Replay(args)) => serve::replay(args),
         Some(Command::EmulateBoard(args)) => emulator::run(&args),
     };

@@ -47,6 +47,11 @@ pub struct RobotDescription {
     /// (see [`PlantDeviations`]). Absent, the plant is the nominal robot with no friction.
     #[serde(default)]
     pub plant: PlantDeviations,
+    /// This unit's static model as `delta-server calibrate` measured it: when present, the static
+    /// model (and so the current limit and the feedforward) uses these per-joint values instead of
+    /// the nominal torque constant and spring. Absent, the nominal description is the model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<Calibration>,
 }
 
 /// Delta geometry in the VCA paper's terms (§2.4, Fig. 2).
@@ -333,6 +338,28 @@ pub struct Friction {
     pub viscous: f64,
 }
 
+/// `[calibration]`: the static model of one unit, fitted from a sweep (`delta_core::calibration`):
+/// what the bench measured, where the nominal description has what the data sheets say. Per-joint
+/// arrays are joints 0, 1, 2.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// Torque constant M of each actuator (eq. 10), N·m/A: from the back-EMF of slow moves.
+    pub torque_constant: [f64; 3],
+    /// Spring rate of each leg, N/m.
+    pub spring_rate: [f64; 3],
+    /// Each spring's tension at the nominal free length, N (the `[plant]` preload, measured).
+    pub spring_preload: [f64; 3],
+    /// What each current sensor still reads at zero current after the power-on zeroing, A.
+    pub current_offset: [f64; 3],
+    /// Coulomb friction of each joint in motion, N·m: the half-difference between the current
+    /// that moving up and moving down takes at the same angle. For people and the docs; the
+    /// current limit's margin, not the model, allows for it.
+    pub coulomb_friction: [f64; 3],
+    /// How far each joint's encoder zero sits from nominal, rad (as `[plant].encoder_zero`).
+    /// Reported, and used by the static model to evaluate the spring at the true angle.
+    pub encoder_zero: [f64; 3],
+}
+
 impl PlantDeviations {
     /// No deviations and no friction: the plant is the nominal description, exactly (for tests
     /// that need an ideal plant, such as energy conservation).
@@ -346,6 +373,14 @@ impl RobotDescription {
     pub fn ideal(mut self) -> Self {
         self.plant = PlantDeviations::none();
         self
+    }
+
+    /// Joint `j`'s torque constant as the model takes it, N·m/A: calibrated where `[calibration]`
+    /// measured it, else the actuator's nominal one.
+    pub fn torque_constant(&self, j: usize) -> f64 {
+        self.calibration
+            .as_ref()
+            .map_or(self.actuator.torque_constant, |c| c.torque_constant[j])
     }
 
     /// Stall current: the current with the full supply across a coil at rest, limited by the

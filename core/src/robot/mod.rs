@@ -8,7 +8,7 @@ mod load;
 mod validate;
 
 pub use description::{
-    Actuator, Control, Electronics, ForceSensor, Friction, Geometry, Haptics, Masses, Motion,
-    Mounting, PlantDeviations, RobotDescription, Sensors, Simulation, Spring,
+    Actuator, Calibration, Control, Electronics, ForceSensor, Friction, Geometry, Haptics, Masses,
+    Motion, Mounting, PlantDeviations, RobotDescription, Sensors, Simulation, Spring,
 };
 pub use error::DescriptionError;

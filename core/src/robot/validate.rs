@@ -164,6 +164,9 @@ fn description(d: &RobotDescription) -> Result {
     }
     positive("sensors.adc_reference", se.adc_reference, "V")?;
     plant(d)?;
+    if let Some(c) = &d.calibration {
+        calibration(c)?;
+    }
 
     let sim = &d.simulation;
     positive("simulation.physics_rate", sim.physics_rate, "Hz")?;
@@ -221,6 +224,19 @@ pub(super) fn assumed_paths_exist(raw: &toml::Table, assumed: &[String]) -> Resu
                 format!("names `{path}`, which is not a field of this description"),
             ));
         }
+    }
+    Ok(())
+}
+
+/// A fitted model must describe a robot too: positive torque constants, springs that pull.
+fn calibration(c: &super::description::Calibration) -> Result {
+    for j in 0..3 {
+        positive("calibration.torque_constant", c.torque_constant[j], "N·m/A")?;
+        non_negative("calibration.spring_rate", c.spring_rate[j], "N/m")?;
+        finite("calibration.spring_preload", c.spring_preload[j])?;
+        finite("calibration.current_offset", c.current_offset[j])?;
+        non_negative("calibration.coulomb_friction", c.coulomb_friction[j], "N·m")?;
+        finite("calibration.encoder_zero", c.encoder_zero[j])?;
     }
     Ok(())
 }

@@ -2,6 +2,7 @@
 //! data; the server's `report` turns it into CSV and plots, and the tests check it against what the
 //! papers report.
 
+pub mod calibrate;
 pub mod fig7;
 pub mod fig8;
 pub mod fig9;

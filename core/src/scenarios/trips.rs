@@ -58,6 +58,24 @@ fn grid(rig: &Rig) -> Result<Vec<Vector3<f64>>, KinematicsError> {
     Ok(points)
 }
 
+/// `robot` (the shipped VCA robot) with its `[plant]` deviations at its parts' tolerance limits
+/// (about 2-3σ; the shipped `[plant]` is a typical 1-1.5σ draw): the case where the current limit's
+/// margin runs out, and the one calibration must mend.
+pub fn at_the_tolerance_limits(robot: &RobotDescription) -> RobotDescription {
+    let mut r = robot.clone();
+    let p = &mut r.plant;
+    p.torque_constant = [-0.06, 0.03, 0.08];
+    p.resistance = [0.05, -0.04, 0.08];
+    p.spring_rate = [0.08, -0.06, 0.10];
+    p.spring_preload = [0.10, -0.05, 0.12];
+    p.l1 = 0.0002;
+    p.l2 = -0.0003;
+    p.encoder_zero = [0.0052, -0.0035, 0.0026];
+    p.current_offset = [0.012, -0.025, 0.031];
+    p.current_gain_error = [0.010, -0.013, 0.015];
+    r
+}
+
 fn unreachable(e: impl std::fmt::Display) -> KinematicsError {
     KinematicsError::Unreachable {
         leg: None,

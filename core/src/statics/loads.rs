@@ -11,7 +11,7 @@
 use nalgebra::Vector3;
 
 use crate::kinematics::{DeltaKinematics, KinematicsError, Pose};
-use crate::robot::RobotDescription;
+use crate::robot::{Calibration, RobotDescription};
 pub use crate::sim::loads::{GRAVITY, SpringState};
 
 /// ∂V/∂θ of gravity: the torque each actuator needs to hold the pose against the weight of the
@@ -59,4 +59,22 @@ pub fn platform_gravity_torques(
 pub fn spring(robot: &RobotDescription, theta1: f64) -> SpringState {
     let (sin, cos) = theta1.sin_cos();
     crate::sim::loads::spring_at(&robot.spring, sin, cos)
+}
+
+/// Leg `j`'s spring as `[calibration]` measured it: its own rate and preload (a free length
+/// shortened by preload/rate, as the plant builds it), at the true angle, the measured `theta1` plus
+/// the joint's encoder zero error.
+pub fn calibrated_spring(
+    robot: &RobotDescription,
+    calibration: &Calibration,
+    j: usize,
+    theta1: f64,
+) -> SpringState {
+    let mut built = robot.spring;
+    built.stiffness = calibration.spring_rate[j];
+    if built.stiffness > 0.0 {
+        built.rest_length -= calibration.spring_preload[j] / built.stiffness;
+    }
+    let (sin, cos) = (theta1 + calibration.encoder_zero[j]).sin_cos();
+    crate::sim::loads::spring_at(&built, sin, cos)
 }

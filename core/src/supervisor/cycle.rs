@@ -251,7 +251,7 @@ impl Supervisor {
         let pwm_max = f64::from(e.pwm_max);
         self.theta_target = self.last.theta;
         let pwm = [0, 1, 2].map(|i| {
-            let volts = torque[i] / a.torque_constant * a.resistance;
+            let volts = torque[i] / self.robot.torque_constant(i) * a.resistance;
             let duty = (volts / e.supply_voltage * pwm_max).round();
             if duty.is_finite() {
                 duty.clamp(-pwm_max, pwm_max) as i16

@@ -1,0 +1,99 @@
+use super::*;
+use crate::scenarios::{calibrate, trips};
+
+fn shipped() -> RobotDescription {
+    RobotDescription::from_toml(include_str!("../../../assets/robots/vca-delta.toml"))
+        .expect("the shipped robot")
+}
+
+/// The plant's own values of joint `j`: torque constant, spring rate, preload, Coulomb friction,
+/// and the resistance as the current sensor sees it.
+fn plant_values(robot: &RobotDescription, j: usize) -> [f64; 5] {
+    let p = &robot.plant;
+    [
+        robot.actuator.torque_constant * (1.0 + p.torque_constant[j]),
+        robot.spring.stiffness * (1.0 + p.spring_rate[j]),
+        p.spring_preload[j],
+        p.friction.coulomb,
+        robot.actuator.resistance * (1.0 + p.resistance[j]) / (1.0 + p.current_gain_error[j]),
+    ]
+}
+
+fn within(what: &str, j: usize, fitted: f64, truth: f64, share: f64) {
+    assert!(
+        (fitted - truth).abs() <= share * truth.abs(),
+        "joint {j}: {what} fitted {fitted}, plant {truth} (allowed ±{:.0}%)",
+        share * 100.0
+    );
+}
+
+#[test]
+fn a_sweep_recovers_the_torque_constants_springs_and_friction_of_the_robot_as_built() {
+    for robot in [shipped(), trips::at_the_tolerance_limits(&shipped())] {
+        let (fitted, moves) = calibrate::run(&robot, Options::default()).expect("calibration");
+        assert_eq!(moves.len(), 40, "5 lines, 4 times up and back");
+        for (j, f) in fitted.joints.iter().enumerate() {
+            let [m, k, _, friction, r] = plant_values(&robot, j);
+            eprintln!("joint {j}: {f:?}, plant M {m} k {k} f {friction} R/gain {r}");
+            within("torque constant", j, f.torque_constant, m, 0.05);
+            within("spring rate", j, f.spring_rate, k, 0.05);
+            within("resistance", j, f.resistance, r, 0.03);
+            within("Coulomb friction", j, f.coulomb_friction, friction, 0.3);
+        }
+    }
+}
+
+#[test]
+fn on_the_ideal_plant_the_sweep_finds_the_nominal_model() {
+    let robot = shipped().ideal();
+    let (fitted, _) = calibrate::run(&robot, Options::default()).expect("calibration");
+    for (j, f) in fitted.joints.iter().enumerate() {
+        within("torque constant", j, f.torque_constant, 0.30, 0.03);
+        within("spring rate", j, f.spring_rate, 250.0, 0.03);
+        within("resistance", j, f.resistance, 4.0, 0.01);
+        assert!(f.spring_preload.abs() < 0.05, "joint {j}: {f:?}");
+        assert!(f.coulomb_friction < 3e-4, "joint {j}: {f:?}");
+    }
+}
+
+#[test]
+fn the_fitted_model_ends_the_false_trips_of_a_robot_at_its_tolerance_limits() {
+    let robot = trips::at_the_tolerance_limits(&shipped());
+    let (fitted, _) = calibrate::run(&robot, Options::default()).expect("calibration");
+    let calibrated = fitted.apply_to(&robot);
+    calibrated.validate().expect("a robot");
+    let before = trips::unforced(&robot).expect("nominal model");
+    let after = trips::unforced(&calibrated).expect("fitted model");
+    eprintln!("before {before:?}\nafter {after:?}");
+    assert!(
+        before.trips > 0,
+        "the nominal model trips falsely: {before:?}"
+    );
+    assert_eq!(after.trips, 0, "{after:?}");
+    assert!(
+        after.worst_hold_mismatch < 0.25 * before.worst_hold_mismatch,
+        "{before:?} {after:?}"
+    );
+}
+
+#[test]
+fn a_fit_without_moves_is_refused_and_so_is_a_description_that_no_robot_has() {
+    assert!(matches!(
+        fit(&shipped(), &[]),
+        Err(CalibrationError::TooFewSamples {
+            what: "electrical",
+            ..
+        })
+    ));
+    let mut robot = shipped();
+    robot.calibration = Some(Calibration {
+        torque_constant: [0.3, -0.3, 0.3],
+        spring_rate: [250.0; 3],
+        spring_preload: [0.0; 3],
+        current_offset: [0.0; 3],
+        coulomb_friction: [0.0; 3],
+        encoder_zero: [0.0; 3],
+    });
+    let e = robot.validate().expect_err("a negative torque constant");
+    assert!(e.to_string().contains("calibration.torque_constant"), "{e}");
+}

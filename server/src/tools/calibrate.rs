@@ -1,0 +1,113 @@
+//! `delta-server calibrate`: the calibration sweep (`delta_core::calibration`) on the simulated
+//! robot as built, the fitted static model beside the plant's own values, the current limit's false
+//! trips with the nominal model and with the fitted one, and optionally the robot's TOML written
+//! back with a `[calibration]` section.
+//!
+//! Only on the simulator for now: the sweep is a pure state machine over snapshots, so driving it
+//! through the serial driver is a matter of running it in the server's loop (not done yet).
+
+use std::path::Path;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use delta_core::calibration::{Fitted, Options};
+use delta_core::robot::{Calibration, RobotDescription};
+use delta_core::scenarios::{calibrate, trips};
+use delta_server::cli::CalibrateArgs;
+
+pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
+    let robot = delta_assets::resolve(&args.robot.robot)?;
+    let options = Options {
+        repeats: usize::from(args.repeats),
+        ..Options::default()
+    };
+    let (fitted, _) = calibrate::run(&robot, options).context("calibration sweep")?;
+    print_table(&robot, &fitted);
+    let calibrated = fitted.apply_to(&robot);
+    let before = trips::unforced(&robot).context("false trips, nominal model")?;
+    let after = trips::unforced(&calibrated).context("false trips, calibrated model")?;
+    println!(
+        "\nThe current limit with nobody touching the robot (27 holds over the workspace and a lap \
+         of the 4 mm circle, {} cycles, margin {:.3} A):\n",
+        before.cycles, before.margin
+    );
+    println!("| model | trips | paused cycles | worst hold mismatch, measured − expected (A) |");
+    println!("|---|---|---|---|");
+    for (name, u) in [("nominal", &before), ("calibrated", &after)] {
+        println!(
+            "| {name} | {} | {} | {:.4} |",
+            u.trips, u.paused_cycles, u.worst_hold_mismatch
+        );
+    }
+    if let Some(out) = &args.out {
+        let source = delta_assets::source_file(&args.robot.robot)?;
+        write_calibration(&source, out, &fitted.calibration())?;
+        println!("\nwrote {} with its [calibration]", out.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_table(robot: &RobotDescription, fitted: &Fitted) {
+    let p = &robot.plant;
+    println!(
+        "Calibration sweep: {} moves, {} samples per joint.\n",
+        fitted.moves, fitted.samples
+    );
+    println!(
+        "| joint | M (N·m/A) fitted / plant | k (N/m) fitted / plant | F0 (N) fitted / plant | f (mN·m) fitted / plant | R/gain (Ω) | residuals (mV, mA) |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for (j, f) in fitted.joints.iter().enumerate() {
+        let m = robot.actuator.torque_constant * (1.0 + p.torque_constant[j]);
+        let k = robot.spring.stiffness * (1.0 + p.spring_rate[j]);
+        println!(
+            "| {j} | {:.4} / {m:.4} | {:.1} / {k:.1} | {:+.3} / {:+.3} | {:.2} / {:.2} | {:.3} | {:.1}, {:.1} |",
+            f.torque_constant,
+            f.spring_rate,
+            f.spring_preload,
+            p.spring_preload[j],
+            f.coulomb_friction * 1e3,
+            p.friction.coulomb * 1e3,
+            f.resistance,
+            f.electrical_rms * 1e3,
+            f.load_rms * 1e3
+        );
+    }
+    println!(
+        "\nThe fitted preload also absorbs the encoder zero error (plant: {:?} rad), which a sweep \
+         cannot tell from it; see docs/MODELS.md.",
+        p.encoder_zero
+    );
+}
+
+/// Writes `source`'s description to `out` with `[calibration]` set (comments and layout kept),
+/// and checks that the result loads.
+fn write_calibration(source: &Path, out: &Path, c: &Calibration) -> anyhow::Result<()> {
+    let text = std::fs::read_to_string(source)
+        .with_context(|| format!("cannot read {}", source.display()))?;
+    let mut doc: toml_edit::DocumentMut = text
+        .parse()
+        .with_context(|| format!("{} is not TOML", source.display()))?;
+    let array = |values: [f64; 3], scale: f64| {
+        let mut a = toml_edit::Array::new();
+        for v in values {
+            a.push((v * scale).round() / scale);
+        }
+        toml_edit::value(a)
+    };
+    let mut table = toml_edit::Table::new();
+    table.decor_mut().set_prefix(
+        "\n# Fitted by `delta-server calibrate` from a sweep of slow moves: the static model uses these\n\
+         # instead of the nominal torque constant and spring (delta_core::calibration).\n",
+    );
+    table["torque_constant"] = array(c.torque_constant, 1e5);
+    table["spring_rate"] = array(c.spring_rate, 1e2);
+    table["spring_preload"] = array(c.spring_preload, 1e4);
+    table["current_offset"] = array(c.current_offset, 1e5);
+    table["coulomb_friction"] = array(c.coulomb_friction, 1e6);
+    table["encoder_zero"] = array(c.encoder_zero, 1e6);
+    doc["calibration"] = toml_edit::Item::Table(table);
+    let new = doc.to_string();
+    RobotDescription::from_toml(&new).context("the written description would not load")?;
+    std::fs::write(out, new).with_context(|| format!("cannot write {}", out.display()))
+}
