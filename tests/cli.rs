@@ -23,6 +23,19 @@ fn one(output: &Output) -> Value {
     lines.into_iter().next().expect("one line")
 }
 
+/// A run that must have succeeded, its stdout naming each of `words`.
+fn assert_succeeded_naming(output: &Output, words: &[&str]) {
+    assert!(
+        output.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let text = String::from_utf8_lossy(&output.stdout);
+    for word in words {
+        assert!(text.contains(word), "missing {word}: {text}");
+    }
+}
+
 fn home() -> [f64; 3] {
     vec3(&one(&run(&["info"]))["home"])
 }
@@ -208,11 +221,7 @@ fn report_writes_the_figures_and_a_summary() {
     let dir = std::env::temp_dir().join(format!("delta-report-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let output = run(&["report", "--out", dir.to_str().expect("utf-8")]);
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    assert_succeeded_naming(&output, &[]);
     let summary: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary"))
             .expect("summary JSON");
@@ -335,22 +344,17 @@ fn tune_prints_the_ziegler_nichols_table_and_writes_gains_back() {
         "--robot",
         path,
     ]);
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
+    assert_succeeded_naming(
+        &output,
+        &[
+            "K_u",
+            "T_u",
+            "classic",
+            "some-overshoot",
+            "no-overshoot",
+            "circle RMS",
+        ],
     );
-    let text = String::from_utf8_lossy(&output.stdout);
-    for word in [
-        "K_u",
-        "T_u",
-        "classic",
-        "some-overshoot",
-        "no-overshoot",
-        "circle RMS",
-    ] {
-        assert!(text.contains(word), "missing {word}: {text}");
-    }
     let written = std::fs::read_to_string(&copy).expect("written");
     assert!(
         written.contains("# The VCA paper's incremental PID"),
@@ -371,22 +375,17 @@ fn calibrate_fits_the_static_model_and_writes_a_description_that_loads() {
     let out = std::env::temp_dir().join(format!("delta-calibrated-{}.toml", std::process::id()));
     let path = out.to_str().expect("utf-8");
     let output = run(&["calibrate", "--repeats", "2", "--out", path]);
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
+    assert_succeeded_naming(
+        &output,
+        &[
+            "fitted / plant",
+            "| 0 |",
+            "| 2 |",
+            "nominal",
+            "calibrated",
+            "wrote",
+        ],
     );
-    let text = String::from_utf8_lossy(&output.stdout);
-    for word in [
-        "fitted / plant",
-        "| 0 |",
-        "| 2 |",
-        "nominal",
-        "calibrated",
-        "wrote",
-    ] {
-        assert!(text.contains(word), "missing {word}: {text}");
-    }
     let written = std::fs::read_to_string(&out).expect("written");
     assert!(written.contains("[calibration]"), "{written}");
     assert!(written.contains("[plant]"), "the rest is kept: {written}");

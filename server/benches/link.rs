@@ -19,12 +19,14 @@ use std::sync::mpsc::{Receiver, sync_channel};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+mod common;
+
+use common::{SERVER, Server};
 use delta_core::link::rates::{InnerLoop, budget};
 use serde_json::Value;
 use tungstenite::Message;
 use tungstenite::stream::MaybeTlsStream;
 
-const SERVER: &str = env!("CARGO_BIN_EXE_delta-server");
 /// How long any one thing may take before the bench gives up on it.
 const WAIT: Duration = Duration::from_secs(30);
 
@@ -92,48 +94,15 @@ impl Drop for Emulator {
     }
 }
 
-struct Server {
-    child: Child,
-    base: String,
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
 /// The server on the emulator's port, with the default link timeout (50 ms): the figure a user
 /// gets is the one measured.
 fn start(emulator: &Emulator, baud: u32) -> Server {
     let port = format!("serial:{}", emulator.link.display());
-    let mut child = Command::new(SERVER)
-        .args(["serve", "--addr", "127.0.0.1:0", "--driver", &port])
-        .args(["--baud", &baud.to_string()])
-        .env("RUST_LOG", "error")
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("start delta-server");
-    let mut lines = BufReader::new(child.stdout.take().expect("stdout"));
-    let mut line = String::new();
-    lines.read_line(&mut line).expect("address");
-    let base = line
-        .trim()
-        .trim_start_matches("delta-server: listening on ")
-        .to_owned();
-    std::thread::Builder::new()
-        .name("bench-stdout".into())
-        .spawn(move || for _ in lines.lines() {})
-        .expect("stdout drain thread");
-    Server { child, base }
+    Server::start(&["--driver", &port, "--baud", &baud.to_string()])
 }
 
 fn metrics(server: &Server) -> Value {
-    let mut r = ureq::get(format!("{}/api/metrics", server.base))
-        .call()
-        .expect("GET");
-    serde_json::from_str(&r.body_mut().read_to_string().expect("body")).expect("json")
+    server.get("/api/metrics")
 }
 
 fn reset(server: &Server) {
@@ -157,7 +126,7 @@ struct Watch {
 
 impl Watch {
     fn start(server: &Server) -> Self {
-        let url = format!("{}/ws?hz=1000", server.base.replacen("http", "ws", 1));
+        let url = server.ws("/ws?hz=1000");
         let (mut socket, _) = tungstenite::connect(url).expect("connect");
         if let MaybeTlsStream::Plain(tcp) = socket.get_mut() {
             TcpStream::set_read_timeout(tcp, Some(Duration::from_millis(100))).expect("timeout");

@@ -4,58 +4,19 @@
 //! `cargo bench -p delta-server --bench serve` (or `cargo xtask bench`) starts the release server on
 //! loopback and prints a table. It takes about three minutes.
 
-use std::io::{BufRead, BufReader};
 use std::net::TcpStream;
-use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+mod common;
+
+use common::Server;
 use delta_server::clock::now_ns;
 use tungstenite::stream::MaybeTlsStream;
 use tungstenite::{Message, WebSocket};
 
 const CLIENTS: usize = 50;
-
-struct Server {
-    child: Child,
-    base: String,
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn start() -> Server {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_delta-server"))
-        .args(["serve", "--addr", "127.0.0.1:0"])
-        .env("RUST_LOG", "error")
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("start delta-server");
-    let mut lines = BufReader::new(child.stdout.take().expect("stdout"));
-    let mut line = String::new();
-    lines.read_line(&mut line).expect("address");
-    let base = line
-        .trim()
-        .trim_start_matches("delta-server: listening on ")
-        .to_owned();
-    std::thread::Builder::new()
-        .name("bench-stdout".into())
-        .spawn(move || for _ in lines.lines() {})
-        .expect("stdout drain thread");
-    Server { child, base }
-}
-
-fn get(server: &Server, path: &str) -> serde_json::Value {
-    let mut r = ureq::get(format!("{}{path}", server.base))
-        .call()
-        .expect("GET");
-    serde_json::from_str(&r.body_mut().read_to_string().expect("body")).expect("json")
-}
 
 /// Reads `"key":123` out of a frame without parsing the whole of it (the client must stay cheaper
 /// than the server it measures).
@@ -78,7 +39,7 @@ fn connect(url: &str) -> Socket {
 
 /// `CLIENTS` viewers at `hz` for `seconds`; returns every state's age at arrival, µs.
 fn viewers(server: &Server, hz: u32, seconds: u64) -> Vec<f64> {
-    let url = format!("{}/ws?hz={hz}", server.base.replacen("http", "ws", 1));
+    let url = server.ws(&format!("/ws?hz={hz}"));
     let ages = Arc::new(Mutex::new(Vec::new()));
     let done = Arc::new(AtomicBool::new(false));
     let threads: Vec<_> = (0..CLIENTS)
@@ -174,13 +135,13 @@ fn main() {
     println!("| measurement | p50 | p99 | p99.9 | max | notes |");
     println!("|---|---|---|---|---|---|");
 
-    let idle = start();
+    let idle = Server::start(&[]);
     let pid = idle.child.id();
     std::thread::sleep(Duration::from_secs(1));
     let cpu0 = cpu_seconds(pid);
     std::thread::sleep(Duration::from_secs(seconds));
     let idle_cpu = (cpu_seconds(pid) - cpu0) / seconds as f64;
-    loop_row("1 kHz, 0 clients (µs)", &get(&idle, "/api/metrics"));
+    loop_row("1 kHz, 0 clients (µs)", &idle.get("/api/metrics"));
     println!(
         "| server CPU, 0 clients | {:.1}% of a core | | | | RSS {:.1} MB |",
         idle_cpu * 100.0,
@@ -189,7 +150,7 @@ fn main() {
     drop(idle);
 
     for (hz, phase) in [(60, seconds), (1000, seconds.min(20))] {
-        let server = start();
+        let server = Server::start(&[]);
         let pid = server.child.id();
         std::thread::sleep(Duration::from_secs(1));
         let cpu0 = cpu_seconds(pid);
@@ -198,7 +159,7 @@ fn main() {
         if hz == 60 {
             loop_row(
                 &format!("1 kHz, {CLIENTS} clients at 60 Hz (µs)"),
-                &get(&server, "/api/metrics"),
+                &server.get("/api/metrics"),
             );
         }
         ages.sort_by(f64::total_cmp);
@@ -218,12 +179,9 @@ fn main() {
     }
 
     // Jog to state: a jog over the WebSocket, until a state frame shows the new target.
-    let server = start();
+    let server = Server::start(&[]);
     std::thread::sleep(Duration::from_millis(1500));
-    let mut socket = connect(&format!(
-        "{}/ws?hz=1000",
-        server.base.replacen("http", "ws", 1)
-    ));
+    let mut socket = connect(&server.ws("/ws?hz=1000"));
     let mut trips = Vec::new();
     for k in 0..200 {
         let dz = if k % 2 == 0 { 0.0005 } else { -0.0005 };

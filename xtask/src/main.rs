@@ -47,27 +47,20 @@ fn main() -> anyhow::Result<()> {
             if !rest.is_empty() {
                 bail!("{USAGE}");
             }
-            cmd::run(cmd::cargo(&root).args([
-                "bench",
-                "--package",
-                "delta-core",
-                "--bench",
-                "sim",
-            ]))?;
-            cmd::run(cmd::cargo(&root).args([
-                "bench",
-                "--package",
-                "delta-server",
-                "--bench",
-                "serve",
-            ]))?;
-            cmd::run(cmd::cargo(&root).args([
-                "bench",
-                "--package",
-                "delta-server",
-                "--bench",
-                "link",
-            ]))
+            for (package, bench) in [
+                ("delta-core", "sim"),
+                ("delta-server", "serve"),
+                ("delta-server", "link"),
+            ] {
+                cmd::run(cmd::cargo(&root).args([
+                    "bench",
+                    "--package",
+                    package,
+                    "--bench",
+                    bench,
+                ]))?;
+            }
+            Ok(())
         }
         Some("firmware") => {
             if !rest.is_empty() {
