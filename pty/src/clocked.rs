@@ -13,28 +13,6 @@ use delta_core::host_link::test_board::TestBoard;
 
 use crate::Pty;
 
-/// What the thread drives: bytes in, a tick a millisecond, bytes out.
-pub trait Clocked: Send + 'static {
-    /// Bytes the PC wrote.
-    fn receive(&mut self, bytes: &[u8]);
-    /// One millisecond of the board's clock.
-    fn tick(&mut self);
-    /// What the board has sent since the last call.
-    fn take_output(&mut self) -> Vec<u8>;
-}
-
-impl Clocked for TestBoard {
-    fn receive(&mut self, bytes: &[u8]) {
-        TestBoard::receive(self, bytes);
-    }
-    fn tick(&mut self) {
-        TestBoard::tick(self);
-    }
-    fn take_output(&mut self) -> Vec<u8> {
-        TestBoard::take_output(self)
-    }
-}
-
 /// How often the thread looks at the pty: well inside the board's 1 ms tick.
 const POLL: Duration = Duration::from_micros(200);
 
@@ -48,7 +26,7 @@ impl ClockedBoard {
     /// Runs `board` on `pty` on a thread named `test-board`. Its clock is its tick count, caught
     /// up with the wall clock each turn, so a thread that waited for a core ticks the missed
     /// milliseconds at once, as a board's clock would have gone on.
-    pub fn start(mut pty: Pty, mut board: impl Clocked) -> io::Result<Self> {
+    pub fn start(mut pty: Pty, mut board: TestBoard) -> io::Result<Self> {
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
         let thread = std::thread::Builder::new()

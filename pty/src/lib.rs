@@ -14,7 +14,7 @@
 
 mod clocked;
 
-pub use clocked::{Clocked, ClockedBoard};
+pub use clocked::ClockedBoard;
 
 use std::fs::File;
 use std::io::{self, Read, Write};

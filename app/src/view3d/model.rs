@@ -23,7 +23,9 @@ pub struct RobotModel {
 impl RobotModel {
     /// The model of `robot`.
     pub fn new(robot: &RobotDescription) -> Self {
-        let top = loads::spring(robot, robot.geometry.joint_range[1]).force;
+        let top = (0..3)
+            .map(|j| loads::spring(robot, j, robot.geometry.joint_range[1]).force)
+            .fold(0.0, f64::max);
         let spring_full_scale_n = if top.is_finite() && top > 0.1 {
             top
         } else {

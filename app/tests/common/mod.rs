@@ -47,7 +47,7 @@ pub fn state(
         current_expected: (current[i] - 0.1).max(0.0),
         pwm: (current[i] * 85.0).round() as i16,
         encoder_counts: (theta[i] * counts_per_rad).round() as i32,
-        spring_force: loads::spring(&robot, theta[i]).force,
+        spring_force: loads::spring(&robot, i, theta[i]).force,
         paused: status[i] == JointStatus::Limiting,
     });
     let snapshot = Snapshot {

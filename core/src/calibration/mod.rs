@@ -22,19 +22,18 @@
 //! spring's torque by about k·lever²·δ, which over a 15° stroke has nearly the shape of a preload, so
 //! the fitted preload absorbs it (it is the preload that predicts the current, which is what the
 //! limit needs); and a residual current-sensor offset (the power-on zeroing leaves about one ADC
-//! count) is a constant that the same shape also absorbs. Both are reported as zero in
-//! `[calibration]`. `docs/MODELS.md` gives the recovered values against the plant's and the false
+//! count) is a constant that the same shape also absorbs. `[calibration]` therefore has neither. `docs/MODELS.md` gives the recovered values against the plant's and the false
 //! trips before and after.
 
 mod fit;
 mod sweep;
 
-pub use fit::{Solution, least_squares};
+use fit::least_squares;
 pub use sweep::{CoilMeans, Move, Options, Sample, Sweep, SweepStep};
 
 use crate::kinematics::DeltaKinematics;
 use crate::robot::{Calibration, RobotDescription};
-use crate::statics::loads::{arm_gravity_torques, platform_gravity_torques};
+use crate::statics::loads::gravity_torques;
 
 /// Why a calibration could not be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -117,9 +116,7 @@ impl Fitted {
             torque_constant: self.joints.map(|j| j.torque_constant),
             spring_rate: self.joints.map(|j| j.spring_rate),
             spring_preload: self.joints.map(|j| j.spring_preload),
-            current_offset: [0.0; 3],
             coulomb_friction: self.joints.map(|j| j.coulomb_friction),
-            encoder_zero: [0.0; 3],
         }
     }
 
@@ -143,12 +140,11 @@ pub fn fit(robot: &RobotDescription, moves: &[Move]) -> Result<Fitted, Calibrati
             m.samples
                 .iter()
                 .map(|s| {
-                    kinematics.assemble(&s.theta).map_or([f64::NAN; 3], |pose| {
-                        let g = arm_gravity_torques(robot, &kinematics, &pose)
-                            + platform_gravity_torques(robot, &kinematics, &pose)
-                                .unwrap_or_default();
-                        g.into()
-                    })
+                    // A pose that does not assemble or load is left out of the fit (NaN).
+                    kinematics
+                        .assemble(&s.theta)
+                        .and_then(|pose| gravity_torques(robot, &kinematics, &pose))
+                        .map_or([f64::NAN; 3], Into::into)
                 })
                 .collect()
         })

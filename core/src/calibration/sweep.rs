@@ -173,11 +173,6 @@ impl Sweep {
         })
     }
 
-    /// The moves recorded so far.
-    pub fn moves(&self) -> &[Move] {
-        &self.moves
-    }
-
     /// Consumes the sweep, giving its moves.
     pub fn into_moves(self) -> Vec<Move> {
         self.moves

@@ -90,9 +90,7 @@ fn a_fit_without_moves_is_refused_and_so_is_a_description_that_no_robot_has() {
         torque_constant: [0.3, -0.3, 0.3],
         spring_rate: [250.0; 3],
         spring_preload: [0.0; 3],
-        current_offset: [0.0; 3],
         coulomb_friction: [0.0; 3],
-        encoder_zero: [0.0; 3],
     });
     let e = robot.validate().expect_err("a negative torque constant");
     assert!(e.to_string().contains("calibration.torque_constant"), "{e}");

@@ -157,6 +157,19 @@ pub struct Spring {
     pub rest_length: f64,
 }
 
+impl Spring {
+    /// This spring with rate `stiffness` and a tension `preload` at its free length (N): it acts
+    /// as one `preload / stiffness` shorter. How a unit's own spring departs from the nominal one,
+    /// as the plant builds it (`[plant]`) and as calibration measures it (`[calibration]`).
+    pub fn with_rate_and_preload(mut self, stiffness: f64, preload: f64) -> Self {
+        self.stiffness = stiffness;
+        if stiffness > 0.0 {
+            self.rest_length -= preload / stiffness;
+        }
+        self
+    }
+}
+
 /// Motor driver and supply.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Electronics {
@@ -347,17 +360,14 @@ pub struct Calibration {
     pub torque_constant: [f64; 3],
     /// Spring rate of each leg, N/m.
     pub spring_rate: [f64; 3],
-    /// Each spring's tension at the nominal free length, N (the `[plant]` preload, measured).
+    /// Each spring's tension at the nominal free length, N (the `[plant]` preload, measured). It
+    /// also carries the effect of an encoder zero error and a residual current-sensor offset, which
+    /// a sweep cannot tell from it (`delta_core::calibration`).
     pub spring_preload: [f64; 3],
-    /// What each current sensor still reads at zero current after the power-on zeroing, A.
-    pub current_offset: [f64; 3],
     /// Coulomb friction of each joint in motion, N·m: the half-difference between the current
     /// that moving up and moving down takes at the same angle. For people and the docs; the
     /// current limit's margin, not the model, allows for it.
     pub coulomb_friction: [f64; 3],
-    /// How far each joint's encoder zero sits from nominal, rad (as `[plant].encoder_zero`).
-    /// Reported, and used by the static model to evaluate the spring at the true angle.
-    pub encoder_zero: [f64; 3],
 }
 
 impl PlantDeviations {

@@ -234,9 +234,7 @@ fn calibration(c: &super::description::Calibration) -> Result {
         positive("calibration.torque_constant", c.torque_constant[j], "N·m/A")?;
         non_negative("calibration.spring_rate", c.spring_rate[j], "N/m")?;
         finite("calibration.spring_preload", c.spring_preload[j])?;
-        finite("calibration.current_offset", c.current_offset[j])?;
         non_negative("calibration.coulomb_friction", c.coulomb_friction[j], "N·m")?;
-        finite("calibration.encoder_zero", c.encoder_zero[j])?;
     }
     Ok(())
 }

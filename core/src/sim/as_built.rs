@@ -34,14 +34,10 @@ impl AsBuilt {
             torque_constant: p.torque_constant.map(|e| a.torque_constant * (1.0 + e)),
             resistance: p.resistance.map(|e| a.resistance * (1.0 + e)),
             springs: [0, 1, 2].map(|i| {
-                let mut s = robot.spring;
-                s.stiffness *= 1.0 + p.spring_rate[i];
-                // A preload F0 is the tension at the nominal free length: the spring acts as if
-                // F0/k shorter.
-                if s.stiffness > 0.0 {
-                    s.rest_length -= p.spring_preload[i] / s.stiffness;
-                }
-                s
+                robot.spring.with_rate_and_preload(
+                    robot.spring.stiffness * (1.0 + p.spring_rate[i]),
+                    p.spring_preload[i],
+                )
             }),
             stops: p
                 .encoder_zero

@@ -11,7 +11,7 @@
 use nalgebra::Vector3;
 
 use crate::kinematics::{DeltaKinematics, KinematicsError, Pose};
-use crate::robot::{Calibration, RobotDescription};
+use crate::robot::RobotDescription;
 pub use crate::sim::loads::{GRAVITY, SpringState};
 
 /// ∂V/∂θ of gravity: the torque each actuator needs to hold the pose against the weight of the
@@ -54,27 +54,16 @@ pub fn platform_gravity_torques(
     Ok(-kinematics.joint_torques(pose, &(robot.platform_mass() * weight))?)
 }
 
-/// The nominal spring of a leg at upper-link angle `theta1` (VCA paper eqs. 5-7: force k·Δx along
-/// the unit vector f1 from the link mount r to the base mount s1, torque (r × F)·k̂).
-pub fn spring(robot: &RobotDescription, theta1: f64) -> SpringState {
+/// Leg `j`'s spring as the model knows it, at upper-link angle `theta1` (VCA paper eqs. 5-7: force
+/// k·Δx along the unit vector f1 from the link mount r to the base mount s1, torque (r × F)·k̂):
+/// the nominal spring, or the rate and preload `[calibration]` measured for this leg.
+pub fn spring(robot: &RobotDescription, j: usize, theta1: f64) -> SpringState {
     let (sin, cos) = theta1.sin_cos();
-    crate::sim::loads::spring_at(&robot.spring, sin, cos)
-}
-
-/// Leg `j`'s spring as `[calibration]` measured it: its own rate and preload (a free length
-/// shortened by preload/rate, as the plant builds it), at the true angle, the measured `theta1` plus
-/// the joint's encoder zero error.
-pub fn calibrated_spring(
-    robot: &RobotDescription,
-    calibration: &Calibration,
-    j: usize,
-    theta1: f64,
-) -> SpringState {
-    let mut built = robot.spring;
-    built.stiffness = calibration.spring_rate[j];
-    if built.stiffness > 0.0 {
-        built.rest_length -= calibration.spring_preload[j] / built.stiffness;
-    }
-    let (sin, cos) = (theta1 + calibration.encoder_zero[j]).sin_cos();
-    crate::sim::loads::spring_at(&built, sin, cos)
+    let s = match &robot.calibration {
+        Some(c) => robot
+            .spring
+            .with_rate_and_preload(c.spring_rate[j], c.spring_preload[j]),
+        None => robot.spring,
+    };
+    crate::sim::loads::spring_at(&s, sin, cos)
 }

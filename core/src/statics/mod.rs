@@ -33,7 +33,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::kinematics::{DeltaKinematics, KinematicsError, Pose};
 use crate::robot::RobotDescription;
-use loads::{arm_gravity_torques, calibrated_spring, platform_gravity_torques, spring};
+use loads::{arm_gravity_torques, platform_gravity_torques, spring};
 
 /// The static torque of one joint, split by cause, N·m; and the current it takes, A.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -46,7 +46,7 @@ pub struct JointStatics {
     pub load: f64,
     /// τ_eq = link + spring + load (eq. 9).
     pub torque: f64,
-    /// i = τ_eq / M (eq. 10), plus the sensor's residual offset where `[calibration]` measured one.
+    /// i = τ_eq / M (eq. 10).
     pub current: f64,
 }
 
@@ -75,16 +75,8 @@ impl StaticModel {
     pub fn at_pose(&self, pose: &Pose) -> Result<[JointStatics; 3], KinematicsError> {
         let links = arm_gravity_torques(&self.robot, &self.kinematics, pose);
         let loads = platform_gravity_torques(&self.robot, &self.kinematics, pose)?;
-        let calibration = self.robot.calibration.as_ref();
         Ok([0, 1, 2].map(|i| {
-            let theta1 = pose.legs[i].theta1;
-            let (spring, offset) = match calibration {
-                Some(c) => (
-                    calibrated_spring(&self.robot, c, i, theta1).torque,
-                    c.current_offset[i],
-                ),
-                None => (spring(&self.robot, theta1).torque, 0.0),
-            };
+            let spring = spring(&self.robot, i, pose.legs[i].theta1).torque;
             let m = self.robot.torque_constant(i);
             let torque = links[i] + spring + loads[i];
             JointStatics {
@@ -92,7 +84,7 @@ impl StaticModel {
                 spring,
                 load: loads[i],
                 torque,
-                current: torque / m + offset,
+                current: torque / m,
             }
         }))
     }

@@ -150,7 +150,7 @@ impl Supervisor {
                 current_expected: expected[i],
                 pwm: self.command.pwm[i],
                 encoder_counts: self.last.encoder_counts[i],
-                spring_force: spring(&self.robot, self.last.theta[i]).force,
+                spring_force: spring(&self.robot, i, self.last.theta[i]).force,
                 paused: paused[i] && self.mode == Mode::Position,
             }
         });

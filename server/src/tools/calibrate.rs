@@ -103,9 +103,7 @@ fn write_calibration(source: &Path, out: &Path, c: &Calibration) -> anyhow::Resu
     table["torque_constant"] = array(c.torque_constant, 1e5);
     table["spring_rate"] = array(c.spring_rate, 1e2);
     table["spring_preload"] = array(c.spring_preload, 1e4);
-    table["current_offset"] = array(c.current_offset, 1e5);
     table["coulomb_friction"] = array(c.coulomb_friction, 1e6);
-    table["encoder_zero"] = array(c.encoder_zero, 1e6);
     doc["calibration"] = toml_edit::Item::Table(table);
     let new = doc.to_string();
     RobotDescription::from_toml(&new).context("the written description would not load")?;
