@@ -22,7 +22,13 @@ use delta_core::robot::{DescriptionError, RobotDescription};
 pub const DEFAULT: &str = "vca-delta";
 
 /// The shipped robots: name, and the text of `assets/robots/NAME.toml`.
-const SHIPPED: &[(&str, &str)] = &[("vca-delta", include_str!("../robots/vca-delta.toml"))];
+const SHIPPED: &[(&str, &str)] = &[
+    ("vca-delta", include_str!("../robots/vca-delta.toml")),
+    ("haptic-delta", include_str!("../robots/haptic-delta.toml")),
+];
+
+/// The force-feedback paper's robot: geared DC motors and a platform force sensor.
+pub const HAPTIC: &str = "haptic-delta";
 
 /// Why no description came out of a name or path.
 #[derive(Debug, thiserror::Error)]
@@ -173,11 +179,16 @@ mod tests {
             let file = source_file(name).expect("source file in this checkout");
             assert_eq!(resolve(file.to_str().expect("utf-8")).expect("file"), robot);
         }
-        assert_eq!(shipped_names().collect::<Vec<_>>(), [DEFAULT]);
+        assert_eq!(shipped_names().collect::<Vec<_>>(), [DEFAULT, HAPTIC]);
         assert_eq!(
             resolve(DEFAULT).expect("default"),
             RobotDescription::vca_delta(),
             "delta-core's built-in robot for tests is the shipped one"
+        );
+        assert_eq!(
+            resolve(HAPTIC).expect("haptic"),
+            RobotDescription::haptic_delta(),
+            "and so is its haptic one"
         );
     }
 
@@ -212,11 +223,13 @@ mod tests {
     fn an_unknown_name_lists_the_shipped_ones() {
         let e = resolve("no-such-robot").expect_err("unknown");
         assert!(
-            matches!(&e, AssetError::Unknown { name, shipped } if name == "no-such-robot" && shipped == &[DEFAULT])
+            matches!(&e, AssetError::Unknown { name, shipped } if name == "no-such-robot" && shipped == &[DEFAULT, HAPTIC])
         );
         let message = e.to_string();
         assert!(
-            message.contains("no-such-robot") && message.contains("vca-delta"),
+            message.contains("no-such-robot")
+                && message.contains("vca-delta")
+                && message.contains("haptic-delta"),
             "{message}"
         );
         assert!(matches!(

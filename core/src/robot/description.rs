@@ -24,9 +24,10 @@ pub struct RobotDescription {
     pub geometry: Geometry,
     /// Moving masses.
     pub masses: Masses,
-    /// The arc voice coil actuator on each joint.
+    /// The actuator on each joint: an arc voice coil, or a geared DC motor.
     pub actuator: Actuator,
-    /// The tension spring on each leg.
+    /// The tension spring on each leg; absent (no `[spring]`), a leg has none ([`Spring::NONE`]).
+    #[serde(default = "Spring::none")]
     pub spring: Spring,
     /// Motor driver and supply.
     pub electronics: Electronics,
@@ -124,24 +125,66 @@ pub struct Masses {
     pub payload: f64,
 }
 
-/// The arc voice coil actuator of one joint.
+/// What kind of actuator drives the joints. The physics is the same first-order coil (force-feedback
+/// paper eq. 1) for both; the kind fixes what the description may say: a voice coil is a direct
+/// drive (gear ratio 1), a geared DC motor reflects its motor through its gear.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActuatorKind {
+    /// An arc (rotary) voice coil on the joint axis: the VCA paper's robot.
+    #[default]
+    VoiceCoil,
+    /// A brushed DC motor driving the joint through a gear: the force-feedback paper's robot.
+    GearedDc,
+}
+
+/// The actuator of one joint: an arc voice coil, or a DC motor behind a gear of ratio n.
+///
+/// The electrical and motor-side values are the motor's own (as its data sheet gives them); at the
+/// joint a geared motor gives n·K_T per ampere, turns its rotor n times faster (back-EMF n·K_v·θ̇)
+/// and adds n²·J_rotor of inertia: the force-feedback paper's α = n K_T / R and β = b n² + n² K_T K_v / R
+/// of its eq. 3 (see [`Actuator::joint_torque_constant`], [`Actuator::reflected_inertia`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Actuator {
     /// Part number, for people.
     #[serde(default)]
     pub model: String,
-    /// Motor constant M of τ = M·i (VCA paper eq. 10), N·m/A. Also the back-EMF constant (SI).
+    /// Voice coil or geared DC motor.
+    #[serde(default)]
+    pub kind: ActuatorKind,
+    /// Motor turns per joint turn (1: direct drive).
+    #[serde(default = "unit_ratio")]
+    pub gear_ratio: f64,
+    /// The motor's torque constant K_T at its own shaft, N·m/A; also its back-EMF constant K_v
+    /// (equal in SI units). For a voice coil this is M of τ = M·i (VCA paper eq. 10).
     pub torque_constant: f64,
-    /// Coil resistance, Ω.
+    /// Coil (armature) resistance, Ω.
     pub resistance: f64,
-    /// Coil inductance, H.
+    /// Coil (armature) inductance, H.
     pub inductance: f64,
-    /// Moving coil and hub inertia about the actuator axis, kg·m².
+    /// Moving coil and hub, or motor rotor, inertia about its own axis, kg·m² (the joint sees
+    /// n² times this).
     pub rotor_inertia: f64,
     /// Stiffness of the end stops at the ends of the stroke, N·m/rad.
     pub end_stop_stiffness: f64,
     /// Damping of the end stops, N·m·s/rad.
     pub end_stop_damping: f64,
+}
+
+fn unit_ratio() -> f64 {
+    1.0
+}
+
+impl Actuator {
+    /// M of τ = M·i at the joint, N·m/A: n·K_T (also the joint's back-EMF per rad/s).
+    pub fn joint_torque_constant(&self) -> f64 {
+        self.gear_ratio * self.torque_constant
+    }
+
+    /// The rotor's inertia as the joint feels it through the gear, n²·J_rotor, kg·m².
+    pub fn reflected_inertia(&self) -> f64 {
+        self.gear_ratio * self.gear_ratio * self.rotor_inertia
+    }
 }
 
 /// The tension spring of one leg (VCA paper §2.3, eqs. 5-7).
@@ -158,6 +201,25 @@ pub struct Spring {
 }
 
 impl Spring {
+    /// No spring: a leg with none (the force-feedback paper's robot), and what an absent `[spring]`
+    /// section means. Zero rate and zero lengths: it never pulls.
+    pub const NONE: Spring = Spring {
+        stiffness: 0.0,
+        link_mount: 0.0,
+        base_mount: [0.0, 0.0],
+        rest_length: 0.0,
+    };
+
+    /// [`Spring::NONE`], for serde.
+    pub fn none() -> Self {
+        Self::NONE
+    }
+
+    /// Whether there is no spring (zero rate: nothing to pull).
+    pub fn is_absent(&self) -> bool {
+        self.stiffness == 0.0
+    }
+
     /// This spring with rate `stiffness` and a tension `preload` at its free length (N): it acts
     /// as one `preload / stiffness` shorter. How a unit's own spring departs from the nominal one,
     /// as the plant builds it (`[plant]`) and as calibration measures it (`[calibration]`).
@@ -246,6 +308,14 @@ pub struct Haptics {
     pub impedance_stiffness: f64,
     /// Impedance: virtual damping, N·s/m.
     pub impedance_damping: f64,
+    /// Impedance: proportional gain K_f of the inner force loop on the force sensor (dimensionless:
+    /// newtons of command per newton of error). 0 with `force_integral` 0: open loop, τ = Jᵀ F_des.
+    #[serde(default)]
+    pub force_gain: f64,
+    /// Impedance: integral gain K_i of the inner force loop, 1/s (newtons of command per newton-second
+    /// of error).
+    #[serde(default)]
+    pub force_integral: f64,
 }
 
 /// The force sensor between the hand and the platform (force-feedback paper eq. 4).
@@ -311,7 +381,7 @@ impl Default for Simulation {
 #[serde(default)]
 pub struct PlantDeviations {
     /// Torque constant error per actuator, fraction of `actuator.torque_constant` (also the
-    /// back-EMF constant).
+    /// back-EMF constant; the gear ratio is exact).
     pub torque_constant: [f64; 3],
     /// Coil resistance error per actuator, fraction of `actuator.resistance`.
     pub resistance: [f64; 3],
@@ -356,7 +426,8 @@ pub struct Friction {
 /// arrays are joints 0, 1, 2.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Calibration {
-    /// Torque constant M of each actuator (eq. 10), N·m/A: from the back-EMF of slow moves.
+    /// Torque constant M of each actuator at its joint (eq. 10; n·K_T for a geared motor), N·m/A:
+    /// from the back-EMF of slow moves.
     pub torque_constant: [f64; 3],
     /// Spring rate of each leg, N/m.
     pub spring_rate: [f64; 3],
@@ -385,12 +456,13 @@ impl RobotDescription {
         self
     }
 
-    /// Joint `j`'s torque constant as the model takes it, N·m/A: calibrated where `[calibration]`
-    /// measured it, else the actuator's nominal one.
+    /// Joint `j`'s torque constant as the model takes it, M of τ = M·i at the joint, N·m/A:
+    /// calibrated where `[calibration]` measured it, else the actuator's nominal n·K_T.
     pub fn torque_constant(&self, j: usize) -> f64 {
-        self.calibration
-            .as_ref()
-            .map_or(self.actuator.torque_constant, |c| c.torque_constant[j])
+        self.calibration.as_ref().map_or_else(
+            || self.actuator.joint_torque_constant(),
+            |c| c.torque_constant[j],
+        )
     }
 
     /// Stall current: the current with the full supply across a coil at rest, limited by the
@@ -400,9 +472,9 @@ impl RobotDescription {
             .min(self.electronics.current_clamp)
     }
 
-    /// Stall torque: the torque at the stall current, N·m.
+    /// Stall torque at the joint: the torque at the stall current, N·m.
     pub fn stall_torque(&self) -> f64 {
-        self.actuator.torque_constant * self.stall_current()
+        self.actuator.joint_torque_constant() * self.stall_current()
     }
 
     /// Mass carried by the platform: platform, payload and half of each lower link, kg.

@@ -8,7 +8,8 @@ mod load;
 mod validate;
 
 pub use description::{
-    Actuator, Calibration, Control, Electronics, ForceSensor, Friction, Geometry, Haptics, Masses,
-    Motion, Mounting, PlantDeviations, RobotDescription, Sensors, Simulation, Spring,
+    Actuator, ActuatorKind, Calibration, Control, Electronics, ForceSensor, Friction, Geometry,
+    Haptics, Masses, Motion, Mounting, PlantDeviations, RobotDescription, Sensors, Simulation,
+    Spring,
 };
 pub use error::DescriptionError;

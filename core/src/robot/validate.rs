@@ -1,7 +1,7 @@
 //! Checks that a parsed description describes a robot that can exist. Reads the description types;
 //! loading (`load.rs`) calls it after parsing.
 
-use super::description::RobotDescription;
+use super::description::{ActuatorKind, RobotDescription};
 use super::error::DescriptionError;
 use crate::kinematics::DeltaKinematics;
 
@@ -110,21 +110,35 @@ fn description(d: &RobotDescription) -> Result {
     )?;
     non_negative("actuator.end_stop_damping", a.end_stop_damping, "N·m·s/rad")?;
 
-    let s = &d.spring;
-    non_negative("spring.stiffness", s.stiffness, "N/m")?;
-    positive("spring.link_mount", s.link_mount, "m")?;
-    if s.link_mount > g.l1 {
+    positive("actuator.gear_ratio", a.gear_ratio, "")?;
+    if a.kind == ActuatorKind::VoiceCoil && a.gear_ratio != 1.0 {
         return Err(DescriptionError::invalid(
-            "spring.link_mount",
+            "actuator.gear_ratio",
             format!(
-                "{} m lies beyond the end of the upper link (l1 = {} m)",
-                s.link_mount, g.l1
+                "is {} but a voice coil is a direct drive (1); a geared motor is kind = \"geared_dc\"",
+                a.gear_ratio
             ),
         ));
     }
-    finite("spring.base_mount", s.base_mount[0])?;
-    finite("spring.base_mount", s.base_mount[1])?;
-    positive("spring.rest_length", s.rest_length, "m")?;
+
+    let s = &d.spring;
+    non_negative("spring.stiffness", s.stiffness, "N/m")?;
+    // A leg without a spring (zero rate) needs no mounts.
+    if !s.is_absent() {
+        positive("spring.link_mount", s.link_mount, "m")?;
+        if s.link_mount > g.l1 {
+            return Err(DescriptionError::invalid(
+                "spring.link_mount",
+                format!(
+                    "{} m lies beyond the end of the upper link (l1 = {} m)",
+                    s.link_mount, g.l1
+                ),
+            ));
+        }
+        finite("spring.base_mount", s.base_mount[0])?;
+        finite("spring.base_mount", s.base_mount[1])?;
+        positive("spring.rest_length", s.rest_length, "m")?;
+    }
 
     let e = &d.electronics;
     positive("electronics.supply_voltage", e.supply_voltage, "V")?;
@@ -189,6 +203,8 @@ fn description(d: &RobotDescription) -> Result {
     positive("haptics.admittance_damping", h.admittance_damping, "N·s/m")?;
     non_negative("haptics.impedance_stiffness", h.impedance_stiffness, "N/m")?;
     non_negative("haptics.impedance_damping", h.impedance_damping, "N·s/m")?;
+    non_negative("haptics.force_gain", h.force_gain, "")?;
+    non_negative("haptics.force_integral", h.force_integral, "1/s")?;
 
     let f = &d.force_sensor;
     positive("force_sensor.mass", f.mass, "kg")?;

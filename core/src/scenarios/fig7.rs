@@ -108,7 +108,7 @@ pub fn run(robot: &RobotDescription, options: &Options) -> Result<Fig7, Kinemati
         points.push(Point {
             theta,
             required: model[0].torque,
-            applied: mean.measured[0] * robot.actuator.torque_constant,
+            applied: mean.measured[0] * robot.actuator.joint_torque_constant(),
             spring: model[0].spring,
             link: model[0].link,
             load: model[0].load,

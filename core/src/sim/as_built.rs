@@ -8,7 +8,7 @@ use crate::robot::{Friction, Geometry, RobotDescription, Spring};
 pub struct AsBuilt {
     /// Geometry with the link length errors (all legs alike).
     pub geometry: Geometry,
-    /// Torque (and back-EMF) constant per actuator, N·m/A.
+    /// Torque (and back-EMF) constant per actuator at its joint, n·K_T, N·m/A.
     pub torque_constant: [f64; 3],
     /// Coil resistance per actuator, Ω.
     pub resistance: [f64; 3],
@@ -31,7 +31,10 @@ impl AsBuilt {
         geometry.l2 += p.l2;
         Self {
             geometry,
-            torque_constant: p.torque_constant.map(|e| a.torque_constant * (1.0 + e)),
+            // At the joint: n·K_T (also the joint's back-EMF per rad/s through the gear).
+            torque_constant: p
+                .torque_constant
+                .map(|e| a.joint_torque_constant() * (1.0 + e)),
             resistance: p.resistance.map(|e| a.resistance * (1.0 + e)),
             springs: [0, 1, 2].map(|i| {
                 robot.spring.with_rate_and_preload(

@@ -1,7 +1,7 @@
 //! Rigid-body dynamics of the delta: the lumped-mass model.
 //!
 //! Each leg's upper link (about its end) and the elbow half of its lower link turn with θ_i alone, so
-//! they add I_axis = I_rotor + m₁ l1²/3 + (m₂/2) l1² to that axis. The platform, its payload and the
+//! they add I_axis = n² I_rotor + m₁ l1²/3 + (m₂/2) l1² to that axis (n the gear ratio, 1 for a voice coil). The platform, its payload and the
 //! platform halves of the three lower links form one point mass m_p moving with p(θ). Lagrange's
 //! equations for T = ½ I_axis |θ̇|² + ½ m_p |J θ̇|² and the potential V(θ) give
 //!
@@ -92,7 +92,8 @@ impl Dynamics {
             robot: robot.clone(),
             built,
             kinematics: DeltaKinematics::new(&built.geometry),
-            axis_inertia: robot.actuator.rotor_inertia
+            // A geared motor's rotor turns n times faster than the joint: n² J_rotor.
+            axis_inertia: robot.actuator.reflected_inertia()
                 + m.upper_link * l1 * l1 / 3.0
                 + 0.5 * m.lower_link * l1 * l1,
             platform_mass: robot.platform_mass(),

@@ -159,7 +159,7 @@ impl Solver {
             "ok": true,
             "p": answer["p"],
             "theta": answer["theta"],
-            "torque_constant": self.robot.actuator.torque_constant,
+            "torque_constant": self.robot.actuator.joint_torque_constant(),
             "joints": joints,
         }))
     }
