@@ -176,8 +176,10 @@ fn impedance_wall_of_2_n_per_mm_under_5_n_sinks_f_over_k() {
         force: 5.0,
         ..Default::default()
     };
-    // Impedance is open loop (τ = Jᵀ F plus the static model's compensation): on the robot as built
-    // the model's errors go straight into the wall. Measured, not asserted (docs/MODELS.md).
+    // On the robot as built the true platform carries the static calibration error of its link
+    // lengths and encoder zeros (the inner force loop corrects the force, not where the encoders say
+    // the platform is). Measured, not asserted here (docs/MODELS.md); core/tests/haptic.rs asserts
+    // the wall on the measured platform, as built, on both robots.
     let built = haptic::run(&robot(), Mode::Impedance, &options).expect("impedance, as built");
     println!(
         "impedance wall as built: penetration {:.3} mm",
@@ -207,7 +209,8 @@ fn impedance_wall_of_2_n_per_mm_under_5_n_sinks_f_over_k() {
 fn every_wall_the_guard_accepts_stays_bounded() {
     let robot = robot();
     let rig = Rig::new(&robot, 1000.0).expect("rig");
-    let b = rig.supervisor.device_damping();
+    // What the bound may spend: the device's damping over 1 + K_f of the inner force loop.
+    let b = rig.supervisor.passive_damping();
     for damping in [0.0, 0.5 * b] {
         let k_max = rig.supervisor.stiffness_limit(damping);
         assert!(

@@ -84,6 +84,9 @@ impl Supervisor {
             .map_or([0.0; 3], |s| s.map(|j| j.current));
         self.expected = expected;
 
+        if self.mode != Mode::Impedance {
+            self.force_command = None;
+        }
         let actuation = if self.estop || self.fault.is_some() {
             self.loops.reset();
             Actuation::Off
@@ -100,7 +103,7 @@ impl Supervisor {
                     let setpoint = self.admittance_setpoint(dt);
                     self.joint_demand(setpoint.as_ref(), expected, dt)
                 }
-                Mode::Impedance => Actuation::Pwm(self.impedance_command(pose.as_ref())),
+                Mode::Impedance => Actuation::Pwm(self.impedance_command(pose.as_ref(), dt)),
             }
         };
         let on_board = self.loop_on_board();
@@ -186,23 +189,19 @@ impl Supervisor {
             .map_or(*from, |c| c.p)
     }
 
-    /// The admittance-mode setpoint: the virtual mass-damper driven by the force sensor (and the
-    /// wall), held at the workspace's edge; with its inverse kinematics, as for position mode.
+    /// The admittance-mode setpoint ([FF] Figs. 6-7): the outer force loop, the force sensor's
+    /// reading (and the wall) through the virtual mass-damper to a velocity, through J⁻¹ to joint
+    /// rates integrated into the joint reference, which stops on the workspace's edge. Returned as
+    /// the pose of that reference, for the joint loops and the feedforward, as in position mode.
     fn admittance_setpoint(&mut self, dt: f64) -> Option<Pose> {
         let force = self.last.force.map_or(Vector3::zeros(), Vector3::from);
-        let before = self.admittance.position();
-        let next = self.admittance.update(&force, &self.wall, dt);
-        let (setpoint, pose) = match self.kinematics.inverse(&next) {
-            Ok(pose) => (next, Some(pose)),
-            Err(_) => {
-                let edge = self.edge(&before, &next);
-                self.admittance.hold_at(edge);
-                (edge, self.kinematics.inverse(&edge).ok())
-            }
-        };
-        self.shaper.hold_at(setpoint);
-        self.target = setpoint;
-        pose
+        let reference = self
+            .admittance
+            .update(&self.kinematics, &force, &self.wall, dt)
+            .ok()?;
+        self.shaper.hold_at(reference.pose.p);
+        self.target = reference.pose.p;
+        Some(reference.pose)
     }
 
     /// The joint demand towards `setpoint` (where it has no pose, towards the last target), turned
@@ -227,9 +226,11 @@ impl Supervisor {
         }
     }
 
-    /// Impedance mode: F = virtual spring-damper + wall at the measured platform, τ = Jᵀ F plus the
-    /// static model's holding torque, i = τ / M, V = R i.
-    fn impedance_command(&mut self, pose: Option<&Pose>) -> ActuatorCommand {
+    /// Impedance mode ([FF] Figs. 5, 8): F_des = virtual spring-damper + wall at the measured
+    /// platform, the inner force loop on the force sensor's reading to F_cmd
+    /// ([`Impedance::update`](crate::control::haptics::Impedance::update)), τ = Jᵀ F_cmd plus the
+    /// static model's holding torque, i = τ / M (M = n·K_T at the joint), V = R i.
+    fn impedance_command(&mut self, pose: Option<&Pose>, dt: f64) -> ActuatorCommand {
         let Some(pose) = pose else {
             return ActuatorCommand::OFF;
         };
@@ -240,7 +241,12 @@ impl Supervisor {
         // There is no setpoint to shape in this mode: it is wherever the platform is.
         self.shaper.hold_at(pose.p);
         self.target = self.impedance.anchor;
-        let force = self.impedance.force(&pose.p, &velocity, &self.wall);
+        let sensor = self.last.force.map(Vector3::from);
+        let forces = self
+            .impedance
+            .update(&pose.p, &velocity, sensor.as_ref(), &self.wall, dt);
+        self.force_command = Some(forces);
+        let force = forces.command;
         let holding = self
             .statics
             .at_pose(pose)

@@ -29,7 +29,7 @@ pub use snapshot::{JointSnapshot, Snapshot};
 pub use trajectory::TrajectoryRequest;
 
 use crate::control::JointLoops;
-use crate::control::haptics::{Admittance, Impedance, Wall};
+use crate::control::haptics::{Admittance, ForceCommand, Impedance, Wall};
 use crate::driver::{
     ActuatorCommand, Driver, DriverInfo, LinkQuality, LoopSettings, Measurement, Startup,
 };
@@ -77,6 +77,8 @@ pub struct Supervisor {
     mode: Mode,
     admittance: Admittance,
     impedance: Impedance,
+    /// The impedance loop's forces of the last cycle (`None` outside impedance mode).
+    force_command: Option<ForceCommand>,
     wall: Wall,
     home: Vector3<f64>,
     target: Vector3<f64>,
@@ -119,12 +121,20 @@ impl Supervisor {
             period: DEFAULT_PERIOD,
             device_damping,
             mode: Mode::Position,
-            admittance: Admittance::new(h.admittance_mass, h.admittance_damping, home.p),
-            impedance: Impedance {
-                stiffness: h.impedance_stiffness,
-                damping: h.impedance_damping,
-                anchor: home.p,
-            },
+            admittance: Admittance::new(
+                h.admittance_mass,
+                h.admittance_damping,
+                home.theta(),
+                home.p,
+            ),
+            impedance: Impedance::new(
+                h.impedance_stiffness,
+                h.impedance_damping,
+                home.p,
+                h.force_gain,
+                h.force_integral,
+            ),
+            force_command: None,
             wall: Wall {
                 enabled: false,
                 z: home.p.z - 2e-3,
@@ -198,14 +208,40 @@ impl Supervisor {
         self.device_damping
     }
 
+    /// The device damping the virtual wall's passivity bound may spend, N·s/m: the device's own
+    /// ([`Self::device_damping`]) divided by 1 + K_f where an impedance inner force loop of gain K_f
+    /// is closed on a force sensor. That loop scales everything the actuators render, the wall's
+    /// stiffness and damping both, by 1 + K_f (F_cmd = (1 + K_f) F_des + ...), so the bound
+    /// b > (1 + K_f)(K T / 2 + |B|) is the plain one on b / (1 + K_f). Admittance and position mode
+    /// are held to it too: one guard for the wall in every mode.
+    pub fn passive_damping(&self) -> f64 {
+        self.device_damping / (1.0 + self.inner_force_gain())
+    }
+
     /// The largest wall (or impedance) stiffness accepted with virtual damping `damping`, N/m.
     pub fn stiffness_limit(&self, damping: f64) -> f64 {
         crate::control::haptics::passive_stiffness_limit(
-            self.device_damping,
+            self.passive_damping(),
             damping,
             self.period,
             WALL_SAFETY,
         )
+    }
+
+    /// K_f of the impedance inner force loop, where there is a force sensor to close it on.
+    fn inner_force_gain(&self) -> f64 {
+        if self.robot.force_sensor.enabled {
+            self.impedance.force_gain
+        } else {
+            0.0
+        }
+    }
+
+    /// The impedance loop's forces of the last cycle, N: desired (virtual spring-damper and wall),
+    /// displayed (the force sensor's reading, as the hand feels it) and commanded. `None` outside
+    /// impedance mode.
+    pub fn force_command(&self) -> Option<ForceCommand> {
+        self.force_command
     }
 
     /// Applies a command between cycles; `driver` is the robot the loop drives (a push and a
@@ -438,7 +474,8 @@ impl Supervisor {
 pub const WALL_SAFETY: f64 = 0.5;
 
 /// The device's physical damping along Z at `pose`, N·s/m: each joint's viscous friction plus the
-/// back-EMF damping of a voltage-driven coil, M²/R, seen at the platform through the Jacobian,
+/// back-EMF damping of a voltage-driven coil, M²/R with M = n·K_T at the joint (the force-feedback
+/// paper's β = n² K_T K_v / R of eq. 3), seen at the platform through the Jacobian,
 /// D = J⁻ᵀ diag(b) J⁻¹, of which the ZZ element resists vertical motion.
 fn device_damping_along_z(
     robot: &RobotDescription,
@@ -446,7 +483,8 @@ fn device_damping_along_z(
     pose: &crate::kinematics::Pose,
 ) -> Result<f64, KinematicsError> {
     let a = &robot.actuator;
-    let b = robot.plant.friction.viscous + a.torque_constant * a.torque_constant / a.resistance;
+    let m = a.joint_torque_constant();
+    let b = robot.plant.friction.viscous + m * m / a.resistance;
     let j = kinematics.jacobian(pose)?;
     let j_inv = j.try_inverse().ok_or(KinematicsError::NearSingular {
         kind: crate::kinematics::Singularity::Parallel,

@@ -15,9 +15,11 @@ pub enum Mode {
     /// The VCA paper's joint PIDs on the angles from inverse kinematics of the setpoint.
     #[default]
     Position,
-    /// The measured force drives a virtual mass-damper whose position the joint PIDs track.
+    /// An outer force loop: the measured force drives a virtual mass-damper whose velocity, through
+    /// J⁻¹ and integrated, is the joint PIDs' reference.
     Admittance,
-    /// The measured position drives a virtual spring-damper whose force the actuators display.
+    /// The measured position drives a virtual spring-damper whose force the actuators display,
+    /// through an inner force loop on the force sensor and Jᵀ.
     Impedance,
 }
 
@@ -121,7 +123,13 @@ impl Supervisor {
                     request.damping.unwrap_or(self.admittance.damping),
                 ))?;
                 if self.mode != Mode::Admittance {
-                    self.admittance = Admittance::new(mass, damping, here);
+                    // The joint reference starts where the platform is (`here` is reachable).
+                    let theta = self
+                        .kinematics
+                        .inverse(&here)
+                        .map_err(CommandError::Unreachable)?
+                        .theta();
+                    self.admittance = Admittance::new(mass, damping, theta, here);
                     self.shaper.hold_at(here);
                     self.loops.adopt(self.command.pwm, self.expected_at(&here));
                 } else {
@@ -156,6 +164,7 @@ impl Supervisor {
                 self.impedance.damping = damping;
                 if self.mode != Mode::Impedance {
                     self.impedance.anchor = self.ee;
+                    self.impedance.reset();
                 }
             }
         }

@@ -208,7 +208,7 @@ impl Supervisor {
     ) -> Result<(f64, f64), CommandError> {
         let damping = check(
             limits::VIRTUAL_DAMPING
-                .at_most(0.9 * self.device_damping)
+                .at_most(0.9 * self.passive_damping())
                 .field("damping", damping),
         )?;
         let k_max = self.stiffness_limit(damping);

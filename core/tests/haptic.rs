@@ -1,0 +1,180 @@
+//! The force-feedback paper's robot (`assets/robots/haptic-delta.toml`: geared DC motors, no springs,
+//! a platform force sensor) and its Cartesian control: the static model on it, admittance's outer
+//! force loop, impedance's inner force loop on the force sensor, and the virtual wall on both robots.
+
+use delta_core::robot::RobotDescription;
+use delta_core::scenarios::{Rig, haptic};
+use delta_core::sim::sensors::CurrentSensor;
+use delta_core::supervisor::{Command, Mode, ModeRequest};
+use nalgebra::Vector3;
+
+fn robot() -> RobotDescription {
+    RobotDescription::haptic_delta()
+}
+
+fn mode(mode: Mode) -> Command {
+    Command::Mode(ModeRequest {
+        mode,
+        mass: None,
+        damping: None,
+        stiffness: None,
+    })
+}
+
+#[test]
+fn the_static_model_balances_on_the_haptic_robot() {
+    // The ideal plant without noise: the model and the plant agree exactly only then.
+    let mut robot = robot().ideal();
+    robot.simulation.noise = false;
+    let count =
+        CurrentSensor::new(&robot, 0, false, &mut delta_core::rng::Rng::new(0)).amps_per_count();
+    let mut rig = Rig::new(&robot, 1000.0).expect("rig");
+    let home = rig.supervisor.home();
+    let mut worst = 0.0f64;
+    for offset in [
+        Vector3::zeros(),
+        Vector3::new(15e-3, 0.0, 0.0),
+        Vector3::new(-10e-3, 12e-3, 10e-3),
+        Vector3::new(0.0, -15e-3, -15e-3),
+    ] {
+        let p = home + offset;
+        rig.apply(Command::Target(p)).expect("inside the workspace");
+        rig.run(1.5);
+        let mean = rig.mean_currents(0.3);
+        for i in 0..3 {
+            let (m, e) = (mean.measured[i], mean.expected[i]);
+            worst = worst.max((m - e).abs());
+            assert!(
+                (m - e).abs() <= 0.02 * e.abs() + count,
+                "at {offset:?} joint {i}: measured {m:.4} A, expected {e:.4} A"
+            );
+            assert!(e > 0.0, "gravity alone, no spring: {e}");
+        }
+    }
+    println!("haptic robot, static model vs plant: worst {worst:.4} A (one count {count:.4} A)");
+}
+
+#[test]
+fn admittance_moves_at_force_over_damping_on_the_haptic_robot() {
+    let robot = robot();
+    let mut rig = Rig::new(&robot, 1000.0).expect("rig");
+    rig.run(1.5);
+    rig.apply(Command::Target(
+        rig.supervisor.home() - Vector3::new(15e-3, 0.0, 0.0),
+    ))
+    .expect("start");
+    rig.run(1.5);
+    rig.apply(mode(Mode::Admittance)).expect("admittance");
+    let force = 1.0;
+    rig.apply(Command::Push(Vector3::new(force, 0.0, 0.0)))
+        .expect("push");
+    rig.run(0.2);
+    let x0 = rig.sim.plant().pose().expect("pose").p.x;
+    rig.run(0.4);
+    let x1 = rig.sim.plant().pose().expect("pose").p.x;
+    let v = (x1 - x0) / 0.4;
+    let expected = force / robot.haptics.admittance_damping;
+    println!(
+        "haptic admittance: {:.2} mm/s vs F/B {:.2} mm/s",
+        v * 1e3,
+        expected * 1e3
+    );
+    assert!(
+        (v - expected).abs() <= 0.1 * expected,
+        "{:.2} mm/s vs F/B = {:.2} mm/s",
+        v * 1e3,
+        expected * 1e3
+    );
+}
+
+/// The haptic robot with motors 15% weaker than their data sheet (a warm magnet, a worn brush):
+/// what an open-loop τ = Jᵀ F gets wrong, and the inner force loop must not.
+fn weak_motors(inner_loop: bool) -> RobotDescription {
+    let mut r = robot();
+    r.plant.torque_constant = [-0.15; 3];
+    if !inner_loop {
+        r.haptics.force_gain = 0.0;
+        r.haptics.force_integral = 0.0;
+    }
+    r
+}
+
+#[test]
+fn the_impedance_inner_force_loop_makes_the_measured_force_the_commanded_one() {
+    let options = haptic::Options::default();
+    let mut errors = Vec::new();
+    for inner_loop in [true, false] {
+        let run =
+            haptic::run(&weak_motors(inner_loop), Mode::Impedance, &options).expect("impedance");
+        let e = run.force_tracking(&options, 0.5);
+        println!(
+            "impedance, inner loop {}: force error RMS {:.3} N, max {:.3} N over {} samples; \
+             penetration {:.3} mm (measured) vs F/k {:.3} mm",
+            if inner_loop { "on" } else { "off" },
+            e.rms,
+            e.max,
+            e.samples,
+            run.held_penetration_measured(&options) * 1e3,
+            options.force / options.stiffness * 1e3
+        );
+        assert!(e.samples > 500, "the holds were scored");
+        errors.push(e);
+    }
+    let (closed, open) = (errors[0], errors[1]);
+    // Closed: the hand feels what the wall asks, within 3% of the press over each hold.
+    assert!(
+        closed.rms < 0.03 * options.force,
+        "closed loop: {:.3} N",
+        closed.rms
+    );
+    // Open: the weak motors show (15% of the press, less the friction that helps hold it).
+    assert!(
+        open.rms > 0.08 * options.force,
+        "open loop: {:.3} N",
+        open.rms
+    );
+}
+
+#[test]
+fn the_virtual_wall_holds_on_both_robots() {
+    let options = haptic::Options {
+        stiffness: 2000.0,
+        force: 3.0,
+        ..Default::default()
+    };
+    let expected = options.force / options.stiffness;
+    for robot in [RobotDescription::vca_delta(), robot()] {
+        for mode in [Mode::Admittance, Mode::Impedance] {
+            let run = haptic::run(&robot, mode, &options).expect("run");
+            // What the controller is responsible for: the platform where the encoders and the
+            // nominal kinematics put it (the true one carries the robot's static calibration error,
+            // docs/MODELS.md).
+            let measured = run.held_penetration_measured(&options);
+            let swing = run.z_swing(options.ramp + 0.5, options.ramp + options.hold);
+            println!(
+                "{} {mode}: penetration {:.3} mm measured, {:.3} mm true, vs F/k {:.3} mm; swing \
+                 {:.3} mm; z tracking RMS {:.3} mm",
+                robot.name,
+                measured * 1e3,
+                run.held_penetration(&options) * 1e3,
+                expected * 1e3,
+                swing * 1e3,
+                run.z_tracking().rms * 1e3
+            );
+            assert!(
+                (measured - expected).abs() <= 0.1 * expected,
+                "{} {mode}: {:.3} mm vs {:.3} mm",
+                robot.name,
+                measured * 1e3,
+                expected * 1e3
+            );
+            // Flat against the wall while pressed.
+            assert!(
+                swing < 0.15e-3,
+                "{} {mode}: swing {:.3} mm",
+                robot.name,
+                swing * 1e3
+            );
+        }
+    }
+}
