@@ -221,10 +221,17 @@ fn report_writes_the_figures_and_a_summary() {
     let dir = std::env::temp_dir().join(format!("delta-report-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let output = run(&["report", "--out", dir.to_str().expect("utf-8")]);
-    assert_succeeded_naming(&output, &[]);
+    // Each paper's figures on its own robot, each named.
+    assert_succeeded_naming(&output, &["vca-delta", "haptic-delta"]);
     let summary: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary"))
             .expect("summary JSON");
+    assert_eq!(summary["robots"]["vca_paper"], "vca-delta", "{summary}");
+    assert_eq!(
+        summary["robots"]["haptic_paper"], "haptic-delta",
+        "{summary}"
+    );
+    assert_eq!(summary["haptics"]["robot"], "haptic-delta", "{summary}");
     assert!(
         summary["fig7"]["linear_fit"]["r2"]
             .as_f64()
@@ -301,11 +308,20 @@ fn report_writes_the_figures_and_a_summary() {
             .is_some_and(|v| v < 0.2),
         "{fig9}"
     );
-    // The report runs the robot as built (`[plant]`): the wall's penetration carries the model's
-    // errors (impedance is open loop) and the true platform's static calibration error, measured at
-    // 1.79 (admittance) and 1.89 mm (impedance) against F/k = 1.5 mm (docs/MODELS.md). The wall's
-    // law itself, within 10%, is asserted on the ideal plant in core/tests/control.rs.
+    // The report runs the haptic robot as built (`[plant]`): the true platform's penetration carries
+    // its static calibration error (docs/MODELS.md); the measured one is the control law's, asserted
+    // within 10% of F/k in core/tests/haptic.rs.
     let h = &summary["haptics"];
+    let closed = h["impedance_force_tracking"]["rms_n"]
+        .as_f64()
+        .expect("rms");
+    let open = h["impedance_open_loop_force_tracking"]["rms_n"]
+        .as_f64()
+        .expect("rms");
+    assert!(
+        closed < 0.5 * open,
+        "the inner force loop tracks: {closed} vs {open} N"
+    );
     let f_over_k = h["f_over_k_mm"].as_f64().expect("F/k");
     for mode in ["admittance", "impedance"] {
         let p = h[format!("{mode}_penetration_mm")]

@@ -11,6 +11,7 @@ mod browser;
 mod cli;
 mod control;
 mod emulator;
+mod haptic_robot;
 mod load;
 mod operate;
 mod private;

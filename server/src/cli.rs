@@ -104,14 +104,21 @@ pub struct ReportArgs {
     #[arg(long, default_value = "report")]
     pub out: PathBuf,
 
-    #[command(flatten)]
-    pub robot: RobotArg,
+    /// The robot of the VCA paper's figures (Figs. 7-9, the current limit): a shipped robot's name
+    /// or a path to a TOML file.
+    #[arg(long, default_value = delta_assets::DEFAULT)]
+    pub robot: String,
+
+    /// The robot of the force-feedback paper's figures (Figs. 14-17): a shipped robot's name or a
+    /// path to a TOML file.
+    #[arg(long = "haptic-robot", default_value = delta_assets::HAPTIC)]
+    pub haptic_robot: String,
 }
 
 #[derive(Debug, Clone, Args)]
 pub struct RobotArg {
-    /// Robot description: a shipped robot's name (vca-delta) or a path to a TOML file.
-    #[arg(long, default_value = "vca-delta")]
+    /// Robot description: a shipped robot's name (vca-delta, haptic-delta) or a path to a TOML file.
+    #[arg(long, default_value = delta_assets::DEFAULT)]
     pub robot: String,
 }
 

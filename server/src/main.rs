@@ -18,7 +18,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Ik(args)) => kinematics::run(kinematics::Direction::Inverse, &args),
         Some(Command::Fk(args)) => kinematics::run(kinematics::Direction::Forward, &args),
         Some(Command::Statics(args)) => kinematics::run(kinematics::Direction::Statics, &args),
-        Some(Command::Report(args)) => report::run(&args.robot.robot, &args.out),
+        Some(Command::Report(args)) => report::run(&args.robot, &args.haptic_robot, &args.out),
         Some(Command::Tune(args)) => tune::run(&args),
         Some(Command::Calibrate(args)) => calibrate::run(&args),
         Some(Command::Replay(args)) => serve::replay(args),

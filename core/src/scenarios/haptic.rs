@@ -152,10 +152,11 @@ impl Run {
         })
     }
 
-    /// Time-indexed Z tracking, m: ‖z(t) − z_ref(t)‖ over the whole run (admittance: how closely the
-    /// joint loops follow the reference the force loop integrates).
+    /// Time-indexed Z tracking, m: z(t) − z_ref(t) over the whole run, the platform as the controller
+    /// measures it (admittance: how closely the joint loops follow the reference the force loop
+    /// integrates; the true platform adds the robot's static calibration error to it).
     pub fn z_tracking(&self) -> ErrorOverTime {
-        ErrorOverTime::of(self.samples.iter().map(|s| s.z - s.reference))
+        ErrorOverTime::of(self.samples.iter().map(|s| s.measured_z - s.reference))
     }
 
     /// Time-indexed force tracking while the hand holds its press, N: F_hand(t) − F_des(t) (impedance:
