@@ -178,3 +178,47 @@ fn the_virtual_wall_holds_on_both_robots() {
         }
     }
 }
+
+#[test]
+fn the_haptic_robots_design_figures() {
+    // The figures docs/MODELS.md quotes for the chosen values, checked rather than restated.
+    let robot = robot();
+    let rig = Rig::new(&robot, 1000.0).expect("rig");
+    let s = &rig.supervisor;
+    let k = s.kinematics();
+    let home = k.home().expect("home");
+    let j = k.jacobian(&home).expect("J");
+    let sv = j.svd(false, false).singular_values;
+    let stall = robot.stall_torque();
+    let axis_force = |axis: usize| {
+        // The largest force along `axis` with every joint within ±stall: F = J⁻ᵀ τ, τ = Jᵀ F.
+        let unit = Vector3::from_fn(|i, _| if i == axis { 1.0 } else { 0.0 });
+        let tau = j.transpose() * unit;
+        stall / tau.amax()
+    };
+    let reach = [Vector3::x(), Vector3::y(), Vector3::z(), -Vector3::z()].map(|d| {
+        k.clamp_towards(&home.p, &(home.p + 0.1 * d))
+            .map_or(0.0, |c| (c.p - home.p).norm())
+    });
+    println!(
+        "haptic-delta: home {:.1?} mm, J singular values {:.1?} mm/rad, device damping along Z \
+         {:.2} N·s/m ({:.2} for the wall bound), wall bound {:.0} N/m, stall {:.2} N·m, force at home \
+         X {:.1} Y {:.1} Z {:.1} N, reach +X {:.1} +Y {:.1} +Z {:.1} −Z {:.1} mm",
+        (home.p * 1e3).as_slice(),
+        (sv * 1e3).as_slice(),
+        s.device_damping(),
+        s.passive_damping(),
+        s.stiffness_limit(0.0),
+        stall,
+        axis_force(0),
+        axis_force(1),
+        axis_force(2),
+        reach[0] * 1e3,
+        reach[1] * 1e3,
+        reach[2] * 1e3,
+        reach[3] * 1e3,
+    );
+    assert!(s.stiffness_limit(0.0) > 2000.0, "the report's 2 N/mm wall");
+    assert!(axis_force(2) > 5.0, "a haptic device's few newtons");
+    assert!(reach.iter().all(|&r| r > 0.02), "±20 mm at least");
+}
