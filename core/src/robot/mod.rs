@@ -1,7 +1,9 @@
-//! Robot descriptions: the types (`description`), the checks that a description can exist
-//! (`validate`, which reads the types) and loading (`load`: parse the TOML, then validate; the paper's
-//! robot compiled in). Imports run one way: load → validate → description.
+//! Robot descriptions: the types (`description`, and the actuator's in `actuator`), the checks that
+//! a description can exist (`validate`, which reads the types) and loading (`load`: parse the TOML,
+//! then validate; the papers' robots compiled in). Imports run one way: load → validate →
+//! description → actuator.
 
+mod actuator;
 mod description;
 mod error;
 mod load;

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::Supervisor;
 use super::command::{CommandError, check};
 use crate::control::Compliance;
-use crate::control::haptics::Wall;
+use crate::control::haptics::{ForceCommand, Wall};
 use crate::driver::{Driver, LoopSettings};
 use crate::limits::{self, Field};
 
@@ -196,6 +196,42 @@ impl Supervisor {
                 .map_or(self.home.z, |p| p.p.z)
         };
         (z(lo), z(hi))
+    }
+
+    /// The device damping the virtual wall's passivity bound may spend, N·s/m: the device's own
+    /// ([`Self::device_damping`]) divided by 1 + K_f where an impedance inner force loop of gain K_f
+    /// is closed on a force sensor. That loop scales everything the actuators render, the wall's
+    /// stiffness and damping both, by 1 + K_f (F_cmd = (1 + K_f) F_des + ...), so the bound
+    /// b > (1 + K_f)(K T / 2 + |B|) is the plain one on b / (1 + K_f). Admittance and position mode
+    /// are held to it too: one guard for the wall in every mode.
+    pub fn passive_damping(&self) -> f64 {
+        self.device_damping / (1.0 + self.inner_force_gain())
+    }
+
+    /// The largest wall (or impedance) stiffness accepted with virtual damping `damping`, N/m.
+    pub fn stiffness_limit(&self, damping: f64) -> f64 {
+        crate::control::haptics::passive_stiffness_limit(
+            self.passive_damping(),
+            damping,
+            self.period,
+            super::WALL_SAFETY,
+        )
+    }
+
+    /// K_f of the impedance inner force loop, where there is a force sensor to close it on.
+    fn inner_force_gain(&self) -> f64 {
+        if self.robot.force_sensor.enabled {
+            self.impedance.force_gain
+        } else {
+            0.0
+        }
+    }
+
+    /// The impedance loop's forces of the last cycle, N: desired (virtual spring-damper and wall),
+    /// displayed (the force sensor's reading, as the hand feels it) and commanded. `None` outside
+    /// impedance mode.
+    pub fn force_command(&self) -> Option<ForceCommand> {
+        self.force_command
     }
 
     /// A virtual spring-damper (the impedance law's or the wall's) checked against the stability
