@@ -9,6 +9,8 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use super::actuator::{Actuator, ActuatorKind};
+
 /// A complete, validated robot description.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RobotDescription {
@@ -24,9 +26,10 @@ pub struct RobotDescription {
     pub geometry: Geometry,
     /// Moving masses.
     pub masses: Masses,
-    /// The arc voice coil actuator on each joint.
+    /// The actuator on each joint: an arc voice coil, or a geared DC motor.
     pub actuator: Actuator,
-    /// The tension spring on each leg.
+    /// The tension spring on each leg; absent (no `[spring]`), a leg has none ([`Spring::NONE`]).
+    #[serde(default = "Spring::none")]
     pub spring: Spring,
     /// Motor driver and supply.
     pub electronics: Electronics,
@@ -124,26 +127,6 @@ pub struct Masses {
     pub payload: f64,
 }
 
-/// The arc voice coil actuator of one joint.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Actuator {
-    /// Part number, for people.
-    #[serde(default)]
-    pub model: String,
-    /// Motor constant M of τ = M·i (VCA paper eq. 10), N·m/A. Also the back-EMF constant (SI).
-    pub torque_constant: f64,
-    /// Coil resistance, Ω.
-    pub resistance: f64,
-    /// Coil inductance, H.
-    pub inductance: f64,
-    /// Moving coil and hub inertia about the actuator axis, kg·m².
-    pub rotor_inertia: f64,
-    /// Stiffness of the end stops at the ends of the stroke, N·m/rad.
-    pub end_stop_stiffness: f64,
-    /// Damping of the end stops, N·m·s/rad.
-    pub end_stop_damping: f64,
-}
-
 /// The tension spring of one leg (VCA paper §2.3, eqs. 5-7).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Spring {
@@ -158,6 +141,25 @@ pub struct Spring {
 }
 
 impl Spring {
+    /// No spring: a leg with none (the force-feedback paper's robot), and what an absent `[spring]`
+    /// section means. Zero rate and zero lengths: it never pulls.
+    pub const NONE: Spring = Spring {
+        stiffness: 0.0,
+        link_mount: 0.0,
+        base_mount: [0.0, 0.0],
+        rest_length: 0.0,
+    };
+
+    /// [`Spring::NONE`], for serde.
+    pub fn none() -> Self {
+        Self::NONE
+    }
+
+    /// Whether there is no spring (zero rate: nothing to pull).
+    pub fn is_absent(&self) -> bool {
+        self.stiffness == 0.0
+    }
+
     /// This spring with rate `stiffness` and a tension `preload` at its free length (N): it acts
     /// as one `preload / stiffness` shorter. How a unit's own spring departs from the nominal one,
     /// as the plant builds it (`[plant]`) and as calibration measures it (`[calibration]`).
@@ -246,6 +248,14 @@ pub struct Haptics {
     pub impedance_stiffness: f64,
     /// Impedance: virtual damping, N·s/m.
     pub impedance_damping: f64,
+    /// Impedance: proportional gain K_f of the inner force loop on the force sensor (dimensionless:
+    /// newtons of command per newton of error). 0 with `force_integral` 0: open loop, τ = Jᵀ F_des.
+    #[serde(default)]
+    pub force_gain: f64,
+    /// Impedance: integral gain K_i of the inner force loop, 1/s (newtons of command per newton-second
+    /// of error).
+    #[serde(default)]
+    pub force_integral: f64,
 }
 
 /// The force sensor between the hand and the platform (force-feedback paper eq. 4).
@@ -311,7 +321,7 @@ impl Default for Simulation {
 #[serde(default)]
 pub struct PlantDeviations {
     /// Torque constant error per actuator, fraction of `actuator.torque_constant` (also the
-    /// back-EMF constant).
+    /// back-EMF constant; the gear ratio is exact).
     pub torque_constant: [f64; 3],
     /// Coil resistance error per actuator, fraction of `actuator.resistance`.
     pub resistance: [f64; 3],
@@ -356,7 +366,8 @@ pub struct Friction {
 /// arrays are joints 0, 1, 2.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Calibration {
-    /// Torque constant M of each actuator (eq. 10), N·m/A: from the back-EMF of slow moves.
+    /// Torque constant M of each actuator at its joint (eq. 10; n·K_T for a geared motor), N·m/A:
+    /// from the back-EMF of slow moves.
     pub torque_constant: [f64; 3],
     /// Spring rate of each leg, N/m.
     pub spring_rate: [f64; 3],
@@ -385,12 +396,13 @@ impl RobotDescription {
         self
     }
 
-    /// Joint `j`'s torque constant as the model takes it, N·m/A: calibrated where `[calibration]`
-    /// measured it, else the actuator's nominal one.
+    /// Joint `j`'s torque constant as the model takes it, M of τ = M·i at the joint, N·m/A:
+    /// calibrated where `[calibration]` measured it, else the actuator's nominal n·K_T.
     pub fn torque_constant(&self, j: usize) -> f64 {
-        self.calibration
-            .as_ref()
-            .map_or(self.actuator.torque_constant, |c| c.torque_constant[j])
+        self.calibration.as_ref().map_or_else(
+            || self.actuator.joint_torque_constant(),
+            |c| c.torque_constant[j],
+        )
     }
 
     /// Stall current: the current with the full supply across a coil at rest, limited by the
@@ -400,9 +412,9 @@ impl RobotDescription {
             .min(self.electronics.current_clamp)
     }
 
-    /// Stall torque: the torque at the stall current, N·m.
+    /// Stall torque at the joint: the torque at the stall current, N·m.
     pub fn stall_torque(&self) -> f64 {
-        self.actuator.torque_constant * self.stall_current()
+        self.actuator.joint_torque_constant() * self.stall_current()
     }
 
     /// Mass carried by the platform: platform, payload and half of each lower link, kg.
