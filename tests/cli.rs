@@ -341,3 +341,32 @@ fn tune_prints_the_ziegler_nichols_table_and_writes_gains_back() {
     let info = one(&run(&["info", "--robot", path]));
     assert_eq!(info["robot"], "vca-delta");
 }
+
+#[test]
+fn bench_sim_prints_one_json_line_of_figures() {
+    // Speed is for the benchmark to report, not for a test to assert: only the figures' shape and
+    // consistency are checked here.
+    let line = one(&run(&["bench-sim", "--seconds", "0.5"]));
+    assert_eq!(line["robot"], "vca-delta", "{line}");
+    let number = |key: &str| {
+        line[key]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{key} is not a number: {line}"))
+    };
+    assert!((number("sim_s") - 0.5).abs() < 1e-9, "{line}");
+    let (wall, factor) = (number("wall_s"), number("real_time_factor"));
+    assert!(wall > 0.0 && factor > 0.0, "{line}");
+    assert!(
+        (factor * wall - 0.5).abs() < 1e-6,
+        "the factor is sim_s / wall_s: {line}"
+    );
+    assert!(number("physics_hz") >= number("control_hz"), "{line}");
+
+    let bad = run(&["bench-sim", "--seconds=-1"]);
+    assert!(!bad.status.success());
+    assert!(
+        String::from_utf8_lossy(&bad.stderr).contains("--seconds"),
+        "names the argument: {}",
+        String::from_utf8_lossy(&bad.stderr)
+    );
+}

@@ -40,6 +40,20 @@ pub enum Command {
     /// `unplug`, `replug`, `stall MS`, `corrupt P`, `push FX FY FZ`, `pwm`, `state`, `plant` and
     /// `quit` on stdin, one per line, and answers each with one line.
     EmulateBoard(EmulateBoardArgs),
+    /// Run the closed loop (supervisor, controllers and simulated robot at 1 kHz, on the 4 mm
+    /// circle; no server) as fast as it can and print one JSON line: robot, sim_s, wall_s,
+    /// real_time_factor, physics_hz.
+    BenchSim(BenchSimArgs),
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct BenchSimArgs {
+    #[command(flatten)]
+    pub robot: RobotArg,
+
+    /// Simulated seconds to time (after a second of settling that is not timed).
+    #[arg(long, default_value_t = 20.0, value_parser = seconds_in(0.001, 3600.0))]
+    pub seconds: f64,
 }
 
 #[derive(Debug, Clone, Args)]
@@ -258,6 +272,17 @@ fn baud(s: &str) -> Result<u32, String> {
         _ => Err(format!(
             "must be a whole number of baud from 300 to {max} (the ATmega2560's fastest)"
         )),
+    }
+}
+
+fn seconds_in(min: f64, max: f64) -> impl Fn(&str) -> Result<f64, String> + Clone {
+    move |s: &str| {
+        let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
+        if v.is_finite() && (min..=max).contains(&v) {
+            Ok(v)
+        } else {
+            Err(format!("must be between {min} and {max} s"))
+        }
     }
 }
 

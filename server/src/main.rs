@@ -7,7 +7,7 @@ use clap::Parser;
 use delta_server::cli::{Cli, Command};
 use delta_server::{emulator, serve};
 
-use tools::{kinematics, report, tune};
+use tools::{bench_sim, kinematics, report, tune};
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
@@ -22,6 +22,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Tune(args)) => tune::run(&args),
         Some(Command::Replay(args)) => serve::replay(args),
         Some(Command::EmulateBoard(args)) => emulator::run(&args),
+        Some(Command::BenchSim(args)) => bench_sim::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -6,6 +6,7 @@ pub mod fig7;
 pub mod fig8;
 pub mod fig9;
 pub mod haptic;
+pub mod throughput;
 pub mod tune;
 
 use crate::driver::Driver;

@@ -44,6 +44,8 @@ pub struct Plant {
     accel: Vector3<f64>,
     /// Time simulated so far, s.
     time: f64,
+    /// Mechanical steps taken so far.
+    steps: u64,
     /// The step-dependent decay factors, for the last step length used.
     factors: StepFactors,
 }
@@ -99,6 +101,7 @@ impl Plant {
             coils_open: false,
             accel: Vector3::zeros(),
             time: 0.0,
+            steps: 0,
             factors: StepFactors::new(robot, super::DEFAULT_SUBSTEP),
         };
         if robot.force_sensor.enabled {
@@ -156,6 +159,11 @@ impl Plant {
     /// Time simulated so far, s.
     pub fn time(&self) -> f64 {
         self.time
+    }
+
+    /// Mechanical steps taken so far (each one evaluation of the geometry and the mass matrix).
+    pub fn steps(&self) -> u64 {
+        self.steps
     }
 
     /// The applied PWM.
@@ -274,6 +282,7 @@ impl Plant {
             self.sensed[i] += pass * (self.current[i] - self.sensed[i]);
         }
         self.time += h;
+        self.steps += 1;
     }
 
     fn step_coils(&mut self) {
