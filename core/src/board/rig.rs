@@ -4,9 +4,9 @@
 //! seed), and its PWM driving the coils. The board emulator puts a pty and a wall clock around it;
 //! tests run it in memory as fast as they like.
 //!
-//! Time goes in 1 ms turns: the physics advances in substeps (as many per millisecond as
-//! `SimDriver` takes at the description's `physics_rate`: ten at 10 kHz), bytes from the PC reach
-//! the board between substeps ([`Rig::receive`]), and at the end of each millisecond the board's
+//! Time goes in 1 ms turns: the physics advances in substeps ([`SUBSTEP_RATE`]: ten per
+//! millisecond, each [`Plant::advance`]d in the plant's own steps), bytes from the PC reach the
+//! board between substeps ([`Rig::receive`]), and at the end of each millisecond the board's
 //! tick samples the sensors and sets the PWM for the next ([`Rig::tick`]): the firmware's first
 //! tick is at 1 ms, its clock reads 1000 µs.
 
@@ -18,6 +18,10 @@ use crate::sim::Plant;
 use crate::sim::sensors::{CurrentSensor, Encoder};
 
 use super::model::{Board, LOOP_HZ};
+
+/// Substeps per second: how finely bytes from the PC are placed in time against the physics (a
+/// byte at 115 200 baud takes 87 µs), whatever steps the plant itself takes.
+pub const SUBSTEP_RATE: f64 = 10_000.0;
 use super::port::{Inputs, Port};
 
 /// Where the board's frames go: its UART's transmit buffer (`board_port_write` without the rest
@@ -102,9 +106,7 @@ impl Rig {
         let noise = robot.simulation.noise;
         let theta = plant.theta();
         let period = 1.0 / f64::from(LOOP_HZ);
-        let substeps = (period * robot.simulation.physics_rate)
-            .ceil()
-            .clamp(1.0, 1e4) as u32;
+        let substeps = (period * SUBSTEP_RATE).ceil().clamp(1.0, 1e4) as u32;
         Self {
             encoders: [0, 1, 2].map(|j| Encoder::new(robot, theta[j])),
             sensors: [0, 1, 2].map(|_| CurrentSensor::new(robot, noise, &mut rng)),
@@ -185,7 +187,7 @@ impl Rig {
     /// Advances the physics one substep. Returns true when the millisecond is complete and the
     /// board's tick is due ([`Rig::tick`]).
     pub fn substep(&mut self) -> bool {
-        self.plant.step(self.h);
+        self.plant.advance(self.h);
         self.substep += 1;
         self.substep >= self.substeps
     }

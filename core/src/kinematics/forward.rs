@@ -47,9 +47,18 @@ impl DeltaKinematics {
         &self,
         elbows: &[Vector3<f64>; 3],
     ) -> Result<Vector3<f64>, KinematicsError> {
-        let g = self.geometry();
-        let r_t = g.platform_radius();
-        let c = [0, 1, 2].map(|i| elbows[i] - r_t * self.legs()[i].u);
+        let r_t = self.geometry().platform_radius();
+        let centre = |i: usize| elbows[i] - r_t * self.legs()[i].u;
+        self.platform_from_centres(&[centre(0), centre(1), centre(2)])
+    }
+
+    /// The three-sphere intersection itself: the point on the +Z side at distance l2 from each of
+    /// `c` (c_i = M_i − r_t·u_i). One square root and one division besides the platform's.
+    pub(crate) fn platform_from_centres(
+        &self,
+        c: &[Vector3<f64>; 3],
+    ) -> Result<Vector3<f64>, KinematicsError> {
+        let l2 = self.geometry().l2;
         let a = c[1] - c[0];
         let b = c[2] - c[0];
         let normal = a.cross(&b);
@@ -60,20 +69,23 @@ impl DeltaKinematics {
                 reason: "the elbows are collinear".into(),
             });
         }
-        let circumcentre =
-            c[0] + (a.norm_squared() * b - b.norm_squared() * a).cross(&normal) / (2.0 * normal_sq);
-        let h_sq = g.l2 * g.l2 - (circumcentre - c[0]).norm_squared();
+        let inv_sq = 1.0 / normal_sq;
+        // From c_0 to the circumcentre of the three centres.
+        let offset = (a.norm_squared() * b - b.norm_squared() * a).cross(&normal) * (0.5 * inv_sq);
+        let h_sq = l2 * l2 - offset.norm_squared();
         if h_sq < 0.0 {
             return Err(KinematicsError::Unreachable {
                 leg: None,
                 reason: format!(
                     "the lower links cannot meet: the elbows are {:.2} mm too far apart",
-                    ((circumcentre - c[0]).norm() - g.l2) * 1e3
+                    (offset.norm() - l2) * 1e3
                 ),
             });
         }
-        let up = if normal.z < 0.0 { -normal } else { normal } / normal_sq.sqrt();
-        Ok(circumcentre + h_sq.sqrt() * up)
+        // Along the unit normal, turned to +Z: √(h² / |n|²) n.
+        let along = (h_sq * inv_sq).sqrt();
+        let up = if normal.z < 0.0 { -along } else { along };
+        Ok(c[0] + offset + up * normal)
     }
 
     /// The paper's θ2 and θ3 for a leg whose elbow and platform are known.

@@ -11,6 +11,7 @@ mod error;
 mod forward;
 mod inverse;
 mod jacobian;
+pub mod trig;
 mod workspace;
 
 use nalgebra::Vector3;
@@ -38,13 +39,32 @@ pub struct LegFrame {
 
 impl LegFrame {
     /// The elbow M_i for upper-link angle `theta1`.
+    #[inline]
     pub fn elbow(&self, l1: f64, theta1: f64) -> Vector3<f64> {
-        self.base + l1 * (theta1.cos() * self.u + theta1.sin() * Vector3::z())
+        let (sin, cos) = trig::sin_cos(theta1);
+        self.base + l1 * (cos * self.u + sin * Vector3::z())
     }
 
     /// ∂M_i/∂θ1: the elbow's velocity per unit joint rate.
+    #[inline]
     pub fn elbow_rate(&self, l1: f64, theta1: f64) -> Vector3<f64> {
-        l1 * (-theta1.sin() * self.u + theta1.cos() * Vector3::z())
+        let (sin, cos) = trig::sin_cos(theta1);
+        l1 * (-sin * self.u + cos * Vector3::z())
+    }
+
+    /// ∂M_i/∂θ1 for an elbow already placed: the upper link M_i − B_i turned by 90° in the leg
+    /// plane, with no trigonometry.
+    #[inline]
+    pub fn elbow_rate_at(&self, elbow: &Vector3<f64>) -> Vector3<f64> {
+        let arm = elbow - self.base;
+        -arm.z * self.u + arm.dot(&self.u) * Vector3::z()
+    }
+
+    /// sin θ1 and cos θ1 of an elbow already placed, from the upper link M_i − B_i (length `l1`).
+    #[inline]
+    pub fn sin_cos_at(&self, l1: f64, elbow: &Vector3<f64>) -> (f64, f64) {
+        let arm = elbow - self.base;
+        (arm.z / l1, arm.dot(&self.u) / l1)
     }
 }
 

@@ -264,7 +264,8 @@ pub struct Motion {
 /// How the simulator runs: physics rate and sensor noise.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Simulation {
-    /// Physics substeps per second.
+    /// Mechanical physics steps per second away from the end stops (near a stop the plant takes
+    /// finer steps, sized to the stop's stiffness and damping).
     pub physics_rate: f64,
     /// Sensor noise on or off.
     pub noise: bool,
@@ -275,7 +276,7 @@ pub struct Simulation {
 impl Default for Simulation {
     fn default() -> Self {
         Self {
-            physics_rate: 10_000.0,
+            physics_rate: 1000.0,
             noise: true,
             seed: 1,
         }

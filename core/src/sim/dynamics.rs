@@ -20,6 +20,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::loads::{GRAVITY, spring_at};
+use crate::kinematics::trig::sin_cos;
 use crate::kinematics::{DeltaKinematics, KinematicsError, Singularity};
 use crate::robot::RobotDescription;
 
@@ -56,7 +57,33 @@ pub struct Dynamics {
     platform_mass: f64,
     arm_mass: f64,
     gravity: Vector3<f64>,
-    platform_radius: f64,
+    /// B_i − r_t u_i: where each leg's sphere centre c_i = M_i − r_t u_i sits for l1 = 0.
+    centre_offsets: [Vector3<f64>; 3],
+}
+
+/// One evaluation of the equations of motion at (θ, θ̇): everything a kick needs, for any motor
+/// current. The motors' torque enters linearly, θ̈ = passive + M⁻¹ M_t i, so the integrator can
+/// apply the coil current averaged over each half step without evaluating the geometry again.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Evaluation {
+    /// θ̈ from every load but the motors, rad/s².
+    pub passive: Vector3<f64>,
+    /// M(θ)⁻¹, symmetric positive definite.
+    pub inverse_mass: Matrix3<f64>,
+}
+
+impl Evaluation {
+    /// No acceleration at all: what a pose that cannot assemble gets (never reached within the
+    /// stroke and stops; it keeps the state finite if it were).
+    pub const NONE: Self = Self {
+        passive: Vector3::new(0.0, 0.0, 0.0),
+        inverse_mass: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    };
+
+    /// θ̈ with motor torques `motor` (M_t·i) added.
+    pub fn with_motor(&self, motor: &Vector3<f64>) -> Vector3<f64> {
+        self.passive + self.inverse_mass * motor
+    }
 }
 
 /// What one evaluation knows about the legs.
@@ -64,13 +91,32 @@ struct Legs {
     p: Vector3<f64>,
     /// sin θ1 and cos θ1 per leg, computed once.
     sin_cos: [(f64, f64); 3],
-    elbows: [Vector3<f64>; 3],
+    /// M_i − B_i, the upper links.
+    arms: [Vector3<f64>; 3],
     /// ∂M_i/∂θ_i.
     rates: [Vector3<f64>; 3],
-    /// T_i − M_i.
+    /// T_i − M_i, the lower links (the rows of A).
     lower: [Vector3<f64>; 3],
-    a_inv: Matrix3<f64>,
-    jacobian: Matrix3<f64>,
+    /// The columns of A⁻¹.
+    a_inv: [Vector3<f64>; 3],
+    /// The columns of J = A⁻¹ B: ∂p/∂θ_i.
+    jacobian: [Vector3<f64>; 3],
+}
+
+impl Legs {
+    /// J θ̇.
+    fn platform_velocity(&self, w: &Vector3<f64>) -> Vector3<f64> {
+        self.jacobian[0] * w[0] + self.jacobian[1] * w[1] + self.jacobian[2] * w[2]
+    }
+
+    /// Jᵀ f.
+    fn joint_torques(&self, f: &Vector3<f64>) -> Vector3<f64> {
+        Vector3::new(
+            self.jacobian[0].dot(f),
+            self.jacobian[1].dot(f),
+            self.jacobian[2].dot(f),
+        )
+    }
 }
 
 fn singular() -> KinematicsError {
@@ -82,21 +128,62 @@ fn singular() -> KinematicsError {
     }
 }
 
+/// The columns of A⁻¹ for the matrix A with rows `rows`, by cofactors: (r₁ × r₂, r₂ × r₀, r₀ × r₁)
+/// / det A. `None` when A is singular.
+fn inverse_columns(rows: &[Vector3<f64>; 3]) -> Option<[Vector3<f64>; 3]> {
+    let n = [
+        rows[1].cross(&rows[2]),
+        rows[2].cross(&rows[0]),
+        rows[0].cross(&rows[1]),
+    ];
+    let det = rows[0].dot(&n[0]);
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    let inv = 1.0 / det;
+    Some(n.map(|c| c * inv))
+}
+
+/// The inverse of the symmetric 3×3 matrix with upper triangle `m` (m00, m01, m02, m11, m12, m22),
+/// by cofactors: six of them instead of nine, one division. The mass matrix is symmetric positive
+/// definite with a condition number under (I_axis + m_p σ_max²) / I_axis (under 10 for the shipped
+/// robot), where cofactors lose no more than a Cholesky solve would.
+fn symmetric_inverse(m: [f64; 6]) -> Option<Matrix3<f64>> {
+    let [a, b, c, d, e, f] = m;
+    let (c00, c01, c02) = (d * f - e * e, c * e - b * f, b * e - c * d);
+    let det = a * c00 + b * c01 + c * c02;
+    if !(det.is_finite() && det > 0.0) {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let (c11, c12, c22) = (a * f - c * c, b * c - a * e, a * d - b * b);
+    #[rustfmt::skip]
+    let cofactors = Matrix3::new(
+        c00, c01, c02,
+        c01, c11, c12,
+        c02, c12, c22,
+    );
+    Some(cofactors * inv)
+}
+
 impl Dynamics {
     /// The model of `robot`.
     pub fn new(robot: &RobotDescription) -> Self {
         let m = &robot.masses;
         let l1 = robot.geometry.l1;
+        let kinematics = DeltaKinematics::new(&robot.geometry);
+        let r_t = robot.geometry.platform_radius();
+        let frames = *kinematics.legs();
         Self {
             robot: robot.clone(),
-            kinematics: DeltaKinematics::new(&robot.geometry),
             axis_inertia: robot.actuator.rotor_inertia
                 + m.upper_link * l1 * l1 / 3.0
                 + 0.5 * m.lower_link * l1 * l1,
             platform_mass: robot.platform_mass(),
             arm_mass: 0.5 * m.upper_link + 0.5 * m.lower_link,
             gravity: GRAVITY * Vector3::from(robot.geometry.mounting.gravity_direction()),
-            platform_radius: robot.geometry.platform_radius(),
+            centre_offsets: frames.map(|f| f.base - r_t * f.u),
+            kinematics,
         }
     }
 
@@ -110,33 +197,47 @@ impl Dynamics {
         &self.kinematics
     }
 
+    /// The smallest inertia any joint can have, kg·m²: its own axis, the platform's share (positive
+    /// semi-definite) left out. What the stiff end stops are measured against.
+    pub fn axis_inertia(&self) -> f64 {
+        self.axis_inertia
+    }
+
     fn legs(&self, theta: &[f64; 3]) -> Result<Legs, KinematicsError> {
         let l1 = self.robot.geometry.l1;
         let frames = self.kinematics.legs();
-        let sin_cos = theta.map(f64::sin_cos);
-        let elbows = [0, 1, 2].map(|i| {
-            frames[i].base + l1 * (sin_cos[i].1 * frames[i].u + sin_cos[i].0 * Vector3::z())
-        });
-        let rates =
-            [0, 1, 2].map(|i| l1 * (-sin_cos[i].0 * frames[i].u + sin_cos[i].1 * Vector3::z()));
-        let p = self.kinematics.platform_from_elbows(&elbows)?;
-        let lower = [0, 1, 2].map(|i| p + self.platform_radius * frames[i].u - elbows[i]);
-        let a = Matrix3::from_rows(&[
-            lower[0].transpose(),
-            lower[1].transpose(),
-            lower[2].transpose(),
-        ]);
-        let a_inv = a.try_inverse().ok_or_else(singular)?;
-        let b = Vector3::new(
-            lower[0].dot(&rates[0]),
-            lower[1].dot(&rates[1]),
-            lower[2].dot(&rates[2]),
-        );
-        let jacobian = a_inv * Matrix3::from_diagonal(&b);
+        let sin_cos = [sin_cos(theta[0]), sin_cos(theta[1]), sin_cos(theta[2])];
+        let arm = |i: usize| {
+            let (sin, cos) = sin_cos[i];
+            let u = &frames[i].u;
+            Vector3::new(l1 * cos * u.x, l1 * cos * u.y, l1 * sin)
+        };
+        let arms = [arm(0), arm(1), arm(2)];
+        // ∂M_i/∂θ_i: the arm turned by 90° in the leg plane.
+        let rate = |i: usize| {
+            let u = &frames[i].u;
+            let radial = arms[i].x * u.x + arms[i].y * u.y;
+            Vector3::new(-arms[i].z * u.x, -arms[i].z * u.y, radial)
+        };
+        let rates = [rate(0), rate(1), rate(2)];
+        let centres = [
+            self.centre_offsets[0] + arms[0],
+            self.centre_offsets[1] + arms[1],
+            self.centre_offsets[2] + arms[2],
+        ];
+        let p = self.kinematics.platform_from_centres(&centres)?;
+        // T_i − M_i = p + r_t u_i − M_i = p − c_i.
+        let lower = [p - centres[0], p - centres[1], p - centres[2]];
+        let a_inv = inverse_columns(&lower).ok_or_else(singular)?;
+        let jacobian = [
+            a_inv[0] * lower[0].dot(&rates[0]),
+            a_inv[1] * lower[1].dot(&rates[1]),
+            a_inv[2] * lower[2].dot(&rates[2]),
+        ];
         Ok(Legs {
             p,
             sin_cos,
-            elbows,
+            arms,
             rates,
             lower,
             a_inv,
@@ -144,38 +245,33 @@ impl Dynamics {
         })
     }
 
-    /// θ̈ for angles `theta`, rates `omega` and motor torques `motor` (M·i). `external` gives the force
-    /// on the platform (N) from its position and velocity (a force sensor's spring needs both).
-    pub fn acceleration(
+    /// The equations of motion at angles `theta` and rates `omega`, everything but the motors.
+    /// `external` gives the force on the platform (N) from its position and velocity (a force
+    /// sensor's spring needs both).
+    pub fn evaluate(
         &self,
         theta: &[f64; 3],
         omega: &[f64; 3],
-        motor: &Vector3<f64>,
         external: impl FnOnce(&Vector3<f64>, &Vector3<f64>) -> Vector3<f64>,
-    ) -> Result<Vector3<f64>, KinematicsError> {
+    ) -> Result<Evaluation, KinematicsError> {
         let legs = self.legs(theta)?;
-        let j = &legs.jacobian;
         let w = Vector3::from(*omega);
-        let p_dot = j * w;
+        let p_dot = legs.platform_velocity(&w);
         let external = external(&legs.p, &p_dot);
 
         // J̇θ̇ = A⁻¹(Ḃθ̇ − Ȧṗ); ∂²M_i/∂θ_i² = −(M_i − B_i).
-        let mut rhs = Vector3::zeros();
+        let mut velocity_product = Vector3::zeros();
         for i in 0..3 {
-            let curvature = self.kinematics.legs()[i].base - legs.elbows[i];
             let lower_dot = p_dot - legs.rates[i] * w[i];
-            let b_dot = lower_dot.dot(&legs.rates[i]) + legs.lower[i].dot(&curvature) * w[i];
-            rhs[i] = b_dot * w[i] - lower_dot.dot(&p_dot);
+            let b_dot = lower_dot.dot(&legs.rates[i]) - legs.lower[i].dot(&legs.arms[i]) * w[i];
+            velocity_product += legs.a_inv[i] * (b_dot * w[i] - lower_dot.dot(&p_dot));
         }
-        let velocity_product = legs.a_inv * rhs;
 
-        let mut mass = self.platform_mass * j.transpose() * j;
-        let mut torque = motor
-            + j.transpose() * (external + self.platform_mass * (self.gravity - velocity_product));
+        let m_p = self.platform_mass;
+        let mut torque = legs.joint_torques(&(external + m_p * (self.gravity - velocity_product)));
         let a = &self.robot.actuator;
         let [lo, hi] = self.robot.geometry.joint_range;
         for i in 0..3 {
-            mass[(i, i)] += self.axis_inertia;
             let arm_weight = self.arm_mass * self.gravity.dot(&legs.rates[i]);
             let friction = a.viscous_friction * w[i]
                 + a.coulomb_friction * (w[i] / COULOMB_RAMP).clamp(-1.0, 1.0);
@@ -189,9 +285,34 @@ impl Dynamics {
             let (sin, cos) = legs.sin_cos[i];
             torque[i] += arm_weight - spring_at(&self.robot, sin, cos).torque - friction + stop;
         }
-        // A 3×3 inverse by cofactors: cheaper than a general Cholesky at this size; M is symmetric
-        // positive definite whenever the legs assemble.
-        mass.try_inverse().map(|m| m * torque).ok_or_else(singular)
+        // M = I_axis 𝟙 + m_p JᵀJ, symmetric positive definite whenever the legs assemble.
+        let j = &legs.jacobian;
+        let i_a = self.axis_inertia;
+        let inverse_mass = symmetric_inverse([
+            i_a + m_p * j[0].norm_squared(),
+            m_p * j[0].dot(&j[1]),
+            m_p * j[0].dot(&j[2]),
+            i_a + m_p * j[1].norm_squared(),
+            m_p * j[1].dot(&j[2]),
+            i_a + m_p * j[2].norm_squared(),
+        ])
+        .ok_or_else(singular)?;
+        Ok(Evaluation {
+            passive: inverse_mass * torque,
+            inverse_mass,
+        })
+    }
+
+    /// θ̈ for angles `theta`, rates `omega` and motor torques `motor` (M·i). `external` gives the force
+    /// on the platform (N) from its position and velocity (a force sensor's spring needs both).
+    pub fn acceleration(
+        &self,
+        theta: &[f64; 3],
+        omega: &[f64; 3],
+        motor: &Vector3<f64>,
+        external: impl FnOnce(&Vector3<f64>, &Vector3<f64>) -> Vector3<f64>,
+    ) -> Result<Vector3<f64>, KinematicsError> {
+        Ok(self.evaluate(theta, omega, external)?.with_motor(motor))
     }
 
     /// The platform's position and velocity at `theta`, `omega`.
@@ -201,7 +322,7 @@ impl Dynamics {
         omega: &[f64; 3],
     ) -> Result<(Vector3<f64>, Vector3<f64>), KinematicsError> {
         let legs = self.legs(theta)?;
-        Ok((legs.p, legs.jacobian * Vector3::from(*omega)))
+        Ok((legs.p, legs.platform_velocity(&Vector3::from(*omega))))
     }
 
     /// The mechanical energy at `theta`, `omega` (the robot's own; a force sensor adds its share).
@@ -209,7 +330,7 @@ impl Dynamics {
         let legs = self.legs(theta)?;
         let w = Vector3::from(*omega);
         let kinetic = 0.5 * self.axis_inertia * w.norm_squared()
-            + 0.5 * self.platform_mass * (legs.jacobian * w).norm_squared();
+            + 0.5 * self.platform_mass * legs.platform_velocity(&w).norm_squared();
         let g = &self.robot.geometry;
         let m = &self.robot.masses;
         let mut gravity = -self.platform_mass * self.gravity.dot(&legs.p);
@@ -218,10 +339,11 @@ impl Dynamics {
         let k_stop = self.robot.actuator.end_stop_stiffness;
         for i in 0..3 {
             let frame = &self.kinematics.legs()[i];
-            let upper_centre = 0.5 * (frame.base + legs.elbows[i]);
+            let elbow = frame.base + legs.arms[i];
+            let upper_centre = 0.5 * (frame.base + elbow);
             gravity -= self
                 .gravity
-                .dot(&(m.upper_link * upper_centre + 0.5 * m.lower_link * legs.elbows[i]));
+                .dot(&(m.upper_link * upper_centre + 0.5 * m.lower_link * elbow));
             let (sin, cos) = legs.sin_cos[i];
             let s = spring_at(&self.robot, sin, cos);
             springs += 0.5 * self.robot.spring.stiffness * s.extension * s.extension;
@@ -235,5 +357,40 @@ impl Dynamics {
             spring: springs,
             stops,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_symmetric_inverse_inverts() {
+        let m = Matrix3::new(3.0, 0.5, -0.2, 0.5, 2.0, 0.3, -0.2, 0.3, 1.5);
+        let inv = symmetric_inverse([3.0, 0.5, -0.2, 2.0, 0.3, 1.5]).expect("invertible");
+        assert!((m * inv - Matrix3::identity()).abs().max() < 1e-15);
+        assert!(symmetric_inverse([1.0, 1.0, 0.0, 1.0, 0.0, 1.0]).is_none());
+    }
+
+    #[test]
+    fn the_evaluation_agrees_with_the_kinematics_and_a_general_solve() {
+        // The evaluation's own elbows, sphere centres and Jacobian against the kinematics module's
+        // forward kinematics and Jacobian; its M⁻¹ against nalgebra's general inverse.
+        let robot = RobotDescription::vca_delta();
+        let d = Dynamics::new(&robot);
+        let k = d.kinematics();
+        let theta = [0.05, 0.13, 0.21];
+        let pose = k.assemble(&theta).expect("pose");
+        let legs = d.legs(&theta).expect("legs");
+        assert!((legs.p - pose.p).norm() < 1e-15);
+        let j = k.jacobian(&pose).expect("jacobian");
+        for i in 0..3 {
+            assert!((legs.jacobian[i] - j.column(i)).norm() < 1e-14);
+        }
+        let e = d.evaluate(&theta, &[0.1, -0.2, 0.3], |_, _| Vector3::zeros());
+        let e = e.expect("evaluation");
+        let m = d.axis_inertia * Matrix3::identity() + d.platform_mass * j.transpose() * j;
+        let general = m.try_inverse().expect("invertible");
+        assert!((e.inverse_mass - general).abs().max() < 1e-10 * general.abs().max());
     }
 }

@@ -18,9 +18,6 @@ use crate::rng::Rng;
 use crate::robot::RobotDescription;
 use sensors::{CurrentSensor, Encoder};
 
-/// The substep the simulator is built around, s (10 kHz physics).
-pub const DEFAULT_SUBSTEP: f64 = 1e-4;
-
 /// A [`Driver`] whose robot is a [`Plant`], read through simulated encoders and current sensors.
 #[derive(Debug, Clone)]
 pub struct SimDriver {
@@ -77,15 +74,7 @@ impl Driver for SimDriver {
     }
 
     fn read(&mut self, period: f64) -> Result<Measurement, DriverError> {
-        if period.is_finite() && period > 0.0 {
-            let rate = self.plant.robot().simulation.physics_rate;
-            let steps = (period * rate).ceil().clamp(1.0, 1e6);
-            let h = period / steps;
-            // `steps` is a whole number between 1 and a million.
-            for _ in 0..steps as u32 {
-                self.plant.step(h);
-            }
-        }
+        self.plant.advance(period);
         if self.stalled {
             return Err(DriverError::Timeout {
                 after_ms: READ_TIMEOUT_MS,

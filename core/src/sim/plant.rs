@@ -1,24 +1,39 @@
 //! The simulated robot's physics: three arc voice coil actuators driving the delta's legs.
 //!
-//! Per substep h (10 kHz under a 1 kHz loop):
-//!
 //! - **Coil** (force-feedback paper eq. 1, gear ratio n = 1 for a direct drive, K_v = M in SI units):
-//!   L di/dt = V − R i − M ω, integrated exactly over the step for constant V and ω, and clamped to
-//!   the driver's current limit. V is the supply times the signed PWM duty (H-bridge direction pins
-//!   and 8-bit PWM). Open coils carry no current.
+//!   L di/dt = V − R i − M ω. Linear, so it is integrated exactly over a step for V constant (the
+//!   PWM changes only between control cycles) and ω held at its value halfway through the step:
+//!   i(t) = i_ss + (i₀ − i_ss) e^(−t R/L), i_ss = (V − M ω)/R, clamped to the driver's current
+//!   limit. V is the supply times the signed PWM duty (H-bridge direction pins and 8-bit PWM). Open
+//!   coils carry no current.
 //! - **Mechanics**: the lumped-mass delta model (see [`super::dynamics`]),
 //!   M(θ) θ̈ + m_p Jᵀ J̇θ̇ = M_t i − G(θ) − τ_spring(θ) − τ_friction(ω) + τ_stop(θ, ω) + Jᵀ F_ext.
-//! - **Integrator**: velocity Verlet (kick, drift, kick) with one evaluation of the dynamics per step,
-//!   second order, so energy is kept to (hω)² between stops, and stable at the stiff end stops for
-//!   h·√(k_stop / I) ≪ 2. Velocity-dependent terms are evaluated at the half-step velocity.
-//! - **Sensor bandwidth**: the current the sensor sees follows the coil current through the
-//!   sensor's first-order filter.
+//! - **Integrator**: velocity Verlet (kick, drift, kick) with one evaluation of the geometry and the
+//!   mass matrix per step, second order, so a free motion keeps its energy to (hω)². The motors'
+//!   torque enters each half kick as M_t times the coil current weighted over the step so that, for
+//!   the mass matrix held over it, the drift moves the joints exactly as far and the two kicks give
+//!   exactly the impulse of the exponential current: steps longer than the coil's time constant L/R
+//!   lose nothing of the coil. Velocity-dependent terms are evaluated at the half-step velocity.
+//! - **Step sizes** ([`Plant::advance`]): away from the end stops, `simulation.physics_rate` steps per
+//!   second (1 kHz for the shipped robot: one per control cycle); near a stop, whose spring-damper
+//!   is stiff, steps of h ≤ 0.16 / √(k_stop / I_axis) and h ≤ 0.5 I_axis / c_stop (11 per
+//!   millisecond for the shipped robot), from the step in which a stop could be reached. docs/MODELS.md
+//!   derives the bounds.
+//! - **Sensor bandwidth**: the current the sensor sees follows the coil current through the sensor's
+//!   first-order filter, integrated exactly for the exponential current.
 
 use nalgebra::Vector3;
 
-use super::dynamics::{Dynamics, Energy};
+use super::dynamics::{Dynamics, Energy, Evaluation};
 use crate::kinematics::{DeltaKinematics, KinematicsError, Pose};
 use crate::robot::RobotDescription;
+
+/// How far from a stop, beyond what the joint could travel in a step, the fine steps begin, rad.
+const STOP_MARGIN: f64 = 2e-3;
+/// A step near the stops is at most this fraction of 1/√(k_stop/I_axis), the stop's period over 2π...
+const STOP_STIFFNESS_STEP: f64 = 0.16;
+/// ... and at most this fraction of its damping time I_axis / c_stop.
+const STOP_DAMPING_STEP: f64 = 0.5;
 
 /// The simulated robot's state.
 #[derive(Debug, Clone)]
@@ -40,14 +55,16 @@ pub struct Plant {
     sensor: Option<ForceSensorState>,
     /// Coils disconnected: no current flows whatever the PWM.
     coils_open: bool,
-    /// θ̈ from the last evaluation (the first kick of the next step).
-    accel: Vector3<f64>,
+    /// The equations of motion at the present angles (the first kick of the next step).
+    last: Evaluation,
     /// Time simulated so far, s.
     time: f64,
     /// Mechanical steps taken so far.
     steps: u64,
-    /// The step-dependent decay factors, for the last step length used.
-    factors: StepFactors,
+    /// The longest step near an end stop, s.
+    contact_step: f64,
+    /// The step-dependent factors of the two step lengths used last (free and fine).
+    factors: [StepFactors; 2],
 }
 
 /// The force sensor's moving mass, between the hand and the platform.
@@ -66,19 +83,58 @@ struct StepFactors {
     h: f64,
     /// e^(−R h / L): how much of the coil's transient survives a step.
     coil_decay: f64,
-    /// 1 − e^(−2π f_c h): how far the sensor's filtered current moves towards the coil current.
-    sensor_pass: f64,
+    /// What a transient b e^(−t R/L) adds, per unit b, to the current of the first kick: the weight
+    /// (2/h²) ∫₀ʰ (h − t) e^(−t R/L) dt, so that the drift moves the joints exactly as far as the
+    /// time-varying torque would (the mass matrix held over the step).
+    coil_first_kick: f64,
+    /// ... and to the current of the second kick: twice the mean minus the first, so that the two
+    /// kicks together give the step's exact impulse.
+    coil_second_kick: f64,
+    /// e^(−2π f_c h): how much of the sensor's filtered current survives a step.
+    sensor_decay: f64,
+    /// What a coil transient b e^(−t R/L) leaves in the filtered current after a step, per unit b.
+    sensor_transient: f64,
 }
 
 impl StepFactors {
     fn new(robot: &RobotDescription, h: f64) -> Self {
         let a = &robot.actuator;
+        let tau_coil = a.inductance / a.resistance;
+        let tau_sensor = 1.0 / (std::f64::consts::TAU * robot.sensors.current_bandwidth);
+        let coil_decay = (-h / tau_coil).exp();
+        let sensor_decay = (-h / tau_sensor).exp();
+        // ∫₀ʰ e^(−t/τ) dt = τ (1 − E); ∫₀ʰ (h − t) e^(−t/τ) dt = h τ − τ² (1 − E). (1 − E) by
+        // exp_m1, which keeps its digits for h ≪ τ.
+        let one_minus = -(-h / tau_coil).exp_m1();
+        let coil_mean = tau_coil / h * one_minus;
+        let coil_first_kick = 2.0 / (h * h) * (h * tau_coil - tau_coil * tau_coil * one_minus);
+        // y' = (i − y)/τ_s driven by i = b e^(−t/τ_c): y(h) gains b τ_c/(τ_c − τ_s) (e^(−h/τ_c) −
+        // e^(−h/τ_s)); for τ_c = τ_s the limit (h/τ_s) e^(−h/τ_s).
+        let sensor_transient = if (tau_coil - tau_sensor).abs() > 1e-9 * tau_coil {
+            tau_coil / (tau_coil - tau_sensor) * (coil_decay - sensor_decay)
+        } else {
+            h / tau_sensor * sensor_decay
+        };
         Self {
             h,
-            coil_decay: (-a.resistance * h / a.inductance).exp(),
-            sensor_pass: 1.0 - (-std::f64::consts::TAU * robot.sensors.current_bandwidth * h).exp(),
+            coil_decay,
+            coil_first_kick,
+            coil_second_kick: 2.0 * coil_mean - coil_first_kick,
+            sensor_decay,
+            sensor_transient,
         }
     }
+}
+
+/// The coil currents over one step.
+struct CoilStep {
+    /// The currents of the first and the second kick, A (see [`StepFactors`]).
+    kicks: [[f64; 3]; 2],
+    /// At the end of the step, A.
+    end: [f64; 3],
+    /// Per coil, the steady current i_ss and the transient i₀ − i_ss of i(t) = i_ss + (i₀ − i_ss)
+    /// e^(−t R/L), or `None` where the clamp cut it (the sensor then follows the end value).
+    exponential: [Option<(f64, f64)>; 3],
 }
 
 impl Plant {
@@ -89,8 +145,20 @@ impl Plant {
 
     /// The robot at rest at `theta` with the coils off.
     pub fn at_rest(robot: &RobotDescription, theta: [f64; 3]) -> Self {
+        let dynamics = Dynamics::new(robot);
+        let a = &robot.actuator;
+        let inertia = dynamics.axis_inertia();
+        let mut contact_step = 1.0 / robot.simulation.physics_rate;
+        if a.end_stop_stiffness > 0.0 {
+            contact_step =
+                contact_step.min(STOP_STIFFNESS_STEP / (a.end_stop_stiffness / inertia).sqrt());
+        }
+        if a.end_stop_damping > 0.0 {
+            contact_step = contact_step.min(STOP_DAMPING_STEP * inertia / a.end_stop_damping);
+        }
+        let factors = StepFactors::new(robot, 1.0 / robot.simulation.physics_rate);
         let mut plant = Self {
-            dynamics: Dynamics::new(robot),
+            dynamics,
             theta,
             omega: [0.0; 3],
             current: [0.0; 3],
@@ -99,10 +167,11 @@ impl Plant {
             external_force: Vector3::zeros(),
             sensor: None,
             coils_open: false,
-            accel: Vector3::zeros(),
+            last: Evaluation::NONE,
             time: 0.0,
             steps: 0,
-            factors: StepFactors::new(robot, super::DEFAULT_SUBSTEP),
+            contact_step,
+            factors: [factors; 2],
         };
         if robot.force_sensor.enabled {
             let (p, _) = plant
@@ -117,7 +186,7 @@ impl Plant {
             });
         }
         let omega = plant.omega;
-        plant.accel = plant.evaluate(&omega);
+        plant.last = plant.evaluate(&omega);
         plant
     }
 
@@ -184,7 +253,13 @@ impl Plant {
 
     /// Sets the force of a hand on the platform, N (non-finite components count as zero).
     pub fn set_external_force(&mut self, force: Vector3<f64>) {
-        self.external_force = force.map(|f| if f.is_finite() { f } else { 0.0 });
+        let force = force.map(|f| if f.is_finite() { f } else { 0.0 });
+        if force != self.external_force {
+            self.external_force = force;
+            // The next step's first kick must already feel it.
+            let omega = self.omega;
+            self.last = self.evaluate(&omega);
+        }
     }
 
     /// Disconnects (or reconnects) the coils: open coils carry no current, so no back-EMF brakes.
@@ -204,7 +279,7 @@ impl Plant {
         ) {
             s.velocity = v;
         }
-        self.accel = self.evaluate(&omega);
+        self.last = self.evaluate(&omega);
     }
 
     /// The full pose, for drawing and reporting.
@@ -229,17 +304,16 @@ impl Plant {
         e
     }
 
-    /// θ̈ at the present angles and `omega` (and, with a force sensor, its acceleration and the force
-    /// it transmits), or zero where the legs cannot assemble (never reached within the stroke and
-    /// stops; zero keeps the state finite if it were).
-    fn evaluate(&mut self, omega: &[f64; 3]) -> Vector3<f64> {
-        let torque = Vector3::from(self.current) * self.robot().actuator.torque_constant;
+    /// The equations of motion at the present angles and `omega` (and, with a force sensor, its
+    /// acceleration and the force it transmits), or no acceleration at all where the legs cannot
+    /// assemble (never reached within the stroke and stops; it keeps the state finite if it were).
+    fn evaluate(&mut self, omega: &[f64; 3]) -> Evaluation {
         let hand = self.external_force;
         let fs = self.dynamics.robot().force_sensor;
         let mut sensor = self.sensor;
-        let accel = self
+        let evaluation = self
             .dynamics
-            .acceleration(&self.theta, omega, &torque, |p, p_dot| match &mut sensor {
+            .evaluate(&self.theta, omega, |p, p_dot| match &mut sensor {
                 // Eq. 4: M_s q̈_s = F_ext − F_S, with F_S = k (q_s − p) + c (q̇_s − ṗ) pushed into the platform.
                 Some(s) => {
                     s.transmitted =
@@ -250,19 +324,78 @@ impl Plant {
                 None => hand,
             });
         self.sensor = sensor;
-        accel.unwrap_or_default()
+        evaluation.unwrap_or(Evaluation::NONE)
     }
 
-    /// Advances the physics by `h` seconds under the present PWM.
+    /// Advances the physics by `period` seconds (a control cycle) under the present PWM, in whole
+    /// steps that end on the period: steps of `1 / simulation.physics_rate` or less away from the
+    /// end stops, the finer contact step from a step in which a stop could be reached.
+    pub fn advance(&mut self, period: f64) {
+        if !(period.is_finite() && period > 0.0) {
+            return;
+        }
+        let rate = self.robot().simulation.physics_rate;
+        // Whole numbers between 1 and a million.
+        let free = (period * rate).ceil().clamp(1.0, 1e6) as u32;
+        let per_free = (period / self.contact_step / f64::from(free))
+            .ceil()
+            .clamp(1.0, 1e6) as u32;
+        let ticks = free.saturating_mul(per_free);
+        let (h_free, h_fine) = (period / f64::from(free), period / f64::from(ticks));
+        let mut left = ticks;
+        while left > 0 {
+            if left % per_free == 0 && !self.near_stop(h_free) {
+                self.step(h_free);
+                left -= per_free;
+            } else {
+                self.step(h_fine);
+                left -= 1;
+            }
+        }
+    }
+
+    /// Whether a joint could reach an end stop within a step of `h`: twice what it could travel at
+    /// its rate and its acceleration bounded with the clamp's current, plus a margin.
+    fn near_stop(&self, h: f64) -> bool {
+        let robot = self.robot();
+        let [lo, hi] = robot.geometry.joint_range;
+        let motor = robot.actuator.torque_constant * robot.electronics.current_clamp;
+        (0..3).any(|i| {
+            let row = self.last.inverse_mass.row(i);
+            let accel =
+                self.last.passive[i].abs() + motor * (row[0].abs() + row[1].abs() + row[2].abs());
+            let reach = 2.0 * (self.omega[i].abs() * h + 0.5 * accel * h * h) + STOP_MARGIN;
+            self.theta[i] - lo < reach || hi - self.theta[i] < reach
+        })
+    }
+
+    fn factors(&mut self, h: f64) -> StepFactors {
+        if self.factors[0].h == h {
+            return self.factors[0];
+        }
+        if self.factors[1].h != h {
+            self.factors[1] = StepFactors::new(self.robot(), h);
+        }
+        self.factors.swap(0, 1);
+        self.factors[0]
+    }
+
+    /// Advances the physics by one step of `h` seconds under the present PWM.
     pub fn step(&mut self, h: f64) {
         if !(h.is_finite() && h > 0.0) {
             return;
         }
-        if self.factors.h != h {
-            self.factors = StepFactors::new(self.robot(), h);
-        }
-        self.step_coils();
-        let half: [f64; 3] = [0, 1, 2].map(|i| self.omega[i] + 0.5 * h * self.accel[i]);
+        let f = self.factors(h);
+        let m_t = self.robot().actuator.torque_constant;
+        let motor = |i: &[f64; 3]| Vector3::from(*i) * m_t;
+        // The back-EMF over the step at the joint rates halfway through it (the midpoint rule:
+        // second order, where the rates at its start would be first order).
+        let now = self.last.with_motor(&motor(&self.current));
+        let midway: [f64; 3] = [0, 1, 2].map(|i| self.omega[i] + 0.5 * h * now[i]);
+        let coil = self.coil_step(&f, &midway);
+
+        let kick = self.last.with_motor(&motor(&coil.kicks[0]));
+        let half: [f64; 3] = [0, 1, 2].map(|i| self.omega[i] + 0.5 * h * kick[i]);
         for i in 0..3 {
             self.theta[i] += h * half[i];
         }
@@ -270,43 +403,62 @@ impl Plant {
             s.velocity += 0.5 * h * s.acceleration;
             s.position += h * s.velocity;
         }
-        self.accel = self.evaluate(&half);
+        self.last = self.evaluate(&half);
+        let kick = self.last.with_motor(&motor(&coil.kicks[1]));
         for i in 0..3 {
-            self.omega[i] = half[i] + 0.5 * h * self.accel[i];
+            self.omega[i] = half[i] + 0.5 * h * kick[i];
         }
         if let Some(s) = &mut self.sensor {
             s.velocity += 0.5 * h * s.acceleration;
         }
-        let pass = self.factors.sensor_pass;
         for i in 0..3 {
-            self.sensed[i] += pass * (self.current[i] - self.sensed[i]);
+            self.sensed[i] = match coil.exponential[i] {
+                Some((steady, transient)) => {
+                    steady
+                        + (self.sensed[i] - steady) * f.sensor_decay
+                        + transient * f.sensor_transient
+                }
+                None => coil.end[i] + (self.sensed[i] - coil.end[i]) * f.sensor_decay,
+            };
         }
+        self.current = coil.end;
         self.time += h;
         self.steps += 1;
     }
 
-    fn step_coils(&mut self) {
+    /// The coil currents over a step, exact for the PWM and the joint rates `omega` held over it.
+    fn coil_step(&self, f: &StepFactors, omega: &[f64; 3]) -> CoilStep {
+        let mut step = CoilStep {
+            kicks: [[0.0; 3]; 2],
+            end: [0.0; 3],
+            exponential: [Some((0.0, 0.0)); 3],
+        };
         if self.coils_open {
-            self.current = [0.0; 3];
-            return;
+            return step;
         }
         let robot = self.dynamics.robot();
         let (m, r) = (robot.actuator.torque_constant, robot.actuator.resistance);
         let e = robot.electronics;
-        let decay = self.factors.coil_decay;
         let pwm_max = f64::from(e.pwm_max);
+        let clamp = e.current_clamp;
         for i in 0..3 {
-            if self.pwm[i] == 0 {
-                // Zero duty disables the bridge: the coil is disconnected, its current dies away
-                // through the freewheel path, and a back-driven coil cannot brake. This is the
-                // e-stop's "zero current".
-                self.current[i] *= decay;
-                continue;
-            }
-            let volts = e.supply_voltage * f64::from(self.pwm[i]) / pwm_max;
-            let steady = (volts - m * self.omega[i]) / r;
-            let current = steady + (self.current[i] - steady) * decay;
-            self.current[i] = current.clamp(-e.current_clamp, e.current_clamp);
+            // Zero duty disables the bridge: the coil is disconnected, its current dies away
+            // through the freewheel path, and a back-driven coil cannot brake. This is the e-stop's
+            // "zero current".
+            let steady = if self.pwm[i] == 0 {
+                0.0
+            } else {
+                let volts = e.supply_voltage * f64::from(self.pwm[i]) / pwm_max;
+                (volts - m * omega[i]) / r
+            };
+            let transient = self.current[i] - steady;
+            let end = steady + transient * f.coil_decay;
+            let at = |weight: f64| (steady + transient * weight).clamp(-clamp, clamp);
+            step.kicks[0][i] = at(f.coil_first_kick);
+            step.kicks[1][i] = at(f.coil_second_kick);
+            step.end[i] = end.clamp(-clamp, clamp);
+            step.exponential[i] = (step.end[i] == end).then_some((steady, transient));
         }
+        step
     }
 }

@@ -1,0 +1,68 @@
+//! sin and cos for the joint angles, without the general argument reduction of the C library.
+//!
+//! The simulator and the supervisor evaluate sin θ1 and cos θ1 of every leg several times a control
+//! cycle (the elbows, their rates, the springs), and `sin_cos` from libm costs more than the rest of
+//! an elbow's arithmetic: it must reduce any argument modulo π/2 first. The joint angles live in a
+//! 15° stroke, so for |x| ≤ π/4 the polynomial kernels alone suffice. They are the fdlibm kernels
+//! (`__kernel_sin`, `__kernel_cos`, Sun Microsystems, freely redistributable), accurate to within an
+//! ulp on that interval; anything larger goes to the standard library.
+
+use std::f64::consts::FRAC_PI_4;
+
+const S1: f64 = -1.666_666_666_666_663_243_48e-1;
+const S2: f64 = 8.333_333_333_322_489_461_24e-3;
+const S3: f64 = -1.984_126_982_985_794_931_34e-4;
+const S4: f64 = 2.755_731_370_707_006_767_89e-6;
+const S5: f64 = -2.505_076_025_340_686_341_95e-8;
+const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+
+const C1: f64 = 4.166_666_666_666_660_190_37e-2;
+const C2: f64 = -1.388_888_888_887_410_957_49e-3;
+const C3: f64 = 2.480_158_728_947_672_941_78e-5;
+const C4: f64 = -2.755_731_435_139_066_330_35e-7;
+const C5: f64 = 2.087_572_321_298_174_827_90e-9;
+const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+
+/// (sin x, cos x), as [`f64::sin_cos`] to within an ulp.
+#[inline]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    // The comparison is false for NaN, which then takes the library's path.
+    if x.abs() <= FRAC_PI_4 {
+        let z = x * x;
+        let w = z * z;
+        let sin_tail = S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)));
+        let sin = x + z * x * (S1 + z * sin_tail);
+        let r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+        let hz = 0.5 * z;
+        let one_minus = 1.0 - hz;
+        let cos = one_minus + (((1.0 - one_minus) - hz) + z * r);
+        (sin, cos)
+    } else {
+        x.sin_cos()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sin_cos;
+
+    #[test]
+    fn agrees_with_the_library_to_an_ulp_or_two() {
+        let ulp = |v: f64| (v.abs() * f64::EPSILON).max(f64::MIN_POSITIVE);
+        let mut x = -1.0;
+        while x <= 1.0 {
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            assert!((s - s0).abs() <= 2.0 * ulp(s0), "sin {x}: {s} vs {s0}");
+            assert!((c - c0).abs() <= 2.0 * ulp(c0), "cos {x}: {c} vs {c0}");
+            x += 1.0 / 4096.0 + 1e-9;
+        }
+        for x in [0.0, -0.0, 1e-300, 3.0, -7.5, 1e6] {
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            assert!((s - s0).abs() <= 2.0 * ulp(s0) && (c - c0).abs() <= 2.0 * ulp(c0));
+        }
+        let (s, c) = sin_cos(f64::NAN);
+        assert!(s.is_nan() && c.is_nan());
+    }
+}
