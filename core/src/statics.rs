@@ -29,7 +29,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::kinematics::{DeltaKinematics, KinematicsError, Pose};
 use crate::robot::RobotDescription;
-use crate::sim::loads::{arm_gravity_torques, platform_gravity_torques, spring};
+use crate::sim::loads::{arm_gravity_torques, platform_gravity_torques, spring_at};
 
 /// The static torque of one joint, split by cause, N·m; and the current it takes, A.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -72,8 +72,11 @@ impl StaticModel {
         let links = arm_gravity_torques(&self.robot, &self.kinematics, pose);
         let loads = platform_gravity_torques(&self.robot, &self.kinematics, pose)?;
         let m = self.robot.actuator.torque_constant;
+        let l1 = self.robot.geometry.l1;
         Ok([0, 1, 2].map(|i| {
-            let spring = spring(&self.robot, pose.legs[i].theta1).torque;
+            // sin θ1 and cos θ1 from the pose's elbow: no trigonometry.
+            let (sin, cos) = self.kinematics.legs()[i].sin_cos_at(l1, &pose.legs[i].elbow);
+            let spring = spring_at(&self.robot, sin, cos).torque;
             let torque = links[i] + spring + loads[i];
             JointStatics {
                 link: links[i],

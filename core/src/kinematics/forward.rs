@@ -116,11 +116,11 @@ impl DeltaKinematics {
 
 /// `angle` wrapped into (−π, π].
 fn wrap_angle(angle: f64) -> f64 {
+    use std::f64::consts::PI;
+    if angle > -PI && angle <= PI {
+        return angle;
+    }
     let tau = std::f64::consts::TAU;
     let wrapped = angle.rem_euclid(tau);
-    if wrapped > std::f64::consts::PI {
-        wrapped - tau
-    } else {
-        wrapped
-    }
+    if wrapped > PI { wrapped - tau } else { wrapped }
 }

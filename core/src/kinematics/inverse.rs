@@ -47,8 +47,12 @@ impl DeltaKinematics {
                 ),
             });
         }
-        let theta3 = (y / g.l2).asin();
-        let projected = g.l2 * theta3.cos();
+        // sin θ3 = y / l2; cos θ3 ≥ 0 and sin θ2 ≥ 0 on the assembled branch, so square roots stand
+        // in for cos(asin(..)) and sin(acos(..)).
+        let sin_theta3 = y / g.l2;
+        let theta3 = sin_theta3.asin();
+        let cos_theta3 = (1.0 - sin_theta3 * sin_theta3).sqrt();
+        let projected = g.l2 * cos_theta3;
         let cos_theta2 =
             (x * x + z * z - g.l1 * g.l1 - projected * projected) / (2.0 * g.l1 * projected);
         if !(-1.0..=1.0).contains(&cos_theta2) {
@@ -59,7 +63,8 @@ impl DeltaKinematics {
             });
         }
         let theta2 = cos_theta2.acos();
-        let serial = theta3.cos() * theta2.sin();
+        let sin_theta2 = (1.0 - cos_theta2 * cos_theta2).sqrt();
+        let serial = cos_theta3 * sin_theta2;
         if serial < SERIAL_LIMIT {
             return Err(KinematicsError::NearSingular {
                 kind: Singularity::Serial,
@@ -68,14 +73,19 @@ impl DeltaKinematics {
                 limit: SERIAL_LIMIT,
             });
         }
-        let phi = (projected * theta2.sin()).atan2(g.l1 + projected * theta2.cos());
-        let theta1 = z.atan2(x) - phi;
+        // θ1 = atan2(z, x) − φ with m (cos φ, sin φ) = (l1 + l2 cos θ3 cos θ2, l2 cos θ3 sin θ2):
+        // (x, z) turned back by φ, as one atan2; the same turn places the elbow without evaluating
+        // cos θ1 and sin θ1 again.
+        let (m_cos, m_sin) = (g.l1 + projected * cos_theta2, projected * sin_theta2);
+        let (along, across) = (x * m_cos + z * m_sin, z * m_cos - x * m_sin);
+        let theta1 = across.atan2(along);
+        let scale = g.l1 / (along * along + across * across).sqrt();
         Ok(LegSolution {
             theta1,
             theta2,
             theta3,
             base: frame.base,
-            elbow: frame.elbow(g.l1, theta1),
+            elbow: frame.base + scale * (along * frame.u + across * Vector3::z()),
             platform,
         })
     }

@@ -14,14 +14,12 @@ impl DeltaKinematics {
     /// J = ∂p/∂θ at `pose`: platform velocity per unit joint rate, m/rad.
     pub fn jacobian(&self, pose: &Pose) -> Result<Matrix3<f64>, KinematicsError> {
         let g = self.geometry();
-        let mut a = Matrix3::zeros();
-        let mut b = Matrix3::zeros();
+        let lower = pose.legs.map(|leg| leg.platform - leg.elbow);
+        let mut b = [0.0; 3];
         for (i, leg) in pose.legs.iter().enumerate() {
-            let lower = leg.platform - leg.elbow;
-            let rate = self.legs()[i].elbow_rate(g.l1, leg.theta1);
-            a.set_row(i, &lower.transpose());
-            let b_ii = lower.dot(&rate);
-            let measure = b_ii.abs() / (g.l1 * g.l2);
+            let rate = self.legs()[i].elbow_rate_at(&leg.elbow);
+            b[i] = lower[i].dot(&rate);
+            let measure = b[i].abs() / (g.l1 * g.l2);
             if measure < SERIAL_LIMIT {
                 return Err(KinematicsError::NearSingular {
                     kind: Singularity::Serial,
@@ -30,15 +28,18 @@ impl DeltaKinematics {
                     limit: SERIAL_LIMIT,
                 });
             }
-            b[(i, i)] = b_ii;
         }
-        let a_inv = a.try_inverse().ok_or(KinematicsError::NearSingular {
+        let a_inv = inverse_columns(&lower).ok_or(KinematicsError::NearSingular {
             kind: Singularity::Parallel,
             leg: None,
             measure: 0.0,
             limit: PARALLEL_LIMIT,
         })?;
-        Ok(a_inv * b)
+        Ok(Matrix3::from_columns(&[
+            a_inv[0] * b[0],
+            a_inv[1] * b[1],
+            a_inv[2] * b[2],
+        ]))
     }
 
     /// Joint torques τ = Jᵀ F that balance a force `force` (N) applied at the platform, N·m.
@@ -49,4 +50,20 @@ impl DeltaKinematics {
     ) -> Result<Vector3<f64>, KinematicsError> {
         Ok(self.jacobian(pose)?.transpose() * force)
     }
+}
+
+/// The columns of A⁻¹ for the matrix A with rows `rows`, by cofactors: (r₁ × r₂, r₂ × r₀, r₀ × r₁)
+/// / det A. `None` when A is singular.
+pub(crate) fn inverse_columns(rows: &[Vector3<f64>; 3]) -> Option<[Vector3<f64>; 3]> {
+    let n = [
+        rows[1].cross(&rows[2]),
+        rows[2].cross(&rows[0]),
+        rows[0].cross(&rows[1]),
+    ];
+    let det = rows[0].dot(&n[0]);
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    let inv = 1.0 / det;
+    Some(n.map(|c| c * inv))
 }

@@ -17,6 +17,7 @@ mod workspace;
 use nalgebra::Vector3;
 
 pub use error::{KinematicsError, Singularity};
+pub(crate) use jacobian::inverse_columns;
 pub use workspace::Clamped;
 
 use crate::robot::Geometry;
@@ -181,8 +182,8 @@ impl DeltaKinematics {
 
 /// |det| of the three unit lower-link directions: 0 when coplanar.
 fn parallel_measure(legs: &[LegSolution; 3], l2: f64) -> f64 {
-    let d = legs.map(|l| (l.platform - l.elbow) / l2);
-    d[0].dot(&d[1].cross(&d[2])).abs()
+    let d = legs.map(|l| l.platform - l.elbow);
+    (d[0].dot(&d[1].cross(&d[2])) / (l2 * l2 * l2)).abs()
 }
 
 /// `Err(NonFinite)` unless every component is finite.

@@ -21,7 +21,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::loads::{GRAVITY, spring_at};
 use crate::kinematics::trig::sin_cos;
-use crate::kinematics::{DeltaKinematics, KinematicsError, Singularity};
+use crate::kinematics::{DeltaKinematics, KinematicsError, Singularity, inverse_columns};
 use crate::robot::RobotDescription;
 
 /// Velocity over which Coulomb friction ramps from zero to full, rad/s: a linear ramp through zero
@@ -126,22 +126,6 @@ fn singular() -> KinematicsError {
         measure: 0.0,
         limit: crate::kinematics::PARALLEL_LIMIT,
     }
-}
-
-/// The columns of A⁻¹ for the matrix A with rows `rows`, by cofactors: (r₁ × r₂, r₂ × r₀, r₀ × r₁)
-/// / det A. `None` when A is singular.
-fn inverse_columns(rows: &[Vector3<f64>; 3]) -> Option<[Vector3<f64>; 3]> {
-    let n = [
-        rows[1].cross(&rows[2]),
-        rows[2].cross(&rows[0]),
-        rows[0].cross(&rows[1]),
-    ];
-    let det = rows[0].dot(&n[0]);
-    if det == 0.0 || !det.is_finite() {
-        return None;
-    }
-    let inv = 1.0 / det;
-    Some(n.map(|c| c * inv))
 }
 
 /// The inverse of the symmetric 3×3 matrix with upper triangle `m` (m00, m01, m02, m11, m12, m22),

@@ -9,8 +9,9 @@ use super::{Fault, Mode, Motion, Supervisor};
 use crate::control::haptics::Wall;
 use crate::control::{Compliance, Gains, JointStatus};
 use crate::driver::{DriverInfo, LinkQuality, Startup};
+use crate::kinematics::trig::sin_cos;
 use crate::motion::{TrajectoryKind, TrajectoryState};
-use crate::sim::loads::spring;
+use crate::sim::loads::spring_at;
 
 /// One snapshot of the robot, as the control loop took it.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
@@ -150,7 +151,10 @@ impl Supervisor {
                 current_expected: expected[i],
                 pwm: self.command.pwm[i],
                 encoder_counts: self.last.encoder_counts[i],
-                spring_force: spring(&self.robot, self.last.theta[i]).force,
+                spring_force: {
+                    let (sin, cos) = sin_cos(self.last.theta[i]);
+                    spring_at(&self.robot, sin, cos).force
+                },
                 paused: paused[i] && self.mode == Mode::Position,
             }
         });
