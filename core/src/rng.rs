@@ -53,7 +53,7 @@ impl Rng {
         let u1 = 1.0 - self.uniform(); // (0, 1]: ln is finite
         let u2 = self.uniform();
         let r = (-2.0 * u1.ln()).sqrt();
-        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
+        let (s, c) = crate::kinematics::trig::sin_cos_turn(u2);
         self.spare_normal = Some(r * s);
         r * c
     }

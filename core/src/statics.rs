@@ -73,7 +73,7 @@ impl StaticModel {
         let loads = platform_gravity_torques(&self.robot, &self.kinematics, pose)?;
         let m = self.robot.actuator.torque_constant;
         let l1 = self.robot.geometry.l1;
-        Ok([0, 1, 2].map(|i| {
+        let joint = |i: usize| {
             // sin θ1 and cos θ1 from the pose's elbow: no trigonometry.
             let (sin, cos) = self.kinematics.legs()[i].sin_cos_at(l1, &pose.legs[i].elbow);
             let spring = spring_at(&self.robot, sin, cos).torque;
@@ -85,7 +85,10 @@ impl StaticModel {
                 torque,
                 current: torque / m,
             }
-        }))
+        };
+        // Written out: `[_; 3].map` with a closure does not always inline, and this runs twice a
+        // control cycle.
+        Ok([joint(0), joint(1), joint(2)])
     }
 
     /// Torques and currents to hold the platform at `p` (inverse kinematics first).

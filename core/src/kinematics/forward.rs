@@ -25,7 +25,8 @@ impl DeltaKinematics {
     pub fn assemble(&self, theta: &[f64; 3]) -> Result<Pose, KinematicsError> {
         require_finite("joint angles", theta)?;
         let (p, elbows) = self.platform_and_elbows(theta)?;
-        let legs = [0, 1, 2].map(|i| self.leg_from_points(i, theta[i], elbows[i], &p));
+        let leg = |i: usize| self.leg_from_points(i, theta[i], elbows[i], &p);
+        let legs = [leg(0), leg(1), leg(2)];
         self.check_parallel(&legs)?;
         Ok(Pose { p, legs })
     }
@@ -37,7 +38,8 @@ impl DeltaKinematics {
         theta: &[f64; 3],
     ) -> Result<(Vector3<f64>, [Vector3<f64>; 3]), KinematicsError> {
         let l1 = self.geometry().l1;
-        let elbows = [0, 1, 2].map(|i| self.legs()[i].elbow(l1, theta[i]));
+        let elbow = |i: usize| self.legs()[i].elbow(l1, theta[i]);
+        let elbows = [elbow(0), elbow(1), elbow(2)];
         Ok((self.platform_from_elbows(&elbows)?, elbows))
     }
 

@@ -42,9 +42,47 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
+/// (sin 2πt, cos 2πt) for t in [0, 1), as [`f64::sin_cos`] of 2πt to within an ulp or two: the
+/// reduction to a quarter turn is exact in t (4t and its nearest whole number are exact), so only
+/// the kernels remain. For the angle of the Box-Muller transform, whose turn is a uniform draw.
+#[inline]
+pub fn sin_cos_turn(t: f64) -> (f64, f64) {
+    let quarters = 4.0 * t;
+    let q = quarters.round();
+    if !(0.0..=4.0).contains(&q) {
+        return (std::f64::consts::TAU * t).sin_cos();
+    }
+    let (s, c) = sin_cos((quarters - q) * std::f64::consts::FRAC_PI_2);
+    // q is 0 to 4: a whole number of quarter turns.
+    match q as u8 {
+        1 => (c, -s),
+        2 => (-s, -c),
+        3 => (-c, s),
+        _ => (s, c),
+    }
+}
+
 #[cfg(test)]
 mod tests {
-    use super::sin_cos;
+    use super::{sin_cos, sin_cos_turn};
+
+    #[test]
+    fn a_turn_agrees_with_the_library() {
+        let mut t = 0.0;
+        while t < 1.0 {
+            let (s, c) = sin_cos_turn(t);
+            let (s0, c0) = (std::f64::consts::TAU * t).sin_cos();
+            assert!(
+                (s - s0).abs() <= 4.0 * f64::EPSILON,
+                "sin at {t}: {s} vs {s0}"
+            );
+            assert!(
+                (c - c0).abs() <= 4.0 * f64::EPSILON,
+                "cos at {t}: {c} vs {c0}"
+            );
+            t += 1.0 / 4099.0;
+        }
+    }
 
     #[test]
     fn agrees_with_the_library_to_an_ulp_or_two() {

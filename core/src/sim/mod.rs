@@ -82,27 +82,39 @@ impl Driver for SimDriver {
         }
         let theta = self.plant.theta();
         let sensed = self.plant.sensed_current();
-        let encoder_counts = [0, 1, 2].map(|i| self.encoders[i].count(theta[i]));
-        let current_counts =
-            [0, 1, 2].map(|i| self.current_sensors[i].sample(sensed[i], &mut self.rng));
+        // Written out per joint: `[_; 3].map` with a closure does not always inline, and this runs
+        // every control cycle.
+        let encoder_counts = [
+            self.encoders[0].count(theta[0]),
+            self.encoders[1].count(theta[1]),
+            self.encoders[2].count(theta[2]),
+        ];
+        let rng = &mut self.rng;
+        let current_counts = [
+            self.current_sensors[0].sample(sensed[0], rng),
+            self.current_sensors[1].sample(sensed[1], rng),
+            self.current_sensors[2].sample(sensed[2], rng),
+        ];
         let sigma = if self.plant.robot().simulation.noise {
             self.plant.robot().force_sensor.noise
         } else {
             0.0
         };
         let force = self.plant.sensor_force().map(|f| {
-            let rng = &mut self.rng;
-            [0, 1, 2].map(|i| {
+            let mut noisy = |i: usize| {
                 f[i] + if sigma > 0.0 {
                     sigma * rng.normal()
                 } else {
                     0.0
                 }
-            })
+            };
+            [noisy(0), noisy(1), noisy(2)]
         });
+        let angle = |i: usize| self.encoders[i].angle(encoder_counts[i]);
+        let current = |i: usize| self.current_sensors[i].current(current_counts[i]);
         Ok(Measurement {
-            theta: [0, 1, 2].map(|i| self.encoders[i].angle(encoder_counts[i])),
-            current: [0, 1, 2].map(|i| self.current_sensors[i].current(current_counts[i])),
+            theta: [angle(0), angle(1), angle(2)],
+            current: [current(0), current(1), current(2)],
             encoder_counts,
             current_counts,
             force,

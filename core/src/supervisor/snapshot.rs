@@ -124,7 +124,7 @@ impl Supervisor {
             (false, _) => (self.loops.status(&self.command), self.loops.paused()),
         };
         let pwm_max = i32::from(self.robot.electronics.pwm_max);
-        let joints = [0, 1, 2].map(|i| {
+        let joint = |i: usize| {
             let status = if self.fault.is_some() {
                 JointStatus::Fault
             } else if self.estop {
@@ -157,7 +157,9 @@ impl Supervisor {
                 },
                 paused: paused[i] && self.mode == Mode::Position,
             }
-        });
+        };
+        // Written out: `[_; 3].map` with a closure does not always inline.
+        let joints = [joint(0), joint(1), joint(2)];
         let trajectory = match &self.motion {
             Motion::Path(p) => TrajectoryState {
                 kind: p.kind(),
