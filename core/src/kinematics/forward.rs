@@ -90,7 +90,7 @@ impl DeltaKinematics {
         Ok(c[0] + offset + up * normal)
     }
 
-    /// The paper's θ2 and θ3 for a leg whose elbow and platform are known.
+    /// The leg whose elbow and platform are known.
     fn leg_from_points(
         &self,
         leg: usize,
@@ -98,26 +98,17 @@ impl DeltaKinematics {
         elbow: Vector3<f64>,
         p: &Vector3<f64>,
     ) -> LegSolution {
-        let frame = &self.legs()[leg];
-        let platform = self.platform_joint(leg, p);
-        let lower = platform - elbow;
-        let l2 = self.geometry().l2;
-        let theta3 = (lower.dot(&frame.w) / l2).clamp(-1.0, 1.0).asin();
-        let in_plane = lower.z.atan2(lower.dot(&frame.u));
-        let theta2 = wrap_angle(in_plane - theta1);
         LegSolution {
             theta1,
-            theta2,
-            theta3,
-            base: frame.base,
+            base: self.legs()[leg].base,
             elbow,
-            platform,
+            platform: self.platform_joint(leg, p),
         }
     }
 }
 
 /// `angle` wrapped into (−π, π].
-fn wrap_angle(angle: f64) -> f64 {
+pub(super) fn wrap_angle(angle: f64) -> f64 {
     use std::f64::consts::PI;
     if angle > -PI && angle <= PI {
         return angle;

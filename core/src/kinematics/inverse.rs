@@ -47,10 +47,9 @@ impl DeltaKinematics {
                 ),
             });
         }
-        // sin θ3 = y / l2; cos θ3 ≥ 0 and sin θ2 ≥ 0 on the assembled branch, so square roots stand
-        // in for cos(asin(..)) and sin(acos(..)).
+        // sin θ3 = y / l2; cos θ3 ≥ 0 and sin θ2 ≥ 0 on the assembled branch (θ2 = acos(..) ≥ 0), so
+        // square roots give the cosine and sine the rest needs; θ2 and θ3 themselves are never needed.
         let sin_theta3 = y / g.l2;
-        let theta3 = sin_theta3.asin();
         let cos_theta3 = (1.0 - sin_theta3 * sin_theta3).sqrt();
         let projected = g.l2 * cos_theta3;
         let cos_theta2 =
@@ -62,7 +61,6 @@ impl DeltaKinematics {
                 reason: format!("the platform is too {what} for leg {leg} to reach"),
             });
         }
-        let theta2 = cos_theta2.acos();
         let sin_theta2 = (1.0 - cos_theta2 * cos_theta2).sqrt();
         let serial = cos_theta3 * sin_theta2;
         if serial < SERIAL_LIMIT {
@@ -82,8 +80,6 @@ impl DeltaKinematics {
         let scale = g.l1 / (along * along + across * across).sqrt();
         Ok(LegSolution {
             theta1,
-            theta2,
-            theta3,
             base: frame.base,
             elbow: frame.base + scale * (along * frame.u + across * Vector3::z()),
             platform,

@@ -69,21 +69,40 @@ impl LegFrame {
     }
 }
 
-/// One leg of a solved pose, with the paper's three angles.
+/// One leg of a solved pose: the actuated angle and where the joints are. The paper's passive
+/// angles θ2 and θ3 follow from the points ([`LegSolution::theta2`], [`LegSolution::theta3`]): the
+/// control loop solves poses every cycle and never needs them, so they are not computed there.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LegSolution {
     /// Upper link to the base plane, rad (the actuated joint).
     pub theta1: f64,
-    /// Lower link to the extension of the upper link, in the leg plane, rad.
-    pub theta2: f64,
-    /// Lower link out of the leg plane, rad.
-    pub theta3: f64,
     /// B_i, the actuator axis.
     pub base: Vector3<f64>,
     /// M_i, where the upper and lower links meet.
     pub elbow: Vector3<f64>,
     /// T_i, where the lower link meets the platform.
     pub platform: Vector3<f64>,
+}
+
+impl LegSolution {
+    /// The leg's radial unit vector u_i, from B_i (which lies at R_b·u_i, R_b > 0).
+    fn radial(&self) -> Vector3<f64> {
+        Vector3::new(self.base.x, self.base.y, 0.0).normalize()
+    }
+
+    /// θ2: the lower link to the extension of the upper link, in the leg plane, rad (−π, π].
+    pub fn theta2(&self) -> f64 {
+        let lower = self.platform - self.elbow;
+        let in_plane = lower.z.atan2(lower.dot(&self.radial()));
+        forward::wrap_angle(in_plane - self.theta1)
+    }
+
+    /// θ3: the lower link out of the leg plane, rad (towards w_i = Z × u_i positive).
+    pub fn theta3(&self) -> f64 {
+        let lower = self.platform - self.elbow;
+        let w = Vector3::z().cross(&self.radial());
+        (lower.dot(&w) / lower.norm()).clamp(-1.0, 1.0).asin()
+    }
 }
 
 /// A fully solved pose: platform position and every joint of every leg.

@@ -43,8 +43,8 @@ proptest! {
         let back = k.inverse(&pose.p).expect("inverse of an assembled pose");
         for i in 0..3 {
             prop_assert!((back.legs[i].theta1 - theta[i]).abs() < 1e-9);
-            prop_assert!((back.legs[i].theta2 - pose.legs[i].theta2).abs() < 1e-9);
-            prop_assert!((back.legs[i].theta3 - pose.legs[i].theta3).abs() < 1e-9);
+            prop_assert!((back.legs[i].theta2() - pose.legs[i].theta2()).abs() < 1e-9);
+            prop_assert!((back.legs[i].theta3() - pose.legs[i].theta3()).abs() < 1e-9);
         }
     }
 
@@ -59,9 +59,9 @@ proptest! {
             prop_assert!(((leg.platform - p).norm() - g.platform_radius()).abs() < 1e-12);
             // The paper's angles rebuild the lower link: in-plane angle θ1 + θ2, out of plane θ3.
             let f = &k.legs()[i];
-            let lower = g.l2 * (leg.theta3.cos()
-                * ((leg.theta1 + leg.theta2).cos() * f.u + (leg.theta1 + leg.theta2).sin() * Vector3::z())
-                + leg.theta3.sin() * f.w);
+            let lower = g.l2 * (leg.theta3().cos()
+                * ((leg.theta1 + leg.theta2()).cos() * f.u + (leg.theta1 + leg.theta2()).sin() * Vector3::z())
+                + leg.theta3().sin() * f.w);
             prop_assert!((leg.elbow + lower - leg.platform).norm() < 1e-12);
         }
     }
@@ -161,7 +161,7 @@ fn home_is_on_the_axis_at_mid_stroke() {
     for leg in &pose.legs {
         assert!((leg.theta1 - k.geometry().mid_stroke()).abs() < 1e-12);
         assert!(
-            leg.theta3.abs() < 1e-12,
+            leg.theta3().abs() < 1e-12,
             "symmetric pose: lower links in their leg planes"
         );
     }

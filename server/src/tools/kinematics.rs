@@ -173,8 +173,8 @@ fn pose_json(pose: &Pose, units: &Units) -> Value {
         .map(|l| {
             json!({
                 "theta1": l.theta1 * units.angle,
-                "theta2": l.theta2 * units.angle,
-                "theta3": l.theta3 * units.angle,
+                "theta2": l.theta2() * units.angle,
+                "theta3": l.theta3() * units.angle,
                 "base": point(&l.base),
                 "elbow": point(&l.elbow),
                 "platform": point(&l.platform),
