@@ -42,7 +42,7 @@ pub enum Command {
     EmulateBoard(EmulateBoardArgs),
     /// Run the closed loop (supervisor, controllers and simulated robot at 1 kHz, on the 4 mm
     /// circle; no server) as fast as it can and print one JSON line: robot, sim_s, wall_s,
-    /// real_time_factor, physics_hz.
+    /// real_time_factor, physics_hz (and control_hz, cpu_s: the thread's CPU time).
     BenchSim(BenchSimArgs),
 }
 

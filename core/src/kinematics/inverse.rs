@@ -76,7 +76,7 @@ impl DeltaKinematics {
         // cos θ1 and sin θ1 again.
         let (m_cos, m_sin) = (g.l1 + projected * cos_theta2, projected * sin_theta2);
         let (along, across) = (x * m_cos + z * m_sin, z * m_cos - x * m_sin);
-        let theta1 = across.atan2(along);
+        let theta1 = super::trig::atan2(across, along);
         let scale = g.l1 / (along * along + across * across).sqrt();
         Ok(LegSolution {
             theta1,

@@ -42,6 +42,38 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
+const AT: [f64; 11] = [
+    3.333_333_333_333_293_180_27e-1,
+    -1.999_999_999_987_648_324_76e-1,
+    1.428_571_427_250_346_637_11e-1,
+    -1.111_111_040_546_235_578_80e-1,
+    9.090_887_133_436_506_561_96e-2,
+    -7.691_876_205_044_829_994_95e-2,
+    6.661_073_137_387_531_206_69e-2,
+    -5.833_570_133_790_573_486_45e-2,
+    4.976_877_994_615_932_360_17e-2,
+    -3.653_157_274_421_691_552_70e-2,
+    1.628_582_011_536_578_236_23e-2,
+];
+
+/// atan2(y, x), as [`f64::atan2`] to within a few ulps. A joint angle is the angle of a vector a
+/// few degrees from +x: there (x > 0, |y| < 7/16 x) fdlibm's `atan` polynomial alone suffices, on
+/// the quotient y/x; anything else goes to the standard library.
+#[inline]
+pub fn atan2(y: f64, x: f64) -> f64 {
+    // False for NaN, which then takes the library's path.
+    if x > 0.0 && y.abs() < 0.4375 * x {
+        let t = y / x;
+        let z = t * t;
+        let w = z * z;
+        let s1 = z * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
+        let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
+        t - t * (s1 + s2)
+    } else {
+        y.atan2(x)
+    }
+}
+
 /// (sin 2πt, cos 2πt) for t in [0, 1), as [`f64::sin_cos`] of 2πt to within an ulp or two: the
 /// reduction to a quarter turn is exact in t (4t and its nearest whole number are exact), so only
 /// the kernels remain. For the angle of the Box-Muller transform, whose turn is a uniform draw.
@@ -65,6 +97,25 @@ pub fn sin_cos_turn(t: f64) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::{sin_cos, sin_cos_turn};
+
+    #[test]
+    fn atan2_agrees_with_the_library() {
+        let mut a = -1.2f64;
+        while a < 1.2 {
+            for r in [1e-3, 0.09, 1.0, 250.0] {
+                let (y, x) = (r * a.sin(), r * a.cos());
+                let (mine, lib) = (super::atan2(y, x), y.atan2(x));
+                assert!(
+                    (mine - lib).abs() <= 4.0 * f64::EPSILON * lib.abs().max(1e-300),
+                    "atan2({y}, {x}): {mine} vs {lib}"
+                );
+            }
+            a += 1.0 / 1021.0;
+        }
+        assert_eq!(super::atan2(0.0, 1.0), 0.0);
+        assert!(super::atan2(f64::NAN, 1.0).is_nan());
+        assert_eq!(super::atan2(1.0, -1.0), 1.0f64.atan2(-1.0));
+    }
 
     #[test]
     fn a_turn_agrees_with_the_library() {

@@ -63,6 +63,8 @@ pub struct Plant {
     steps: u64,
     /// The longest step near an end stop, s.
     contact_step: f64,
+    /// The last period [`Plant::advance`]d and its split: (period, free steps, fine steps per free).
+    split: (f64, u32, u32),
     /// The step-dependent factors of the two step lengths used last (free and fine).
     factors: [StepFactors; 2],
 }
@@ -171,6 +173,7 @@ impl Plant {
             time: 0.0,
             steps: 0,
             contact_step,
+            split: (0.0, 1, 1),
             factors: [factors; 2],
         };
         if robot.force_sensor.enabled {
@@ -334,12 +337,16 @@ impl Plant {
         if !(period.is_finite() && period > 0.0) {
             return;
         }
-        let rate = self.robot().simulation.physics_rate;
-        // Whole numbers between 1 and a million.
-        let free = (period * rate).ceil().clamp(1.0, 1e6) as u32;
-        let per_free = (period / self.contact_step / f64::from(free))
-            .ceil()
-            .clamp(1.0, 1e6) as u32;
+        if self.split.0 != period {
+            let rate = self.robot().simulation.physics_rate;
+            // Whole numbers between 1 and a million.
+            let free = (period * rate).ceil().clamp(1.0, 1e6) as u32;
+            let per_free = (period / self.contact_step / f64::from(free))
+                .ceil()
+                .clamp(1.0, 1e6) as u32;
+            self.split = (period, free, per_free);
+        }
+        let (_, free, per_free) = self.split;
         let ticks = free.saturating_mul(per_free);
         let (h_free, h_fine) = (period / f64::from(free), period / f64::from(ticks));
         let mut left = ticks;
