@@ -1,17 +1,16 @@
 //! How much faster than real time the simulator runs: one simulated second of the 1 kHz control
-//! loop (supervisor, joint PID, static model, sensors) over 10 kHz physics, repeated, on one core.
+//! loop (supervisor, joint PID, static model, sensors, snapshot) on the 4 mm circle, the load
+//! `delta-server bench-sim` times, repeated, on one core; then the physics alone.
 //!
-//! `cargo bench -p delta-core --bench sim` (or `cargo xtask bench`) prints a table; the goal is at
-//! least 300× real time, 1000× hoped for.
+//! `cargo bench -p delta-core --bench sim` (or `cargo xtask bench`) prints a table; the goal
+//! (issue 12) is at least 1000× real time for the whole loop.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use delta_core::robot::RobotDescription;
-use delta_core::scenarios::Rig;
+use delta_core::scenarios::throughput::CircleLoop;
 use delta_core::sim::Plant;
-use delta_core::supervisor::Command;
-use nalgebra::Vector3;
 
 const RUNS: usize = 30;
 
@@ -56,31 +55,37 @@ fn main() {
         "", "", "", "", ""
     );
 
-    // The whole loop, holding a moving target (a 4 mm circle, as in the paper's Fig. 8).
-    let mut rig = Rig::new(&robot, 1000.0).expect("rig");
-    rig.run(1.0);
-    let home = rig.supervisor.home();
-    let mut t = 0.0f64;
+    // The whole loop on the circle, as `delta-server bench-sim` runs it.
+    let mut load = CircleLoop::new(&robot).expect("circle");
     let times = time(|| {
-        for _ in 0..50 {
-            t += 0.02;
-            let a = std::f64::consts::TAU * t / 4.0;
-            let target = home + 0.004 * Vector3::new(a.cos(), a.sin(), 0.0);
-            rig.apply(Command::Target(target)).expect("on the circle");
-            rig.run(0.02);
-        }
-        black_box(&rig.state);
+        load.run(1.0);
+        black_box(&load.rig().state);
     });
-    row("1 kHz loop + 10 kHz physics + sensors", 1.0, &times);
+    row(
+        &format!(
+            "1 kHz loop + physics ({:.0} Hz) + sensors",
+            load.physics_rate()
+        ),
+        1.0,
+        &times,
+    );
 
-    // The physics alone: 10 000 substeps under a fixed PWM.
+    // The physics alone under a fixed PWM, a control period at a time (the steps it picks), and
+    // in the fixed 10 kHz steps it took before issue 12.
     let mut plant = Plant::new(&robot);
     plant.set_pwm([140, 120, 100]);
+    let times = time(|| {
+        for _ in 0..1000 {
+            plant.advance(1e-3);
+        }
+        black_box(plant.theta());
+    });
+    row("physics only, advance(1 ms) × 1000", 1.0, &times);
     let times = time(|| {
         for _ in 0..10_000 {
             plant.step(1e-4);
         }
         black_box(plant.theta());
     });
-    row("10 kHz physics only", 1.0, &times);
+    row("physics only, 10 kHz steps", 1.0, &times);
 }

@@ -102,6 +102,90 @@ fn free_motion_keeps_its_energy() {
 }
 
 #[test]
+fn free_motion_keeps_its_energy_in_the_steps_the_driver_takes() {
+    // The same motion in control periods, as the driver advances it: 1 ms steps away from the
+    // stops (physics_rate 1 kHz), the tolerance unchanged.
+    let mut plant = lossless();
+    assert_eq!(plant.robot().simulation.physics_rate, 1000.0);
+    plant.set_omega([0.05, -0.04, 0.03]);
+    let start = plant.energy().total();
+    let (mut worst, mut kinetic_max) = (0.0f64, 0.0f64);
+    for _ in 0..10_000 {
+        plant.advance(1e-3);
+        let e = plant.energy();
+        worst = worst.max((e.total() - start).abs());
+        kinetic_max = kinetic_max.max(e.kinetic);
+    }
+    assert!((plant.time() - 10.0).abs() < 1e-9);
+    assert_eq!(plant.steps(), 10_000, "one step a period, off the stops");
+    assert!(kinetic_max > 1e-5, "it moved: {kinetic_max} J");
+    assert!(
+        worst < 1e-3 * kinetic_max,
+        "drift {worst:e} J of {kinetic_max:e} J"
+    );
+}
+
+#[test]
+fn a_pwm_step_at_the_loops_rate_follows_a_fine_reference() {
+    // From rest at mid-stroke, a PWM step and 40 ms of response: the 1 kHz steps (coil integrated
+    // exactly within each) against 100 kHz steps, in angle and in current, every millisecond.
+    let run = |rate: f64| {
+        let mut robot = RobotDescription::vca_delta();
+        robot.simulation.physics_rate = rate;
+        let mid = robot.geometry.mid_stroke();
+        let mut plant = Plant::at_rest(&robot, [mid; 3]);
+        plant.set_pwm([90, 60, 30]);
+        (0..40)
+            .map(|_| {
+                plant.advance(1e-3);
+                (plant.theta(), plant.current(), plant.sensed_current())
+            })
+            .collect::<Vec<_>>()
+    };
+    let fine = run(100_000.0);
+    let travel = (fine[39].0[0] - fine[0].0[0]).abs();
+    assert!(travel > 1e-3, "it moved: {travel} rad");
+    let worst = |coarse: &[([f64; 3], [f64; 3], [f64; 3])]| {
+        let (mut angle, mut current, mut sensed) = (0.0f64, 0.0f64, 0.0f64);
+        for (c, f) in coarse.iter().zip(&fine) {
+            for i in 0..3 {
+                angle = angle.max((c.0[i] - f.0[i]).abs());
+                current = current.max((c.1[i] - f.1[i]).abs());
+                sensed = sensed.max((c.2[i] - f.2[i]).abs());
+            }
+        }
+        (angle, current, sensed)
+    };
+    for rate in [10_000.0, 1000.0] {
+        let (angle, current, sensed) = worst(&run(rate));
+        println!(
+            "PWM step, {rate} Hz vs 100 kHz physics: angle {angle:.2e} rad of {travel:.2e} travel, current {current:.2e} A, sensed {sensed:.2e} A"
+        );
+    }
+    let (angle, current, sensed) = worst(&run(1000.0));
+    let robot = RobotDescription::vca_delta();
+    let (per_count, amps_per_count) = (
+        1.0 / robot.sensors.counts_per_radian(),
+        robot.sensors.amps_per_count(),
+    );
+    assert!(angle < 0.1 * per_count, "angle off by {angle:e} rad");
+    assert!(
+        current < 0.5 * amps_per_count && sensed < 0.5 * amps_per_count,
+        "{current:e} A, {sensed:e} A"
+    );
+}
+
+#[test]
+fn near_a_stop_the_steps_are_fine() {
+    // Resting on its lower stops the plant takes the contact steps (≤ 0.16/√(k/I), ≤ 0.5 I/c):
+    // eleven a millisecond for the shipped robot.
+    let robot = RobotDescription::vca_delta();
+    let mut plant = Plant::new(&robot);
+    plant.advance(1e-3);
+    assert_eq!(plant.steps(), 11);
+}
+
+#[test]
 fn losses_take_energy_out() {
     let mut plant = lossless();
     let mut robot = plant.robot().clone();
