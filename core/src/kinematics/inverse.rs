@@ -25,6 +25,7 @@ use super::{
 
 impl DeltaKinematics {
     /// Solves leg `leg` (0..3) for the platform centre at `p`, without checking the stroke.
+    #[inline]
     pub fn inverse_leg(
         &self,
         leg: usize,

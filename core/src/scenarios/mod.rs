@@ -50,11 +50,13 @@ impl Rig {
     pub fn run_with(&mut self, seconds: f64, mut each: impl FnMut(&Snapshot)) {
         let cycles = (seconds / self.dt).round().max(0.0) as u64;
         for _ in 0..cycles {
-            let state = self
-                .supervisor
-                .cycle(&mut self.sim as &mut dyn Driver, self.dt);
-            each(&state);
-            self.state = Some(state);
+            // Straight into place: a snapshot is some 600 bytes, and a copy a cycle shows in
+            // `bench-sim`'s profile.
+            let state = self.state.insert(
+                self.supervisor
+                    .cycle(&mut self.sim as &mut dyn Driver, self.dt),
+            );
+            each(state);
         }
     }
 
