@@ -7,6 +7,10 @@
 //! (`__kernel_sin`, `__kernel_cos`, Sun Microsystems, freely redistributable), accurate to within an
 //! ulp on that interval; anything larger goes to the standard library.
 
+// The kernels' coefficients as fdlibm prints them: more digits than an f64 holds, each rounding to the
+// f64 fdlibm uses (its comments give the bits), so a reader can check them against the source.
+#![allow(clippy::excessive_precision)]
+
 use std::f64::consts::FRAC_PI_4;
 
 const S1: f64 = -1.666_666_666_666_663_243_48e-1;

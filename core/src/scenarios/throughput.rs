@@ -95,6 +95,6 @@ mod tests {
             "on the circle: {off} m off home"
         );
         let rate = load.physics_rate();
-        assert!(rate >= CONTROL_RATE && rate <= 1e6, "physics at {rate} Hz");
+        assert!((CONTROL_RATE..=1e6).contains(&rate), "physics at {rate} Hz");
     }
 }
