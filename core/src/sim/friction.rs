@@ -46,9 +46,44 @@ pub fn friction_torque(f: &Friction, omega: f64, applied: f64) -> f64 {
     }
 }
 
+/// The longest step at which the stick band works for a joint of inertia at least `inertia`
+/// (kg·m²), s; unbounded without stiction (no band).
+///
+/// Two conditions, both on the joint's own friction (its own entry of M⁻¹ is at most 1/I_axis):
+/// - a joint slipping just outside the band must land in it rather than jump across it: its
+///   friction alone changes its rate by at most (τ_c + b v_s) h / I in a step, which must stay
+///   under the band's full width 2 v_s;
+/// - the band's damping, applied explicitly in the kicks, must stay well inside its stability
+///   limit h < 2 I / c: h ≤ I / c.
+///
+/// For the shipped robot (I_axis 0.19 g·m²) both allow about 2 ms, so its 1 kHz steps stand; a
+/// lighter joint gets shorter steps from [`crate::sim::Plant::advance`].
+pub fn max_step(f: &Friction, inertia: f64) -> f64 {
+    if f.stiction <= 0.0 || inertia.is_nan() || inertia <= 0.0 {
+        return f64::INFINITY;
+    }
+    let slip = f.coulomb.max(0.0) + f.viscous.max(0.0) * STICK_VELOCITY;
+    let cross = if slip > 0.0 {
+        2.0 * STICK_VELOCITY * inertia / slip
+    } else {
+        f64::INFINITY
+    };
+    cross.min(inertia / STICK_DAMPING)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_step_bound_keeps_a_slipping_joint_from_jumping_the_band() {
+        let inertia = 3e-5;
+        let h = max_step(&F, inertia);
+        // The friction alone changes the rate by at most the band's width in a step.
+        assert!((F.coulomb + F.viscous * STICK_VELOCITY) * h / inertia <= 2.0 * STICK_VELOCITY);
+        assert!(h * STICK_DAMPING / inertia <= 1.0);
+        assert_eq!(max_step(&Friction::default(), inertia), f64::INFINITY);
+    }
 
     const F: Friction = Friction {
         coulomb: 2e-3,

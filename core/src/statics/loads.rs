@@ -58,5 +58,12 @@ pub fn platform_gravity_torques(
 /// the unit vector f1 from the link mount r to the base mount s1, torque (r × F)·k̂).
 pub fn spring(robot: &RobotDescription, theta1: f64) -> SpringState {
     let (sin, cos) = theta1.sin_cos();
+    spring_at(robot, sin, cos)
+}
+
+/// The nominal spring of a leg for a known sin θ1 and cos θ1 (from the elbow,
+/// [`crate::kinematics::LegFrame::sin_cos_at`], or the kernels of [`crate::kinematics::trig`]),
+/// so the control cycle pays no trigonometry for it.
+pub fn spring_at(robot: &RobotDescription, sin: f64, cos: f64) -> SpringState {
     crate::sim::loads::spring_at(&robot.spring, sin, cos)
 }

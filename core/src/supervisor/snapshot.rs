@@ -9,8 +9,9 @@ use super::{Fault, Mode, Motion, Supervisor};
 use crate::control::haptics::Wall;
 use crate::control::{Compliance, Gains, JointStatus};
 use crate::driver::{DriverInfo, LinkQuality, Startup};
+use crate::kinematics::trig::sin_cos;
 use crate::motion::{TrajectoryKind, TrajectoryState};
-use crate::statics::loads::spring;
+use crate::statics::loads::spring_at;
 
 /// One snapshot of the robot, as the control loop took it.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
@@ -123,7 +124,7 @@ impl Supervisor {
             (false, _) => (self.loops.status(&self.command), self.loops.paused()),
         };
         let pwm_max = i32::from(self.robot.electronics.pwm_max);
-        let joints = [0, 1, 2].map(|i| {
+        let joint = |i: usize| {
             let status = if self.fault.is_some() {
                 JointStatus::Fault
             } else if self.estop {
@@ -150,10 +151,15 @@ impl Supervisor {
                 current_expected: expected[i],
                 pwm: self.command.pwm[i],
                 encoder_counts: self.last.encoder_counts[i],
-                spring_force: spring(&self.robot, self.last.theta[i]).force,
+                spring_force: {
+                    let (sin, cos) = sin_cos(self.last.theta[i]);
+                    spring_at(&self.robot, sin, cos).force
+                },
                 paused: paused[i] && self.mode == Mode::Position,
             }
-        });
+        };
+        // Written out: `[_; 3].map` with a closure does not always inline.
+        let joints = [joint(0), joint(1), joint(2)];
         let trajectory = match &self.motion {
             Motion::Path(p) => TrajectoryState {
                 kind: p.kind(),
