@@ -25,7 +25,8 @@ impl DeltaKinematics {
     pub fn assemble(&self, theta: &[f64; 3]) -> Result<Pose, KinematicsError> {
         require_finite("joint angles", theta)?;
         let (p, elbows) = self.platform_and_elbows(theta)?;
-        let legs = [0, 1, 2].map(|i| self.leg_from_points(i, theta[i], elbows[i], &p));
+        let leg = |i: usize| self.leg_from_points(i, theta[i], elbows[i], &p);
+        let legs = [leg(0), leg(1), leg(2)];
         self.check_parallel(&legs)?;
         Ok(Pose { p, legs })
     }
@@ -37,7 +38,8 @@ impl DeltaKinematics {
         theta: &[f64; 3],
     ) -> Result<(Vector3<f64>, [Vector3<f64>; 3]), KinematicsError> {
         let l1 = self.geometry().l1;
-        let elbows = [0, 1, 2].map(|i| self.legs()[i].elbow(l1, theta[i]));
+        let elbow = |i: usize| self.legs()[i].elbow(l1, theta[i]);
+        let elbows = [elbow(0), elbow(1), elbow(2)];
         Ok((self.platform_from_elbows(&elbows)?, elbows))
     }
 
@@ -47,9 +49,18 @@ impl DeltaKinematics {
         &self,
         elbows: &[Vector3<f64>; 3],
     ) -> Result<Vector3<f64>, KinematicsError> {
-        let g = self.geometry();
-        let r_t = g.platform_radius();
-        let c = [0, 1, 2].map(|i| elbows[i] - r_t * self.legs()[i].u);
+        let r_t = self.geometry().platform_radius();
+        let centre = |i: usize| elbows[i] - r_t * self.legs()[i].u;
+        self.platform_from_centres(&[centre(0), centre(1), centre(2)])
+    }
+
+    /// The three-sphere intersection itself: the point on the +Z side at distance l2 from each of
+    /// `c` (c_i = M_i − r_t·u_i). One square root and one division besides the platform's.
+    pub(crate) fn platform_from_centres(
+        &self,
+        c: &[Vector3<f64>; 3],
+    ) -> Result<Vector3<f64>, KinematicsError> {
+        let l2 = self.geometry().l2;
         let a = c[1] - c[0];
         let b = c[2] - c[0];
         let normal = a.cross(&b);
@@ -60,23 +71,26 @@ impl DeltaKinematics {
                 reason: "the elbows are collinear".into(),
             });
         }
-        let circumcentre =
-            c[0] + (a.norm_squared() * b - b.norm_squared() * a).cross(&normal) / (2.0 * normal_sq);
-        let h_sq = g.l2 * g.l2 - (circumcentre - c[0]).norm_squared();
+        let inv_sq = 1.0 / normal_sq;
+        // From c_0 to the circumcentre of the three centres.
+        let offset = (a.norm_squared() * b - b.norm_squared() * a).cross(&normal) * (0.5 * inv_sq);
+        let h_sq = l2 * l2 - offset.norm_squared();
         if h_sq < 0.0 {
             return Err(KinematicsError::Unreachable {
                 leg: None,
                 reason: format!(
                     "the lower links cannot meet: the elbows are {:.2} mm too far apart",
-                    ((circumcentre - c[0]).norm() - g.l2) * 1e3
+                    (offset.norm() - l2) * 1e3
                 ),
             });
         }
-        let up = if normal.z < 0.0 { -normal } else { normal } / normal_sq.sqrt();
-        Ok(circumcentre + h_sq.sqrt() * up)
+        // Along the unit normal, turned to +Z: √(h² / |n|²) n.
+        let along = (h_sq * inv_sq).sqrt();
+        let up = if normal.z < 0.0 { -along } else { along };
+        Ok(c[0] + offset + up * normal)
     }
 
-    /// The paper's θ2 and θ3 for a leg whose elbow and platform are known.
+    /// The leg whose elbow and platform are known.
     fn leg_from_points(
         &self,
         leg: usize,
@@ -84,31 +98,22 @@ impl DeltaKinematics {
         elbow: Vector3<f64>,
         p: &Vector3<f64>,
     ) -> LegSolution {
-        let frame = &self.legs()[leg];
-        let platform = self.platform_joint(leg, p);
-        let lower = platform - elbow;
-        let l2 = self.geometry().l2;
-        let theta3 = (lower.dot(&frame.w) / l2).clamp(-1.0, 1.0).asin();
-        let in_plane = lower.z.atan2(lower.dot(&frame.u));
-        let theta2 = wrap_angle(in_plane - theta1);
         LegSolution {
             theta1,
-            theta2,
-            theta3,
-            base: frame.base,
+            base: self.legs()[leg].base,
             elbow,
-            platform,
+            platform: self.platform_joint(leg, p),
         }
     }
 }
 
 /// `angle` wrapped into (−π, π].
-fn wrap_angle(angle: f64) -> f64 {
+pub(super) fn wrap_angle(angle: f64) -> f64 {
+    use std::f64::consts::PI;
+    if angle > -PI && angle <= PI {
+        return angle;
+    }
     let tau = std::f64::consts::TAU;
     let wrapped = angle.rem_euclid(tau);
-    if wrapped > std::f64::consts::PI {
-        wrapped - tau
-    } else {
-        wrapped
-    }
+    if wrapped > PI { wrapped - tau } else { wrapped }
 }

@@ -11,11 +11,13 @@ mod error;
 mod forward;
 mod inverse;
 mod jacobian;
+pub mod trig;
 mod workspace;
 
 use nalgebra::Vector3;
 
 pub use error::{KinematicsError, Singularity};
+pub(crate) use jacobian::inverse_columns;
 pub use workspace::Clamped;
 
 use crate::robot::Geometry;
@@ -38,31 +40,69 @@ pub struct LegFrame {
 
 impl LegFrame {
     /// The elbow M_i for upper-link angle `theta1`.
+    #[inline]
     pub fn elbow(&self, l1: f64, theta1: f64) -> Vector3<f64> {
-        self.base + l1 * (theta1.cos() * self.u + theta1.sin() * Vector3::z())
+        let (sin, cos) = trig::sin_cos(theta1);
+        self.base + l1 * (cos * self.u + sin * Vector3::z())
     }
 
     /// ∂M_i/∂θ1: the elbow's velocity per unit joint rate.
+    #[inline]
     pub fn elbow_rate(&self, l1: f64, theta1: f64) -> Vector3<f64> {
-        l1 * (-theta1.sin() * self.u + theta1.cos() * Vector3::z())
+        let (sin, cos) = trig::sin_cos(theta1);
+        l1 * (-sin * self.u + cos * Vector3::z())
+    }
+
+    /// ∂M_i/∂θ1 for an elbow already placed: the upper link M_i − B_i turned by 90° in the leg
+    /// plane, with no trigonometry.
+    #[inline]
+    pub fn elbow_rate_at(&self, elbow: &Vector3<f64>) -> Vector3<f64> {
+        let arm = elbow - self.base;
+        -arm.z * self.u + arm.dot(&self.u) * Vector3::z()
+    }
+
+    /// sin θ1 and cos θ1 of an elbow already placed, from the upper link M_i − B_i (length `l1`).
+    #[inline]
+    pub fn sin_cos_at(&self, l1: f64, elbow: &Vector3<f64>) -> (f64, f64) {
+        let arm = elbow - self.base;
+        (arm.z / l1, arm.dot(&self.u) / l1)
     }
 }
 
-/// One leg of a solved pose, with the paper's three angles.
+/// One leg of a solved pose: the actuated angle and where the joints are. The paper's passive
+/// angles θ2 and θ3 follow from the points ([`LegSolution::theta2`], [`LegSolution::theta3`]): the
+/// control loop solves poses every cycle and never needs them, so they are not computed there.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LegSolution {
     /// Upper link to the base plane, rad (the actuated joint).
     pub theta1: f64,
-    /// Lower link to the extension of the upper link, in the leg plane, rad.
-    pub theta2: f64,
-    /// Lower link out of the leg plane, rad.
-    pub theta3: f64,
     /// B_i, the actuator axis.
     pub base: Vector3<f64>,
     /// M_i, where the upper and lower links meet.
     pub elbow: Vector3<f64>,
     /// T_i, where the lower link meets the platform.
     pub platform: Vector3<f64>,
+}
+
+impl LegSolution {
+    /// The leg's radial unit vector u_i, from B_i (which lies at R_b·u_i, R_b > 0).
+    fn radial(&self) -> Vector3<f64> {
+        Vector3::new(self.base.x, self.base.y, 0.0).normalize()
+    }
+
+    /// θ2: the lower link to the extension of the upper link, in the leg plane, rad (−π, π].
+    pub fn theta2(&self) -> f64 {
+        let lower = self.platform - self.elbow;
+        let in_plane = lower.z.atan2(lower.dot(&self.radial()));
+        forward::wrap_angle(in_plane - self.theta1)
+    }
+
+    /// θ3: the lower link out of the leg plane, rad (towards w_i = Z × u_i positive).
+    pub fn theta3(&self) -> f64 {
+        let lower = self.platform - self.elbow;
+        let w = Vector3::z().cross(&self.radial());
+        (lower.dot(&w) / lower.norm()).clamp(-1.0, 1.0).asin()
+    }
 }
 
 /// A fully solved pose: platform position and every joint of every leg.
@@ -161,8 +201,8 @@ impl DeltaKinematics {
 
 /// |det| of the three unit lower-link directions: 0 when coplanar.
 fn parallel_measure(legs: &[LegSolution; 3], l2: f64) -> f64 {
-    let d = legs.map(|l| (l.platform - l.elbow) / l2);
-    d[0].dot(&d[1].cross(&d[2])).abs()
+    let d = legs.map(|l| l.platform - l.elbow);
+    (d[0].dot(&d[1].cross(&d[2])) / (l2 * l2 * l2)).abs()
 }
 
 /// `Err(NonFinite)` unless every component is finite.

@@ -59,6 +59,13 @@ pub fn platform_gravity_torques(
 /// the nominal spring, or the rate and preload `[calibration]` measured for this leg.
 pub fn spring(robot: &RobotDescription, j: usize, theta1: f64) -> SpringState {
     let (sin, cos) = theta1.sin_cos();
+    spring_at(robot, j, sin, cos)
+}
+
+/// Leg `j`'s spring as the model knows it (see [`spring`]) for a known sin θ1 and cos θ1 (from the
+/// elbow, [`crate::kinematics::LegFrame::sin_cos_at`], or the kernels of
+/// [`crate::kinematics::trig`]), so the control cycle pays no trigonometry for it.
+pub fn spring_at(robot: &RobotDescription, j: usize, sin: f64, cos: f64) -> SpringState {
     let s = match &robot.calibration {
         Some(c) => robot
             .spring

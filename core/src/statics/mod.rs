@@ -33,7 +33,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::kinematics::{DeltaKinematics, KinematicsError, Pose};
 use crate::robot::RobotDescription;
-use loads::{arm_gravity_torques, platform_gravity_torques, spring};
+use loads::{arm_gravity_torques, platform_gravity_torques, spring_at};
 
 /// The static torque of one joint, split by cause, N·m; and the current it takes, A.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -75,8 +75,11 @@ impl StaticModel {
     pub fn at_pose(&self, pose: &Pose) -> Result<[JointStatics; 3], KinematicsError> {
         let links = arm_gravity_torques(&self.robot, &self.kinematics, pose);
         let loads = platform_gravity_torques(&self.robot, &self.kinematics, pose)?;
-        Ok([0, 1, 2].map(|i| {
-            let spring = spring(&self.robot, i, pose.legs[i].theta1).torque;
+        let l1 = self.robot.geometry.l1;
+        let joint = |i: usize| {
+            // sin θ1 and cos θ1 from the pose's elbow: no trigonometry.
+            let (sin, cos) = self.kinematics.legs()[i].sin_cos_at(l1, &pose.legs[i].elbow);
+            let spring = spring_at(&self.robot, i, sin, cos).torque;
             let m = self.robot.torque_constant(i);
             let torque = links[i] + spring + loads[i];
             JointStatics {
@@ -86,7 +89,10 @@ impl StaticModel {
                 torque,
                 current: torque / m,
             }
-        }))
+        };
+        // Written out: `[_; 3].map` with a closure does not always inline, and this runs twice a
+        // control cycle.
+        Ok([joint(0), joint(1), joint(2)])
     }
 
     /// Torques and currents to hold the platform at `p` (inverse kinematics first).
