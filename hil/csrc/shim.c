@@ -294,12 +294,16 @@ void hil_avr_free(hil_avr *h)
     free(h);
 }
 
+/* The target's timer. It re-arms itself a cycle on rather than expiring: simavr computes how long
+ * a sleeping chip may skip from the timers left *after* it has run those that are due, so a timer
+ * that expired at the SLEEP instruction that reached it let the chip sleep on to the next one (the
+ * next tick, up to 625 cycles past the target), and an encoder edge due at the target reached the
+ * pins that late. run_until cancels it once the target is reached. */
 static avr_cycle_count_t stop_here(struct avr_t *avr, avr_cycle_count_t when, void *param)
 {
-    (void)avr;
     (void)when;
     (void)param;
-    return 0;
+    return avr->cycle + 1;
 }
 
 int hil_avr_run_until(hil_avr *h, uint64_t cycle)

@@ -7,7 +7,8 @@
 //!    COM4x1 connects the output and its pin is an output) and the direction pins (IN_A = 1,
 //!    IN_B = 0 forward; IN_A = 0, IN_B = 1 reverse; anything else off), rounded to the plant's
 //!    8-bit PWM, and applied to the plant;
-//! 2. the plant advances 100 µs;
+//! 2. the plant advances 100 µs ([`Plant::advance`]: in its own steps, finer near the end stops,
+//!    as every other driver of the plant takes them);
 //! 3. each ACS712's output for the plant's (band-limited) coil current, noise included, is put on
 //!    its ADC channel through delta-core's sensor model; simavr converts millivolts with
 //!    ⌊mV·1023/5000⌋, so the harness feeds the smallest millivolt value that converts to the
@@ -186,7 +187,7 @@ impl Rig {
         }
         self.plant.set_pwm(self.pwm);
         let before = self.plant.theta();
-        self.plant.step(SUBSTEP);
+        self.plant.advance(SUBSTEP);
         self.feed_adc();
         let theta = self.plant.theta();
         let target = [0, 1, 2].map(|j| self.encoders[j].count(theta[j]));
