@@ -13,8 +13,23 @@ use super::{DeltaKinematics, KinematicsError, PARALLEL_LIMIT, Pose, SERIAL_LIMIT
 impl DeltaKinematics {
     /// J = ∂p/∂θ at `pose`: platform velocity per unit joint rate, m/rad.
     pub fn jacobian(&self, pose: &Pose) -> Result<Matrix3<f64>, KinematicsError> {
+        let JacobianParts { a_inv, b } = self.jacobian_parts(pose)?;
+        Ok(Matrix3::from_columns(&[
+            a_inv[0] * b[0],
+            a_inv[1] * b[1],
+            a_inv[2] * b[2],
+        ]))
+    }
+
+    /// A⁻¹ and B of J = A⁻¹B at `pose`, both singularities checked: what Jᵀ F needs without
+    /// forming J (τ_i = B_ii (A⁻¹ column i)·F), and the static model's cycle uses it so.
+    pub fn jacobian_parts(&self, pose: &Pose) -> Result<JacobianParts, KinematicsError> {
         let g = self.geometry();
-        let lower = pose.legs.map(|leg| leg.platform - leg.elbow);
+        let lower = [
+            pose.legs[0].platform - pose.legs[0].elbow,
+            pose.legs[1].platform - pose.legs[1].elbow,
+            pose.legs[2].platform - pose.legs[2].elbow,
+        ];
         let mut b = [0.0; 3];
         for (i, leg) in pose.legs.iter().enumerate() {
             let rate = self.legs()[i].elbow_rate_at(&leg.elbow);
@@ -35,11 +50,7 @@ impl DeltaKinematics {
             measure: 0.0,
             limit: PARALLEL_LIMIT,
         })?;
-        Ok(Matrix3::from_columns(&[
-            a_inv[0] * b[0],
-            a_inv[1] * b[1],
-            a_inv[2] * b[2],
-        ]))
+        Ok(JacobianParts { a_inv, b })
     }
 
     /// Joint torques τ = Jᵀ F that balance a force `force` (N) applied at the platform, N·m.
@@ -49,6 +60,27 @@ impl DeltaKinematics {
         force: &Vector3<f64>,
     ) -> Result<Vector3<f64>, KinematicsError> {
         Ok(self.jacobian(pose)?.transpose() * force)
+    }
+}
+
+/// The factors of J = A⁻¹B at one pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JacobianParts {
+    /// The columns of A⁻¹ (A's rows the lower links T_i − M_i).
+    pub a_inv: [Vector3<f64>; 3],
+    /// B's diagonal, B_ii = (T_i − M_i)·∂M_i/∂θ_i.
+    pub b: [f64; 3],
+}
+
+impl JacobianParts {
+    /// Jᵀ F, N·m for F in N.
+    #[inline]
+    pub fn transpose_times(&self, f: &Vector3<f64>) -> Vector3<f64> {
+        Vector3::new(
+            self.b[0] * self.a_inv[0].dot(f),
+            self.b[1] * self.a_inv[1].dot(f),
+            self.b[2] * self.a_inv[2].dot(f),
+        )
     }
 }
 

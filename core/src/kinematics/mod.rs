@@ -17,6 +17,7 @@ mod workspace;
 use nalgebra::Vector3;
 
 pub use error::{KinematicsError, Singularity};
+pub use jacobian::JacobianParts;
 pub(crate) use jacobian::inverse_columns;
 pub use workspace::Clamped;
 

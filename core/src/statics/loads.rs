@@ -11,7 +11,7 @@
 use nalgebra::Vector3;
 
 use crate::kinematics::{DeltaKinematics, KinematicsError, Pose};
-use crate::robot::RobotDescription;
+use crate::robot::{RobotDescription, Spring};
 pub use crate::sim::loads::{GRAVITY, SpringState};
 
 /// ∂V/∂θ of gravity: the torque each actuator needs to hold the pose against the weight of the
@@ -66,11 +66,16 @@ pub fn spring(robot: &RobotDescription, j: usize, theta1: f64) -> SpringState {
 /// elbow, [`crate::kinematics::LegFrame::sin_cos_at`], or the kernels of
 /// [`crate::kinematics::trig`]), so the control cycle pays no trigonometry for it.
 pub fn spring_at(robot: &RobotDescription, j: usize, sin: f64, cos: f64) -> SpringState {
-    let s = match &robot.calibration {
+    crate::sim::loads::spring_at(&model_spring(robot, j), sin, cos)
+}
+
+/// Leg `j`'s spring as the model knows it: the nominal one, or the rate and preload
+/// `[calibration]` measured for this leg.
+pub fn model_spring(robot: &RobotDescription, j: usize) -> Spring {
+    match &robot.calibration {
         Some(c) => robot
             .spring
             .with_rate_and_preload(c.spring_rate[j], c.spring_preload[j]),
         None => robot.spring,
-    };
-    crate::sim::loads::spring_at(&s, sin, cos)
+    }
 }

@@ -33,7 +33,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::kinematics::{DeltaKinematics, KinematicsError, Pose};
 use crate::robot::RobotDescription;
-use loads::{arm_gravity_torques, platform_gravity_torques, spring_at};
+use nalgebra::Vector3;
+
+use crate::robot::Spring;
+use loads::GRAVITY;
 
 /// The static torque of one joint, split by cause, N·m; and the current it takes, A.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -50,19 +53,34 @@ pub struct JointStatics {
     pub current: f64,
 }
 
-/// The static model for one robot.
+/// The static model for one robot, with what depends only on the description worked out once:
+/// the weights, each leg's spring (nominal or calibrated) and torque constant.
 #[derive(Debug, Clone)]
 pub struct StaticModel {
     robot: RobotDescription,
     kinematics: DeltaKinematics,
+    /// The weight of each leg's own links (upper link, elbow half of the lower), N.
+    arm_weight: Vector3<f64>,
+    /// The weight the platform carries, N.
+    platform_weight: Vector3<f64>,
+    /// Each leg's spring as the model knows it ([`loads::spring`]).
+    springs: [Spring; 3],
+    /// Each actuator's torque constant as the model knows it, N·m/A.
+    torque_constants: [f64; 3],
 }
 
 impl StaticModel {
     /// The model of `robot`.
     pub fn new(robot: &RobotDescription) -> Self {
+        let weight = GRAVITY * Vector3::from(robot.geometry.mounting.gravity_direction());
+        let arm_mass = 0.5 * robot.masses.upper_link + 0.5 * robot.masses.lower_link;
         Self {
             robot: robot.clone(),
             kinematics: DeltaKinematics::new(&robot.geometry),
+            arm_weight: arm_mass * weight,
+            platform_weight: robot.platform_mass() * weight,
+            springs: [0, 1, 2].map(|j| loads::model_spring(robot, j)),
+            torque_constants: [0, 1, 2].map(|j| robot.torque_constant(j)),
         }
     }
 
@@ -71,35 +89,37 @@ impl StaticModel {
         &self.kinematics
     }
 
-    /// Torques and currents to hold `pose`.
+    /// Torques and currents to hold `pose`: the loads of [`loads`] (the links' weight through
+    /// ∂M_i/∂θ_i, the platform's through Jᵀ, the springs) from the pose's joints alone, with no
+    /// trigonometry and J's factors used without forming J.
     pub fn at_pose(&self, pose: &Pose) -> Result<[JointStatics; 3], KinematicsError> {
-        let links = arm_gravity_torques(&self.robot, &self.kinematics, pose);
-        let loads = platform_gravity_torques(&self.robot, &self.kinematics, pose)?;
+        let jacobian = self.kinematics.jacobian_parts(pose)?;
+        // The weight does work F·δp; holding against it needs the opposite torque.
+        let loads = -jacobian.transpose_times(&self.platform_weight);
         let l1 = self.robot.geometry.l1;
+        let frames = self.kinematics.legs();
         let joint = |i: usize| {
+            let elbow = &pose.legs[i].elbow;
+            let link = -self.arm_weight.dot(&frames[i].elbow_rate_at(elbow));
             // sin θ1 and cos θ1 from the pose's elbow: no trigonometry.
-            let (sin, cos) = self.kinematics.legs()[i].sin_cos_at(l1, &pose.legs[i].elbow);
-            let spring = spring_at(&self.robot, i, sin, cos).torque;
-            let m = self.robot.torque_constant(i);
-            let torque = links[i] + spring + loads[i];
+            let (sin, cos) = frames[i].sin_cos_at(l1, elbow);
+            let spring = crate::sim::loads::spring_at(&self.springs[i], sin, cos).torque;
+            let torque = link + spring + loads[i];
             JointStatics {
-                link: links[i],
+                link,
                 spring,
                 load: loads[i],
                 torque,
-                current: torque / m,
+                current: torque / self.torque_constants[i],
             }
         };
-        // Written out: `[_; 3].map` with a closure does not always inline, and this runs twice a
+        // Written out: `[_; 3].map` with a closure does not always inline, and this runs every
         // control cycle.
         Ok([joint(0), joint(1), joint(2)])
     }
 
     /// Torques and currents to hold the platform at `p` (inverse kinematics first).
-    pub fn at_position(
-        &self,
-        p: &nalgebra::Vector3<f64>,
-    ) -> Result<[JointStatics; 3], KinematicsError> {
+    pub fn at_position(&self, p: &Vector3<f64>) -> Result<[JointStatics; 3], KinematicsError> {
         self.at_pose(&self.kinematics.inverse(p)?)
     }
 
@@ -162,6 +182,44 @@ mod tests {
         let high = m.at_position(&(home + Vector3::z() * 3e-3)).expect("high");
         for i in 0..3 {
             assert!(high[i].spring > low[i].spring && high[i].torque > low[i].torque);
+        }
+    }
+
+    #[test]
+    fn the_cycles_form_agrees_with_the_loads_as_written() {
+        // at_pose (the weights and springs worked out once, J's factors, no trigonometry) against
+        // the loads module's own forms (θ1's trigonometry, J formed), nominal and calibrated.
+        let mut calibrated = RobotDescription::vca_delta();
+        calibrated.calibration = Some(crate::robot::Calibration {
+            torque_constant: [0.11, 0.12, 0.13],
+            spring_rate: [240.0, 250.0, 260.0],
+            spring_preload: [0.3, -0.2, 0.1],
+            coulomb_friction: [0.0; 3],
+        });
+        for robot in [RobotDescription::vca_delta(), calibrated] {
+            let m = StaticModel::new(&robot);
+            let k = m.kinematics();
+            let home = k.home().expect("home").p;
+            for d in [[0.0, 0.0, 0.0], [4e-3, -2e-3, 3e-3], [-5e-3, 3e-3, -4e-3]] {
+                let pose = k.inverse(&(home + Vector3::from(d))).expect("pose");
+                let s = m.at_pose(&pose).expect("statics");
+                let links = loads::arm_gravity_torques(&robot, k, &pose);
+                let platform = loads::platform_gravity_torques(&robot, k, &pose).expect("J");
+                for i in 0..3 {
+                    let spring = loads::spring(&robot, i, pose.legs[i].theta1).torque;
+                    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + b.abs());
+                    assert!(close(s[i].link, links[i]), "{} {}", s[i].link, links[i]);
+                    assert!(
+                        close(s[i].load, platform[i]),
+                        "{} {}",
+                        s[i].load,
+                        platform[i]
+                    );
+                    assert!(close(s[i].spring, spring), "{} {spring}", s[i].spring);
+                    let current = s[i].torque / robot.torque_constant(i);
+                    assert!(close(s[i].current, current));
+                }
+            }
         }
     }
 
