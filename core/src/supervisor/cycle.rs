@@ -57,8 +57,8 @@ impl Supervisor {
             self.joint_rate[i] +=
                 alpha * ((self.last.theta[i] - previous[i]) / dt - self.joint_rate[i]);
         }
-        let pose = self.kinematics.assemble(&self.last.theta).ok();
-        if let Some(pose) = &pose {
+        self.refresh_measured();
+        if let Some(pose) = &self.measured.pose {
             self.ee = pose.p;
         }
         let ready = self.startup == Startup::Ready;
@@ -78,10 +78,7 @@ impl Supervisor {
             self.started = true;
         }
         // The static model at the measured pose: what holding it should cost (VCA paper eq. 10).
-        let expected = pose
-            .as_ref()
-            .and_then(|p| self.statics.at_pose(p).ok())
-            .map_or([0.0; 3], |s| s.map(|j| j.current));
+        let expected = self.measured.expected;
         self.expected = expected;
 
         let actuation = if self.estop || self.fault.is_some() {
@@ -100,7 +97,10 @@ impl Supervisor {
                     let setpoint = self.admittance_setpoint(dt);
                     self.joint_demand(setpoint.as_ref(), expected, dt)
                 }
-                Mode::Impedance => Actuation::Pwm(self.impedance_command(pose.as_ref())),
+                Mode::Impedance => {
+                    let pose = self.measured.pose;
+                    Actuation::Pwm(self.impedance_command(pose.as_ref()))
+                }
             }
         };
         let on_board = self.loop_on_board();

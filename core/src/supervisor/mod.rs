@@ -14,6 +14,7 @@
 mod command;
 mod cycle;
 mod fault;
+mod measured;
 mod mode;
 mod settings;
 mod snapshot;
@@ -92,6 +93,8 @@ pub struct Supervisor {
     joint_rate: [f64; 3],
     /// The current the static model expects at the measured pose, A (of the last cycle).
     expected: [f64; 3],
+    /// The measured pose and its figures, for the angles they were worked out at.
+    measured: measured::Measured,
     force_ext: Vector3<f64>,
     command: ActuatorCommand,
     /// A first good measurement has placed the setpoint where the robot is.
@@ -145,6 +148,7 @@ impl Supervisor {
             ee: home.p,
             joint_rate: [0.0; 3],
             expected: [0.0; 3],
+            measured: measured::Measured::NONE,
             force_ext: Vector3::zeros(),
             command: ActuatorCommand::OFF,
             started: false,

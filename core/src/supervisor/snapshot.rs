@@ -9,9 +9,7 @@ use super::{Fault, Mode, Motion, Supervisor};
 use crate::control::haptics::Wall;
 use crate::control::{Compliance, Gains, JointStatus};
 use crate::driver::{DriverInfo, LinkQuality, Startup};
-use crate::kinematics::trig::sin_cos;
 use crate::motion::{TrajectoryKind, TrajectoryState};
-use crate::statics::loads::spring_at;
 
 /// One snapshot of the robot, as the control loop took it.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
@@ -124,6 +122,12 @@ impl Supervisor {
             (false, _) => (self.loops.status(&self.command), self.loops.paused()),
         };
         let pwm_max = i32::from(self.robot.electronics.pwm_max);
+        // The cycle's figures for these angles (a snapshot before the first cycle works them out).
+        let spring_force = if self.measured.is_for(&self.last.theta) {
+            self.measured.spring_force
+        } else {
+            self.spring_forces(&self.last.theta)
+        };
         let joint = |i: usize| {
             let status = if self.fault.is_some() {
                 JointStatus::Fault
@@ -151,10 +155,7 @@ impl Supervisor {
                 current_expected: expected[i],
                 pwm: self.command.pwm[i],
                 encoder_counts: self.last.encoder_counts[i],
-                spring_force: {
-                    let (sin, cos) = sin_cos(self.last.theta[i]);
-                    spring_at(&self.robot, i, sin, cos).force
-                },
+                spring_force: spring_force[i],
                 paused: paused[i] && self.mode == Mode::Position,
             }
         };
