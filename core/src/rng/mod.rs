@@ -1,11 +1,12 @@
 //! A small seeded random number generator for sensor noise: the same seed gives the same run, on
 //! every platform, with no dependency. Not for cryptography.
 
+mod ziggurat;
+
 /// xoshiro256++ (Blackman and Vigna), seeded through SplitMix64.
 #[derive(Debug, Clone)]
 pub struct Rng {
     s: [u64; 4],
-    spare_normal: Option<f64>,
 }
 
 impl Rng {
@@ -21,7 +22,6 @@ impl Rng {
         };
         Self {
             s: [next(), next(), next(), next()],
-            spare_normal: None,
         }
     }
 
@@ -45,17 +45,9 @@ impl Rng {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
-    /// Standard normal (mean 0, standard deviation 1), by the Box-Muller transform.
+    /// Standard normal (mean 0, standard deviation 1), by the ziggurat method ([`ziggurat`]).
     pub fn normal(&mut self) -> f64 {
-        if let Some(z) = self.spare_normal.take() {
-            return z;
-        }
-        let u1 = 1.0 - self.uniform(); // (0, 1]: ln is finite
-        let u2 = self.uniform();
-        let r = (-2.0 * u1.ln()).sqrt();
-        let (s, c) = crate::kinematics::trig::sin_cos_turn(u2);
-        self.spare_normal = Some(r * s);
-        r * c
+        ziggurat::normal(|| self.next_u64())
     }
 }
 
@@ -83,5 +75,43 @@ mod tests {
         assert!((var - 1.0).abs() < 0.01, "variance {var}");
         let u: Vec<f64> = (0..n).map(|_| rng.uniform()).collect();
         assert!(u.iter().all(|x| (0.0..1.0).contains(x)));
+    }
+
+    #[test]
+    fn normal_follows_the_gaussian_cdf_into_the_tails() {
+        // Φ at whole σ (tables), the fourth moment, and the share beyond the ziggurat's R = 3.4426
+        // (drawn from its tail: 2 (1 − Φ(R)) = 5.76e-4), each within about 5 standard errors.
+        let mut rng = Rng::new(3);
+        let n = 400_000;
+        let samples: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
+        let share = |f: &dyn Fn(f64) -> bool| {
+            samples.iter().filter(|&&x| f(x)).count() as f64 / f64::from(n)
+        };
+        for (at, phi) in [
+            (-3.0, 0.001_350),
+            (-2.0, 0.022_750),
+            (-1.0, 0.158_655),
+            (0.0, 0.5),
+            (1.0, 0.841_345),
+            (2.0, 0.977_250),
+            (3.0, 0.998_650),
+        ] {
+            let below = share(&|x| x < at);
+            let se = (phi * (1.0 - phi) / f64::from(n)).sqrt();
+            assert!(
+                (below - phi).abs() < 5.0 * se,
+                "P(x < {at}) = {below}, Φ = {phi}"
+            );
+        }
+        let tail = share(&|x: f64| x.abs() > 3.442_619_855_899);
+        assert!(
+            (tail - 5.76e-4).abs() < 5.0 * (5.76e-4 / f64::from(n)).sqrt(),
+            "{tail}"
+        );
+        let kurtosis = samples.iter().map(|x| x.powi(4)).sum::<f64>() / f64::from(n);
+        assert!((kurtosis - 3.0).abs() < 0.06, "E[x⁴] = {kurtosis}");
+        assert!(samples.iter().all(|x| x.is_finite()));
+        let (mut a, mut b) = (Rng::new(9), Rng::new(9));
+        assert!((0..1000).all(|_| a.normal().to_bits() == b.normal().to_bits()));
     }
 }
