@@ -49,8 +49,7 @@ impl DeltaKinematics {
         &self,
         elbows: &[Vector3<f64>; 3],
     ) -> Result<Vector3<f64>, KinematicsError> {
-        let r_t = self.geometry().platform_radius();
-        let centre = |i: usize| elbows[i] - r_t * self.legs()[i].u;
+        let centre = |i: usize| elbows[i] - self.platform_offsets[i];
         self.platform_from_centres(&[centre(0), centre(1), centre(2)])
     }
 

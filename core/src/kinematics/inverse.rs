@@ -32,6 +32,12 @@ impl DeltaKinematics {
         p: &Vector3<f64>,
     ) -> Result<LegSolution, KinematicsError> {
         require_finite("position", p.as_slice())?;
+        self.solve_leg(leg, p)
+    }
+
+    /// [`inverse_leg`](Self::inverse_leg) for a position already known to be finite.
+    #[inline]
+    fn solve_leg(&self, leg: usize, p: &Vector3<f64>) -> Result<LegSolution, KinematicsError> {
         let frame = &self.legs()[leg];
         let g = self.geometry();
         let platform = self.platform_joint(leg, p);
@@ -50,11 +56,12 @@ impl DeltaKinematics {
         }
         // sin θ3 = y / l2; cos θ3 ≥ 0 and sin θ2 ≥ 0 on the assembled branch (θ2 = acos(..) ≥ 0), so
         // square roots give the cosine and sine the rest needs; θ2 and θ3 themselves are never needed.
-        let sin_theta3 = y / g.l2;
-        let cos_theta3 = (1.0 - sin_theta3 * sin_theta3).sqrt();
-        let projected = g.l2 * cos_theta3;
-        let cos_theta2 =
-            (x * x + z * z - g.l1 * g.l1 - projected * projected) / (2.0 * g.l1 * projected);
+        // The lower link's projection on the leg plane, l2 cos θ3 = √(l2² − y²).
+        let projected_sq = g.l2 * g.l2 - y * y;
+        let projected = projected_sq.sqrt();
+        let cos_theta3 = projected / g.l2;
+        let in_plane_sq = x * x + z * z;
+        let cos_theta2 = (in_plane_sq - g.l1 * g.l1 - projected_sq) / (2.0 * g.l1 * projected);
         if !(-1.0..=1.0).contains(&cos_theta2) {
             let what = if cos_theta2 > 1.0 { "far" } else { "close" };
             return Err(KinematicsError::Unreachable {
@@ -78,7 +85,9 @@ impl DeltaKinematics {
         let (m_cos, m_sin) = (g.l1 + projected * cos_theta2, projected * sin_theta2);
         let (along, across) = (x * m_cos + z * m_sin, z * m_cos - x * m_sin);
         let theta1 = super::trig::atan2(across, along);
-        let scale = g.l1 / (along * along + across * across).sqrt();
+        // (along, across) is (x, z) turned by φ and scaled by m, and m² = x² + z² (the law of
+        // cosines that gave θ2), so its length is x² + z²: the elbow at l1 along it, no root.
+        let scale = g.l1 / in_plane_sq;
         Ok(LegSolution {
             theta1,
             base: frame.base,
@@ -90,10 +99,11 @@ impl DeltaKinematics {
     /// Solves all three legs for the platform centre at `p`: every θ1 inside the stroke and the pose
     /// away from both singularities, or the reason it is not.
     pub fn inverse(&self, p: &Vector3<f64>) -> Result<Pose, KinematicsError> {
+        require_finite("position", p.as_slice())?;
         let legs = [
-            self.inverse_leg(0, p)?,
-            self.inverse_leg(1, p)?,
-            self.inverse_leg(2, p)?,
+            self.solve_leg(0, p)?,
+            self.solve_leg(1, p)?,
+            self.solve_leg(2, p)?,
         ];
         for (i, leg) in legs.iter().enumerate() {
             self.check_range(i, leg.theta1)?;

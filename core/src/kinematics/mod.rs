@@ -127,6 +127,8 @@ impl Pose {
 pub struct DeltaKinematics {
     geometry: Geometry,
     legs: [LegFrame; 3],
+    /// r_t u_i: from the platform centre to each platform joint T_i.
+    platform_offsets: [Vector3<f64>; 3],
 }
 
 impl DeltaKinematics {
@@ -143,8 +145,10 @@ impl DeltaKinematics {
                 base: base_radius * u,
             }
         });
+        let r_t = geometry.platform_radius();
         Self {
             geometry: *geometry,
+            platform_offsets: legs.map(|l| r_t * l.u),
             legs,
         }
     }
@@ -160,8 +164,9 @@ impl DeltaKinematics {
     }
 
     /// Where platform joint T_i is when the platform centre is at `p`.
+    #[inline]
     pub fn platform_joint(&self, leg: usize, p: &Vector3<f64>) -> Vector3<f64> {
-        p + self.geometry.platform_radius() * self.legs[leg].u
+        p + self.platform_offsets[leg]
     }
 
     /// Home: all three θ1 at mid-stroke.
