@@ -80,7 +80,7 @@ pub fn atan2(y: f64, x: f64) -> f64 {
 
 /// (sin 2πt, cos 2πt) for t in [0, 1), as [`f64::sin_cos`] of 2πt to within an ulp or two: the
 /// reduction to a quarter turn is exact in t (4t and its nearest whole number are exact), so only
-/// the kernels remain. For the angle of the Box-Muller transform, whose turn is a uniform draw.
+/// the kernels remain. For the circle trajectory's phase, counted in turns.
 #[inline]
 pub fn sin_cos_turn(t: f64) -> (f64, f64) {
     let quarters = 4.0 * t;

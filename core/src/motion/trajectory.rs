@@ -40,14 +40,20 @@ impl Path {
         ramp: f64,
         t: f64,
     ) -> Vector3<f64> {
-        let omega = std::f64::consts::TAU / period;
-        // φ(t) = ω (t − ramp/2) past the ramp, ω t²/(2 ramp) during it.
-        let phase = if t < ramp {
-            omega * t * t / (2.0 * ramp)
+        // φ(t) = ω (t − ramp/2) past the ramp, ω t²/(2 ramp) during it; in turns (φ / 2π), whose
+        // whole part drops out exactly, so the kernels of `trig` take the rest (this runs every
+        // control cycle of a circle).
+        let turns = if t < ramp {
+            t * t / (2.0 * ramp * period)
         } else {
-            omega * (t - ramp / 2.0)
+            (t - ramp / 2.0) / period
         };
-        centre + radius * Vector3::new(phase.cos(), phase.sin(), 0.0)
+        let (sin, cos) = if (0.0..4.5e15).contains(&turns) {
+            crate::kinematics::trig::sin_cos_turn(turns - (turns as u64) as f64)
+        } else {
+            (std::f64::consts::TAU * turns).sin_cos()
+        };
+        centre + radius * Vector3::new(cos, sin, 0.0)
     }
 
     /// The first point.
