@@ -223,6 +223,8 @@ impl Dynamics {
         self.axis_inertia
     }
 
+    // Inlined: a `Legs` is 432 bytes, which returned through memory cost a copy per step.
+    #[inline(always)]
     fn legs(&self, theta: &[f64; 3]) -> Result<Legs, KinematicsError> {
         let l1 = self.built.geometry.l1;
         let frames = self.kinematics.legs();

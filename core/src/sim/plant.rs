@@ -420,15 +420,15 @@ impl Plant {
         })
     }
 
-    fn factors(&mut self, h: f64) -> StepFactors {
+    /// Puts the factors for steps of `h` first in `factors` (computing them if neither is).
+    fn prepare_factors(&mut self, h: f64) {
         if self.factors[0].h == h {
-            return self.factors[0];
+            return;
         }
         if self.factors[1].h != h {
             self.factors[1] = StepFactors::new(self.robot(), self.dynamics.as_built(), h);
         }
         self.factors.swap(0, 1);
-        self.factors[0]
     }
 
     /// Advances the physics by one step of `h` seconds under the present PWM.
@@ -436,14 +436,17 @@ impl Plant {
         if !(h.is_finite() && h > 0.0) {
             return;
         }
-        let f = self.factors(h);
+        self.prepare_factors(h);
+        // Borrowed, not copied: the factors are 136 bytes, and this runs every step.
+        let f = &self.factors[0];
         let m_t = self.dynamics.as_built().torque_constant;
         let motor = |i: &[f64; 3]| Vector3::new(i[0] * m_t[0], i[1] * m_t[1], i[2] * m_t[2]);
         // The back-EMF over the step at the joint rates halfway through it (the midpoint rule:
         // second order, where the rates at its start would be first order).
         let now = self.last.with_motor(&motor(&self.current));
         let midway: [f64; 3] = [0, 1, 2].map(|i| self.omega[i] + 0.5 * h * now[i]);
-        let coil = self.coil_step(&f, &midway);
+        let coil = self.coil_step(f, &midway);
+        let (sensor_decay, sensor_transient) = (f.sensor_decay, f.sensor_transient);
 
         let kick = self.last.with_motor(&motor(&coil.kicks[0]));
         let half: [f64; 3] = [0, 1, 2].map(|i| self.omega[i] + 0.5 * h * kick[i]);
@@ -466,10 +469,10 @@ impl Plant {
             self.sensed[i] = match coil.exponential[i] {
                 Some((steady, transient)) => {
                     steady
-                        + (self.sensed[i] - steady) * f.sensor_decay
-                        + transient * f.sensor_transient[i]
+                        + (self.sensed[i] - steady) * sensor_decay
+                        + transient * sensor_transient[i]
                 }
-                None => coil.end[i] + (self.sensed[i] - coil.end[i]) * f.sensor_decay,
+                None => coil.end[i] + (self.sensed[i] - coil.end[i]) * sensor_decay,
             };
         }
         self.current = coil.end;

@@ -33,9 +33,16 @@ impl Encoder {
     /// (any position within it reads 0, and the middle is the unbiased choice), and each further
     /// edge adds or removes one count.
     pub fn count(&self, theta: f64) -> i32 {
-        let counts = ((theta - self.zero) * self.counts_per_radian + 0.5).floor();
-        // A joint stays within its stroke plus stop penetration: a few hundred counts.
-        counts.clamp(f64::from(i32::MIN), f64::from(i32::MAX)) as i32
+        let position = (theta - self.zero) * self.counts_per_radian + 0.5;
+        // ⌊position⌋ from the saturating cast's truncation (NaN gives 0, as before): `floor` is a
+        // library call on baseline x86-64, three a cycle. A joint stays within its stroke plus
+        // stop penetration, a few hundred counts.
+        let whole = position as i32;
+        if f64::from(whole) > position {
+            whole.saturating_sub(1)
+        } else {
+            whole
+        }
     }
 
     /// The angle the firmware computes from a count.
@@ -103,7 +110,8 @@ impl CurrentSensor {
 
     /// One ADC conversion of the output: ⌊V·2ⁿ/V_ref⌋, clamped to the converter's range.
     pub fn sample(&self, amps: f64, rng: &mut Rng) -> u16 {
-        let counts = (self.output(amps, rng) * self.adc_steps / self.adc_reference).floor();
+        let counts = self.output(amps, rng) * self.adc_steps / self.adc_reference;
+        // Clamped first, the cast's truncation is the floor (and NaN reads 0, as before).
         counts.clamp(0.0, self.adc_steps - 1.0) as u16
     }
 
