@@ -55,8 +55,10 @@ pub struct BenchSimArgs {
     #[command(flatten)]
     pub robot: RobotArg,
 
-    /// Simulated seconds to time (after a second of settling that is not timed).
-    #[arg(long, default_value_t = 20.0, value_parser = seconds_in(0.001, 3600.0))]
+    /// Simulated seconds to time (after a second of settling that is not timed). The default
+    /// takes about 0.2 s of wall time: long enough that one preemption on a shared machine does
+    /// not decide the figure.
+    #[arg(long, default_value_t = 200.0, value_parser = seconds_in(0.001, 3600.0))]
     pub seconds: f64,
 }
 
