@@ -7,7 +7,7 @@ use clap::Parser;
 use delta_server::cli::{Cli, Command};
 use delta_server::{emulator, serve};
 
-use tools::{calibrate, kinematics, report, tune};
+use tools::{bench_sim, calibrate, kinematics, report, tune};
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
@@ -23,6 +23,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Calibrate(args)) => calibrate::run(&args),
         Some(Command::Replay(args)) => serve::replay(args),
         Some(Command::EmulateBoard(args)) => emulator::run(&args),
+        Some(Command::BenchSim(args)) => bench_sim::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -102,6 +102,90 @@ fn free_motion_keeps_its_energy() {
 }
 
 #[test]
+fn free_motion_keeps_its_energy_in_the_steps_the_driver_takes() {
+    // The same motion in control periods, as the driver advances it: 1 ms steps away from the
+    // stops (physics_rate 1 kHz), the tolerance unchanged.
+    let mut plant = lossless();
+    assert_eq!(plant.robot().simulation.physics_rate, 1000.0);
+    plant.set_omega([0.05, -0.04, 0.03]);
+    let start = plant.energy().total();
+    let (mut worst, mut kinetic_max) = (0.0f64, 0.0f64);
+    for _ in 0..10_000 {
+        plant.advance(1e-3);
+        let e = plant.energy();
+        worst = worst.max((e.total() - start).abs());
+        kinetic_max = kinetic_max.max(e.kinetic);
+    }
+    assert!((plant.time() - 10.0).abs() < 1e-9);
+    assert_eq!(plant.steps(), 10_000, "one step a period, off the stops");
+    assert!(kinetic_max > 1e-5, "it moved: {kinetic_max} J");
+    assert!(
+        worst < 1e-3 * kinetic_max,
+        "drift {worst:e} J of {kinetic_max:e} J"
+    );
+}
+
+#[test]
+fn a_pwm_step_at_the_loops_rate_follows_a_fine_reference() {
+    // From rest at mid-stroke, a PWM step and 40 ms of response: the 1 kHz steps (coil integrated
+    // exactly within each) against 100 kHz steps, in angle and in current, every millisecond.
+    let run = |rate: f64| {
+        let mut robot = RobotDescription::vca_delta();
+        robot.simulation.physics_rate = rate;
+        let mid = robot.geometry.mid_stroke();
+        let mut plant = Plant::at_rest(&robot, [mid; 3]);
+        plant.set_pwm([90, 60, 30]);
+        (0..40)
+            .map(|_| {
+                plant.advance(1e-3);
+                (plant.theta(), plant.current(), plant.sensed_current())
+            })
+            .collect::<Vec<_>>()
+    };
+    let fine = run(100_000.0);
+    let travel = (fine[39].0[0] - fine[0].0[0]).abs();
+    assert!(travel > 1e-3, "it moved: {travel} rad");
+    let worst = |coarse: &[([f64; 3], [f64; 3], [f64; 3])]| {
+        let (mut angle, mut current, mut sensed) = (0.0f64, 0.0f64, 0.0f64);
+        for (c, f) in coarse.iter().zip(&fine) {
+            for i in 0..3 {
+                angle = angle.max((c.0[i] - f.0[i]).abs());
+                current = current.max((c.1[i] - f.1[i]).abs());
+                sensed = sensed.max((c.2[i] - f.2[i]).abs());
+            }
+        }
+        (angle, current, sensed)
+    };
+    for rate in [10_000.0, 1000.0] {
+        let (angle, current, sensed) = worst(&run(rate));
+        println!(
+            "PWM step, {rate} Hz vs 100 kHz physics: angle {angle:.2e} rad of {travel:.2e} travel, current {current:.2e} A, sensed {sensed:.2e} A"
+        );
+    }
+    let (angle, current, sensed) = worst(&run(1000.0));
+    let robot = RobotDescription::vca_delta();
+    let (per_count, amps_per_count) = (
+        1.0 / robot.sensors.counts_per_radian(),
+        robot.sensors.amps_per_count(),
+    );
+    assert!(angle < 0.1 * per_count, "angle off by {angle:e} rad");
+    assert!(
+        current < 0.5 * amps_per_count && sensed < 0.5 * amps_per_count,
+        "{current:e} A, {sensed:e} A"
+    );
+}
+
+#[test]
+fn near_a_stop_the_steps_are_fine() {
+    // Resting on its lower stops the plant takes the contact steps (≤ 0.16/√(k/I), ≤ 0.5 I/c):
+    // eleven a millisecond for the shipped robot.
+    let robot = RobotDescription::vca_delta();
+    let mut plant = Plant::new(&robot);
+    plant.advance(1e-3);
+    assert_eq!(plant.steps(), 11);
+}
+
+#[test]
 fn losses_take_energy_out() {
     let mut plant = lossless();
     let mut robot = plant.robot().clone();
@@ -159,40 +243,76 @@ fn torque_per_pwm(plant: &Plant) -> f64 {
         / r.actuator.resistance
 }
 
+/// Runs `plant` for `seconds` both ways the tests of friction care about: fixed steps of 0.1 ms,
+/// and the driver's 1 ms periods through [`Plant::advance`] (its free steps, bounded by the stick
+/// band's step rule, `friction::max_step`).
+fn run_both_ways(make: impl Fn() -> Plant, seconds: f64, check: impl Fn(&Plant, &str)) {
+    let mut fine = make();
+    for _ in 0..(seconds / 1e-4).round() as u32 {
+        fine.step(1e-4);
+    }
+    check(&fine, "0.1 ms steps");
+    let mut cycles = make();
+    for _ in 0..(seconds / 1e-3).round() as u32 {
+        cycles.advance(1e-3);
+    }
+    check(&cycles, "advance(1 ms)");
+}
+
 #[test]
 fn stiction_holds_a_joint_at_rest_under_a_small_torque() {
-    let mut plant = on_friction_alone();
+    let make = || {
+        let mut plant = on_friction_alone();
+        plant.set_pwm([2, 2, 2]);
+        plant
+    };
+    let plant = on_friction_alone();
     // 2 counts: 7.1 mN·m, under the 10 mN·m of stiction.
     assert!(2.0 * torque_per_pwm(&plant) < 10e-3);
     let start = plant.theta();
-    plant.set_pwm([2, 2, 2]);
-    for _ in 0..10_000 {
-        plant.step(1e-4);
-    }
-    let moved = (0..3).map(|i| (plant.theta()[i] - start[i]).abs());
-    let moved = moved.fold(0.0f64, f64::max);
-    // Under a hundredth of an encoder count (0.79 mrad) in a second: still. (The old friction, a
-    // Coulomb ramp through zero with no stiction, let it slide: 7.1 mN·m is over 5 mN·m.)
-    assert!(moved < 1e-5, "crept {moved:e} rad in 1 s");
+    run_both_ways(make, 1.0, |plant, how| {
+        let moved = (0..3).map(|i| (plant.theta()[i] - start[i]).abs());
+        let moved = moved.fold(0.0f64, f64::max);
+        // Under a hundredth of an encoder count (0.79 mrad) in a second: still. (The old friction,
+        // a Coulomb ramp through zero with no stiction, let it slide: 7.1 mN·m is over 5 mN·m.)
+        assert!(moved < 1e-5, "{how}: crept {moved:e} rad in 1 s");
+    });
 }
 
 #[test]
 fn above_the_stiction_a_joint_breaks_away() {
-    let mut plant = on_friction_alone();
+    let make = || {
+        let mut plant = on_friction_alone();
+        plant.set_pwm([4, 0, 0]);
+        plant
+    };
+    let plant = on_friction_alone();
     // 4 counts: 14.1 mN·m, over the stiction.
     assert!(4.0 * torque_per_pwm(&plant) > 10e-3);
     let start = plant.theta();
-    plant.set_pwm([4, 0, 0]);
-    for _ in 0..1000 {
-        plant.step(1e-4);
-    }
-    assert!(
-        plant.theta()[0] - start[0] > 1e-3,
-        "joint 0 moved {:e} rad in 0.1 s",
-        plant.theta()[0] - start[0]
-    );
-    assert!(
-        (plant.theta()[1] - start[1]).abs() < 1e-5,
-        "the unpowered joints stay"
-    );
+    run_both_ways(make, 0.1, |plant, how| {
+        assert!(
+            plant.theta()[0] - start[0] > 1e-3,
+            "{how}: joint 0 moved {:e} rad in 0.1 s",
+            plant.theta()[0] - start[0]
+        );
+        assert!(
+            (plant.theta()[1] - start[1]).abs() < 1e-5,
+            "{how}: the unpowered joints stay"
+        );
+    });
+}
+
+#[test]
+fn the_driver_steps_respect_the_stick_band() {
+    // The shipped robot keeps its 1 kHz free steps (the band allows about 2 ms); the joints of
+    // `on_friction_alone` (the rotor's 0.03 g·m² alone) get shorter ones.
+    let shipped = Plant::new(&RobotDescription::vca_delta());
+    let rule = friction::max_step(&shipped.as_built().friction, 1.9e-4);
+    assert!(rule > 1.5e-3, "{rule:e} s");
+    let mut light = on_friction_alone();
+    let before = light.steps();
+    light.advance(1e-3);
+    let rule = friction::max_step(&light.robot().plant.friction, 3e-5);
+    assert!(light.steps() - before >= (1e-3 / rule).ceil() as u64);
 }

@@ -10,7 +10,6 @@ use crate::control::haptics::Wall;
 use crate::control::{Compliance, Gains, JointStatus};
 use crate::driver::{DriverInfo, LinkQuality, Startup};
 use crate::motion::{TrajectoryKind, TrajectoryState};
-use crate::statics::loads::spring;
 
 /// One snapshot of the robot, as the control loop took it.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
@@ -123,7 +122,13 @@ impl Supervisor {
             (false, _) => (self.loops.status(&self.command), self.loops.paused()),
         };
         let pwm_max = i32::from(self.robot.electronics.pwm_max);
-        let joints = [0, 1, 2].map(|i| {
+        // The cycle's figures for these angles (a snapshot before the first cycle works them out).
+        let spring_force = if self.measured.is_for(&self.last.theta) {
+            self.measured.spring_force
+        } else {
+            self.spring_forces(&self.last.theta)
+        };
+        let joint = |i: usize| {
             let status = if self.fault.is_some() {
                 JointStatus::Fault
             } else if self.estop {
@@ -150,10 +155,12 @@ impl Supervisor {
                 current_expected: expected[i],
                 pwm: self.command.pwm[i],
                 encoder_counts: self.last.encoder_counts[i],
-                spring_force: spring(&self.robot, i, self.last.theta[i]).force,
+                spring_force: spring_force[i],
                 paused: paused[i] && self.mode == Mode::Position,
             }
-        });
+        };
+        // Written out: `[_; 3].map` with a closure does not always inline.
+        let joints = [joint(0), joint(1), joint(2)];
         let trajectory = match &self.motion {
             Motion::Path(p) => TrajectoryState {
                 kind: p.kind(),
