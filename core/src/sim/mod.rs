@@ -2,6 +2,7 @@
 //! hardware.
 
 mod as_built;
+mod coil_step;
 mod dynamics;
 pub mod friction;
 pub mod loads;
