@@ -39,6 +39,7 @@ typedef struct {
     uint16_t overcurrent_q4;       /* |filtered current| above this: overcurrent, ADC/16 */
     uint16_t adc_zero_q4[3];       /* zero-current reading, ADC/16 */
     uint8_t compliance;            /* nonzero: the current limit may act (Config COMPLIANCE) */
+    uint8_t as_printed;            /* nonzero: eq. 11 as printed (Config AS_PRINTED), see dc_pid */
 } dc_params;
 
 /* One tick's setpoint for one joint (from the last Setpoint message). */
@@ -67,6 +68,7 @@ typedef struct {
     int16_t e_prev; /* last tick's error, counts */
     int16_t v;      /* filtered encoder rate, counts/tick in Q8 */
     int16_t i_f;    /* filtered current, ADC/16 from the zero */
+    int16_t e_sum;  /* eq. 11's sum of errors, counts, saturated (the as-printed form's) */
     uint8_t flags;  /* DC_* */
 } dc_joint;
 
@@ -84,7 +86,9 @@ uint8_t dc_current(dc_joint *s, const dc_params *p, uint8_t joint, uint16_t adc)
 
 /* Section 9 steps 2-7: one PID tick towards `sp` at count `n`, with the filtered current of the
  * last dc_current() and the share `ff_scale` (Q16, at most DC_FF_FULL) of the feedforward.
- * Returns the PWM to apply, within +-pwm_max; sets or clears DC_LIMITING. */
+ * Returns the PWM to apply, within +-pwm_max; sets or clears DC_LIMITING. With p->as_printed the
+ * increment is eq. 11 read literally, kp·e + ki·sum(e) + kd·de, and |e| < dead_band holds the
+ * whole PWM (eq. 12 as printed); otherwise the velocity form kp·de + ki·e − kd·dv. */
 int16_t dc_pid(dc_joint *s, const dc_params *p, uint8_t joint, int32_t n, const dc_setpoint *sp,
                uint32_t ff_scale);
 

@@ -192,6 +192,7 @@ extern "C" {
 
 /* Config.flags and Setpoint.flags; other bits must be zero. */
 #define DL_CFG_COMPLIANCE (1u << 0)
+#define DL_CFG_AS_PRINTED (1u << 1)
 #define DL_SP_LIMIT (1u << 0)
 
 /* Fixed-point fraction bits (value = raw / 2^bits). */

@@ -338,7 +338,7 @@ static int16_t config_bad_field(const uint8_t *c)
     if (c[DL_OFF_CONFIG_MODE] > DL_MODE_JOINT_PID) {
         return DL_OFF_CONFIG_MODE;
     }
-    if (c[DL_OFF_CONFIG_FLAGS] & (uint8_t)~DL_CFG_COMPLIANCE) {
+    if (c[DL_OFF_CONFIG_FLAGS] & (uint8_t)~(DL_CFG_COMPLIANCE | DL_CFG_AS_PRINTED)) {
         return DL_OFF_CONFIG_FLAGS;
     }
     if (out_of(dl_get_u16(c + DL_OFF_CONFIG_WATCHDOG_MS), 10, 1000)) {
@@ -401,6 +401,7 @@ static void on_config(const dl_frame *f)
     p.margin_q4 = dl_get_u16(c + DL_OFF_CONFIG_MARGIN_Q4);
     p.overcurrent_q4 = dl_get_u16(c + DL_OFF_CONFIG_OVERCURRENT_Q4);
     p.compliance = (uint8_t)(c[DL_OFF_CONFIG_FLAGS] & DL_CFG_COMPLIANCE);
+    p.as_printed = (uint8_t)(c[DL_OFF_CONFIG_FLAGS] & DL_CFG_AS_PRINTED);
 
     /* Applied as a whole, between two ticks. */
     board_port_lock();

@@ -99,6 +99,7 @@ void dc_reset(dc_joint *s)
     s->e_prev = 0;
     s->v = 0;
     s->i_f = 0;
+    s->e_sum = 0;
     s->flags = 0;
 }
 
@@ -107,6 +108,7 @@ void dc_adopt(dc_joint *s, int16_t pwm)
     s->acc = (int32_t)pwm * 65536L;
     s->n_prev = 0;
     s->e_prev = 0;
+    s->e_sum = 0;
     s->v = 0;
     s->flags &= (uint8_t)DC_CUR_STARTED;
 }
@@ -154,15 +156,26 @@ static inline __attribute__((always_inline)) int16_t pid_body(dc_joint *s, const
                                             sat16((int32_t)dn * 256L - v)));
     /* sat(v' − v, 32767) needs no clamp: |v' − v| <= |sat((dn << 8) − v)| <= 32767. */
     int16_t dv = (int16_t)(v_new - v);
+    int16_t e_sum = sat16((int32_t)s->e_sum + e);
 
     /* Step 3: eq. 11's increment. Eq. 12's dead band pauses the integral only: P and D are
      * differences and keep acting inside it (skipping them too ratchets the output by kp at
-     * every crossing of the band). */
-    int32_t inc = sat32(mul_us(p->kp_q8[joint], de), P_TERM_MAX_Q8) * 256L
-                - sat32(mul_us(p->kd_q8[joint], dv), TERM_MAX);
+     * every crossing of the band). As printed, the increment is the terms themselves and the
+     * band holds the whole PWM. */
+    int32_t inc = 0;
     uint16_t mag_e = (uint16_t)(e < 0 ? -e : e);
-    if (mag_e >= p->dead_band) {
-        inc += sat32(mul_us(p->ki_q16[joint], e), TERM_MAX);
+    if (p->as_printed) {
+        if (mag_e >= p->dead_band) {
+            inc = sat32(mul_us(p->kp_q8[joint], e), P_TERM_MAX_Q8) * 256L
+                + sat32(mul_us(p->ki_q16[joint], e_sum), TERM_MAX)
+                + sat32(mul_us(p->kd_q8[joint], de), P_TERM_MAX_Q8) * 256L;
+        }
+    } else {
+        inc = sat32(mul_us(p->kp_q8[joint], de), P_TERM_MAX_Q8) * 256L
+            - sat32(mul_us(p->kd_q8[joint], dv), TERM_MAX);
+        if (mag_e >= p->dead_band) {
+            inc += sat32(mul_us(p->ki_q16[joint], e), TERM_MAX);
+        }
     }
 
     /* Step 4: the current limit pauses the PID while the current is outside expected ± margin
@@ -217,6 +230,7 @@ static inline __attribute__((always_inline)) int16_t pid_body(dc_joint *s, const
 
     /* Step 7. */
     s->e_prev = e;
+    s->e_sum = e_sum;
     s->n_prev = n;
     s->v = v_new;
     s->flags |= DC_PID_STARTED;

@@ -5,7 +5,8 @@
  *
  * Records in (little-endian), polled UART, no interrupts:
  *   'P' dc_params fields in control.h order (pwm_max, dead_band, kp[3], ki[3], kd[3], d_alpha,
- *       c_alpha, limiter, margin, overcurrent, zero[3]: u16 each; compliance u8) -> 'p'
+ *       c_alpha, limiter, margin, overcurrent, zero[3]: u16 each; compliance u8;
+ *       as_printed u8) -> 'p'
  *   'R' j                        -> 'r'                      dc_reset
  *   'A' j pwm:i16                -> 'a'                      dc_adopt
  *   'C' j adc:u16                -> 'c' over:u8 state        dc_current
@@ -13,7 +14,7 @@
  *   'T' scale:u32 (adc:u16 n:i32 target:i32 ff:i16 ie:i16 limit:u8) x 3
  *                                -> 't' over:u8 (pwm:i16) x 3 state x 3   dc_current3, dc_pid3
  *                                   (the forms the firmware's tick calls)
- * state = acc:i32 n_prev:i32 e_prev:i16 v:i16 i_f:i16 flags:u8 (15 bytes).
+ * state = acc:i32 n_prev:i32 e_prev:i16 v:i16 i_f:i16 e_sum:i16 flags:u8 (17 bytes).
  */
 #include <avr/io.h>
 #include <stdint.h>
@@ -65,6 +66,7 @@ static void tx_state(const dc_joint *s)
     tx16((uint16_t)s->e_prev);
     tx16((uint16_t)s->v);
     tx16((uint16_t)s->i_f);
+    tx16((uint16_t)s->e_sum);
     tx(s->flags);
 }
 
@@ -104,6 +106,7 @@ int main(void)
                 p.adc_zero_q4[j] = rx16();
             }
             p.compliance = rx();
+            p.as_printed = rx();
             tx('p');
             continue;
         }

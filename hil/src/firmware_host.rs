@@ -23,6 +23,7 @@ pub struct DcParams {
     pub overcurrent_q4: u16,
     pub adc_zero_q4: [u16; 3],
     pub compliance: u8,
+    pub as_printed: u8,
 }
 
 /// `dc_setpoint` of control.h.
@@ -44,6 +45,7 @@ pub struct DcJoint {
     pub e_prev: i16,
     pub v: i16,
     pub i_f: i16,
+    pub e_sum: i16,
     pub flags: u8,
 }
 

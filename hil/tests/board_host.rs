@@ -312,7 +312,7 @@ fn config_fields_out_of_range_are_refused_with_delta_cores_offsets_and_change_no
     let answers = b.raw(&raw_frame(1, 0x02, seq, &raw));
     assert_eq!(b.nack_of(seq, 0x02, &answers), (NackReason::BadField, 0));
     raw[0] = 0;
-    raw[1] = 0x02;
+    raw[1] = 0x04;
     let answers = b.raw(&raw_frame(1, 0x02, seq, &raw));
     assert_eq!(b.nack_of(seq, 0x02, &answers), (NackReason::BadField, 1));
     assert!(
@@ -771,4 +771,55 @@ fn frames_handed_over_whole_are_handled_as_byte_by_byte() {
     let (whole, bytes) = (run(true), run(false));
     assert_eq!(whole, bytes);
     assert_eq!(whole.last(), Some(&vec![4u8]), "2 corrupt + 2 oversize");
+}
+
+#[test]
+fn config_flag_as_printed_switches_the_boards_loop_to_eq_11_as_printed() {
+    use delta_core::control::fixed_point::{FF_FULL, JointSetpoint, JointState};
+    use delta_core::link::ConfigFlags;
+    use delta_core::robot::PidForm;
+    let mut pwms = Vec::new();
+    for form in [PidForm::Restored, PidForm::AsPrinted] {
+        let mut robot = robot();
+        robot.control.pid_form = form;
+        let c = pc::config(&robot, Mode::JointPid, 1).expect("config");
+        assert_eq!(
+            c.flags.contains(ConfigFlags::AS_PRINTED),
+            form == PidForm::AsPrinted
+        );
+        let mut b = Bench::boot();
+        b.start();
+        b.inputs.counts = [100; 3];
+        b.acked(&Message::Config(c));
+        b.send(&Message::Setpoint(Setpoint {
+            target: [110, 100, 100],
+            feedforward_pwm: [0; 3],
+            expected_current_q4: [0; 3],
+            flags: SetpointFlags::EMPTY,
+        }));
+        // A held error of 10 counts: delta-core's loop, fed the board's own Config, computes
+        // what the board does, tick for tick.
+        let params = c.loop_params();
+        let mut model = JointState::default();
+        let sp = JointSetpoint {
+            target: 110,
+            ..JointSetpoint::default()
+        };
+        let out: Vec<i16> = (0..50)
+            .map(|_| {
+                let pwm = b.tick()[0];
+                model.current(&params, 0, b.inputs.adc[0]);
+                assert_eq!(pwm, model.pid(&params, 0, 100, &sp, FF_FULL), "{form:?}");
+                pwm
+            })
+            .collect();
+        pwms.push(out);
+    }
+    // Restored: kp·de steps once, the integral adds ki·T·e a tick. As printed: kp·e every tick.
+    let (restored, printed) = (&pwms[0], &pwms[1]);
+    assert!(restored[49] < 20, "{restored:?}");
+    assert!(
+        printed[49] >= 255,
+        "the P term integrates to saturation: {printed:?}"
+    );
 }

@@ -82,7 +82,8 @@ fn state(b: &[u8]) -> DcJoint {
         e_prev: le16(&b[8..]) as i16,
         v: le16(&b[10..]) as i16,
         i_f: le16(&b[12..]) as i16,
-        flags: b[14],
+        e_sum: le16(&b[14..]) as i16,
+        flags: b[16],
     }
 }
 
@@ -105,6 +106,7 @@ fn params(rng: &mut Rng) -> DcParams {
         overcurrent_q4: u(1, 16368),
         adc_zero_q4: [u(7000, 9000), u(0, 16368), u(7000, 9000)],
         compliance: u(0, 1) as u8,
+        as_printed: u(0, 1) as u8,
     }
 }
 
@@ -125,6 +127,7 @@ fn params_record(p: &DcParams) -> Vec<u8> {
     put(p.overcurrent_q4);
     p.adc_zero_q4.iter().for_each(|&v| put(v));
     r.push(p.compliance);
+    r.push(p.as_printed);
     r
 }
 
@@ -204,14 +207,14 @@ fn avr_gcc_and_the_host_compute_the_same_joint_loop() {
             let over = host[j].current(&p, j as u8, adc[j]);
             let mut r = vec![b'C', j as u8];
             r.extend_from_slice(&adc[j].to_le_bytes());
-            let a = board.exchange(&r, 17);
+            let a = board.exchange(&r, 19);
             assert_eq!((a[0], a[1] != 0), (b'c', over));
             assert_eq!(state(&a[2..]), host[j].state, "current, step {step}");
             let pwm = host[j].pid_scaled(&p, j as u8, n[j], &sp[j], scale);
             let mut r = vec![b'D', j as u8];
             r.extend_from_slice(&scale.to_le_bytes());
             setpoint_bytes(&mut r, n[j], &sp[j]);
-            let a = board.exchange(&r, 18);
+            let a = board.exchange(&r, 20);
             assert_eq!(a[0], b'd');
             assert_eq!(
                 le16(&a[1..]) as i16,
@@ -231,7 +234,7 @@ fn avr_gcc_and_the_host_compute_the_same_joint_loop() {
                 r.extend_from_slice(&adc[k].to_le_bytes());
                 setpoint_bytes(&mut r, n[k], &sp[k]);
             }
-            let a = board.exchange(&r, 1 + 1 + 6 + 45);
+            let a = board.exchange(&r, 1 + 1 + 6 + 51);
             assert_eq!(a[0], b't');
             let mut over = 0u8;
             let mut pwm = [0i16; 3];
@@ -245,7 +248,7 @@ fn avr_gcc_and_the_host_compute_the_same_joint_loop() {
             for k in 0..3 {
                 assert_eq!(le16(&a[2 + 2 * k..]) as i16, pwm[k], "PWM {k}, step {step}");
                 assert_eq!(
-                    state(&a[8 + 15 * k..]),
+                    state(&a[8 + 17 * k..]),
                     host[k].state,
                     "state {k}, step {step}"
                 );

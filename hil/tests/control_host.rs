@@ -12,6 +12,7 @@ struct Reference {
     acc: i64,
     n_prev: i64,
     e_prev: i64,
+    e_sum: i64,
     v: i64,
     i_f: i64,
     pid_started: bool,
@@ -52,15 +53,25 @@ impl Reference {
         let alpha = i64::from(p.derivative_alpha_q16);
         let v_new = self.v + (fits_i32(alpha * sat(dn * 256 - self.v, 32767) + 32768) >> 16);
         let dv = sat(v_new - self.v, 32767);
-        // Eq. 12: the dead band pauses the integral only.
-        let pt = sat(fits_i32(i64::from(p.kp_q8[j]) * de), 262_143) * 256;
-        let dt = sat(fits_i32(i64::from(p.kd_q8[j]) * dv), 1 << 26);
-        let it = if e.abs() >= i64::from(p.dead_band) {
-            sat(fits_i32(i64::from(p.ki_q16[j]) * e), 1 << 26)
+        let e_sum = sat(self.e_sum + e, 32767);
+        let outside = e.abs() >= i64::from(p.dead_band);
+        let inc = if p.as_printed != 0 {
+            // Eq. 11 as printed: the terms themselves; eq. 12 holds the whole PWM.
+            let pt = sat(fits_i32(i64::from(p.kp_q8[j]) * e), 262_143) * 256;
+            let it = sat(fits_i32(i64::from(p.ki_q16[j]) * e_sum), 1 << 26);
+            let dt = sat(fits_i32(i64::from(p.kd_q8[j]) * de), 262_143) * 256;
+            if outside { fits_i32(pt + it + dt) } else { 0 }
         } else {
-            0
+            // Eq. 12: the dead band pauses the integral only.
+            let pt = sat(fits_i32(i64::from(p.kp_q8[j]) * de), 262_143) * 256;
+            let dt = sat(fits_i32(i64::from(p.kd_q8[j]) * dv), 1 << 26);
+            let it = if outside {
+                sat(fits_i32(i64::from(p.ki_q16[j]) * e), 1 << 26)
+            } else {
+                0
+            };
+            fits_i32(pt + it - dt)
         };
-        let inc = fits_i32(pt + it - dt);
         let dev = self.i_f - i64::from(sp.ie);
         let margin = i64::from(p.margin_q4);
         self.limiting = p.compliance != 0
@@ -81,6 +92,7 @@ impl Reference {
         self.acc = fits_i32(self.acc.clamp((-pm << 16) - ffa, (pm << 16) - ffa));
         let pwm = sat(fits_i32(self.acc + ffa + 32768) >> 16, pm);
         self.e_prev = e;
+        self.e_sum = e_sum;
         self.n_prev = n;
         self.v = v_new;
         self.pid_started = true;
@@ -90,6 +102,7 @@ impl Reference {
     fn matches(&self, c: &DcJoint) -> bool {
         self.acc == i64::from(c.acc)
             && self.v == i64::from(c.v)
+            && self.e_sum == i64::from(c.e_sum)
             && self.i_f == i64::from(c.i_f)
             && (!self.pid_started
                 || (self.e_prev == i64::from(c.e_prev) && self.n_prev == i64::from(c.n_prev)))
@@ -112,6 +125,7 @@ fn shipped() -> DcParams {
         overcurrent_q4: 16368,
         adc_zero_q4: [8192; 3],
         compliance: 1,
+        as_printed: 0,
     }
 }
 
@@ -137,6 +151,7 @@ fn random_params(rng: &mut Rng) -> DcParams {
         overcurrent_q4: u16r(rng, 1, 16368),
         adc_zero_q4: [0; 3].map(|_: u16| u16r(rng, 0, 16368)),
         compliance: u8::from(rng.uniform() < 0.8),
+        as_printed: u8::from(rng.uniform() < 0.3),
     }
 }
 

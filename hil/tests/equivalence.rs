@@ -12,7 +12,7 @@
 use delta_core::control::{Compliance, JointLoops, JointTargets};
 use delta_core::driver::Measurement;
 use delta_core::rng::Rng;
-use delta_core::robot::RobotDescription;
+use delta_core::robot::{PidForm, RobotDescription};
 use delta_hil::firmware_host::{CJoint, DC_FF_FULL, DcParams, DcSetpoint, ramp};
 
 const DT: f64 = 1e-3;
@@ -33,6 +33,7 @@ fn c_params(loops: &JointLoops, zero_q4: [u16; 3]) -> DcParams {
         overcurrent_q4: p.overcurrent_q4,
         adc_zero_q4: zero_q4,
         compliance: u8::from(p.compliance),
+        as_printed: u8::from(p.as_printed),
     }
 }
 
@@ -51,9 +52,10 @@ struct Seen {
     ramping: u64,
 }
 
-#[test]
-fn delta_cores_joint_loop_and_the_firmwares_command_the_same_pwm_to_the_bit() {
-    let robot = RobotDescription::vca_delta();
+/// The scenario below with eq. 11 read as `form`, asserting equality at every step.
+fn run(form: PidForm) -> Seen {
+    let mut robot = RobotDescription::vca_delta();
+    robot.control.pid_form = form;
     let cpr = robot.sensors.counts_per_radian();
     let amps_per_count = robot.sensors.amps_per_count();
     let e = robot.electronics;
@@ -208,6 +210,12 @@ fn delta_cores_joint_loop_and_the_firmwares_command_the_same_pwm_to_the_bit() {
         }
         last = core;
     }
+    seen
+}
+
+#[test]
+fn delta_cores_joint_loop_and_the_firmwares_command_the_same_pwm_to_the_bit() {
+    let seen = run(PidForm::Restored);
     println!(
         "{} joint-steps: {} limiting, {} saturated, {} in the dead band, {} ramping; {} resets, {} \
          hand-overs",
@@ -228,4 +236,18 @@ fn delta_cores_joint_loop_and_the_firmwares_command_the_same_pwm_to_the_bit() {
     assert!(seen.dead_band > 1000, "the dead band: {}", seen.dead_band);
     assert!(seen.resets > 5 && seen.adopts > 5, "{} resets", seen.resets);
     assert!(seen.ramping > 1000, "soft starts: {}", seen.ramping);
+}
+
+#[test]
+fn eq_11_as_printed_runs_the_same_on_both_sides() {
+    // The option reaches the firmware's arithmetic (Config flag AS_PRINTED → dc_params.as_printed)
+    // and both sides integrate the literal form alike, saturation and dead band included.
+    let seen = run(PidForm::AsPrinted);
+    println!(
+        "as printed: {} joint-steps: {} limiting, {} saturated, {} in the dead band",
+        seen.steps, seen.limiting, seen.saturated, seen.dead_band
+    );
+    assert!(seen.steps >= 30_000);
+    assert!(seen.saturated > 500, "saturation: {}", seen.saturated);
+    assert!(seen.limiting > 100, "the limit acted: {}", seen.limiting);
 }

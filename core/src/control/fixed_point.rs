@@ -8,7 +8,7 @@
 //! every intermediate fits i32 (the saturations are where section 9 puts them), `>>` is an
 //! arithmetic shift (floor), and rounding is floor(x + 1/2).
 
-use crate::robot::{Control, RobotDescription};
+use crate::robot::{Control, PidForm, RobotDescription};
 
 use super::Compliance;
 
@@ -57,6 +57,8 @@ pub struct LoopParams {
     pub adc_zero_q4: [u16; 3],
     /// The current limit may act at all.
     pub compliance: bool,
+    /// Eq. 11 as printed (`Config` flag `AS_PRINTED`) instead of the velocity form.
+    pub as_printed: bool,
 }
 
 /// `value` × 2^`bits`, rounded, held to a u16 field (what cannot be held is held at its edge).
@@ -110,6 +112,7 @@ impl LoopParams {
             overcurrent_q4: ADC_FULL_SCALE_Q4,
             adc_zero_q4: [512 * 16; 3],
             compliance: compliance.enabled,
+            as_printed: control.pid_form == PidForm::AsPrinted,
         }
     }
 }
@@ -136,6 +139,9 @@ pub struct JointState {
     pub n_prev: i32,
     /// Last tick's error, counts.
     pub e_prev: i16,
+    /// Eq. 11's ε_s = Σ e, counts, saturated at ±32767 (used by the as-printed form only, kept
+    /// by both so a switch of form is the same on every side).
+    pub e_sum: i16,
     /// Filtered encoder rate, counts/tick in Q8.
     pub v: i16,
     /// Filtered current, 1/16 ADC counts from the zero.
@@ -234,13 +240,27 @@ impl JointState {
             sat16(i32::from(dn) * 256 - i32::from(v)),
         );
         let dv = (i32::from(v_new) - i32::from(v)) as i16;
+        let e_sum = sat16(i32::from(self.e_sum) + i32::from(e));
 
-        // Step 3: eq. 11's increment; eq. 12's dead band pauses the integral only.
-        let mut inc = sat32(mul_us(p.kp_q8[joint], de), P_TERM_MAX_Q8) * 256
-            - sat32(mul_us(p.kd_q8[joint], dv), TERM_MAX);
-        if e.unsigned_abs() >= p.dead_band {
-            inc += sat32(mul_us(p.ki_q16[joint], e), TERM_MAX);
-        }
+        // Step 3: eq. 11's increment; eq. 12's dead band pauses the integral only. As printed,
+        // the increment is the terms themselves, K_p e + K_i Σe + K_d Δe, and the band holds the
+        // whole PWM.
+        let inc = if p.as_printed {
+            if e.unsigned_abs() >= p.dead_band {
+                sat32(mul_us(p.kp_q8[joint], e), P_TERM_MAX_Q8) * 256
+                    + sat32(mul_us(p.ki_q16[joint], e_sum), TERM_MAX)
+                    + sat32(mul_us(p.kd_q8[joint], de), P_TERM_MAX_Q8) * 256
+            } else {
+                0
+            }
+        } else {
+            let mut inc = sat32(mul_us(p.kp_q8[joint], de), P_TERM_MAX_Q8) * 256
+                - sat32(mul_us(p.kd_q8[joint], dv), TERM_MAX);
+            if e.unsigned_abs() >= p.dead_band {
+                inc += sat32(mul_us(p.ki_q16[joint], e), TERM_MAX);
+            }
+            inc
+        };
 
         // Step 4: the current limit.
         let dev = i32::from(self.i_f) - i32::from(sp.ie);
@@ -279,6 +299,7 @@ impl JointState {
 
         // Step 7.
         self.e_prev = e;
+        self.e_sum = e_sum;
         self.n_prev = n;
         self.v = v_new;
         self.pid_started = true;
@@ -429,6 +450,27 @@ mod tests {
             .collect();
         assert_eq!(out[0], 1);
         assert_eq!(out[9], 3);
+    }
+
+    #[test]
+    fn as_printed_the_p_term_integrates_and_the_band_holds_everything() {
+        let p = board(|p| {
+            p.kp_q8 = [256; 3]; // kp = 1 PWM/count
+            p.ki_q16 = [6554; 3]; // 0.1 PWM/count/tick
+            p.dead_band = 2;
+            p.as_printed = true;
+        });
+        let (mut j, mut s) = (JointState::default(), FF_FULL);
+        j.adopt(0);
+        // A held error of 3 counts: each tick adds kp·3 plus ki·Σe (0.3, 0.6, 0.9 ...).
+        let out: Vec<i16> = (0..4)
+            .map(|_| tick(&mut j, &p, &mut s, 0, &hold(3, 0)))
+            .collect();
+        assert_eq!(out, [3, 7, 11, 15]);
+        assert_eq!(j.e_sum, 12);
+        // Inside the band the PWM is held outright, and the sum still counts.
+        assert_eq!(tick(&mut j, &p, &mut s, 2, &hold(3, 0)), 15);
+        assert_eq!(j.e_sum, 13);
     }
 
     #[test]

@@ -24,6 +24,11 @@
 //! once the feedforward carries the load and the error sits at the band's edge, became a limit cycle of
 //! ±2 counts on the circle.
 //!
+//! **Eq. 11 as printed** is there too, as an option (`control.pid_form = "as_printed"`,
+//! [`crate::robot::PidForm`]): the increment is the terms themselves, K_p e + K_i T Σe + K_d/T Δe,
+//! and the band holds the whole PWM ([`fixed_point`] step 3; `docs/CONTROL.md` says what it does on
+//! the plant: it cycles tens of counts around a target the restored form holds).
+//!
 //! **The current limit.** Each cycle the static model gives the current that holding the measured pose
 //! should take. When the measured current (through a 3 ms filter against sensor noise) has left
 //! expected ± margin and the PID would push it further out, the joint's PID is paused: its increment is

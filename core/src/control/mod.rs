@@ -10,6 +10,8 @@ pub mod fixed_point;
 pub mod haptics;
 mod incremental_pid;
 mod joint_status;
+#[cfg(test)]
+mod pid_form_tests;
 mod settings;
 
 pub use incremental_pid::{FEEDFORWARD_RAMP, JointLoops, JointTargets};

@@ -3,7 +3,7 @@
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-use crate::robot::Control;
+use crate::robot::{Control, PidForm};
 
 /// The current limit's settings.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
@@ -27,6 +27,9 @@ pub struct Gains {
     pub dead_band: u32,
     /// Static-model feedforward on.
     pub feedforward: bool,
+    /// Which reading of eq. 11 runs.
+    #[serde(default)]
+    pub pid_form: PidForm,
 }
 
 impl From<&Control> for Gains {
@@ -37,6 +40,7 @@ impl From<&Control> for Gains {
             kd: c.kd,
             dead_band: c.dead_band,
             feedforward: c.feedforward,
+            pid_form: c.pid_form,
         }
     }
 }

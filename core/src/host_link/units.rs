@@ -14,7 +14,7 @@ use crate::link::{
     Config, ConfigFlags, ContinuousGains, FixedGains, LinkError, Mode, Setpoint, SetpointFlags,
     StatusBits, Telemetry,
 };
-use crate::robot::RobotDescription;
+use crate::robot::{PidForm, RobotDescription};
 
 /// The current filter the board's limit decides on, s (the server's joint loop uses the same).
 pub const CURRENT_FILTER: f64 = 0.003;
@@ -143,6 +143,10 @@ impl Units {
             mode,
             flags: if settings.compliance.enabled {
                 ConfigFlags::COMPLIANCE
+            } else {
+                ConfigFlags::EMPTY
+            } | if c.pid_form == PidForm::AsPrinted {
+                ConfigFlags::AS_PRINTED
             } else {
                 ConfigFlags::EMPTY
             },

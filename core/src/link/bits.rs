@@ -148,6 +148,9 @@ bit_field! {
     ConfigFlags(u8) {
         /// The current limit (paper §3.1) may pause a joint's PID.
         COMPLIANCE = 0, "compliance";
+        /// Eq. 11 as printed (`control.pid_form = "as_printed"`): the PWM is incremented by
+        /// K_p e + K_i Σe + K_d Δe instead of the velocity form's increment.
+        AS_PRINTED = 1, "as_printed";
     }
 }
 

@@ -128,7 +128,7 @@ impl Config {
             "flags",
             Ty::U8,
             "bits",
-            "bit 0 COMPLIANCE: the current limit may act",
+            "bit 0 COMPLIANCE: the current limit may act; bit 1 AS_PRINTED: eq. 11 as printed",
         ),
         Field::one(
             "watchdog_ms",
@@ -333,6 +333,7 @@ impl Config {
             overcurrent_q4: self.overcurrent_q4,
             adc_zero_q4: self.adc_zero_q4,
             compliance: self.flags.contains(ConfigFlags::COMPLIANCE),
+            as_printed: self.flags.contains(ConfigFlags::AS_PRINTED),
         }
     }
 
@@ -351,11 +352,15 @@ impl Config {
         self.margin_q4 = p.margin_q4;
         self.overcurrent_q4 = p.overcurrent_q4;
         self.adc_zero_q4 = p.adc_zero_q4;
-        self.flags = if p.compliance {
-            self.flags | ConfigFlags::COMPLIANCE
-        } else {
-            ConfigFlags(self.flags.bits() & !ConfigFlags::COMPLIANCE.bits())
-        };
+        let mut flags =
+            self.flags.bits() & !(ConfigFlags::COMPLIANCE | ConfigFlags::AS_PRINTED).bits();
+        if p.compliance {
+            flags |= ConfigFlags::COMPLIANCE.bits();
+        }
+        if p.as_printed {
+            flags |= ConfigFlags::AS_PRINTED.bits();
+        }
+        self.flags = ConfigFlags(flags);
     }
 }
 
@@ -402,9 +407,12 @@ mod tests {
         c.validate().expect("a valid config");
         c.set_loop_params(&LoopParams {
             compliance: false,
+            as_printed: true,
             ..p
         });
         assert!(!c.flags.contains(ConfigFlags::COMPLIANCE));
+        assert_eq!(c.flags, ConfigFlags::AS_PRINTED);
+        assert!(c.loop_params().as_printed);
     }
 
     #[test]

@@ -233,6 +233,24 @@ pub struct Control {
     pub compliance: bool,
     /// A joint whose measured current leaves expected ± this pauses its PID, A.
     pub compliance_margin: f64,
+    /// Which reading of eq. 11 runs: the derived velocity form (default) or the paper's literal one.
+    #[serde(default)]
+    pub pid_form: PidForm,
+}
+
+/// `control.pid_form`: how eq. 11 is read (`docs/CONTROL.md`, "Eq. 11 as printed").
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum PidForm {
+    /// The velocity form the paper's prose describes: ΔPWM = K_p Δe + K_i T e − K_d Δṅ, so the PWM
+    /// is what a positional PID gives.
+    #[default]
+    Restored,
+    /// Eq. 11 literally: PWM_k = PWM_{k−1} + K_p e + K_i Σe + K_d Δe, each term integrated once
+    /// more than its name says (the P term acts as an integral, the I term as a double integral).
+    AsPrinted,
 }
 
 /// Virtual dynamics of the haptic modes, per Cartesian axis.

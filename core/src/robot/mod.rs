@@ -9,6 +9,6 @@ mod validate;
 
 pub use description::{
     Actuator, Calibration, Control, Electronics, ForceSensor, Friction, Geometry, Haptics, Masses,
-    Motion, Mounting, PlantDeviations, RobotDescription, Sensors, Simulation, Spring,
+    Motion, Mounting, PidForm, PlantDeviations, RobotDescription, Sensors, Simulation, Spring,
 };
 pub use error::DescriptionError;

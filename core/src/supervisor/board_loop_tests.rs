@@ -206,6 +206,30 @@ fn until_ready_it_demands_standby_and_refuses_motion() {
         board.configured.last().map(|s| s.control.kp),
         Some([0.8; 3])
     );
+    // Eq. 11's reading is a setting like the gains: it reaches the board's configuration and the
+    // state reports it.
+    let form = crate::robot::PidForm::AsPrinted;
+    sup.apply(
+        Command::Gains(GainsRequest {
+            pid_form: Some(form),
+            ..GainsRequest::default()
+        }),
+        &mut board,
+    )
+    .expect("pid_form");
+    assert_eq!(
+        board.configured.last().map(|s| s.control.pid_form),
+        Some(form)
+    );
+    assert_eq!(sup.joint_loops().gains().pid_form, form);
+    sup.apply(
+        Command::Gains(GainsRequest {
+            pid_form: Some(crate::robot::PidForm::Restored),
+            ..GainsRequest::default()
+        }),
+        &mut board,
+    )
+    .expect("pid_form back");
     board.startup = Startup::Ready;
     board.demands.clear();
     run(&mut sup, &mut board, 0.01);

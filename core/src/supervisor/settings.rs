@@ -11,6 +11,7 @@ use crate::control::Compliance;
 use crate::control::haptics::Wall;
 use crate::driver::{Driver, LoopSettings};
 use crate::limits::{self, Field};
+use crate::robot::PidForm;
 
 /// Set the current limit (`POST /api/compliance`, `{"type": "compliance"}`). Missing fields stay.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
@@ -57,6 +58,9 @@ pub struct GainsRequest {
     /// Static-model feedforward on or off, for every joint.
     #[serde(default)]
     pub feedforward: Option<bool>,
+    /// Eq. 11 as derived (`restored`) or as printed (`as_printed`), for every joint.
+    #[serde(default)]
+    pub pid_form: Option<PidForm>,
 }
 
 impl GainsRequest {
@@ -175,6 +179,9 @@ impl Supervisor {
         }
         if let Some(ff) = request.feedforward {
             control.feedforward = ff;
+        }
+        if let Some(form) = request.pid_form {
+            control.pid_form = form;
         }
         self.configure_driver(
             &LoopSettings {

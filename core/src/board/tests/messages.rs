@@ -161,7 +161,7 @@ fn config_fields_out_of_range_are_refused_with_delta_cores_offsets_and_change_no
     let answers = b.raw(&raw_frame(1, 0x02, seq, &raw));
     assert_eq!(nack_of(seq, 0x02, &answers), (NackReason::BadField, 0));
     raw[0] = 0;
-    raw[1] = 0x02;
+    raw[1] = 0x04;
     let answers = b.raw(&raw_frame(1, 0x02, seq, &raw));
     assert_eq!(nack_of(seq, 0x02, &answers), (NackReason::BadField, 1));
     assert!(
