@@ -134,10 +134,13 @@ static inline __attribute__((always_inline)) uint8_t current_body(dc_joint *s,
     return (uint16_t)mag > p->overcurrent_q4;
 }
 
+/* `printed` is a constant at every call: the velocity form's bodies (the three the tick inlines)
+ * carry no trace of the as-printed form, which runs out of line (pid_printed) in its own copy. */
 static inline __attribute__((always_inline)) int16_t pid_body(dc_joint *s, const dc_params *p,
                                                                uint8_t joint, int32_t n,
                                                                const dc_setpoint *sp,
-                                                               uint32_t ff_scale)
+                                                               uint32_t ff_scale,
+                                                               uint8_t printed)
 {
     /* Step 2: error, the measured rate through its filter, and their changes. */
     int16_t e = diff_sat16(sp->target, n);
@@ -156,7 +159,6 @@ static inline __attribute__((always_inline)) int16_t pid_body(dc_joint *s, const
                                             sat16((int32_t)dn * 256L - v)));
     /* sat(v' − v, 32767) needs no clamp: |v' − v| <= |sat((dn << 8) − v)| <= 32767. */
     int16_t dv = (int16_t)(v_new - v);
-    int16_t e_sum = sat16((int32_t)s->e_sum + e);
 
     /* Step 3: eq. 11's increment. Eq. 12's dead band pauses the integral only: P and D are
      * differences and keep acting inside it (skipping them too ratchets the output by kp at
@@ -164,7 +166,11 @@ static inline __attribute__((always_inline)) int16_t pid_body(dc_joint *s, const
      * band holds the whole PWM. */
     int32_t inc = 0;
     uint16_t mag_e = (uint16_t)(e < 0 ? -e : e);
-    if (p->as_printed) {
+    if (printed) {
+        /* Eq. 11 as printed (dc_params.as_printed): kp·e + ki·sum(e) + kd·de; the band holds
+         * the whole PWM. */
+        int16_t e_sum = sat16((int32_t)s->e_sum + e);
+        s->e_sum = e_sum;
         if (mag_e >= p->dead_band) {
             inc = sat32(mul_us(p->kp_q8[joint], e), P_TERM_MAX_Q8) * 256L
                 + sat32(mul_us(p->ki_q16[joint], e_sum), TERM_MAX)
@@ -230,7 +236,6 @@ static inline __attribute__((always_inline)) int16_t pid_body(dc_joint *s, const
 
     /* Step 7. */
     s->e_prev = e;
-    s->e_sum = e_sum;
     s->n_prev = n;
     s->v = v_new;
     s->flags |= DC_PID_STARTED;
@@ -245,10 +250,21 @@ uint8_t dc_current(dc_joint *s, const dc_params *p, uint8_t joint, uint16_t adc)
     return current_body(s, p, joint, adc);
 }
 
+/* The as-printed form, out of line: the rare path, one copy of flash for all three joints. */
+static __attribute__((noinline)) int16_t pid_printed(dc_joint *s, const dc_params *p,
+                                                     uint8_t joint, int32_t n,
+                                                     const dc_setpoint *sp, uint32_t ff_scale)
+{
+    return pid_body(s, p, joint, n, sp, ff_scale, 1);
+}
+
 int16_t dc_pid(dc_joint *s, const dc_params *p, uint8_t joint, int32_t n, const dc_setpoint *sp,
                uint32_t ff_scale)
 {
-    return pid_body(s, p, joint, n, sp, ff_scale);
+    if (p->as_printed) {
+        return pid_printed(s, p, joint, n, sp, ff_scale);
+    }
+    return pid_body(s, p, joint, n, sp, ff_scale, 0);
 }
 
 uint32_t dc_ramp(uint32_t ff_scale, uint16_t step)
@@ -268,7 +284,13 @@ uint8_t dc_current3(dc_joint s[3], const dc_params *p, const uint16_t adc[3])
 void dc_pid3(dc_joint s[3], const dc_params *p, const int32_t n[3], const dc_setpoint sp[3],
              uint32_t ff_scale, int16_t pwm[3])
 {
-    pwm[0] = pid_body(&s[0], p, 0, n[0], &sp[0], ff_scale);
-    pwm[1] = pid_body(&s[1], p, 1, n[1], &sp[1], ff_scale);
-    pwm[2] = pid_body(&s[2], p, 2, n[2], &sp[2], ff_scale);
+    if (p->as_printed) {
+        for (uint8_t j = 0; j < 3; j++) {
+            pwm[j] = pid_printed(&s[j], p, j, n[j], &sp[j], ff_scale);
+        }
+        return;
+    }
+    pwm[0] = pid_body(&s[0], p, 0, n[0], &sp[0], ff_scale, 0);
+    pwm[1] = pid_body(&s[1], p, 1, n[1], &sp[1], ff_scale, 0);
+    pwm[2] = pid_body(&s[2], p, 2, n[2], &sp[2], ff_scale, 0);
 }

@@ -53,9 +53,10 @@ impl Reference {
         let alpha = i64::from(p.derivative_alpha_q16);
         let v_new = self.v + (fits_i32(alpha * sat(dn * 256 - self.v, 32767) + 32768) >> 16);
         let dv = sat(v_new - self.v, 32767);
-        let e_sum = sat(self.e_sum + e, 32767);
         let outside = e.abs() >= i64::from(p.dead_band);
         let inc = if p.as_printed != 0 {
+            let e_sum = sat(self.e_sum + e, 32767);
+            self.e_sum = e_sum;
             // Eq. 11 as printed: the terms themselves; eq. 12 holds the whole PWM.
             let pt = sat(fits_i32(i64::from(p.kp_q8[j]) * e), 262_143) * 256;
             let it = sat(fits_i32(i64::from(p.ki_q16[j]) * e_sum), 1 << 26);
@@ -92,7 +93,6 @@ impl Reference {
         self.acc = fits_i32(self.acc.clamp((-pm << 16) - ffa, (pm << 16) - ffa));
         let pwm = sat(fits_i32(self.acc + ffa + 32768) >> 16, pm);
         self.e_prev = e;
-        self.e_sum = e_sum;
         self.n_prev = n;
         self.v = v_new;
         self.pid_started = true;

@@ -139,8 +139,8 @@ pub struct JointState {
     pub n_prev: i32,
     /// Last tick's error, counts.
     pub e_prev: i16,
-    /// Eq. 11's ε_s = Σ e, counts, saturated at ±32767 (used by the as-printed form only, kept
-    /// by both so a switch of form is the same on every side).
+    /// Eq. 11's ε_s = Σ e, counts, saturated at ±32767: kept by the as-printed form only (the
+    /// velocity form leaves it as it is, so the firmware's usual tick pays nothing for it).
     pub e_sum: i16,
     /// Filtered encoder rate, counts/tick in Q8.
     pub v: i16,
@@ -240,12 +240,13 @@ impl JointState {
             sat16(i32::from(dn) * 256 - i32::from(v)),
         );
         let dv = (i32::from(v_new) - i32::from(v)) as i16;
-        let e_sum = sat16(i32::from(self.e_sum) + i32::from(e));
 
         // Step 3: eq. 11's increment; eq. 12's dead band pauses the integral only. As printed,
         // the increment is the terms themselves, K_p e + K_i Σe + K_d Δe, and the band holds the
         // whole PWM.
         let inc = if p.as_printed {
+            let e_sum = sat16(i32::from(self.e_sum) + i32::from(e));
+            self.e_sum = e_sum;
             if e.unsigned_abs() >= p.dead_band {
                 sat32(mul_us(p.kp_q8[joint], e), P_TERM_MAX_Q8) * 256
                     + sat32(mul_us(p.ki_q16[joint], e_sum), TERM_MAX)
@@ -299,7 +300,6 @@ impl JointState {
 
         // Step 7.
         self.e_prev = e;
-        self.e_sum = e_sum;
         self.n_prev = n;
         self.v = v_new;
         self.pid_started = true;
