@@ -389,10 +389,11 @@ fn the_current_limit_on_the_robot_as_built_against_the_ideal_plant() {
     let [(built, built_f), (limits, limits_f), (ideal, ideal_f)] = measured[..] else {
         unreachable!("three runs");
     };
-    // Measured (seeded, so every run alike), written in docs/MODELS.md:
+    // Measured (seeded, so every run alike, the PWM ripple at the sensor included), in
+    // docs/MODELS.md (without the ripple: 517 trips and 1383 paused at the limits, 1.37 N ideal):
     //   as built               0 trips,   0 cycles paused, worst hold 0.177 A, push trips at 1.60 N
-    //   at the tolerance limits 517 trips, 1383 of 46500 paused, worst 0.296 A, push at 1.73 N
-    //   ideal                  0 trips,   0 cycles paused, worst hold 0.004 A, push trips at 1.37 N
+    //   at the tolerance limits 461 trips, 1306 of 46500 paused, worst 0.297 A, push at 1.73 N
+    //   ideal                  0 trips,   0 cycles paused, worst hold 0.004 A, push trips at 1.33 N
     // The ideal plant: the model is right, so nothing trips without a hand.
     assert_eq!((ideal.trips, ideal.paused_cycles), (0, 0));
     assert!(ideal.worst_hold_mismatch < 0.02);

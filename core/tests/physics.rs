@@ -174,8 +174,8 @@ fn current_spread(robot: &RobotDescription, seconds: f64) -> [f64; 3] {
 fn the_loop_meets_the_current_sensors_data_sheet_noise() {
     // What the joint loop and the current limit are given to work with, holding home: the ACS712's
     // 21 mV p-p (σ = 3.5 mV, 19 mA at 185 mV/A) through the 10-bit ADC (26 mA a count, σ 7.6 mA of
-    // quantisation), on the robot as built. With noise off only quantisation and the loop's own
-    // count-to-count motion are left.
+    // quantisation), on the robot as built. With noise (and the PWM ripple) off only quantisation
+    // and the loop's own count-to-count motion are left.
     let robot = RobotDescription::vca_delta();
     assert!(robot.simulation.noise);
     let sigma_sensor = robot.sensors.current_noise_pp / 6.0 / robot.sensors.current_sensitivity;
@@ -184,13 +184,20 @@ fn the_loop_meets_the_current_sensors_data_sheet_noise() {
     let noisy = current_spread(&robot, 1.0);
     let mut quiet_robot = robot.clone();
     quiet_robot.simulation.noise = false;
+    // The PWM ripple (`sim::pwm_ripple`) is not noise and stays on with it off: a tenth of 70 mA
+    // through the ACS712's 2 kHz, which tips a reading near a count's edge by one count as the
+    // ADC's phase walks through the PWM period. Taken off here too (a PWM so fast the coil cannot
+    // ripple) for the quiet case, and shown on its own.
+    let ripple_only = current_spread(&quiet_robot, 1.0);
+    quiet_robot.electronics.pwm_frequency = 1e12;
     let quiet = current_spread(&quiet_robot, 1.0);
     println!(
         "measured current σ holding home: {:.1?} mA with noise (expected {:.1} mA), {:.1?} mA \
-         without",
+         without, {:.1?} mA without noise but with the PWM ripple",
         noisy.map(|s| s * 1e3),
         expected * 1e3,
-        quiet.map(|s| s * 1e3)
+        quiet.map(|s| s * 1e3),
+        ripple_only.map(|s| s * 1e3)
     );
     for i in 0..3 {
         assert!(

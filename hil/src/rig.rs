@@ -241,9 +241,14 @@ impl Rig {
     }
 
     fn feed_adc(&mut self) {
-        let sensed = self.plant.sensed_current();
+        let (sensed, pwm, t) = (
+            self.plant.sensed_current(),
+            self.plant.pwm(),
+            self.plant.time(),
+        );
         for j in 0..3 {
-            let count = u32::from(self.sensors[j].sample(sensed[j], &mut self.rng));
+            let count = self.sensors[j].sample_driven(sensed[j], pwm[j], t, &mut self.rng);
+            let count = u32::from(count);
             // The smallest mV that simavr's ⌊mV·1023/5000⌋ turns into `count`.
             let mv = (count * map::ADC_REFERENCE_MV).div_ceil(1023);
             self.avr.set_adc_millivolts(map::CURRENT_ADC[j], mv);

@@ -198,7 +198,10 @@ impl Rig {
         let sensed = self.plant.sensed_current();
         let inputs = Inputs {
             counts: self.counts(),
-            adc: [0, 1, 2].map(|j| self.sensors[j].sample(sensed[j], &mut self.rng)),
+            adc: [0, 1, 2].map(|j| {
+                let (pwm, t) = (self.plant.pwm()[j], self.plant.time());
+                self.sensors[j].sample_driven(sensed[j], pwm, t, &mut self.rng)
+            }),
             adc_valid: true,
             ..Inputs::default()
         };

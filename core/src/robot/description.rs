@@ -179,6 +179,14 @@ pub struct Electronics {
     pub pwm_max: u16,
     /// The driver's current limit, A.
     pub current_clamp: f64,
+    /// The H-bridges' PWM frequency, Hz (the firmware's Timer4: 16 MHz / 765); the simulator's
+    /// current sensors see the coil's ripple at it (`sim::pwm_ripple`).
+    #[serde(default = "default_pwm_frequency")]
+    pub pwm_frequency: f64,
+}
+
+fn default_pwm_frequency() -> f64 {
+    crate::sim::pwm_ripple::FIRMWARE_PWM_FREQUENCY
 }
 
 /// Position and current sensing.

@@ -135,6 +135,7 @@ fn description(d: &RobotDescription) -> Result {
         ));
     }
     positive("electronics.current_clamp", e.current_clamp, "A")?;
+    positive("electronics.pwm_frequency", e.pwm_frequency, "Hz")?;
 
     let se = &d.sensors;
     if se.encoder_ppr == 0 {

@@ -6,6 +6,7 @@ mod dynamics;
 pub mod friction;
 pub mod loads;
 mod plant;
+pub mod pwm_ripple;
 pub mod sensors;
 
 pub use as_built::AsBuilt;
@@ -97,8 +98,9 @@ impl Driver for SimDriver {
         let theta = self.plant.theta();
         let sensed = self.plant.sensed_current();
         let encoder_counts = [0, 1, 2].map(|i| self.encoders[i].count(theta[i]));
-        let current_counts =
-            [0, 1, 2].map(|i| self.current_sensors[i].sample(sensed[i], &mut self.rng));
+        let (pwm, t) = (self.plant.pwm(), self.plant.time());
+        let current_counts = [0, 1, 2]
+            .map(|i| self.current_sensors[i].sample_driven(sensed[i], pwm[i], t, &mut self.rng));
         let sigma = if self.plant.robot().simulation.noise {
             self.plant.robot().force_sensor.noise
         } else {

@@ -2,6 +2,7 @@
 //! read by a 10-bit ADC, each with the imperfections its data sheet gives, and noise from a seeded
 //! generator.
 
+use super::pwm_ripple::PwmRipple;
 use crate::rng::Rng;
 use crate::robot::RobotDescription;
 
@@ -60,6 +61,9 @@ pub struct CurrentSensor {
     nominal_sensitivity: f64,
     /// The firmware's zero-current reading, counts, calibrated at power-on.
     zero_counts: f64,
+    /// The coil's PWM ripple as this sensor sees it, and which ADC channel it is.
+    ripple: PwmRipple,
+    channel: usize,
 }
 
 /// ADC samples averaged at power-on, coils off, to calibrate each sensor's offset.
@@ -83,6 +87,8 @@ impl CurrentSensor {
             adc_reference: s.adc_reference,
             nominal_sensitivity: s.current_sensitivity,
             zero_counts: 0.0,
+            ripple: PwmRipple::new(robot),
+            channel: leg,
         };
         let sum: f64 = (0..CALIBRATION_SAMPLES)
             .map(|_| f64::from(sensor.sample(0.0, rng)))
@@ -105,6 +111,13 @@ impl CurrentSensor {
     pub fn sample(&self, amps: f64, rng: &mut Rng) -> u16 {
         let counts = (self.output(amps, rng) * self.adc_steps / self.adc_reference).floor();
         counts.clamp(0.0, self.adc_steps - 1.0) as u16
+    }
+
+    /// One ADC conversion at time `t` while the bridge drives `pwm`: the band-limited mean current
+    /// `amps` plus the PWM ripple the sensor passes, at the phase of the period the ADC lands on.
+    pub fn sample_driven(&self, amps: f64, pwm: i16, t: f64, rng: &mut Rng) -> u16 {
+        let ripple = self.ripple.sensed(pwm, self.ripple.phase(self.channel, t));
+        self.sample(amps + ripple, rng)
     }
 
     /// The current the firmware computes from a reading, A.

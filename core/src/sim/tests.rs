@@ -196,3 +196,53 @@ fn above_the_stiction_a_joint_breaks_away() {
         "the unpowered joints stay"
     );
 }
+
+/// The measured currents' spread over `reads` 1 ms reads with PWM 128 held (the joints driven onto
+/// their upper stops, so the mean current settles at the stalled coil's), A, and one ADC count, A.
+fn held_ripple(robot: &RobotDescription, reads: usize) -> ([f64; 3], f64) {
+    let mut sim = SimDriver::new(robot);
+    sim.write(&ActuatorCommand { pwm: [128; 3] })
+        .expect("write");
+    for _ in 0..800 {
+        sim.read(1e-3).expect("read");
+    }
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for _ in 0..reads {
+        let m = sim.read(1e-3).expect("read");
+        for i in 0..3 {
+            lo[i] = lo[i].min(m.current[i]);
+            hi[i] = hi[i].max(m.current[i]);
+        }
+    }
+    (
+        [0, 1, 2].map(|i| hi[i] - lo[i]),
+        robot.sensors.amps_per_count(),
+    )
+}
+
+#[test]
+fn the_measured_current_ripples_as_v_d_one_minus_d_over_l_f() {
+    // Noise off, the sensor's filter opened up: what the ADC reads spreads over the coil's whole
+    // ripple, V_s D (1 − D) / (L f) = 71.7 mA at D = 128/255, to within a count of quantisation.
+    let mut robot = RobotDescription::vca_delta();
+    robot.simulation.noise = false;
+    robot.sensors.current_bandwidth = 1e9;
+    let ripple = pwm_ripple::PwmRipple::new(&robot).peak_to_peak(128);
+    let (spread, count) = held_ripple(&robot, 500);
+    println!("ripple {ripple} A, measured {spread:?} A, a count {count} A");
+    for s in spread {
+        assert!(
+            (s - ripple).abs() <= 1.01 * count,
+            "{s} A against {ripple} A"
+        );
+    }
+    // With the ACS712's own 2 kHz a tenth passes: 7 mA, a reading moves by a count at most.
+    robot.sensors.current_bandwidth = 2000.0;
+    let (spread, _) = held_ripple(&robot, 500);
+    assert!(spread.iter().all(|s| *s <= 1.01 * count), "{spread:?}");
+    // And a PWM so fast the coil cannot ripple reads one steady count.
+    robot.electronics.pwm_frequency = 1e12;
+    robot.sensors.current_bandwidth = 1e9;
+    let (spread, _) = held_ripple(&robot, 500);
+    assert!(spread.iter().all(|s| *s < 0.5 * count), "{spread:?}");
+}
