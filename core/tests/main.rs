@@ -5,4 +5,5 @@
 
 mod control;
 mod feedforward;
+mod noise;
 mod physics;
