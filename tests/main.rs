@@ -8,6 +8,7 @@ mod common;
 
 mod api;
 mod browser;
+mod calibrate;
 mod cli;
 mod control;
 mod emulator;

@@ -94,6 +94,15 @@ pub struct CalibrateArgs {
     #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u16).range(1..=50))]
     pub repeats: u16,
 
+    /// Which robot the sweep drives: `sim` (the description's simulated plant, faster than real
+    /// time), or `serial:PATH` for the board on a serial port (in real time, through the server's
+    /// control loop).
+    #[arg(long, default_value = "sim")]
+    pub driver: DriverChoice,
+
+    #[command(flatten)]
+    pub serial: SerialArgs,
+
     #[command(flatten)]
     pub robot: RobotArg,
 }

@@ -14,6 +14,7 @@
 //!
 //! ```text
 //! serve                      start-up and shutdown: loop, recorder, listener, signals
+//! calibration                the calibration sweep in the control loop, on any driver
 //! router                     which routes exist; all but the page are behind the guard
 //! http::api http::ws http::metrics http::web http::guard   the handlers, one per surface
 //! caller json_body           extractors: who is calling; a JSON body
@@ -39,6 +40,7 @@
 //! ```
 
 pub mod auth;
+pub mod calibration;
 pub mod caller;
 pub mod cli;
 pub mod clients;

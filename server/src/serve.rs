@@ -17,7 +17,7 @@ use delta_core::supervisor::{Command, Supervisor};
 use tokio::sync::watch;
 
 use crate::auth::Access;
-use crate::cli::{AccessArgs, DriverChoice, InnerLoopArg, ListenArgs, ReplayArgs, ServeArgs};
+use crate::cli::{AccessArgs, DriverChoice, ListenArgs, ReplayArgs, ServeArgs};
 use crate::clients::Clients;
 use crate::control_loop::ControlLoop;
 use crate::drivers::serial::{LinkCell, SerialDriver, SerialOptions};
@@ -60,17 +60,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     let (driver, link): (Box<dyn Driver>, Option<LinkCell>) = match &args.driver {
         DriverChoice::Sim => (Box::new(SimDriver::new(&robot)), None),
         DriverChoice::Serial(port) => {
-            let options = SerialOptions {
-                port: port.clone(),
-                baud: args.serial.baud,
-                inner_loop: match args.serial.inner_loop {
-                    InnerLoopArg::Board => driver::InnerLoop::Board,
-                    InnerLoopArg::Pc => driver::InnerLoop::Pc,
-                },
-                link_timeout: Duration::from_millis(args.serial.link_timeout_ms),
-                handshake_timeout: Duration::from_millis(args.serial.handshake_timeout_ms),
-                loop_period: Duration::from_secs_f64(1.0 / args.rate),
-            };
+            let options = SerialOptions::from_args(port, &args.serial, args.rate);
             tracing::info!("serial: opening {port} at {} baud", options.baud);
             let serial = SerialDriver::open(&robot, &options)?;
             let link = serial.metrics();

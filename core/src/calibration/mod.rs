@@ -25,9 +25,11 @@
 //! count) is a constant that the same shape also absorbs. `[calibration]` therefore has neither. `docs/MODELS.md` gives the recovered values against the plant's and the false
 //! trips before and after.
 
+mod drive;
 mod fit;
 mod sweep;
 
+pub use drive::drive;
 use fit::least_squares;
 pub use sweep::{CoilMeans, Move, Options, Sample, Sweep, SweepStep};
 

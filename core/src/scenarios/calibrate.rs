@@ -2,7 +2,7 @@
 //! and the current limit judged with the nominal model and with the fitted one.
 
 use super::Rig;
-use crate::calibration::{self, CalibrationError, Fitted, Move, Options, Sweep, SweepStep};
+use crate::calibration::{self, CalibrationError, Fitted, Move, Options};
 use crate::robot::RobotDescription;
 
 /// Control rate of the sweep, Hz.
@@ -18,29 +18,17 @@ pub fn run(
     let mut rig = Rig::new(robot, RATE_HZ).map_err(|e| fail(e.to_string()))?;
     // Power-on: the loop comes up, the joints settle at home.
     rig.run(1.0);
-    let mut sweep = Sweep::new(robot, options)?;
-    let cycles = (2.0 * sweep.duration_estimate() * RATE_HZ) as u64;
-    for _ in 0..cycles {
-        let Some(state) = rig.state.clone() else {
-            return Err(fail("the loop gave no state".into()));
-        };
-        if let Some(fault) = &state.fault {
-            return Err(fail(format!("the robot faulted: {}", fault.message)));
+    let mut first = true;
+    calibration::drive(robot, options, RATE_HZ, |command| {
+        if let Some(command) = command {
+            rig.apply(command).map_err(|e| e.to_string())?;
         }
-        match sweep.step(&state) {
-            SweepStep::Done => {
-                let moves = sweep.into_moves();
-                return Ok((calibration::fit(robot, &moves)?, moves));
-            }
-            SweepStep::Send(command) => {
-                rig.apply(command).map_err(|e| fail(e.to_string()))?;
-            }
-            SweepStep::Wait => {}
+        // The first snapshot is the power-on's last; every later one a cycle after the command.
+        if !std::mem::take(&mut first) {
+            rig.run(1.0 / RATE_HZ);
         }
-        rig.run(1.0 / RATE_HZ);
-    }
-    Err(fail(format!(
-        "not done after {:.0} s of loop time",
-        cycles as f64 / RATE_HZ
-    )))
+        rig.state
+            .clone()
+            .ok_or_else(|| "the loop gave no state".to_owned())
+    })
 }

@@ -3,8 +3,10 @@
 //! trips with the nominal model and with the fitted one, and optionally the robot's TOML written
 //! back with a `[calibration]` section.
 //!
-//! Only on the simulator for now: the sweep is a pure state machine over snapshots, so driving it
-//! through the serial driver is a matter of running it in the server's loop (not done yet).
+//! With `--driver serial:PATH` the sweep runs on the board (or the board emulator) in the server's
+//! control loop, in real time ([`delta_server::calibration`]); the table then sets the fit beside
+//! the description's `[plant]` (which is what the emulator runs, and only a guess for a real
+//! board), and the false trips, which need the simulator, are not judged.
 
 use std::path::Path;
 use std::process::ExitCode;
@@ -13,7 +15,11 @@ use anyhow::Context;
 use delta_core::calibration::{Fitted, Options};
 use delta_core::robot::{Calibration, RobotDescription};
 use delta_core::scenarios::{calibrate, trips};
-use delta_server::cli::CalibrateArgs;
+use delta_server::cli::{CalibrateArgs, DriverChoice};
+use delta_server::drivers::serial::{SerialDriver, SerialOptions};
+
+/// The control loop's rate for a sweep on a serial driver, Hz.
+const SERIAL_RATE_HZ: f64 = 1000.0;
 
 pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
     let robot = delta_assets::resolve(&args.robot.robot)?;
@@ -21,8 +27,32 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
         repeats: usize::from(args.repeats),
         ..Options::default()
     };
-    let (fitted, _) = calibrate::run(&robot, options).context("calibration sweep")?;
-    print_table(&robot, &fitted);
+    let fitted = match &args.driver {
+        DriverChoice::Sim => {
+            calibrate::run(&robot, options)
+                .context("calibration sweep")?
+                .0
+        }
+        DriverChoice::Serial(port) => {
+            let estimate =
+                delta_core::calibration::Sweep::new(&robot, options)?.duration_estimate();
+            println!("Calibration sweep on {port}, in real time: about {estimate:.0} s.");
+            let serial_options = SerialOptions::from_args(port, &args.serial, SERIAL_RATE_HZ);
+            let driver = SerialDriver::open(&robot, &serial_options)?;
+            let (fitted, _) = delta_server::calibration::run(
+                &robot,
+                Box::new(driver),
+                SERIAL_RATE_HZ,
+                options,
+                |what| eprintln!("calibrate: {what}"),
+            )
+            .context("calibration sweep over the serial link")?;
+            print_table(&robot, &fitted, "described `[plant]`");
+            write_out(args, &fitted)?;
+            return Ok(ExitCode::SUCCESS);
+        }
+    };
+    print_table(&robot, &fitted, "plant");
     let calibrated = fitted.apply_to(&robot);
     let before = trips::unforced(&robot).context("false trips, nominal model")?;
     let after = trips::unforced(&calibrated).context("false trips, calibrated model")?;
@@ -39,22 +69,29 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
             u.trips, u.paused_cycles, u.worst_hold_mismatch
         );
     }
+    write_out(args, &fitted)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `--out`: the description with the fitted `[calibration]`.
+fn write_out(args: &CalibrateArgs, fitted: &Fitted) -> anyhow::Result<()> {
     if let Some(out) = &args.out {
         let source = delta_assets::source_file(&args.robot.robot)?;
         write_calibration(&source, out, &fitted.calibration())?;
         println!("\nwrote {} with its [calibration]", out.display());
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(())
 }
 
-fn print_table(robot: &RobotDescription, fitted: &Fitted) {
+/// The fit beside `plant`: the description's `[plant]`, the simulator's (and the emulator's) truth.
+fn print_table(robot: &RobotDescription, fitted: &Fitted, plant: &str) {
     let p = &robot.plant;
     println!(
         "Calibration sweep: {} moves, {} samples per joint.\n",
         fitted.moves, fitted.samples
     );
     println!(
-        "| joint | M (N·m/A) fitted / plant | k (N/m) fitted / plant | F0 (N) fitted / plant | f (mN·m) fitted / plant | R/gain (Ω) | residuals (mV, mA) |"
+        "| joint | M (N·m/A) fitted / {plant} | k (N/m) fitted / {plant} | F0 (N) fitted / {plant} | f (mN·m) fitted / {plant} | R/gain (Ω) | residuals (mV, mA) |"
     );
     println!("|---|---|---|---|---|---|---|");
     for (j, f) in fitted.joints.iter().enumerate() {

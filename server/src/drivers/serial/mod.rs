@@ -56,6 +56,24 @@ pub struct SerialOptions {
     pub loop_period: Duration,
 }
 
+impl SerialOptions {
+    /// The options the command line gives for `port` (`--driver serial:PORT` and the serial
+    /// flags), for a loop at `rate_hz`.
+    pub fn from_args(port: &str, args: &crate::cli::SerialArgs, rate_hz: f64) -> Self {
+        Self {
+            port: port.to_owned(),
+            baud: args.baud,
+            inner_loop: match args.inner_loop {
+                crate::cli::InnerLoopArg::Board => InnerLoop::Board,
+                crate::cli::InnerLoopArg::Pc => InnerLoop::Pc,
+            },
+            link_timeout: Duration::from_millis(args.link_timeout_ms),
+            handshake_timeout: Duration::from_millis(args.handshake_timeout_ms),
+            loop_period: Duration::from_secs_f64(1.0 / rate_hz),
+        }
+    }
+}
+
 /// Why the serial driver could not start.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]

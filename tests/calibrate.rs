@@ -1,0 +1,75 @@
+//! `delta-server calibrate --driver serial:PATH` against the board emulator on a real
+//! pseudo-terminal: the sweep runs in the server's control loop through the serial driver, the
+//! board model's joint loop tracking its setpoints over the link, in real time (about 20 s), and
+//! the description it writes carries the fit.
+
+use delta_core::robot::RobotDescription;
+
+use crate::common::board::Emulator;
+use crate::common::run;
+
+#[test]
+fn calibrate_sweeps_the_emulated_board_over_the_serial_link_and_writes_the_fit() {
+    let emulator = Emulator::start(&[]);
+    let port = format!("serial:{}", emulator.link.display());
+    let out = std::env::temp_dir().join(format!("delta-serial-cal-{}.toml", std::process::id()));
+    let path = out.to_str().expect("utf-8");
+    // One pass of each line: the sweep's 10 moves, 18 s of loop time. A lenient link timeout,
+    // as in serial.rs: this test shares a loaded machine, and what it checks is the fit.
+    let output = run(&[
+        "calibrate",
+        "--driver",
+        &port,
+        "--link-timeout-ms",
+        "1000",
+        "--repeats",
+        "1",
+        "--out",
+        path,
+    ]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        output.status.success(),
+        "failed: {}\n{stdout}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    println!("{stdout}");
+    for word in [
+        "in real time",
+        "10 moves",
+        "described `[plant]`",
+        "| 2 |",
+        "wrote",
+    ] {
+        assert!(stdout.contains(word), "missing {word}: {stdout}");
+    }
+    let written = std::fs::read_to_string(&out).expect("written");
+    let _ = std::fs::remove_file(&out);
+    let fitted = RobotDescription::from_toml(&written).expect("the written description loads");
+    let c = fitted.calibration.expect("[calibration]");
+    // The emulator's plant: the description's `[plant]`.
+    let robot = RobotDescription::vca_delta();
+    let p = &robot.plant;
+    for j in 0..3 {
+        let m = robot.actuator.torque_constant * (1.0 + p.torque_constant[j]);
+        let k = robot.spring.stiffness * (1.0 + p.spring_rate[j]);
+        let (dm, dk) = (c.torque_constant[j] / m - 1.0, c.spring_rate[j] / k - 1.0);
+        println!(
+            "joint {j}: M {:.4} against {m:.4} ({:+.1}%), k {:.1} against {k:.1} ({:+.1}%)",
+            c.torque_constant[j],
+            dm * 100.0,
+            c.spring_rate[j],
+            dk * 100.0
+        );
+        // Measured: M and k 13-23% low over the link (the simulator's own sweep, and the same sweep
+        // in the real-time loop on the simulator, are within 3%): not yet the 5%; see
+        // docs/MODELS.md, "Calibration over the serial link". What holds: the sweep runs through,
+        // the fit is of the right size and sign, and M and k err alike (the load fit scales k
+        // with M).
+        assert!(dm.abs() < 0.3 && dk.abs() < 0.3, "joint {j}: {dm} {dk}");
+        assert!(
+            (dm - dk).abs() < 0.05,
+            "joint {j}: M and k alike: {dm} {dk}"
+        );
+    }
+}
