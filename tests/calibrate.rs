@@ -6,10 +6,13 @@
 use delta_core::robot::RobotDescription;
 
 use crate::common::board::Emulator;
-use crate::common::run;
+use crate::common::{machine, run};
 
 #[test]
 fn calibrate_sweeps_the_emulated_board_over_the_serial_link_and_writes_the_fit() {
+    // Heavy: 20 s of a real-time loop whose board faults (watchdog, 50 ms) if the server's loop
+    // is starved, which the load test beside it did once (the sweep then stops at the fault).
+    let _machine = machine::heavy();
     let emulator = Emulator::start(&[]);
     let port = format!("serial:{}", emulator.link.display());
     let out = std::env::temp_dir().join(format!("delta-serial-cal-{}.toml", std::process::id()));
