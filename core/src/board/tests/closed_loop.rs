@@ -238,3 +238,92 @@ fn silence_trips_the_watchdog_and_the_coils_go_off() {
     assert!((off_after - 0.051).abs() < 1e-9, "{off_after} s");
     assert!(pc.rig.board().faults().contains(FaultBits::WATCHDOG));
 }
+
+/// A board started up as the test above does (zeros calibrated at rest), in `JointPid`.
+fn started() -> Pc {
+    let mut pc = Pc::new();
+    pc.wire.clear();
+    let c = Config {
+        telemetry_divisor: 2,
+        watchdog_ms: 50,
+        ..config(Mode::Idle)
+    };
+    pc.acked(&Message::Config(c));
+    pc.acked(&Message::ClearFaults(ClearFaults {
+        mask: FaultBits::ALL,
+    }));
+    pc.acked(&Message::SetEncoders(SetEncoders {
+        counts: [0; 3],
+        mask: 0b111,
+    }));
+    let idle = pc.track(pc.robot.geometry.joint_range[0], 300);
+    let adc_zero_q4 = [0, 1, 2].map(|j| {
+        let sum: f64 = idle.iter().map(|t| f64::from(t.adc[j])).sum();
+        (16.0 * sum / idle.len().max(1) as f64).round() as u16
+    });
+    pc.acked(&Message::Config(Config {
+        mode: Mode::JointPid,
+        adc_zero_q4,
+        ..c
+    }));
+    pc
+}
+
+/// Joint 0's mean PWM over a constant-speed move from `from` to `to` (0.2 rad/s, the first 200
+/// ms left out): as applied every tick, and as every-other-tick `Telemetry` reports it.
+fn move_means(pc: &mut Pc, from: f64, to: f64) -> (f64, f64) {
+    let ms = ((to - from).abs() / 0.2 * 1000.0) as u32;
+    let (mut applied, mut reported) = (Vec::new(), Vec::new());
+    for k in 0..ms {
+        let theta = from + (to - from) * f64::from(k) / f64::from(ms);
+        pc.run_ms();
+        let last = pc.frames.drain(..).fold(None, |last, f| match f.message {
+            Message::Telemetry(t) => Some(t),
+            _ => last,
+        });
+        if k > 200 {
+            applied.push(f64::from(pc.rig.pwm()[0]));
+        }
+        if let Some(t) = last {
+            if k > 200 {
+                reported.push(f64::from(t.pwm[0]));
+            }
+            let bytes = pc
+                .encoder
+                .encode(&Message::Setpoint(pc.setpoint(theta, t.counts)));
+            pc.rig.receive(&bytes, &mut pc.wire);
+        }
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    (mean(&applied), mean(&reported))
+}
+
+#[test]
+fn telemetry_at_half_the_tick_rate_misses_part_of_a_moves_pwm() {
+    // Setpoints at 500 Hz step the target every other tick, so the PWM has a two-tick component;
+    // Telemetry at 500 Hz samples it at one phase. Over a move the reported mean stays within
+    // half a PWM of the applied one, but the up-and-down difference, where the calibration's
+    // electrical fit finds the back-EMF, comes out short (measured: 26.29 against 26.59 PWM,
+    // 0.014 V of the 0.12 V the back-EMF accounts for): why `calibrate --driver serial` finds
+    // the torque constant low (docs/MODELS.md, "Calibration over the serial link").
+    let mut pc = started();
+    let range = pc.robot.geometry.joint_range;
+    let (lo, hi) = (
+        range[0] + 0.3 * (range[1] - range[0]),
+        range[0] + 0.7 * (range[1] - range[0]),
+    );
+    pc.track(lo, 1500);
+    let (up_applied, up_reported) = move_means(&mut pc, lo, hi);
+    let (down_applied, down_reported) = move_means(&mut pc, hi, lo);
+    eprintln!(
+        "up: applied {up_applied:.3}, reported {up_reported:.3}; down: applied \
+         {down_applied:.3}, reported {down_reported:.3} PWM"
+    );
+    assert!((up_applied - up_reported).abs() < 0.5);
+    assert!((down_applied - down_reported).abs() < 0.5);
+    let (applied, reported) = (up_applied - down_applied, up_reported - down_reported);
+    assert!(
+        reported < applied,
+        "the reported difference falls short: {reported} < {applied}"
+    );
+}
