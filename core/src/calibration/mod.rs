@@ -16,7 +16,10 @@
 //! 2. **Loads, from the torque balance at constant speed**: M·i = τ_spring + τ_gravity + f·sgn ω.
 //!    With M known and gravity taken from the nominal masses, the current left over is linear in the
 //!    spring rate k and preload F0 (τ_spring = (k·Δx + F0)·lever, eqs. 5-7) and the Coulomb
-//!    friction f, sample by sample: rows [Δx·lever/M, lever/M, sgn ω/M] → i − τ_gravity/M.
+//!    friction f, sample by sample: rows [Δx·lever/M, lever/M, sgn ω/M] → i − τ_gravity/M. A
+//!    robot without springs (stiffness 0: [`RobotDescription::has_spring`]) has no spring
+//!    columns: rows [sgn ω/M, 1] fit its friction and a constant current offset, and the fit
+//!    gives no spring values (0).
 //!
 //! What the fits cannot tell apart, and so do not try to: an encoder zero error δ shifts the
 //! spring's torque by about k·lever²·δ, which over a 15° stroke has nearly the shape of a preload, so
@@ -92,6 +95,9 @@ pub struct JointFit {
     pub spring_preload: f64,
     /// Coulomb friction, N·m.
     pub coulomb_friction: f64,
+    /// A constant current the loads do not explain (a current-sensor offset), A: fitted only for a
+    /// robot without springs; with springs the preload absorbs it.
+    pub current_offset: f64,
     /// RMS of the electrical fit's residuals, V.
     pub electrical_rms: f64,
     /// RMS of the load fit's residuals, A.
@@ -151,6 +157,7 @@ pub fn fit(robot: &RobotDescription, moves: &[Move]) -> Result<Fitted, Calibrati
                 .collect()
         })
         .collect();
+    let sprung = robot.has_spring();
     let mut joints = Vec::with_capacity(3);
     let mut samples = 0;
     for j in 0..3 {
@@ -177,23 +184,39 @@ pub fn fit(robot: &RobotDescription, moves: &[Move]) -> Result<Fitted, Calibrati
                 if !g[j].is_finite() {
                     continue;
                 }
-                let (extension, lever) = spring_shape(robot, s.theta[j]);
-                load_rows.push(vec![
-                    extension * lever / torque_constant,
-                    lever / torque_constant,
-                    m.direction[j] / torque_constant,
-                    s.current[j] - g[j] / torque_constant,
-                ]);
+                let friction = m.direction[j] / torque_constant;
+                let load = s.current[j] - g[j] / torque_constant;
+                load_rows.push(if sprung {
+                    let (extension, lever) = spring_shape(robot, s.theta[j]);
+                    vec![
+                        extension * lever / torque_constant,
+                        lever / torque_constant,
+                        friction,
+                        load,
+                    ]
+                } else {
+                    // No spring: its two columns would be zero (a degenerate fit); what is left
+                    // is the friction and a constant current offset, which the preload absorbs
+                    // where there is a spring.
+                    vec![friction, 1.0, load]
+                });
             }
         }
         samples = load_rows.len();
-        let l = least_squares("load", 3, &load_rows)?;
+        let l = least_squares("load", if sprung { 3 } else { 2 }, &load_rows)?;
+        let c = &l.coefficients;
+        let (spring_rate, spring_preload, coulomb_friction, current_offset) = if sprung {
+            (c[0], c[1], c[2].abs(), 0.0)
+        } else {
+            (0.0, 0.0, c[0].abs(), c[1])
+        };
         joints.push(JointFit {
             torque_constant,
             resistance,
-            spring_rate: l.coefficients[0],
-            spring_preload: l.coefficients[1],
-            coulomb_friction: l.coefficients[2].abs(),
+            spring_rate,
+            spring_preload,
+            coulomb_friction,
+            current_offset,
             electrical_rms: e.rms_residual,
             load_rms: l.rms_residual,
             condition: [e.condition, l.condition],

@@ -95,3 +95,30 @@ fn a_fit_without_moves_is_refused_and_so_is_a_description_that_no_robot_has() {
     let e = robot.validate().expect_err("a negative torque constant");
     assert!(e.to_string().contains("calibration.torque_constant"), "{e}");
 }
+
+#[test]
+fn a_robot_without_springs_is_fitted_for_what_it_has() {
+    // The shipped robot with its springs taken off (stiffness 0 is no spring): the fit keeps the
+    // torque constant, the friction and a current offset, and gives no spring values.
+    let mut robot = shipped();
+    robot.spring.stiffness = 0.0;
+    robot.plant.spring_rate = [0.0; 3];
+    robot.plant.spring_preload = [0.0; 3];
+    assert!(!robot.has_spring());
+    let options = Options {
+        repeats: 1,
+        ..Options::default()
+    };
+    let (fitted, _) = calibrate::run(&robot, options).expect("calibration without springs");
+    for (j, f) in fitted.joints.iter().enumerate() {
+        let [m, _, _, friction, r] = plant_values(&robot, j);
+        eprintln!("joint {j}: {f:?}");
+        within("torque constant", j, f.torque_constant, m, 0.05);
+        within("resistance", j, f.resistance, r, 0.03);
+        within("Coulomb friction", j, f.coulomb_friction, friction, 0.3);
+        assert_eq!((f.spring_rate, f.spring_preload), (0.0, 0.0), "joint {j}");
+        assert!(f.current_offset.abs() < 0.05, "joint {j}: {f:?}");
+    }
+    let calibrated = fitted.apply_to(&robot);
+    calibrated.validate().expect("a robot");
+}

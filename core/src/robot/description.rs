@@ -405,6 +405,12 @@ impl PlantDeviations {
 }
 
 impl RobotDescription {
+    /// Whether the legs have springs: a spring of stiffness 0 is none (a robot that balances
+    /// without springs, such as a haptic delta, describes it so).
+    pub fn has_spring(&self) -> bool {
+        self.spring.stiffness > 0.0
+    }
+
     /// This description with an ideal plant: [`PlantDeviations::none`].
     pub fn ideal(mut self) -> Self {
         self.plant = PlantDeviations::none();
