@@ -64,15 +64,29 @@ fn calibrate_sweeps_the_emulated_board_over_the_serial_link_and_writes_the_fit()
             c.spring_rate[j],
             dk * 100.0
         );
-        // Measured: M and k 13-23% low over the link (the simulator's own sweep, and the same sweep
-        // in the real-time loop on the simulator, are within 3%): not yet the issue's 5%; see
-        // docs/MODELS.md, "Calibration over the serial link". What holds: the sweep runs through,
-        // the fit is of the right size and sign, and M and k err alike (the load fit scales k
-        // with M).
-        assert!(dm.abs() < 0.3 && dk.abs() < 0.3, "joint {j}: {dm} {dk}");
+        // Over the link the joint loop runs in the server (`--inner-loop pc`, 333 Hz) and each
+        // sample pairs the current with the PWM the board says it applied from that tick on, at
+        // the board's time (the state's `pwm_applied`, `board_time_us`). What is left is not yet
+        // the issue's 5%: M and k scatter by up to 11% run to run (docs/MODELS.md, "Calibration
+        // over the serial link"); 15% is what this checks, and M and k alike.
+        assert!(dm.abs() < 0.15 && dk.abs() < 0.15, "joint {j}: {dm} {dk}");
         assert!(
-            (dm - dk).abs() < 0.05,
+            (dm - dk).abs() < 0.03,
             "joint {j}: M and k alike: {dm} {dk}"
+        );
+        // The resistance is what the voltage is mostly made of: as the simulator's sweep has it.
+        let r =
+            robot.actuator.resistance * (1.0 + p.resistance[j]) / (1.0 + p.current_gain_error[j]);
+        let resistance: f64 = stdout
+            .lines()
+            .find(|l| l.starts_with(&format!("| {j} | ")))
+            .and_then(|l| l.split('|').nth(6))
+            .and_then(|c| c.trim().parse().ok())
+            .expect("the table's R/gain");
+        println!("joint {j}: R/gain {resistance:.3} against {r:.3}");
+        assert!(
+            (resistance / r - 1.0).abs() < 0.03,
+            "joint {j}: R {resistance} against {r}"
         );
     }
 }

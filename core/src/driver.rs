@@ -44,6 +44,9 @@ pub struct BoardLoop {
     pub limiting: [bool; 3],
     /// The joint's PWM is at ±pwm_max.
     pub saturated: [bool; 3],
+    /// The board's clock at the tick the telemetry reports, µs (wraps every 71 minutes): when the
+    /// measurement was taken, which the PC's own loop time says only to within a tick.
+    pub board_time_us: u32,
 }
 
 /// What the motor drivers are told in one cycle: the H-bridge direction pins and 8-bit PWM of each

@@ -96,12 +96,21 @@ pub struct CalibrateArgs {
 
     /// Which robot the sweep drives: `sim` (the description's simulated plant, faster than real
     /// time), or `serial:PATH` for the board on a serial port (in real time, through the server's
-    /// control loop).
+    /// control loop). Over serial the joint loop runs in the server whatever `--inner-loop`
+    /// says: the board's own loop reports its PWM every other tick only, too little to see the
+    /// back-EMF in (docs/MODELS.md, "Calibration over the serial link").
     #[arg(long, default_value = "sim")]
     pub driver: DriverChoice,
 
     #[command(flatten)]
     pub serial: SerialArgs,
+
+    /// The server's loop rate for a sweep over serial, Hz: the joint loop's, and the rate of the
+    /// samples the fit gets. It must admit the link's round trip (a board answers a Ping after its
+    /// next 1 kHz tick: p99 2.0-2.2 ms on the emulator); the default, every third tick, leaves a
+    /// loaded machine's jitter room.
+    #[arg(long, default_value_t = 1000.0 / 3.0, value_parser = rate_in(10.0, 1000.0))]
+    pub rate: f64,
 
     #[command(flatten)]
     pub robot: RobotArg,

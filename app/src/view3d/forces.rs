@@ -160,6 +160,7 @@ mod tests {
             status: JointStatus::Tracking,
             current_expected: 0.0,
             pwm: 0,
+            pwm_applied: None,
             encoder_counts: 0,
             spring_force: 1.0,
             ..JointState::default()

@@ -202,6 +202,7 @@ mod tests {
             status: JointStatus::Tracking,
             current_expected: 0.0,
             pwm: 0,
+            pwm_applied: None,
             encoder_counts: 0,
             spring_force: 0.0,
             ..JointState::default()

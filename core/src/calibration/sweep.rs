@@ -39,13 +39,15 @@ impl Default for Options {
 /// What one cycle measured, in a move.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
-    /// Loop time, s.
+    /// When it was measured, s: the board's clock where the snapshot has it (over the link a
+    /// cycle's measurement is up to a tick older than the loop's time says, by an amount that
+    /// beats with the loop's rate), else the loop's time.
     pub t: f64,
     /// Measured joint angles, rad.
     pub theta: [f64; 3],
     /// Measured currents, A.
     pub current: [f64; 3],
-    /// PWM applied, counts.
+    /// PWM applied from this sample to the next, counts.
     pub pwm: [i16; 3],
 }
 
@@ -134,6 +136,8 @@ pub struct Sweep {
     last_setpoint: Option<(f64, Vector3<f64>)>,
     started: bool,
     moves: Vec<Move>,
+    /// The board's clock unwrapped: its last reading, µs, and the seconds it has counted.
+    board_clock: Option<(u32, f64)>,
 }
 
 impl Sweep {
@@ -170,6 +174,7 @@ impl Sweep {
             last_setpoint: None,
             started: false,
             moves: Vec::new(),
+            board_clock: None,
         })
     }
 
@@ -190,8 +195,20 @@ impl Sweep {
             + 2.0
     }
 
+    /// When `s` was measured, s: the board's clock, unwrapped, or the loop's time.
+    fn measured_at(&mut self, s: &Snapshot) -> f64 {
+        let Some(us) = s.board_time_us else {
+            return s.t;
+        };
+        let (last, seconds) = self.board_clock.unwrap_or((us, 0.0));
+        let seconds = seconds + f64::from(us.wrapping_sub(last)) * 1e-6;
+        self.board_clock = Some((us, seconds));
+        seconds
+    }
+
     /// One cycle: the snapshot in, what to send out.
     pub fn step(&mut self, s: &Snapshot) -> SweepStep {
+        let measured_at = self.measured_at(s);
         let setpoint = Vector3::from(s.setpoint);
         let speed = self.last_setpoint.map_or(0.0, |(t, p)| {
             if s.t > t {
@@ -232,12 +249,17 @@ impl Sweep {
             } => {
                 if speed >= 0.98 * self.max_speed {
                     let since = *at_speed_since.get_or_insert(s.t);
-                    if s.t - since >= self.options.skip {
+                    // A cycle that read the same telemetry as the last measured nothing new.
+                    let new = current.samples.last().is_none_or(|l| l.t < measured_at);
+                    if s.t - since >= self.options.skip && new {
                         current.samples.push(Sample {
-                            t: s.t,
+                            t: measured_at,
                             theta: s.joints.map(|j| j.theta),
                             current: s.joints.map(|j| j.current),
-                            pwm: s.joints.map(|j| j.pwm),
+                            // What the coils got over the interval from this measurement on:
+                            // the board's report where there is one (over the link the duty
+                            // written this cycle lands a tick or two later), else this cycle's.
+                            pwm: s.joints.map(|j| j.pwm_applied.unwrap_or(j.pwm)),
                         });
                     }
                 } else if at_speed_since.is_some() {

@@ -210,6 +210,7 @@ impl Units {
                 pwm: t.pwm,
                 limiting: [0, 1, 2].map(|j| status.contains(StatusBits::limit(j))),
                 saturated: [0, 1, 2].map(|j| status.contains(StatusBits::saturated(j))),
+                board_time_us: t.board_time_us,
             }),
         }
     }

@@ -86,6 +86,7 @@ impl Driver for BoardLike {
             pwm: pwm.pwm,
             limiting: self.loops.paused(),
             saturated: status.map(|s| s == JointStatus::Saturated),
+            board_time_us: 0,
         });
         self.sim.write(&pwm)
     }

@@ -21,6 +21,11 @@ pub struct Snapshot {
     pub t: f64,
     /// The active control mode.
     pub mode: Mode,
+    /// The board's clock when the measurement was taken, µs (wraps), where a board reports one:
+    /// over the link a cycle reads the latest telemetry, which is up to a tick old and now and
+    /// then the same as the last cycle's. `None` on the simulator.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub board_time_us: Option<u32>,
     /// End-effector (platform centre) position from the measured joint angles, m.
     pub ee: [f64; 3],
     /// The Cartesian target the controller tracks, m.
@@ -87,6 +92,13 @@ pub struct JointSnapshot {
     /// Signed PWM duty written this cycle (the sign is the H-bridge direction).
     #[serde(default)]
     pub pwm: i16,
+    /// The PWM the coils got over the interval this cycle's measurement starts, as the board's
+    /// telemetry reports it, where a board reports it. With the joint loop in the server
+    /// (`--inner-loop pc`) the duty written this cycle reaches the coils a tick or two later, so
+    /// `pwm` and the measured current are not of the same interval; this one is (the calibration's
+    /// coil equation pairs them). `None` on the simulator, whose `pwm` is applied at once.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pwm_applied: Option<i16>,
     /// Encoder counts since power-on.
     #[serde(default)]
     pub encoder_counts: i32,
@@ -149,6 +161,7 @@ impl Supervisor {
                 status,
                 current_expected: expected[i],
                 pwm: self.command.pwm[i],
+                pwm_applied: self.last.board_loop.map(|b| b.pwm[i]),
                 encoder_counts: self.last.encoder_counts[i],
                 spring_force: spring(&self.robot, i, self.last.theta[i]).force,
                 paused: paused[i] && self.mode == Mode::Position,
@@ -169,6 +182,7 @@ impl Supervisor {
             seq: self.seq,
             t: self.t,
             mode: self.mode,
+            board_time_us: self.last.board_loop.map(|b| b.board_time_us),
             ee: self.ee.into(),
             target: self.target.into(),
             estop: self.estop,

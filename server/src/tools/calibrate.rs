@@ -13,13 +13,11 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use delta_core::calibration::{Fitted, Options};
+use delta_core::driver::InnerLoop;
 use delta_core::robot::{Calibration, RobotDescription};
 use delta_core::scenarios::{calibrate, trips};
-use delta_server::cli::{CalibrateArgs, DriverChoice};
+use delta_server::cli::{CalibrateArgs, DriverChoice, InnerLoopArg};
 use delta_server::drivers::serial::{SerialDriver, SerialOptions};
-
-/// The control loop's rate for a sweep on a serial driver, Hz.
-const SERIAL_RATE_HZ: f64 = 1000.0;
 
 pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
     let robot = delta_assets::resolve(&args.robot.robot)?;
@@ -37,18 +35,29 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
             let estimate =
                 delta_core::calibration::Sweep::new(&robot, options)?.duration_estimate();
             println!("Calibration sweep on {port}, in real time: about {estimate:.0} s.");
-            let serial_options = SerialOptions::from_args(port, &args.serial, SERIAL_RATE_HZ);
+            // The joint loop in the server, whatever `--inner-loop` says: the board's loop can
+            // only report every other tick's PWM (its telemetry runs at half its tick rate), and
+            // its PWM alternates tick to tick, so the mean voltage over a move comes out short
+            // of the back-EMF (M and k 11-23% low, docs/MODELS.md). With the loop here every
+            // telemetry reports the PWM the coils got over the interval it starts.
+            if args.serial.inner_loop != InnerLoopArg::Pc {
+                println!("The joint loop runs in the server for the sweep (--inner-loop pc).");
+            }
+            let serial_options = SerialOptions {
+                inner_loop: InnerLoop::Pc,
+                ..SerialOptions::from_args(port, &args.serial, args.rate)
+            };
             let driver = SerialDriver::open(&robot, &serial_options)?;
             let (fitted, _) = delta_server::calibration::run(
                 &robot,
                 Box::new(driver),
-                SERIAL_RATE_HZ,
+                args.rate,
                 options,
                 |what| eprintln!("calibrate: {what}"),
             )
             .context("calibration sweep over the serial link")?;
             print_table(&robot, &fitted, "described `[plant]`");
-            write_out(args, &fitted)?;
+            write_out(args, &robot, &fitted)?;
             return Ok(ExitCode::SUCCESS);
         }
     };
@@ -69,15 +78,19 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
             u.trips, u.paused_cycles, u.worst_hold_mismatch
         );
     }
-    write_out(args, &fitted)?;
+    write_out(args, &robot, &fitted)?;
     Ok(ExitCode::SUCCESS)
 }
 
 /// `--out`: the description with the fitted `[calibration]`.
-fn write_out(args: &CalibrateArgs, fitted: &Fitted) -> anyhow::Result<()> {
+fn write_out(
+    args: &CalibrateArgs,
+    robot: &RobotDescription,
+    fitted: &Fitted,
+) -> anyhow::Result<()> {
     if let Some(out) = &args.out {
         let source = delta_assets::source_file(&args.robot.robot)?;
-        write_calibration(&source, out, &fitted.calibration())?;
+        write_calibration(&source, out, &fitted.calibration(), robot.has_spring())?;
         println!("\nwrote {} with its [calibration]", out.display());
     }
     Ok(())
@@ -119,7 +132,12 @@ fn print_table(robot: &RobotDescription, fitted: &Fitted, plant: &str) {
 
 /// Writes `source`'s description to `out` with `[calibration]` set (comments and layout kept),
 /// and checks that the result loads.
-fn write_calibration(source: &Path, out: &Path, c: &Calibration) -> anyhow::Result<()> {
+fn write_calibration(
+    source: &Path,
+    out: &Path,
+    c: &Calibration,
+    springs: bool,
+) -> anyhow::Result<()> {
     let text = std::fs::read_to_string(source)
         .with_context(|| format!("cannot read {}", source.display()))?;
     let mut doc: toml_edit::DocumentMut = text
@@ -138,8 +156,11 @@ fn write_calibration(source: &Path, out: &Path, c: &Calibration) -> anyhow::Resu
          # instead of the nominal torque constant and spring (delta_core::calibration).\n",
     );
     table["torque_constant"] = array(c.torque_constant, 1e5);
-    table["spring_rate"] = array(c.spring_rate, 1e2);
-    table["spring_preload"] = array(c.spring_preload, 1e4);
+    // A robot without springs gets no spring values (they default to none).
+    if springs {
+        table["spring_rate"] = array(c.spring_rate, 1e2);
+        table["spring_preload"] = array(c.spring_preload, 1e4);
+    }
     table["coulomb_friction"] = array(c.coulomb_friction, 1e6);
     doc["calibration"] = toml_edit::Item::Table(table);
     let new = doc.to_string();
