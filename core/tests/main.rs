@@ -7,4 +7,5 @@ mod allocations;
 mod control;
 mod feedforward;
 mod haptic;
+mod noise;
 mod physics;

@@ -14,7 +14,7 @@ use crate::link::{
     Config, ConfigFlags, ContinuousGains, FixedGains, LinkError, Mode, Setpoint, SetpointFlags,
     StatusBits, Telemetry,
 };
-use crate::robot::RobotDescription;
+use crate::robot::{PidForm, RobotDescription};
 
 /// The current filter the board's limit decides on, s (the server's joint loop uses the same).
 pub const CURRENT_FILTER: f64 = 0.003;
@@ -145,6 +145,10 @@ impl Units {
                 ConfigFlags::COMPLIANCE
             } else {
                 ConfigFlags::EMPTY
+            } | if c.pid_form == PidForm::AsPrinted {
+                ConfigFlags::AS_PRINTED
+            } else {
+                ConfigFlags::EMPTY
             },
             telemetry_divisor: divisor,
             pwm_max: self.pwm_max,
@@ -206,6 +210,7 @@ impl Units {
                 pwm: t.pwm,
                 limiting: [0, 1, 2].map(|j| status.contains(StatusBits::limit(j))),
                 saturated: [0, 1, 2].map(|j| status.contains(StatusBits::saturated(j))),
+                board_time_us: t.board_time_us,
             }),
         }
     }

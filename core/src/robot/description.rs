@@ -181,6 +181,14 @@ pub struct Electronics {
     pub pwm_max: u16,
     /// The driver's current limit, A.
     pub current_clamp: f64,
+    /// The H-bridges' PWM frequency, Hz (the firmware's Timer4: 16 MHz / 765); the simulator's
+    /// current sensors see the coil's ripple at it (`sim::pwm_ripple`).
+    #[serde(default = "default_pwm_frequency")]
+    pub pwm_frequency: f64,
+}
+
+fn default_pwm_frequency() -> f64 {
+    crate::sim::pwm_ripple::FIRMWARE_PWM_FREQUENCY
 }
 
 /// Position and current sensing.
@@ -235,6 +243,24 @@ pub struct Control {
     pub compliance: bool,
     /// A joint whose measured current leaves expected ± this pauses its PID, A.
     pub compliance_margin: f64,
+    /// Which reading of eq. 11 runs: the derived velocity form (default) or the paper's literal one.
+    #[serde(default)]
+    pub pid_form: PidForm,
+}
+
+/// `control.pid_form`: how eq. 11 is read (`docs/CONTROL.md`, "Eq. 11 as printed").
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum PidForm {
+    /// The velocity form the paper's prose describes: ΔPWM = K_p Δe + K_i T e − K_d Δṅ, so the PWM
+    /// is what a positional PID gives.
+    #[default]
+    Restored,
+    /// Eq. 11 literally: PWM_k = PWM_{k−1} + K_p e + K_i Σe + K_d Δe, each term integrated once
+    /// more than its name says (the P term acts as an integral, the I term as a double integral).
+    AsPrinted,
 }
 
 /// Virtual dynamics of the haptic modes, per Cartesian axis.
@@ -391,6 +417,12 @@ impl PlantDeviations {
 }
 
 impl RobotDescription {
+    /// Whether the legs have springs: a spring of stiffness 0 is none (a robot that balances
+    /// without springs, such as a haptic delta, describes it so).
+    pub fn has_spring(&self) -> bool {
+        self.spring.stiffness > 0.0
+    }
+
     /// This description with an ideal plant: [`PlantDeviations::none`].
     pub fn ideal(mut self) -> Self {
         self.plant = PlantDeviations::none();

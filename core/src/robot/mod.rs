@@ -11,7 +11,7 @@ mod validate;
 
 pub use description::{
     Actuator, ActuatorKind, Calibration, Control, Electronics, ForceSensor, Friction, Geometry,
-    Haptics, Masses, Motion, Mounting, PlantDeviations, RobotDescription, Sensors, Simulation,
-    Spring,
+    Haptics, Masses, Motion, Mounting, PidForm, PlantDeviations, RobotDescription, Sensors,
+    Simulation, Spring,
 };
 pub use error::DescriptionError;

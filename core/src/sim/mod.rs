@@ -7,6 +7,7 @@ mod dynamics;
 pub mod friction;
 pub mod loads;
 mod plant;
+pub mod pwm_ripple;
 pub mod sensors;
 
 pub use as_built::AsBuilt;
@@ -93,11 +94,12 @@ impl Driver for SimDriver {
             self.encoders[1].count(theta[1]),
             self.encoders[2].count(theta[2]),
         ];
+        let (pwm, t) = (self.plant.pwm(), self.plant.time());
         let rng = &mut self.rng;
         let current_counts = [
-            self.current_sensors[0].sample(sensed[0], rng),
-            self.current_sensors[1].sample(sensed[1], rng),
-            self.current_sensors[2].sample(sensed[2], rng),
+            self.current_sensors[0].sample_driven(sensed[0], pwm[0], t, rng),
+            self.current_sensors[1].sample_driven(sensed[1], pwm[1], t, rng),
+            self.current_sensors[2].sample_driven(sensed[2], pwm[2], t, rng),
         ];
         let sigma = if self.plant.robot().simulation.noise {
             self.plant.robot().force_sensor.noise

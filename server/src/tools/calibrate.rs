@@ -3,17 +3,21 @@
 //! trips with the nominal model and with the fitted one, and optionally the robot's TOML written
 //! back with a `[calibration]` section.
 //!
-//! Only on the simulator for now: the sweep is a pure state machine over snapshots, so driving it
-//! through the serial driver is a matter of running it in the server's loop (not done yet).
+//! With `--driver serial:PATH` the sweep runs on the board (or the board emulator) in the server's
+//! control loop, in real time ([`delta_server::calibration`]); the table then sets the fit beside
+//! the description's `[plant]` (which is what the emulator runs, and only a guess for a real
+//! board), and the false trips, which need the simulator, are not judged.
 
 use std::path::Path;
 use std::process::ExitCode;
 
 use anyhow::Context;
 use delta_core::calibration::{Fitted, Options};
+use delta_core::driver::InnerLoop;
 use delta_core::robot::{Calibration, RobotDescription};
 use delta_core::scenarios::{calibrate, trips};
-use delta_server::cli::CalibrateArgs;
+use delta_server::cli::{CalibrateArgs, DriverChoice, InnerLoopArg};
+use delta_server::drivers::serial::{SerialDriver, SerialOptions};
 
 pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
     let robot = delta_assets::resolve(&args.robot.robot)?;
@@ -21,8 +25,43 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
         repeats: usize::from(args.repeats),
         ..Options::default()
     };
-    let (fitted, _) = calibrate::run(&robot, options).context("calibration sweep")?;
-    print_table(&robot, &fitted);
+    let fitted = match &args.driver {
+        DriverChoice::Sim => {
+            calibrate::run(&robot, options)
+                .context("calibration sweep")?
+                .0
+        }
+        DriverChoice::Serial(port) => {
+            let estimate =
+                delta_core::calibration::Sweep::new(&robot, options)?.duration_estimate();
+            println!("Calibration sweep on {port}, in real time: about {estimate:.0} s.");
+            // The joint loop in the server, whatever `--inner-loop` says: the board's loop can
+            // only report every other tick's PWM (its telemetry runs at half its tick rate), and
+            // its PWM alternates tick to tick, so the mean voltage over a move comes out short
+            // of the back-EMF (M and k 11-23% low, docs/MODELS.md). With the loop here every
+            // telemetry reports the PWM the coils got over the interval it starts.
+            if args.serial.inner_loop != InnerLoopArg::Pc {
+                println!("The joint loop runs in the server for the sweep (--inner-loop pc).");
+            }
+            let serial_options = SerialOptions {
+                inner_loop: InnerLoop::Pc,
+                ..SerialOptions::from_args(port, &args.serial, args.rate)
+            };
+            let driver = SerialDriver::open(&robot, &serial_options)?;
+            let (fitted, _) = delta_server::calibration::run(
+                &robot,
+                Box::new(driver),
+                args.rate,
+                options,
+                |what| eprintln!("calibrate: {what}"),
+            )
+            .context("calibration sweep over the serial link")?;
+            print_table(&robot, &fitted, "described `[plant]`");
+            write_out(args, &robot, &fitted)?;
+            return Ok(ExitCode::SUCCESS);
+        }
+    };
+    print_table(&robot, &fitted, "plant");
     let calibrated = fitted.apply_to(&robot);
     let before = trips::unforced(&robot).context("false trips, nominal model")?;
     let after = trips::unforced(&calibrated).context("false trips, calibrated model")?;
@@ -39,22 +78,33 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
             u.trips, u.paused_cycles, u.worst_hold_mismatch
         );
     }
-    if let Some(out) = &args.out {
-        let source = delta_assets::source_file(&args.robot.robot)?;
-        write_calibration(&source, out, &fitted.calibration())?;
-        println!("\nwrote {} with its [calibration]", out.display());
-    }
+    write_out(args, &robot, &fitted)?;
     Ok(ExitCode::SUCCESS)
 }
 
-fn print_table(robot: &RobotDescription, fitted: &Fitted) {
+/// `--out`: the description with the fitted `[calibration]`.
+fn write_out(
+    args: &CalibrateArgs,
+    robot: &RobotDescription,
+    fitted: &Fitted,
+) -> anyhow::Result<()> {
+    if let Some(out) = &args.out {
+        let source = delta_assets::source_file(&args.robot.robot)?;
+        write_calibration(&source, out, &fitted.calibration(), robot.has_spring())?;
+        println!("\nwrote {} with its [calibration]", out.display());
+    }
+    Ok(())
+}
+
+/// The fit beside `plant`: the description's `[plant]`, the simulator's (and the emulator's) truth.
+fn print_table(robot: &RobotDescription, fitted: &Fitted, plant: &str) {
     let p = &robot.plant;
     println!(
         "Calibration sweep: {} moves, {} samples per joint.\n",
         fitted.moves, fitted.samples
     );
     println!(
-        "| joint | M (N·m/A) fitted / plant | k (N/m) fitted / plant | F0 (N) fitted / plant | f (mN·m) fitted / plant | R/gain (Ω) | residuals (mV, mA) |"
+        "| joint | M (N·m/A) fitted / {plant} | k (N/m) fitted / {plant} | F0 (N) fitted / {plant} | f (mN·m) fitted / {plant} | R/gain (Ω) | residuals (mV, mA) |"
     );
     println!("|---|---|---|---|---|---|---|");
     for (j, f) in fitted.joints.iter().enumerate() {
@@ -82,7 +132,12 @@ fn print_table(robot: &RobotDescription, fitted: &Fitted) {
 
 /// Writes `source`'s description to `out` with `[calibration]` set (comments and layout kept),
 /// and checks that the result loads.
-fn write_calibration(source: &Path, out: &Path, c: &Calibration) -> anyhow::Result<()> {
+fn write_calibration(
+    source: &Path,
+    out: &Path,
+    c: &Calibration,
+    springs: bool,
+) -> anyhow::Result<()> {
     let text = std::fs::read_to_string(source)
         .with_context(|| format!("cannot read {}", source.display()))?;
     let mut doc: toml_edit::DocumentMut = text
@@ -101,8 +156,11 @@ fn write_calibration(source: &Path, out: &Path, c: &Calibration) -> anyhow::Resu
          # instead of the nominal torque constant and spring (delta_core::calibration).\n",
     );
     table["torque_constant"] = array(c.torque_constant, 1e5);
-    table["spring_rate"] = array(c.spring_rate, 1e2);
-    table["spring_preload"] = array(c.spring_preload, 1e4);
+    // A robot without springs gets no spring values (they default to none).
+    if springs {
+        table["spring_rate"] = array(c.spring_rate, 1e2);
+        table["spring_preload"] = array(c.spring_preload, 1e4);
+    }
     table["coulomb_friction"] = array(c.coulomb_friction, 1e6);
     doc["calibration"] = toml_edit::Item::Table(table);
     let new = doc.to_string();
