@@ -235,11 +235,13 @@ fn imports_run_one_way() {
     let layers = layers(&lib);
     let mut files = Vec::new();
     sources(&src, &src, &mut files);
-    // The binary and its tools sit above the library; this module is a test.
+    // The binary and its tools sit above the library; this module is a test, and so is a module's
+    // `tests.rs` (like the inline tests `code` leaves out, it may reach any layer).
     files.retain(|(m, _)| {
         !["lib", "main", "layering"].contains(&m.as_str())
             && m != "tools"
             && !m.starts_with("tools::")
+            && !m.ends_with("::tests")
     });
     let mut problems = violations(&layers, &files);
     let modules: Vec<&str> = files
