@@ -110,6 +110,13 @@ pub struct JointLoops {
     ff_scale: u32,
     /// The integers for the last period used, and that period.
     params: Option<(f64, LoopParams)>,
+    /// Encoder counts per radian and 1/16 ADC counts per ampere: the board's units, fixed by the
+    /// description (worked out once, not per cycle).
+    counts_per_radian: f64,
+    q4_per_amp: f64,
+    /// Volts per PWM count, V / pwm_max (the feedforward divides by it, as it always has: a
+    /// product with its reciprocal would round 59.5 to 59).
+    volts_per_pwm: f64,
 }
 
 impl JointLoops {
@@ -127,6 +134,9 @@ impl JointLoops {
             last_feedforward_current: [0.0; 3],
             ff_scale: 0,
             params: None,
+            counts_per_radian: robot.sensors.counts_per_radian(),
+            q4_per_amp: 16.0 / robot.sensors.amps_per_count(),
+            volts_per_pwm: robot.electronics.supply_voltage / f64::from(robot.electronics.pwm_max),
         }
     }
 
@@ -220,11 +230,10 @@ impl JointLoops {
     /// The feedforward for a model current, A, with the feedforward `on` or off, as whole PWM (what
     /// a board's Setpoint carries): R·i / (V/pwm_max), rounded, within ±pwm_max.
     fn feedforward_pwm(&self, on: bool, current: f64) -> i16 {
-        let e = &self.robot.electronics;
-        let max = f64::from(e.pwm_max);
-        let pwm = current * self.robot.actuator.resistance / (e.supply_voltage / max);
+        let max = f64::from(self.robot.electronics.pwm_max);
+        let pwm = current * self.robot.actuator.resistance / self.volts_per_pwm;
         if on && pwm.is_finite() {
-            pwm.round().clamp(-max, max) as i16
+            round(pwm).clamp(-max, max) as i16
         } else {
             0
         }
@@ -260,8 +269,7 @@ impl JointLoops {
                 params
             }
         };
-        let counts_per_radian = self.robot.sensors.counts_per_radian();
-        let q4_per_amp = 16.0 / self.robot.sensors.amps_per_count();
+        let (counts_per_radian, q4_per_amp) = (self.counts_per_radian, self.q4_per_amp);
         let mut pwm = [0i16; 3];
         for i in 0..3 {
             if targets.feedforward_current[i].is_finite() {
@@ -271,7 +279,7 @@ impl JointLoops {
             // the encoder resolves it); the current from the zero, the expected current and the
             // feedforward in the board's units.
             let n = m.encoder_counts[i];
-            let error = ((targets.theta[i] - m.theta[i]) * counts_per_radian).round();
+            let error = round((targets.theta[i] - m.theta[i]) * counts_per_radian);
             let target = (f64::from(n) + error).clamp(f64::from(i32::MIN), f64::from(i32::MAX));
             let setpoint = JointSetpoint {
                 target: target as i32,
@@ -292,15 +300,64 @@ impl JointLoops {
 /// A value in 1/16 ADC counts, rounded, held to an i16 (0 for a value that is not a number).
 fn q4(value: f64) -> i16 {
     if value.is_finite() {
-        value.round().clamp(-32767.0, 32767.0) as i16
+        round(value).clamp(-32767.0, 32767.0) as i16
     } else {
         0
     }
 }
 
+/// `f64::round` (half away from zero), exactly, without the libm call: twelve a control cycle.
+/// The truncation toward zero and the fraction it leaves are both exact for |x| < 2⁶³; beyond, x
+/// is whole already.
+fn round(x: f64) -> f64 {
+    if x.is_nan() || x.abs() >= 9.0e18 {
+        return x;
+    }
+    let whole = x as i64;
+    let fraction = x - whole as f64;
+    let step = if fraction >= 0.5 {
+        1
+    } else if fraction <= -0.5 {
+        -1
+    } else {
+        0
+    };
+    (whole + step) as f64
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn round_is_f64_round() {
+        let mut values = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            0.49999999999999994,
+            -0.49999999999999994,
+            4503599627370495.5,
+            4503599627370497.0,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NAN,
+        ];
+        let mut rng = crate::rng::Rng::new(3);
+        values.extend((0..100_000).map(|_| (rng.uniform() - 0.5) * 2e4));
+        for x in values {
+            let (ours, std) = (round(x), x.round());
+            assert!(
+                ours == std || (ours.is_nan() && std.is_nan()),
+                "{x}: {ours} vs {std}"
+            );
+        }
+    }
 
     const DT: f64 = 1e-3;
 

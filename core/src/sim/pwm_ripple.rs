@@ -41,7 +41,11 @@ pub const FIRMWARE_PWM_FREQUENCY: f64 = 16.0e6 / 765.0;
 pub const ADC_CONVERSION: f64 = 13.0 * 128.0 / 16.0e6;
 
 /// The PWM ripple of one robot's coils as its current sensors see it.
-#[derive(Debug, Clone, Copy, PartialEq)]
+///
+/// Everything but the phase depends only on |pwm|, so the filtered triangle's segments are worked
+/// out once per duty in [`PwmRipple::new`] (`pwm_max + 1` entries): a reading then costs one `exp`,
+/// where solving the period's steady state per sample cost three and a fifth of the control cycle.
+#[derive(Debug, Clone, PartialEq)]
 pub struct PwmRipple {
     supply_voltage: f64,
     inductance: f64,
@@ -49,19 +53,42 @@ pub struct PwmRipple {
     pwm_max: f64,
     /// The sensor's corner, rad/s.
     omega: f64,
+    /// 1 / `frequency`, s.
+    period: f64,
+    /// The filtered triangle per |pwm| (index), `None` where there is no ripple.
+    shapes: Vec<Option<Shape>>,
+}
+
+/// One duty's periodic steady state of the sensor's filter driven by the triangle, as
+/// y(t) = `rise[0]` + a t + `rise[1]` e^{−ωt} for t < `t1` (rising at slope a), and
+/// y(s) = `fall[0]` − b s + `fall[1]` e^{−ωs} for s = t − `t1` (falling at slope b).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Shape {
+    t1: f64,
+    a: f64,
+    b: f64,
+    rise: [f64; 2],
+    fall: [f64; 2],
 }
 
 impl PwmRipple {
     /// The ripple of `robot`'s coils (its nominal inductance and supply; the ripple does not depend
     /// on R to first order) at `electronics.pwm_frequency`, through `sensors.current_bandwidth`.
     pub fn new(robot: &RobotDescription) -> Self {
-        Self {
+        let mut ripple = Self {
             supply_voltage: robot.electronics.supply_voltage,
             inductance: robot.actuator.inductance,
             frequency: robot.electronics.pwm_frequency,
             pwm_max: f64::from(robot.electronics.pwm_max.max(1)),
             omega: std::f64::consts::TAU * robot.sensors.current_bandwidth,
-        }
+            period: 1.0 / robot.electronics.pwm_frequency,
+            shapes: Vec::new(),
+        };
+        let top = robot.electronics.pwm_max.max(1);
+        ripple.shapes = (0..=top)
+            .map(|pwm| ripple.shape(i16::try_from(pwm).unwrap_or(i16::MAX)))
+            .collect();
+        ripple
     }
 
     /// The duty of a PWM command, 0..=1.
@@ -76,14 +103,12 @@ impl PwmRipple {
         if pp.is_finite() { pp } else { 0.0 }
     }
 
-    /// The ripple as the sensor's output carries it, A (zero mean over a period), at `phase` of
-    /// the PWM period (0 = the start of the on-time, where the coil current is at its lowest for
-    /// positive PWM).
-    pub fn sensed(&self, pwm: i16, phase: f64) -> f64 {
+    /// Solves the filter's periodic steady state for one duty.
+    fn shape(&self, pwm: i16) -> Option<Shape> {
         let pp = self.peak_to_peak(pwm);
         let d = self.duty(pwm);
-        if pp <= 0.0 || !(self.frequency > 0.0 && self.omega > 0.0 && phase.is_finite()) {
-            return 0.0;
+        if pp <= 0.0 || !(self.frequency > 0.0 && self.omega > 0.0) {
+            return None;
         }
         let period = 1.0 / self.frequency;
         let (t1, t2) = (d * period, (1.0 - d) * period);
@@ -93,15 +118,54 @@ impl PwmRipple {
         let half = 0.5 * pp;
         // Rising from y0 at −Δ/2: y(t) = r(t) − a/ω + (y0 + Δ/2 + a/ω) e^{−ωt}; falling from y1 at
         // +Δ/2: y(s) = r(s) + b/ω + (y1 − Δ/2 − b/ω) e^{−ωs}; y(T) = y0 closes the period.
-        let y1_of = |y0: f64| half - a / w + (y0 + half + a / w) * e1;
         let y0 = (-half + b / w + e2 * (half - a / w + (half + a / w) * e1 - half - b / w))
             / (1.0 - e1 * e2);
-        let t = phase.rem_euclid(1.0) * period;
+        let y1 = half - a / w + (y0 + half + a / w) * e1;
+        let shape = Shape {
+            t1,
+            a,
+            b,
+            rise: [-half - a / w, y0 + half + a / w],
+            fall: [half + b / w, y1 - half - b / w],
+        };
+        [
+            t1,
+            a,
+            b,
+            shape.rise[0],
+            shape.rise[1],
+            shape.fall[0],
+            shape.fall[1],
+        ]
+        .iter()
+        .all(|v| v.is_finite())
+        .then_some(shape)
+    }
+
+    /// The ripple as the sensor's output carries it, A (zero mean over a period), at `phase` of
+    /// the PWM period (0 = the start of the on-time, where the coil current is at its lowest for
+    /// positive PWM).
+    pub fn sensed(&self, pwm: i16, phase: f64) -> f64 {
+        let Some(Some(shape)) = self.shapes.get(usize::from(pwm.unsigned_abs())) else {
+            return 0.0;
+        };
+        if !phase.is_finite() {
+            return 0.0;
+        }
+        let Shape {
+            t1,
+            a,
+            b,
+            rise,
+            fall,
+        } = *shape;
+        let w = self.omega;
+        let t = fraction(phase) * self.period;
         let y = if t < t1 {
-            -half + a * t - a / w + (y0 + half + a / w) * (-w * t).exp()
+            rise[0] + a * t + rise[1] * (-w * t).exp()
         } else {
             let s = t - t1;
-            half - b * s + b / w + (y1_of(y0) - half - b / w) * (-w * s).exp()
+            fall[0] - b * s + fall[1] * (-w * s).exp()
         };
         // Negative PWM drives the coil the other way: the same triangle, falling in the on-time.
         if pwm < 0 { -y } else { y }
@@ -109,8 +173,18 @@ impl PwmRipple {
 
     /// The phase of the PWM period at which channel `joint` is sampled at time `t`, 0..1.
     pub fn phase(&self, joint: usize, t: f64) -> f64 {
-        (self.frequency * (t - joint as f64 * ADC_CONVERSION)).rem_euclid(1.0)
+        fraction(self.frequency * (t - joint as f64 * ADC_CONVERSION))
     }
+}
+
+/// x − ⌊x⌋ for the phases met here (|x| < 2⁶³): through the integer cast, where `rem_euclid`'s
+/// `fmod` loops over the quotient's bits (a simulated hour is 75 million PWM periods).
+fn fraction(x: f64) -> f64 {
+    if !x.is_finite() || x.abs() >= 9.0e18 {
+        return 0.0;
+    }
+    let f = x - (x as i64) as f64;
+    if f < 0.0 { f + 1.0 } else { f }
 }
 
 #[cfg(test)]
