@@ -106,9 +106,10 @@ pub struct CalibrateArgs {
     pub serial: SerialArgs,
 
     /// The server's loop rate for a sweep over serial, Hz: the joint loop's, and the rate of the
-    /// samples the fit gets. It must admit the link's round trip (a board answers a Ping after its
-    /// next 1 kHz tick: p99 2.0-2.2 ms on the emulator); the default, every third tick, leaves a
-    /// loaded machine's jitter room.
+    /// samples the fit gets. Its period must cover the link's round trip (a board answers a Ping
+    /// after its next 1 kHz tick: p99 2.0-2.2 ms on the emulator); where the start-up's
+    /// measurement says it does not, the sweep falls back to the fastest slower rate of whole
+    /// board ticks that it does (250, 200, ... Hz), down to 100 Hz, and says which it ran at.
     #[arg(long, default_value_t = 1000.0 / 3.0, value_parser = rate_in(10.0, 1000.0))]
     pub rate: f64,
 

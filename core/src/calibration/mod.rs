@@ -139,6 +139,16 @@ impl Fitted {
 /// Fits the model of `robot` (its nominal description: the masses and spring geometry the fits
 /// assume) to the moves a [`Sweep`] recorded.
 pub fn fit(robot: &RobotDescription, moves: &[Move]) -> Result<Fitted, CalibrationError> {
+    fit_landing(robot, moves, None)
+}
+
+/// [`fit`], with each PWM change landing `landing` after its sample rather than at the next one
+/// ([`Move::means`]): for a sweep over a link, `landing` its round trip, s.
+pub fn fit_landing(
+    robot: &RobotDescription,
+    moves: &[Move],
+    landing: Option<f64>,
+) -> Result<Fitted, CalibrationError> {
     let kinematics = DeltaKinematics::new(&robot.geometry);
     let volts_per_pwm = robot.electronics.supply_voltage / f64::from(robot.electronics.pwm_max);
     // Gravity at each sample's measured pose, once for all joints.
@@ -163,7 +173,7 @@ pub fn fit(robot: &RobotDescription, moves: &[Move]) -> Result<Fitted, Calibrati
     for j in 0..3 {
         let electrical_rows: Vec<Vec<f64>> = moves
             .iter()
-            .filter_map(|m| m.means(j, volts_per_pwm))
+            .filter_map(|m| m.means(j, volts_per_pwm, landing))
             .map(|c| {
                 let inductive = robot.actuator.inductance * c.current_rate;
                 vec![c.current, c.speed, c.volts - inductive]

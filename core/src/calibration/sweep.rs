@@ -47,8 +47,12 @@ pub struct Sample {
     pub theta: [f64; 3],
     /// Measured currents, A.
     pub current: [f64; 3],
-    /// PWM applied from this sample to the next, counts.
+    /// PWM applied from this sample on, counts.
     pub pwm: [i16; 3],
+    /// The loop's time of the cycle that read this sample, s (the snapshot's `t`): against the
+    /// board's clock, how long the measurement waited for the loop, which the PWM computed from
+    /// it waits too ([`Move::means`]).
+    pub loop_t: f64,
 }
 
 /// One move along a line at constant setpoint speed.
@@ -62,20 +66,40 @@ pub struct Move {
 
 impl Move {
     /// Joint `j`'s coil equation integrated over the move, per second of it: the mean voltage
-    /// ∫V dt / T, V, with each cycle's PWM held until the next cycle (as the bridge holds it); the
-    /// mean current ∫i dt / T, A, by the trapezoid between the cycles' samples; the mean speed
-    /// Δθ / T, rad/s; and the mean rate of change of the current Δi / T, A/s. `None` for a move too
-    /// short to average.
-    pub fn means(&self, j: usize, volts_per_pwm: f64) -> Option<CoilMeans> {
+    /// ∫V dt / T, V; the mean current ∫i dt / T, A, by the trapezoid between the samples; the
+    /// mean speed Δθ / T, rad/s; and the mean rate of change of the current Δi / T, A/s. `None`
+    /// for a move too short to average.
+    ///
+    /// The voltage: each sample's PWM holds until the next sample reports another, which it
+    /// does from when the PWM the loop computed in between landed. With `landing` `None` that is
+    /// taken to be the next sample (right where every cycle reads a fresh sample and its PWM
+    /// lands by the next tick, as in the simulator); with `Some(λ)`, λ after the sample's
+    /// telemetry left the board (the link's round trip) plus however much longer than the
+    /// move's shortest the sample waited for the loop that read it (its `loop_t − t`), and no
+    /// later than the next sample. Over the link the PWM lands a round trip late, mid-period:
+    /// holding the old PWM for the whole period credits the coils with the old value for too
+    /// long, by an amount that follows the load along the line and so the direction of travel,
+    /// which the fit would take for back-EMF (docs/MODELS.md, "Calibration over the serial
+    /// link": 9-10% of M per ms).
+    pub fn means(&self, j: usize, volts_per_pwm: f64, landing: Option<f64>) -> Option<CoilMeans> {
         let (first, last) = (self.samples.first()?, self.samples.last()?);
         let span = last.t - first.t;
         if self.samples.len() < 50 || span <= 0.0 {
             return None;
         }
+        let fastest = self
+            .samples
+            .iter()
+            .map(|s| s.loop_t - s.t)
+            .fold(f64::INFINITY, f64::min);
         let (mut volts, mut amps) = (0.0, 0.0);
         for w in self.samples.windows(2) {
             let dt = w[1].t - w[0].t;
-            volts += f64::from(w[0].pwm[j]) * volts_per_pwm * dt;
+            let held = landing.map_or(dt, |lambda| {
+                (lambda + (w[0].loop_t - w[0].t - fastest)).clamp(0.0, dt)
+            });
+            volts += (f64::from(w[0].pwm[j]) * held + f64::from(w[1].pwm[j]) * (dt - held))
+                * volts_per_pwm;
             amps += 0.5 * (w[0].current[j] + w[1].current[j]) * dt;
         }
         Some(CoilMeans {
@@ -260,6 +284,7 @@ impl Sweep {
                             // the board's report where there is one (over the link the duty
                             // written this cycle lands a tick or two later), else this cycle's.
                             pwm: s.joints.map(|j| j.pwm_applied.unwrap_or(j.pwm)),
+                            loop_t: s.t,
                         });
                     }
                 } else if at_speed_since.is_some() {

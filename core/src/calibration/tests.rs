@@ -122,3 +122,43 @@ fn a_robot_without_springs_is_fitted_for_what_it_has() {
     let calibrated = fitted.apply_to(&robot);
     calibrated.validate().expect("a robot");
 }
+
+#[test]
+fn a_pwm_landing_mid_period_is_credited_from_when_it_landed() {
+    // Samples 4 ms apart, the PWM climbing by 4 counts a sample; each new value lands 1 ms after
+    // the sample before it, so over each period the coils get the old value for 1 ms and the
+    // new one for 3 ms. One sample waited 1 ms longer for the loop: its PWM lands 1 ms later.
+    let samples: Vec<Sample> = (0..60)
+        .map(|k| Sample {
+            t: 0.004 * f64::from(k),
+            theta: [0.0; 3],
+            current: [0.0; 3],
+            pwm: [4 * k as i16; 3],
+            loop_t: 0.004 * f64::from(k) + if k == 30 { 0.0015 } else { 0.0005 },
+        })
+        .collect();
+    let m = Move {
+        samples,
+        direction: [1.0; 3],
+    };
+    let span = 0.004 * 59.0;
+    // ∫PWM dt, count·s: the hold credits p_k for the whole period.
+    let hold: f64 = (0..59).map(|k| f64::from(4 * k) * 0.004).sum();
+    let landed: f64 = (0..59)
+        .map(|k| {
+            let old = if k == 30 { 0.002 } else { 0.001 };
+            f64::from(4 * k) * old + f64::from(4 * (k + 1)) * (0.004 - old)
+        })
+        .sum();
+    let held = m.means(0, 1.0, None).expect("long enough").volts;
+    let timed = m.means(0, 1.0, Some(0.001)).expect("long enough").volts;
+    assert!((held - hold / span).abs() < 1e-9, "{held} {}", hold / span);
+    assert!(
+        (timed - landed / span).abs() < 1e-9,
+        "{timed} {}",
+        landed / span
+    );
+    // A landing later than the next sample is the hold.
+    let late = m.means(0, 1.0, Some(0.01)).expect("long enough").volts;
+    assert!((late - held).abs() < 1e-12);
+}

@@ -13,11 +13,17 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use delta_core::calibration::{Fitted, Options};
+use delta_core::driver::Driver;
 use delta_core::driver::InnerLoop;
 use delta_core::robot::{Calibration, RobotDescription};
 use delta_core::scenarios::{calibrate, trips};
+use delta_server::calibration::OpenError;
+
+/// At this loop rate and slower, Hz (a period of 4 board ticks or more), the fit takes each PWM
+/// to land a round trip after its sample, not at the next sample (`calibration::fit_landing`).
+const LANDING_MODEL_BELOW_HZ: f64 = 250.5;
 use delta_server::cli::{CalibrateArgs, DriverChoice, InnerLoopArg};
-use delta_server::drivers::serial::{SerialDriver, SerialOptions};
+use delta_server::drivers::serial::{SerialDriver, SerialOptions, SerialStartError};
 
 pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
     let robot = delta_assets::resolve(&args.robot.robot)?;
@@ -43,19 +49,52 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
             if args.serial.inner_loop != InnerLoopArg::Pc {
                 println!("The joint loop runs in the server for the sweep (--inner-loop pc).");
             }
-            let serial_options = SerialOptions {
-                inner_loop: InnerLoop::Pc,
-                ..SerialOptions::from_args(port, &args.serial, args.rate)
+            // At --rate if the link's round trip fits its period, else the fastest slower rate
+            // of whole board ticks whose period does, down to 100 Hz (a loaded machine's link).
+            let mut link = None;
+            let open = |rate: f64| -> Result<Box<dyn Driver>, OpenError> {
+                let serial_options = SerialOptions {
+                    inner_loop: InnerLoop::Pc,
+                    ..SerialOptions::from_args(port, &args.serial, rate)
+                };
+                let driver = SerialDriver::open(&robot, &serial_options).map_err(|e| match e {
+                    SerialStartError::Handshake(e) => OpenError::Handshake(e.to_string()),
+                    e => OpenError::Other(e.to_string()),
+                })?;
+                link = Some(driver.round_trip());
+                Ok(Box::new(driver))
             };
-            let driver = SerialDriver::open(&robot, &serial_options)?;
-            let (fitted, _) = delta_server::calibration::run(
+            let (_, moves, rate) = delta_server::calibration::run_at_fastest(
                 &robot,
-                Box::new(driver),
+                open,
                 args.rate,
                 options,
                 |what| eprintln!("calibrate: {what}"),
             )
             .context("calibration sweep over the serial link")?;
+            // Each PWM lands about a round trip after the telemetry it was computed from
+            // (`Move::means`; the median of the handshake's Pings, which land at every phase of
+            // the board's tick). At 250 Hz and slower that is well inside the period, and
+            // holding each PWM for the whole period would make M 10-22% low; at 333 and 400 Hz
+            // the PWM lands at about the next sample, and the hold is the better measure
+            // (docs/MODELS.md, "Calibration over the serial link").
+            let rtt = link
+                .filter(|r| r.samples > 0 && r.p50.is_finite())
+                .context("the link measured no round trip")?;
+            let landing = (rate <= LANDING_MODEL_BELOW_HZ).then_some(rtt.p50 * 1e-6);
+            let fitted = delta_core::calibration::fit_landing(&robot, &moves, landing)
+                .context("calibration fit")?;
+            match landing {
+                Some(_) => println!(
+                    "The sweep ran at {rate:.0} Hz (--rate {:.0}); each PWM taken to land a round \
+                     trip (p50 {:.0} µs) after the telemetry it answers.",
+                    args.rate, rtt.p50
+                ),
+                None => println!(
+                    "The sweep ran at {rate:.0} Hz (--rate {:.0}); each PWM held to the next sample.",
+                    args.rate
+                ),
+            }
             print_table(&robot, &fitted, "described `[plant]`");
             write_out(args, &robot, &fitted)?;
             return Ok(ExitCode::SUCCESS);

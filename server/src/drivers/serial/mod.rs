@@ -178,6 +178,12 @@ impl SerialDriver {
         }
     }
 
+    /// The round trip measured so far: right after [`SerialDriver::open`], the handshake's Pings
+    /// (for `--inner-loop pc`), sent at no particular phase of the board's tick.
+    pub fn round_trip(&self) -> delta_core::host_link::RttPercentiles {
+        self.session.metrics().rtt_us
+    }
+
     /// The link's metrics, as the loop last published them.
     pub fn metrics(&self) -> LinkCell {
         self.metrics.clone()
