@@ -65,13 +65,13 @@ fn calibrate_sweeps_the_emulated_board_over_the_serial_link_and_writes_the_fit()
             c.spring_rate[j],
             dk * 100.0
         );
-        // Over the link the joint loop runs in the server (`--inner-loop pc`, 333 Hz, or the
+        // Over the link the joint loop runs in the server (`--inner-loop pc`, 250 Hz, or the
         // fastest slower rate the link's round trip admits) and each sample pairs the current
         // with the PWM the board says it applied from that tick on, at the board's time (the
-        // state's `pwm_applied`, `board_time_us`); at 250 Hz and slower each PWM is taken to land
-        // a round trip after its sample. What is left is noise, not yet the issue's 5%: M
-        // scattered within ±12% over 13 runs at 200-400 Hz (docs/MODELS.md, "Calibration over
-        // the serial link"); 15% is what this checks, and M and k alike.
+        // state's `pwm_applied`, `board_time_us`), each PWM taken to land a round trip after its
+        // sample. What is left is not yet the issue's 5%: M within ±12% over 8 runs at 200 and
+        // 250 Hz, mostly ±5% (docs/MODELS.md, "Calibration over the serial link"); 15% is what
+        // this checks, and M and k alike.
         assert!(dm.abs() < 0.15 && dk.abs() < 0.15, "joint {j}: {dm} {dk}");
         assert!(
             (dm - dk).abs() < 0.03,

@@ -109,8 +109,10 @@ pub struct CalibrateArgs {
     /// samples the fit gets. Its period must cover the link's round trip (a board answers a Ping
     /// after its next 1 kHz tick: p99 2.0-2.2 ms on the emulator); where the start-up's
     /// measurement says it does not, the sweep falls back to the fastest slower rate of whole
-    /// board ticks that it does (250, 200, ... Hz), down to 100 Hz, and says which it ran at.
-    #[arg(long, default_value_t = 1000.0 / 3.0, value_parser = rate_in(10.0, 1000.0))]
+    /// board ticks that it does (200, 167, ... Hz), down to 100 Hz, and says which it ran at.
+    /// The default, every fourth tick, is the rate whose fit is least biased (docs/MODELS.md,
+    /// "Calibration over the serial link").
+    #[arg(long, default_value_t = 250.0, value_parser = rate_in(10.0, 1000.0))]
     pub rate: f64,
 
     #[command(flatten)]
