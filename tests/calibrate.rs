@@ -72,8 +72,8 @@ fn calibrate_sweeps_the_emulated_board_over_the_serial_link_and_writes_the_fit()
         // sample. What is left is not yet the 5%: M within ±12% over 8 runs at 200 and
         // 250 Hz, mostly ±5% (docs/MODELS.md, "Calibration over the serial link"). This checks
         // 20%, about four of that spread's σ, so that a loaded machine does not decide the test;
-        // the pairing's old fault (each PWM held the whole period: −13% to −22% at 250 Hz) and a
-        // fit that fails outright still fail it, as does M and k drifting apart.
+        // a fit that fails outright, the old pairing at its worst (each PWM held the whole period:
+        // −22% at 250 Hz) and M and k drifting apart still fail it.
         assert!(dm.abs() < 0.20 && dk.abs() < 0.20, "joint {j}: {dm} {dk}");
         assert!(
             (dm - dk).abs() < 0.03,
