@@ -162,10 +162,10 @@ impl PwmRipple {
         let w = self.omega;
         let t = fraction(phase) * self.period;
         let y = if t < t1 {
-            rise[0] + a * t + rise[1] * (-w * t).exp()
+            rise[0] + a * t + rise[1] * exp_neg(w * t)
         } else {
             let s = t - t1;
-            fall[0] - b * s + fall[1] * (-w * s).exp()
+            fall[0] - b * s + fall[1] * exp_neg(w * s)
         };
         // Negative PWM drives the coil the other way: the same triangle, falling in the on-time.
         if pwm < 0 { -y } else { y }
@@ -176,6 +176,36 @@ impl PwmRipple {
         fraction(self.frequency * (t - joint as f64 * ADC_CONVERSION))
     }
 }
+
+/// e^(−x) for the filter's decay over part of a PWM period: x = ω t ≤ ω T, 0.6 for the shipped
+/// robots. Its Taylor series to x¹⁰ on [0, 1], within 10⁻⁷ of e^(−x) relative (the ripple term
+/// it multiplies is at most a few tens of mA, so within 10⁻⁹ A, a millionth of an ADC count), in
+/// Estrin's scheme: four multiply-add levels deep where libm's `exp`, read three times a cycle, was
+/// a tenth of the whole closed loop. Beyond 1, or for a negative x, libm's.
+fn exp_neg(x: f64) -> f64 {
+    if !(0.0..=1.0).contains(&x) {
+        return (-x).exp();
+    }
+    let c = &INVERSE_FACTORIALS;
+    let y = -x;
+    let (y2, y4) = (y * y, y * y * y * y);
+    let y8 = y4 * y4;
+    let low = (c[0] + c[1] * y) + y2 * (c[2] + c[3] * y);
+    let mid = (c[4] + c[5] * y) + y2 * (c[6] + c[7] * y);
+    let high = c[8] + c[9] * y + c[10] * y2;
+    low + y4 * mid + y8 * high
+}
+
+/// 1/n! for n = 0..=10.
+const INVERSE_FACTORIALS: [f64; 11] = {
+    let mut c = [1.0; 11];
+    let mut n = 1;
+    while n < 11 {
+        c[n] = c[n - 1] / n as f64;
+        n += 1;
+    }
+    c
+};
 
 /// x − ⌊x⌋ for the phases met here (|x| < 2⁶³): through the integer cast, where `rem_euclid`'s
 /// `fmod` loops over the quotient's bits (a simulated hour is 75 million PWM periods).
@@ -202,6 +232,17 @@ mod tests {
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| {
                 (lo.min(y), hi.max(y))
             })
+    }
+
+    #[test]
+    fn exp_neg_is_libms_to_1e_7() {
+        for k in 0..=10_000 {
+            let x = f64::from(k) / 10_000.0;
+            let (ours, libm) = (exp_neg(x), (-x).exp());
+            assert!((ours / libm - 1.0).abs() < 1e-7, "{x}: {ours} vs {libm}");
+        }
+        assert_eq!(exp_neg(2.0), (-2.0_f64).exp());
+        assert_eq!(exp_neg(-0.5), 0.5_f64.exp());
     }
 
     #[test]
