@@ -6,7 +6,8 @@
 //! meet, because they load the machine or time something on the wall clock:
 //!
 //! - [`alone`], nothing beside it: `browser` (Chromium rendering the app with WebGL on
-//!   SwiftShader takes both cores, and a slow frame loses a key press);
+//!   SwiftShader takes both cores, and a slow frame loses a key press) and `calibrate` (a
+//!   real-time sweep over the serial link, whose timing the fit reads);
 //! - [`heavy`], no other heavy or alone test beside it, ordinary tests may be: `load` (fifty
 //!   WebSocket clients and a stalled one for 30 s), the deadman's timing
 //!   (`operate::a_jog_stream_that_stops_stops_the_motion_within_250ms`) and the shutdown within 2 s
