@@ -277,10 +277,20 @@ fn walls_beyond_the_passivity_bound_are_refused() {
 
 #[test]
 fn admittance_moves_at_force_over_damping() {
-    let robot = robot();
-    let mut rig = Rig::new(&robot, 1000.0).expect("rig");
+    admittance_moves_at_f_over_b(&robot(), 6e-3, 2.0, (0.3, 0.5));
+}
+
+/// `robot` in admittance mode, `start` m along −X of home, under a steady push of `force` N along
+/// X: after `window.0` s the platform moves at F/B (within 10%), measured over `window.1` s.
+pub fn admittance_moves_at_f_over_b(
+    robot: &RobotDescription,
+    start: f64,
+    force: f64,
+    window: (f64, f64),
+) {
+    let mut rig = Rig::new(robot, 1000.0).expect("rig");
     rig.run(1.5);
-    let start = rig.supervisor.home() - Vector3::new(6e-3, 0.0, 0.0);
+    let start = rig.supervisor.home() - Vector3::new(start, 0.0, 0.0);
     rig.apply(Command::Target(start)).expect("start");
     rig.run(1.5);
     rig.apply(Command::Mode(ModeRequest {
@@ -290,17 +300,17 @@ fn admittance_moves_at_force_over_damping() {
         stiffness: None,
     }))
     .expect("admittance");
-    let force = 2.0;
     rig.apply(Command::Push(Vector3::new(force, 0.0, 0.0)))
         .expect("push");
-    rig.run(0.3);
+    rig.run(window.0);
     let x0 = rig.sim.plant().pose().expect("pose").p.x;
-    rig.run(0.5);
+    rig.run(window.1);
     let x1 = rig.sim.plant().pose().expect("pose").p.x;
-    let v = (x1 - x0) / 0.5;
+    let v = (x1 - x0) / window.1;
     let expected = force / robot.haptics.admittance_damping;
     println!(
-        "admittance: {:.2} mm/s vs F/B {:.2} mm/s",
+        "{} admittance: {:.2} mm/s vs F/B {:.2} mm/s",
+        robot.name,
         v * 1e3,
         expected * 1e3
     );

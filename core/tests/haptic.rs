@@ -5,20 +5,11 @@
 use delta_core::robot::RobotDescription;
 use delta_core::scenarios::{Rig, haptic};
 use delta_core::sim::sensors::CurrentSensor;
-use delta_core::supervisor::{Command, Mode, ModeRequest};
+use delta_core::supervisor::{Command, Mode};
 use nalgebra::Vector3;
 
 fn robot() -> RobotDescription {
     RobotDescription::haptic_delta()
-}
-
-fn mode(mode: Mode) -> Command {
-    Command::Mode(ModeRequest {
-        mode,
-        mass: None,
-        damping: None,
-        stiffness: None,
-    })
 }
 
 #[test]
@@ -56,35 +47,7 @@ fn the_static_model_balances_on_the_haptic_robot() {
 
 #[test]
 fn admittance_moves_at_force_over_damping_on_the_haptic_robot() {
-    let robot = robot();
-    let mut rig = Rig::new(&robot, 1000.0).expect("rig");
-    rig.run(1.5);
-    rig.apply(Command::Target(
-        rig.supervisor.home() - Vector3::new(15e-3, 0.0, 0.0),
-    ))
-    .expect("start");
-    rig.run(1.5);
-    rig.apply(mode(Mode::Admittance)).expect("admittance");
-    let force = 1.0;
-    rig.apply(Command::Push(Vector3::new(force, 0.0, 0.0)))
-        .expect("push");
-    rig.run(0.2);
-    let x0 = rig.sim.plant().pose().expect("pose").p.x;
-    rig.run(0.4);
-    let x1 = rig.sim.plant().pose().expect("pose").p.x;
-    let v = (x1 - x0) / 0.4;
-    let expected = force / robot.haptics.admittance_damping;
-    println!(
-        "haptic admittance: {:.2} mm/s vs F/B {:.2} mm/s",
-        v * 1e3,
-        expected * 1e3
-    );
-    assert!(
-        (v - expected).abs() <= 0.1 * expected,
-        "{:.2} mm/s vs F/B = {:.2} mm/s",
-        v * 1e3,
-        expected * 1e3
-    );
+    crate::control::admittance_moves_at_f_over_b(&robot(), 15e-3, 1.0, (0.2, 0.4));
 }
 
 /// The haptic robot with motors 15% weaker than their data sheet (a warm magnet, a worn brush):

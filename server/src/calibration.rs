@@ -42,7 +42,7 @@ pub fn fallback_rates(rate_hz: f64) -> Vec<f64> {
     rates
 }
 
-/// [`run`] at the fastest of [`fallback_rates`] whose period the link admits: a driver whose
+/// The sweep at the fastest of [`fallback_rates`] whose period the link admits: a driver whose
 /// handshake refuses the PC's joint loop (the serial driver does when the round trip's p99, over
 /// its 50 start-up Pings, is longer than the loop period: [`OpenError::Handshake`], or a
 /// handshake fault in the loop's start-up) is opened again, by `open`, at the next slower rate; below [`RATE_FLOOR_HZ`] the last refusal is the error. Returns the rate it ran at
@@ -85,22 +85,6 @@ pub fn run_at_fastest(
     })
 }
 
-/// Runs the sweep for `robot` on `driver` in a control loop at `rate_hz` and fits the static model;
-/// the loop is stopped (coils off) before it returns. `progress` is told about the start-up and
-/// the sweep's start, for a person watching.
-pub fn run(
-    robot: &RobotDescription,
-    driver: Box<dyn Driver>,
-    rate_hz: f64,
-    options: Options,
-    mut progress: impl FnMut(&str),
-) -> Result<(Fitted, Vec<Move>), CalibrationError> {
-    attempt(robot, driver, rate_hz, options, &mut progress).map_err(|e| match e {
-        Attempt::HandshakeRefused(reason) => CalibrationError::Sweep { reason },
-        Attempt::Failed(e) => e,
-    })
-}
-
 /// Why [`run_at_fastest`]'s `open` gave no driver.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum OpenError {
@@ -121,6 +105,9 @@ enum Attempt {
     Failed(CalibrationError),
 }
 
+/// Runs the sweep for `robot` on `driver` in a control loop at `rate_hz` and fits the static model;
+/// the loop is stopped (coils off) before it returns. `progress` is told about the start-up and
+/// the sweep's start, for a person watching.
 fn attempt(
     robot: &RobotDescription,
     driver: Box<dyn Driver>,

@@ -78,6 +78,19 @@ pub fn atan2(y: f64, x: f64) -> f64 {
     }
 }
 
+/// x − ⌊x⌋, the part of a count of turns or periods that is not whole: through the integer cast,
+/// where `rem_euclid`'s `fmod` loops over the quotient's bits (a simulated hour is 75 million PWM
+/// periods) and `floor` is a libm call on baseline x86-64. 0 for what is not finite, and for
+/// |x| ≥ 9·10¹⁸ (whole already: every f64 beyond 2⁵³ is).
+#[inline]
+pub fn fraction(x: f64) -> f64 {
+    if !x.is_finite() || x.abs() >= 9.0e18 {
+        return 0.0;
+    }
+    let f = x - (x as i64) as f64;
+    if f < 0.0 { f + 1.0 } else { f }
+}
+
 /// (sin 2πt, cos 2πt) for t in [0, 1), as [`f64::sin_cos`] of 2πt to within an ulp or two: the
 /// reduction to a quarter turn is exact in t (4t and its nearest whole number are exact), so only
 /// the kernels remain. For the circle trajectory's phase, counted in turns.
@@ -100,7 +113,17 @@ pub fn sin_cos_turn(t: f64) -> (f64, f64) {
 
 #[cfg(test)]
 mod tests {
-    use super::{sin_cos, sin_cos_turn};
+    use super::{fraction, sin_cos, sin_cos_turn};
+
+    #[test]
+    fn fraction_is_x_less_its_floor() {
+        for x in [0.0, 0.25, 1.0, 2.75, -0.25, -3.5, 4.5e15 + 0.5, 1e17, -1e17] {
+            assert_eq!(fraction(x), x - x.floor(), "{x}");
+        }
+        assert_eq!(fraction(f64::NAN), 0.0);
+        assert_eq!(fraction(f64::INFINITY), 0.0);
+        assert_eq!(fraction(1e300), 0.0);
+    }
 
     #[test]
     fn atan2_agrees_with_the_library() {

@@ -49,7 +49,7 @@ impl Path {
             (t - ramp / 2.0) / period
         };
         let (sin, cos) = if (0.0..4.5e15).contains(&turns) {
-            crate::kinematics::trig::sin_cos_turn(turns - (turns as u64) as f64)
+            crate::kinematics::trig::sin_cos_turn(crate::kinematics::trig::fraction(turns))
         } else {
             (std::f64::consts::TAU * turns).sin_cos()
         };

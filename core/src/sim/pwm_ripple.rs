@@ -32,6 +32,7 @@
 //! sample at time t as frac(f · (t − j · 104 µs)). At the 1 kHz tick that advances 0.915 periods a
 //! tick, so the phase wanders through the whole period every dozen ticks, as on the bench.
 
+use crate::kinematics::trig::fraction;
 use crate::robot::RobotDescription;
 
 /// Timer4's PWM frequency in the firmware: 16 MHz / (TOP + 1) with TOP = 3 · 255 − 1, Hz.
@@ -206,16 +207,6 @@ const INVERSE_FACTORIALS: [f64; 11] = {
     }
     c
 };
-
-/// x − ⌊x⌋ for the phases met here (|x| < 2⁶³): through the integer cast, where `rem_euclid`'s
-/// `fmod` loops over the quotient's bits (a simulated hour is 75 million PWM periods).
-fn fraction(x: f64) -> f64 {
-    if !x.is_finite() || x.abs() >= 9.0e18 {
-        return 0.0;
-    }
-    let f = x - (x as i64) as f64;
-    if f < 0.0 { f + 1.0 } else { f }
-}
 
 #[cfg(test)]
 mod tests {
