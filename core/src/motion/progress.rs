@@ -44,6 +44,10 @@ pub struct TrajectoryState {
     pub kind: TrajectoryKind,
     /// Seconds since it started.
     pub elapsed: f64,
+    /// How far along, 0 to 1; absent for what has no end (a circle until stopped, a continuous
+    /// jog, nothing).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub progress: Option<f64>,
 }
 
 #[cfg(test)]

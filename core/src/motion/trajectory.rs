@@ -109,6 +109,10 @@ pub struct Trajectory {
     path: Path,
     phase: Phase,
     elapsed: f64,
+    /// For waypoints: the length of the whole motion from where the setpoint set off (the
+    /// approach included), m, measured at the first step; and how much of it is behind.
+    length: Option<f64>,
+    travelled: f64,
 }
 
 impl Trajectory {
@@ -118,6 +122,47 @@ impl Trajectory {
             path,
             phase: Phase::Approach,
             elapsed: 0.0,
+            length: None,
+            travelled: 0.0,
+        }
+    }
+
+    /// How far along it is, 0 to 1: for waypoints the share of the whole motion's length behind
+    /// the setpoint (the approach included, so a line, which is all approach, counts too), for a
+    /// circle of so many revolutions the share of its time on the path. `None` for a circle
+    /// that goes on until stopped.
+    pub fn progress(&self) -> Option<f64> {
+        if self.done() {
+            return Some(1.0);
+        }
+        match (&self.path, self.phase) {
+            (Path::Waypoints { .. }, _) => Some(match self.length {
+                Some(length) if length > 0.0 => (self.travelled / length).clamp(0.0, 1.0),
+                _ => 0.0,
+            }),
+            (
+                Path::Circle {
+                    revolutions: None, ..
+                },
+                _,
+            ) => None,
+            (Path::Circle { .. }, Phase::Approach | Phase::Done) => Some(0.0),
+            (
+                Path::Circle {
+                    period,
+                    revolutions: Some(r),
+                    ..
+                },
+                Phase::Run { t, .. },
+            ) => {
+                // As `step` ends it: whole revolutions plus half the start ramp.
+                let total = r * period + 0.025 * period;
+                Some(if total > 0.0 {
+                    (t / total).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                })
+            }
         }
     }
 
@@ -154,6 +199,24 @@ impl Trajectory {
 
     /// One step; returns the setpoint.
     pub fn step(&mut self, shaper: &mut Shaper, dt: f64) -> Vector3<f64> {
+        let before = shaper.position();
+        if self.length.is_none()
+            && let Path::Waypoints { points, .. } = &self.path
+        {
+            let mut from = before;
+            let mut length = 0.0;
+            for p in points {
+                length += (p - from).norm();
+                from = *p;
+            }
+            self.length = Some(length);
+        }
+        let p = self.advance(shaper, dt);
+        self.travelled += (p - before).norm();
+        p
+    }
+
+    fn advance(&mut self, shaper: &mut Shaper, dt: f64) -> Vector3<f64> {
         self.elapsed += dt;
         match (&self.path, self.phase) {
             (_, Phase::Done) => shaper.position(),
@@ -244,6 +307,7 @@ mod tests {
             }
         }
         assert!(t.done());
+        assert_eq!(t.progress(), Some(1.0));
         assert!(
             (on_path as f64 * 1e-3 - 4.1).abs() < 0.01,
             "one revolution plus half the ramp: {on_path} ms"
@@ -262,14 +326,27 @@ mod tests {
             speed: 0.01,
         });
         let mut visited_first = false;
+        assert_eq!(t.progress(), Some(0.0));
+        let mut last = 0.0;
         for _ in 0..5000 {
             let p = t.step(&mut shaper, 1e-3);
+            let progress = t.progress().expect("waypoints have an end");
+            assert!(
+                progress >= last,
+                "progress only grows: {progress} after {last}"
+            );
+            last = progress;
+            if (p - points[0]).norm() < 1e-12 {
+                // 2 mm of the 4 mm behind.
+                assert!((progress - 0.5).abs() < 1e-9, "{progress}");
+            }
             visited_first |= (p - points[0]).norm() < 1e-12;
             if t.done() {
                 break;
             }
         }
         assert!(visited_first && t.done());
+        assert_eq!(t.progress(), Some(1.0));
         assert_eq!(shaper.position(), points[1]);
     }
 }

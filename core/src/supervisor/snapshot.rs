@@ -178,10 +178,12 @@ impl Supervisor {
             Motion::Path(p) => TrajectoryState {
                 kind: p.kind(),
                 elapsed: p.elapsed(),
+                progress: p.progress(),
             },
             Motion::Velocity { refreshed, .. } => TrajectoryState {
                 kind: TrajectoryKind::Velocity,
                 elapsed: self.t - refreshed,
+                progress: None,
             },
             Motion::ToTarget => TrajectoryState::default(),
         };
