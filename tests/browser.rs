@@ -1,6 +1,9 @@
 //! The WASM front end in a real headless Chromium, driven through ChromeDriver (WebDriver): the
 //! page loads, the app connects to the server's WebSocket, and each jog key, pressed once, jogs the
-//! robot one step its way. The test waits on what the app writes into the page (title, `<body>`).
+//! robot one step its way; a push through the API shows in the page as `limiting`; Space latches
+//! the e-stop (`estop: true` in `GET /api/state`). The test waits on what the app writes into the
+//! page (title, `<body>`) and on the API, never on a fixed sleep. A screenshot of each step is
+//! kept under `target/browser-artifacts/` ([`save_screenshot`]).
 //!
 //! Needs the web bundle (`cargo xtask web`), `chromium` and `chromium-driver`; `cargo xtask test`
 //! provides all three. Set `DELTA_SKIP_BROWSER=1` to skip it deliberately.
@@ -119,14 +122,19 @@ struct AppStatus {
     sent: u64,
     jogs: u64,
     lag_ms: u64,
+    /// The latest state has the e-stop latched.
+    estop: bool,
+    /// The latest state has a joint held by its current limit.
+    limiting: bool,
 }
 
 async fn app_status(client: &Client) -> Option<AppStatus> {
     let read = "const d = document.body.dataset; return d.link === undefined ? null : \
-                [d.link, d.states, d.focused, d.sent, d.jogs, d.lagMs];";
+                [d.link, d.states, d.focused, d.sent, d.jogs, d.lagMs, d.estop, d.limiting];";
     let value = client.execute(read, vec![]).await.ok()?;
     let fields: Vec<String> = serde_json::from_value(value).ok()?;
-    let [link, states, focused, sent, jogs, lag_ms] = <[String; 6]>::try_from(fields).ok()?;
+    let [link, states, focused, sent, jogs, lag_ms, estop, limiting] =
+        <[String; 8]>::try_from(fields).ok()?;
     Some(AppStatus {
         link,
         states: states.parse().ok()?,
@@ -134,6 +142,8 @@ async fn app_status(client: &Client) -> Option<AppStatus> {
         sent: sent.parse().ok()?,
         jogs: jogs.parse().ok()?,
         lag_ms: lag_ms.parse().ok()?,
+        estop: estop == "true",
+        limiting: limiting == "true",
     })
 }
 
@@ -267,14 +277,78 @@ async fn the_browser_app_connects_and_a_key_press_jogs_the_robot() {
     }
     let status = app_status(&client).await.expect("the app's status");
     assert_eq!(status.link, "connected", "the link held: {status:?}");
+    save_screenshot(&client, "1-jogged").await;
 
-    // Keep a picture of the page for people reading a failed run.
-    if let Ok(png) = client.screenshot().await {
-        let _ = std::fs::write(
-            Path::new(env!("CARGO_TARGET_TMPDIR")).join("browser.png"),
-            png,
-        );
+    // A push through the API: a joint's current limit gives way, and the page says so.
+    let (code, reply) = server.post("/api/push", r#"{"fz": -5.0}"#);
+    assert_eq!(code, 200, "push: {reply}");
+    wait_for_app(
+        &client,
+        "show limiting under a 5 N push",
+        LOAD_TIMEOUT,
+        |s| s.limiting,
+    )
+    .await;
+    save_screenshot(&client, "2-limiting").await;
+    let (code, reply) = server.post("/api/push", r#"{"fz": 0.0}"#);
+    assert_eq!(code, 200, "release: {reply}");
+
+    // Space in the page latches the e-stop: the server's state says so, then the page.
+    let sent = app_status(&client).await.expect("the app's status").sent;
+    let press = KeyActions::new("keyboard".into())
+        .then(KeyAction::Down {
+            value: Key::Space.into(),
+        })
+        .then(KeyAction::Up {
+            value: Key::Space.into(),
+        });
+    client.perform_actions(press).await.expect("press Space");
+    wait_for_app(&client, "send the e-stop for Space", LOAD_TIMEOUT, |s| {
+        s.sent > sent
+    })
+    .await;
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let state = server.state();
+        if state["estop"] == true {
+            break;
+        }
+        if Instant::now() > deadline {
+            let page = page_status(&client).await;
+            let _ = client.clone().close().await;
+            panic!("Space did not latch the e-stop: {state} ({page})");
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
     }
+    wait_for_app(&client, "show the e-stop latched", LOAD_TIMEOUT, |s| {
+        s.estop
+    })
+    .await;
+    save_screenshot(&client, "3-estop").await;
+
     client.close().await.expect("close the browser");
     let _ = std::fs::remove_dir_all(&profile);
+}
+
+/// Where the browser tests keep their screenshots: `target/browser-artifacts/`.
+pub(crate) fn artifacts() -> PathBuf {
+    let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    tmp.parent().unwrap_or(tmp).join("browser-artifacts")
+}
+
+/// Saves the page as `target/browser-artifacts/NAME.png`, for people reading a run (failed or
+/// not); a screenshot that cannot be taken or written is reported, not fatal.
+pub(crate) async fn save_screenshot(client: &Client, name: &str) {
+    let dir = artifacts();
+    let path = dir.join(format!("{name}.png"));
+    let saved = match client.screenshot().await {
+        Ok(png) => std::fs::create_dir_all(&dir)
+            .and_then(|()| std::fs::write(&path, png))
+            .map_err(|e| e.to_string()),
+        Err(e) => Err(e.to_string()),
+    };
+    match saved {
+        Ok(()) => eprintln!("screenshot: {}", path.display()),
+        Err(e) => eprintln!("no screenshot {}: {e}", path.display()),
+    }
 }

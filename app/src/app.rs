@@ -10,13 +10,17 @@ use delta_core::protocol::{ClientMessage, ServerMessage, State, TracesRequest};
 use delta_core::robot::RobotDescription;
 
 use crate::connection::{Connection, Incoming, LinkStatus};
+use crate::gamepad::{self, Gamepads};
 use crate::history::History;
 use crate::jog::{self, ContinuousJog};
 use crate::lag::StreamLag;
+use crate::latency::{self, Latency};
 use crate::page::{self, PageStatus};
+use crate::panel::topbar::{self, TopBar};
 use crate::panel::{self, Controls, Note, PanelModel, RobotFacts};
 use crate::plot;
 use crate::session::{self, Session};
+use crate::tally::LimitTally;
 use crate::timeline;
 use crate::view3d::View3d;
 use crate::view3d::model::RobotModel;
@@ -72,6 +76,16 @@ pub struct DeltaApp {
     jogs_sent: u64,
     /// The status last shown in the title and the page.
     shown: Option<PageStatus>,
+    /// The state's age and the jog round trip, for the top bar.
+    latency: Latency,
+    /// Limit events and time limiting since the link came up.
+    tally: LimitTally,
+    /// Gamepads (live apps only).
+    gamepads: Gamepads,
+    /// The app's clock at the start of this frame, s.
+    now: f64,
+    /// A snapshot of a link that is down: the status and error it shows instead of "snapshot".
+    shown_link: Option<(LinkStatus, String)>,
 }
 
 impl DeltaApp {
@@ -80,7 +94,9 @@ impl DeltaApp {
     pub fn live(cc: &eframe::CreationContext<'_>, url: &str, token: Option<String>) -> Self {
         let ctx = cc.egui_ctx.clone();
         let connection = Connection::live_with_token(url, token, move || ctx.request_repaint());
-        Self::new(cc, connection, false)
+        let mut app = Self::new(cc, connection, false);
+        app.gamepads = Gamepads::start();
+        app
     }
 
     /// An app without a server, showing `robot` in `state`: for tests, which read what it would
@@ -111,6 +127,19 @@ impl DeltaApp {
         app
     }
 
+    /// One still frame of `robot` as the app shows it after its link dropped: no state, the link
+    /// "disconnected, retrying" with `error`, for the golden image of that state.
+    pub fn snapshot_disconnected(
+        cc: &eframe::CreationContext<'_>,
+        robot: &RobotDescription,
+        error: &str,
+    ) -> Self {
+        let mut app = Self::new(cc, Connection::offline(), true);
+        app.set_robot(robot, "sim");
+        app.shown_link = Some((LinkStatus::Disconnected, error.to_owned()));
+        app
+    }
+
     fn new(cc: &eframe::CreationContext<'_>, connection: Connection, snapshot: bool) -> Self {
         cc.egui_ctx.set_theme(egui::Theme::Dark);
         let gpu = cc
@@ -138,6 +167,11 @@ impl DeltaApp {
             commands_sent: 0,
             jogs_sent: 0,
             shown: None,
+            latency: Latency::default(),
+            tally: LimitTally::default(),
+            gamepads: Gamepads::default(),
+            now: 0.0,
+            shown_link: None,
         }
     }
 
@@ -207,6 +241,7 @@ impl DeltaApp {
     fn take_state(&mut self, state: State) {
         self.states_taken += 1;
         self.history.push(&state);
+        self.tally.observe(&state);
         self.session.follow(&state);
         self.state = Some(state);
     }
@@ -246,6 +281,10 @@ impl DeltaApp {
         }
         self.session.sent(&command);
         let jog = matches!(command, ClientMessage::Jog(_));
+        if jog {
+            self.latency
+                .jog_sent(self.now, self.state.as_ref().map(|s| s.target));
+        }
         if self.connection.send(command) {
             self.commands_sent += 1;
             self.jogs_sent += u64::from(jog);
@@ -271,6 +310,12 @@ impl DeltaApp {
             sent: self.commands_sent,
             jogs: self.jogs_sent,
             lag_ms: (self.lag.lag() * 1e3).round() as u64,
+            estop: self.state.as_ref().is_some_and(|s| s.estop),
+            limiting: self.state.as_ref().is_some_and(|s| {
+                s.joints
+                    .iter()
+                    .any(|j| crate::status::joint_look(j).limiting)
+            }),
         };
         page::show(ctx, status, &mut self.shown);
     }
@@ -298,6 +343,7 @@ impl DeltaApp {
 impl eframe::App for DeltaApp {
     fn logic(&mut self, ctx: &egui::Context, _frame: &mut eframe::Frame) {
         let now = ctx.input(|i| i.time);
+        self.now = now;
         for incoming in self.connection.poll(now) {
             match incoming {
                 Incoming::Status(status) => {
@@ -311,11 +357,14 @@ impl eframe::App for DeltaApp {
                         self.states_taken = 0;
                         self.commands_sent = 0;
                         self.jogs_sent = 0;
+                        self.latency = Latency::default();
+                        self.tally = LimitTally::default();
                     }
                 }
                 Incoming::Message(message) => {
                     if let ServerMessage::State(state) = &*message {
                         self.lag.observe(now, state.t_ns);
+                        self.latency.observe(state, now, latency::wall_clock_s());
                     }
                     self.receive(*message);
                 }
@@ -342,12 +391,21 @@ impl eframe::App for DeltaApp {
 
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let now = ui.input(|i| i.time);
-        let mut commands = jog::from_keys(ui.ctx(), self.controls.step_mm);
+        // First, before any widget can take Space as a click (see `topbar`).
+        let mut commands = Vec::new();
+        if !self.snapshot && topbar::estop_keys(ui.ctx()) {
+            commands.push(ClientMessage::Estop);
+        }
+        commands.extend(jog::from_keys(ui.ctx(), self.controls.step_mm));
         let held_keys = jog::held_keys(ui.ctx());
         let lock = self.session.lock(self.state.as_ref());
+        let (status, link_error) = match &self.shown_link {
+            Some((status, error)) => (*status, Some(error.as_str())),
+            None => (self.connection.status(), self.connection.last_error()),
+        };
         let model = PanelModel {
-            status: self.connection.status(),
-            snapshot: self.snapshot,
+            status,
+            snapshot: self.snapshot && self.shown_link.is_none(),
             url: self.connection.url(),
             robot: self
                 .robot
@@ -356,11 +414,24 @@ impl eframe::App for DeltaApp {
             facts: self.robot.as_ref().and_then(|r| r.facts.as_ref()),
             state: self.state.as_ref(),
             note: self.note.as_ref(),
-            link_error: self.connection.last_error(),
+            link_error,
             holder: self.session.holder(self.state.as_ref()),
             lock: lock.as_ref(),
             dropped: [self.session.dropped_frames(), self.session.lost_samples()],
+            tally: self.state.as_ref().map(|_| &self.tally),
         };
+        let bar = TopBar {
+            status: model.status,
+            snapshot: model.snapshot,
+            can_reset: matches!(model.status, LinkStatus::Connected | LinkStatus::Offline)
+                && lock.is_none(),
+            state: self.state.as_ref(),
+            latency: &self.latency,
+        };
+        egui::Panel::top("topbar")
+            .resizable(false)
+            .exact_size(topbar::HEIGHT)
+            .show(ui, |ui| topbar::show(ui, &bar, &mut commands));
         let controls = &mut self.controls;
         egui::Panel::left("panel")
             .resizable(false)
@@ -430,11 +501,20 @@ impl DeltaApp {
     ) -> Option<ClientMessage> {
         let buttons = self.controls.held_buttons;
         let held = std::array::from_fn(|i| held_keys[i] || buttons[i]);
+        let speed = self.controls.jog_speed_mm_s;
+        let pad = self.gamepads.poll();
+        if pad.is_some() {
+            // A pad sends no events: look at it again soon.
+            ctx.request_repaint_after_secs(0.05);
+        }
+        let from_pad = pad.map_or([0.0; 3], |p| gamepad::velocity(&p, speed));
         // Locked (a replay, another operator): nothing to hold, and a jog under way stops.
         let wanted = if self.snapshot || locked {
             [0.0; 3]
+        } else if from_pad != [0.0; 3] {
+            from_pad
         } else {
-            jog::velocity(&held, self.controls.jog_speed_mm_s)
+            jog::velocity(&held, speed)
         };
         let command = self.continuous.update(wanted, now);
         if let Some(wait) = self.continuous.due_in(now) {

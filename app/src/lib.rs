@@ -7,6 +7,9 @@
 //! - [`status`]: a joint's status word and colour, shared by the panel, plots and 3D view;
 //! - [`history`] and [`plot`]: the last 10 s of coil currents, plotted per joint;
 //! - [`lag`]: how far behind its stream the app is, and the traces turned off while it is behind;
+//! - [`latency`]: the state's age and the jog round trip, for the top bar;
+//! - [`tally`]: limit events and the share of time limiting, beside the joints' badges;
+//! - [`gamepad`]: jogging with a gamepad (Linux joystick device natively, the Gamepad API on the web);
 //! - [`page`]: the title, and in the browser a status on `<body>` that tests wait on;
 //! - [`push`]: pushing the platform, from the push panel or by shift+drag on the 3D view;
 //! - [`session`]: who holds control, and what may be sent (a replay is read-only);
@@ -17,15 +20,18 @@
 
 pub mod app;
 pub mod connection;
+pub mod gamepad;
 pub mod history;
 pub mod jog;
 pub mod lag;
+pub mod latency;
 pub mod page;
 pub mod panel;
 pub mod plot;
 pub mod push;
 pub mod session;
 pub mod status;
+pub mod tally;
 pub mod timeline;
 pub mod view3d;
 

@@ -7,7 +7,9 @@
 //!   the page has not given the canvas focus);
 //! - `data-sent`: commands sent since the link last came up, and `data-jogs` the step jogs among
 //!   them (a jog key or button), so a test knows its key press was seen;
-//! - `data-lag-ms`: how far behind the server the state frames are taken in ([`crate::lag`]).
+//! - `data-lag-ms`: how far behind the server the state frames are taken in ([`crate::lag`]);
+//! - `data-estop`: `true` while the latest state has the e-stop latched;
+//! - `data-limiting`: `true` while the latest state has a joint held by its current limit.
 //!
 //! The app fills in one [`PageStatus`] a frame on every platform; only this module knows where it
 //! goes (the window title natively, the tab title and `<body>` in the browser).
@@ -29,11 +31,15 @@ pub struct PageStatus {
     pub jogs: u64,
     /// How far behind the server the state frames are taken in, ms.
     pub lag_ms: u64,
+    /// The e-stop is latched.
+    pub estop: bool,
+    /// A joint is limiting.
+    pub limiting: bool,
 }
 
 impl PageStatus {
     /// The `data-*` attributes of `<body>`, name and value, in the order the module doc lists them.
-    pub fn attributes(&self) -> [(&'static str, String); 6] {
+    pub fn attributes(&self) -> [(&'static str, String); 8] {
         [
             ("data-link", self.link.label().to_owned()),
             ("data-states", self.states.to_string()),
@@ -41,6 +47,8 @@ impl PageStatus {
             ("data-sent", self.sent.to_string()),
             ("data-jogs", self.jogs.to_string()),
             ("data-lag-ms", self.lag_ms.to_string()),
+            ("data-estop", self.estop.to_string()),
+            ("data-limiting", self.limiting.to_string()),
         ]
     }
 }
@@ -106,6 +114,8 @@ mod tests {
             sent: 1,
             jogs: 1,
             lag_ms: 40,
+            estop: false,
+            limiting: true,
         };
         let attributes = status.attributes().map(|(n, v)| format!("{n}={v}"));
         assert_eq!(
@@ -116,7 +126,9 @@ mod tests {
                 "data-focused=true",
                 "data-sent=1",
                 "data-jogs=1",
-                "data-lag-ms=40"
+                "data-lag-ms=40",
+                "data-estop=false",
+                "data-limiting=true"
             ]
         );
     }

@@ -46,23 +46,11 @@ pub fn harness(
     states: &[State],
     size: [u32; 2],
 ) -> anyhow::Result<Harness<'static, DeltaApp>> {
-    let [width, height] = size;
-    if !(1..=MAX_EDGE).contains(&width) || !(1..=MAX_EDGE).contains(&height) {
-        bail!("snapshot size {width}x{height} is outside 1..={MAX_EDGE} pixels per edge");
-    }
     let Some((first, rest)) = states.split_first() else {
         bail!("no state to render");
     };
-    let renderer = WgpuTestRenderer::from_render_state(render_state()?);
     let (robot, first) = (robot.clone(), first.clone());
-    let mut harness = Harness::builder()
-        .with_size(egui::vec2(width as f32, height as f32))
-        .with_pixels_per_point(1.0)
-        // A snapshot must not panic over a widget's accessible name; the interaction tests
-        // check those on the same UI.
-        .with_accessibility_check(false)
-        .renderer(renderer)
-        .build_eframe(move |cc| DeltaApp::snapshot(cc, &robot, first));
+    let mut harness = harness_of(size, move |cc| DeltaApp::snapshot(cc, &robot, first))?;
     for state in rest {
         harness
             .state_mut()
@@ -70,6 +58,41 @@ pub fn harness(
     }
     settle(&mut harness);
     Ok(harness)
+}
+
+/// The offscreen app showing `robot` after its link dropped with `error`
+/// ([`DeltaApp::snapshot_disconnected`]), settled but not yet rendered.
+pub fn harness_disconnected(
+    robot: &RobotDescription,
+    error: &str,
+    size: [u32; 2],
+) -> anyhow::Result<Harness<'static, DeltaApp>> {
+    let (robot, error) = (robot.clone(), error.to_owned());
+    let mut harness = harness_of(size, move |cc| {
+        DeltaApp::snapshot_disconnected(cc, &robot, &error)
+    })?;
+    settle(&mut harness);
+    Ok(harness)
+}
+
+/// An offscreen harness of `size` pixels around the app `make` builds.
+fn harness_of(
+    size: [u32; 2],
+    make: impl FnOnce(&eframe::CreationContext<'_>) -> DeltaApp + 'static,
+) -> anyhow::Result<Harness<'static, DeltaApp>> {
+    let [width, height] = size;
+    if !(1..=MAX_EDGE).contains(&width) || !(1..=MAX_EDGE).contains(&height) {
+        bail!("snapshot size {width}x{height} is outside 1..={MAX_EDGE} pixels per edge");
+    }
+    let renderer = WgpuTestRenderer::from_render_state(render_state()?);
+    Ok(Harness::builder()
+        .with_size(egui::vec2(width as f32, height as f32))
+        .with_pixels_per_point(1.0)
+        // A snapshot must not panic over a widget's accessible name; the interaction tests
+        // check those on the same UI.
+        .with_accessibility_check(false)
+        .renderer(renderer)
+        .build_eframe(move |cc| make(cc)))
 }
 
 /// Lets the UI settle and renders it, checking the image is `size` pixels.

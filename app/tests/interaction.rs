@@ -14,7 +14,8 @@ use egui_kittest::kittest::Queryable as _;
 
 fn harness() -> Harness<'static, DeltaApp> {
     Harness::builder()
-        .with_size(egui::vec2(1280.0, 800.0))
+        // Tall enough for the Push section under the top bar without scrolling.
+        .with_size(egui::vec2(1280.0, 1000.0))
         .build_eframe(|cc| DeltaApp::offline(cc, &common::robot(), Some(common::home())))
 }
 
@@ -73,7 +74,7 @@ fn the_step_selector_sets_the_jog_size() {
 #[test]
 fn estop_home_and_reset_buttons() {
     let mut h = harness();
-    for label in ["E-stop", "Reset", "Home"] {
+    for label in ["E-STOP", "Reset", "Home"] {
         h.get_by_label(label).click();
         h.run();
     }

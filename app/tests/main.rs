@@ -8,7 +8,10 @@ mod common;
 
 mod cli;
 mod controls;
+mod gains;
 mod interaction;
 mod live_link;
 mod session;
 mod snapshots;
+mod topbar;
+mod trajectories;

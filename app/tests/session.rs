@@ -105,13 +105,13 @@ fn a_replay_is_read_only_but_the_estop_stays() {
     for label in ["Start circle", "Line home", "Impedance"] {
         assert!(disabled(&h, label), "{label} is live in a replay");
     }
-    assert!(!disabled(&h, "E-stop"));
+    assert!(!disabled(&h, "E-STOP"));
     assert!(!disabled(&h, "Pause"));
     // Keys jog no more than the buttons do; the note says why.
     h.key_press(egui::Key::ArrowUp);
     h.run();
     h.get_by_label("replay: read-only: jog not sent");
-    click(&mut h, "E-stop");
+    click(&mut h, "E-STOP");
     assert_eq!(h.state().sent(), [ClientMessage::Estop]);
 }
 
@@ -154,7 +154,7 @@ fn someone_elses_control_is_shown_and_locks_the_motion_controls() {
     h.get_by_label("control: bob");
     h.get_by_label("control is held by bob");
     assert!(disabled(&h, "+X") && disabled(&h, "Home"));
-    assert!(!disabled(&h, "E-stop") && !disabled(&h, "Take control"));
+    assert!(!disabled(&h, "E-STOP") && !disabled(&h, "Take control"));
     // Nor may anyone else steer bob's replay.
     let mut replay = common::replaying();
     replay.operator = Some("bob".into());

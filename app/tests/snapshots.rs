@@ -43,14 +43,40 @@ fn compare(name: &str, image: &image::RgbaImage) {
     }
 }
 
+/// Every named state of the UI has its golden image (issue 13): idle, jogging with its trail,
+/// limiting under a push, e-stop, wall contact, disconnected. (`pushed`, `controls` and `replay`
+/// are further states.)
 #[test]
-fn home() {
-    check("home", &common::home());
+fn idle() {
+    check("idle", &common::home());
 }
 
+/// Two seconds of a jog from home: the platform off centre, the plots showing the move.
 #[test]
-fn jogged() {
-    check("jogged", &common::jogged());
+fn jogging_with_trail() {
+    let history = common::jogging_history();
+    let image = snapshot::render_history(&common::robot(), &history, snapshot::DEFAULT_SIZE)
+        .expect("render");
+    compare("jogging_with_trail", &image);
+}
+
+/// The platform pressed into the virtual wall: the wall's surface at the platform in the 3D view.
+#[test]
+fn wall_contact() {
+    check("wall_contact", &common::wall_contact());
+}
+
+/// The link dropped: no state, "disconnected" in the top bar, the reason in the panel.
+#[test]
+fn disconnected() {
+    let mut h = snapshot::harness_disconnected(
+        &common::robot(),
+        "Connection refused (os error 111)",
+        snapshot::DEFAULT_SIZE,
+    )
+    .expect("harness");
+    let image = snapshot::finish(&mut h, snapshot::DEFAULT_SIZE).expect("render");
+    compare("disconnected", &image);
 }
 
 /// Springs stretched differently per leg, the push arrow at the platform, the push readouts.
@@ -65,13 +91,14 @@ fn estop() {
 }
 
 /// Ten seconds of joint 2 yielding to a push: its measured current climbs to the band edge and
-/// the line turns amber where the limit takes hold; its badge and actuator are amber.
+/// the line turns amber where the limit takes hold; its badge and actuator are amber, the top
+/// bar says LIMITING and the tally counts the event.
 #[test]
-fn limiting() {
+fn limiting_under_push() {
     let history = common::limiting_history();
     let image = snapshot::render_history(&common::robot(), &history, snapshot::DEFAULT_SIZE)
         .expect("render");
-    compare("limiting", &image);
+    compare("limiting_under_push", &image);
 }
 
 /// The Control, Wall and Trajectory sections open (Jog closed) while following the circle with

@@ -33,6 +33,9 @@ const AVR_PACKAGES: &[&str] = &[
     "libelf-dev",
 ];
 
+/// What rendering the golden images needs: Mesa's CPU Vulkan (lavapipe).
+const RENDER_PACKAGES: &[&str] = &["mesa-vulkan-drivers", "libvulkan1"];
+
 /// What an `ensure_*` step found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Found {
@@ -45,6 +48,11 @@ pub enum Found {
 /// The Debian packages the tests need.
 pub fn ensure_test_packages() -> anyhow::Result<Found> {
     ensure_packages(PACKAGES)
+}
+
+/// Mesa's CPU Vulkan, for `cargo xtask snapshots`.
+pub fn ensure_render_packages() -> anyhow::Result<Found> {
+    ensure_packages(RENDER_PACKAGES)
 }
 
 /// The AVR toolchain and simavr.

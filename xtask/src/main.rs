@@ -9,6 +9,7 @@
 //! - `cargo xtask bench`: the benchmarks, each printing its table.
 //! - `cargo xtask firmware`: the board's firmware with avr-gcc into `target/firmware/delta.elf`
 //!   and `.hex`, with its flash and RAM use against the budgets.
+//! - `cargo xtask snapshots [--update]`: the app's golden images checked, or rendered anew.
 //! - `cargo xtask hil [ARGS]`: the firmware and the `delta-hil` harness built, then the harness
 //!   run with ARGS (`--workout`: interrupt timing and speed; none: the board on a pty).
 
@@ -17,6 +18,7 @@ mod deps;
 mod disk;
 mod firmware;
 mod hil;
+mod snapshots;
 mod steps;
 mod test;
 mod web;
@@ -25,8 +27,8 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 
-const USAGE: &str =
-    "usage: cargo xtask <run [SERVER ARGS] | web [--debug] | test | bench | firmware | hil [ARGS]>";
+const USAGE: &str = "usage: cargo xtask <run [SERVER ARGS] | web [--debug] | test | snapshots [--update] | bench \
+     | firmware | hil [ARGS]>";
 
 fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
@@ -69,6 +71,7 @@ fn main() -> anyhow::Result<()> {
             firmware::build(&root).map(|_| ())
         }
         Some("hil") => hil::run(&root, &rest),
+        Some("snapshots") => snapshots::run(&root, &rest),
         Some("test") => {
             if !rest.is_empty() {
                 bail!("{USAGE}");

@@ -32,7 +32,7 @@ impl DeltaApp {
             }
             ServerMessage::Error(error) => {
                 if let Some(command) = error.command {
-                    self.controls.refused(command);
+                    self.controls.refused(command, &error.message);
                     self.session.refused(command);
                 }
                 let command = error.command.map(|c| format!("{c} ")).unwrap_or_default();
@@ -77,6 +77,7 @@ impl DeltaApp {
 
     fn ack(&mut self, ack: &Ack) {
         self.session.accepted(ack.command);
+        self.controls.accepted(ack.command);
         let text = match ack.command {
             // Ten a second while a continuous jog is held, or asked for by the app itself, or
             // shown by the timeline at once: a note would only flicker or say nothing new.

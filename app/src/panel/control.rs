@@ -1,10 +1,12 @@
 //! The Control section: the control mode (with the haptic modes' parameters), the current limit,
-//! and the joint PIDs' gains as the server reports them.
+//! and the joint PIDs' gains (editable, [`super::gains`]).
 
 use delta_core::limits;
-use delta_core::protocol::{ClientMessage, ComplianceRequest, Mode, ModeRequest, State};
+use delta_core::protocol::{
+    ClientMessage, CommandKind, ComplianceRequest, Mode, ModeRequest, State,
+};
 use delta_core::robot::Haptics;
-use egui::{Button, DragValue, Grid, RichText, Ui};
+use egui::{Button, DragValue, Ui};
 
 use super::synced::Synced;
 use super::{Controls, PanelModel, committed, hint};
@@ -95,7 +97,15 @@ pub fn show(
     if let Some(state) = model.state {
         limit(ui, enabled, state, &mut controls.margin_a, commands);
         ui.add_space(4.0);
-        gains(ui, state);
+        let refusal = controls.refusal_of(CommandKind::Gains).map(str::to_owned);
+        super::gains::show(
+            ui,
+            enabled,
+            &state.gains,
+            &mut controls.gains,
+            refusal.as_deref(),
+            commands,
+        );
     }
 }
 
@@ -230,41 +240,4 @@ fn limit(
             }));
         }
     });
-}
-
-/// The joint PIDs' gains, per joint, as the server reports them (read-only here).
-fn gains(ui: &mut Ui, state: &State) {
-    let g = &state.gains;
-    Grid::new("gains")
-        .num_columns(4)
-        .striped(true)
-        .show(ui, |ui| {
-            for (title, hover) in [
-                ("Joint", ""),
-                ("Kp", "PWM per encoder count"),
-                ("Ki", "PWM per count·second"),
-                ("Kd", "PWM·s per count"),
-            ] {
-                let label = ui.label(RichText::new(title).strong());
-                if !hover.is_empty() {
-                    label.on_hover_text(hover);
-                }
-            }
-            ui.end_row();
-            for j in 0..3 {
-                ui.label(format!("{}", j + 1));
-                ui.monospace(format!("{:.3}", g.kp[j]));
-                ui.monospace(format!("{:.2}", g.ki[j]));
-                ui.monospace(format!("{:.4}", g.kd[j]));
-                ui.end_row();
-            }
-        });
-    let feedforward = if g.feedforward { "on" } else { "off" };
-    hint(
-        ui,
-        &format!(
-            "dead band {} counts, feedforward {feedforward}",
-            g.dead_band
-        ),
-    );
 }

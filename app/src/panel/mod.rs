@@ -1,21 +1,25 @@
-//! The side panel: link and what the robot is doing at the top, always in view (the e-stop
-//! included), then the controls in collapsing sections. It shows what it is given and returns the
-//! commands the person asked for; sending them is the app's business.
+//! The side panel (the e-stop is in the top bar, [`topbar`], which never scrolls away): link and
+//! what the robot is doing at the top, then the controls in collapsing sections. It shows what it
+//! is given and returns the commands the person asked for; sending them is the app's business.
 //!
 //! Units: the protocol is SI; the panel shows millimetres, degrees, amperes, newtons and N/mm.
 //!
 //! - [`readouts`]: positions, the joint table with its status badges, the drive table;
-//! - [`motion`]: the Jog, Push and Trajectory sections;
-//! - [`control`]: the Control section (mode, current limit, gains);
+//! - [`topbar`]: the bar across the top: E-STOP, Reset, link, latency, alerts;
+//! - [`motion`]: the Jog and Push sections; [`trajectory`]: the Trajectory section;
+//! - [`control`]: the Control section (mode, current limit, gains); [`gains`]: the gains fields;
 //! - [`operator`]: who holds control, `Take control` and `Release control`;
 //! - [`wall`]: the Wall section;
 //! - [`synced`]: fields that follow the server's value until the person edits them.
 
 pub mod control;
+pub mod gains;
 pub mod motion;
 pub mod operator;
 pub mod readouts;
 pub mod synced;
+pub mod topbar;
+pub mod trajectory;
 pub mod wall;
 
 use delta_core::driver::{LinkQuality, Startup};
@@ -53,6 +57,8 @@ pub struct PanelModel<'a> {
     pub lock: Option<&'a Lock>,
     /// State frames the server dropped for this connection, and trace samples lost, in all.
     pub dropped: [u64; 2],
+    /// Limit events and time limiting since the link came up.
+    pub tally: Option<&'a crate::tally::LimitTally>,
 }
 
 /// What the panel needs to know of the robot: where home is (wall heights are shown from it),
@@ -93,6 +99,13 @@ pub struct Controls {
     pub circle_period_s: f64,
     /// The name `Take control` claims with.
     pub operator_name: String,
+    /// The gains fields.
+    pub gains: gains::GainsFields,
+    /// The Trajectory section's line and waypoints.
+    pub trajectory: trajectory::TrajectoryFields,
+    /// The server's last refusal, and of which kind of command, until that kind is accepted:
+    /// the section that sent it shows it.
+    pub refusal: Option<(CommandKind, String)>,
 }
 
 impl Default for Controls {
@@ -106,9 +119,12 @@ impl Default for Controls {
             margin_a: Synced::new(0.3),
             wall: wall::WallFields::default(),
             haptics: control::HapticFields::default(),
-            circle_radius_mm: motion::CIRCLE_RADIUS_MM,
-            circle_period_s: motion::CIRCLE_PERIOD_S,
+            circle_radius_mm: trajectory::CIRCLE_RADIUS_MM,
+            circle_period_s: trajectory::CIRCLE_PERIOD_S,
             operator_name: session::DEFAULT_NAME.to_owned(),
+            gains: gains::GainsFields::default(),
+            trajectory: trajectory::TrajectoryFields::default(),
+            refusal: None,
         }
     }
 }
@@ -120,13 +136,35 @@ impl Controls {
         self.wall.follow(&state.wall, facts);
     }
 
-    /// The server refused a `command`: the fields it came from show the server's values again.
-    pub fn refused(&mut self, command: CommandKind) {
+    /// The server refused a `command` for `why`: the fields it came from show the server's
+    /// values again, and the section shows why.
+    pub fn refused(&mut self, command: CommandKind, why: &str) {
         match command {
             CommandKind::Compliance => self.margin_a.forget(),
             CommandKind::Wall => self.wall.forget(),
+            CommandKind::Gains => self.gains.forget(),
             _ => {}
         }
+        self.refusal = Some((command, why.to_owned()));
+    }
+
+    /// The server accepted a `command`: an earlier refusal of its kind is over.
+    pub fn accepted(&mut self, command: CommandKind) {
+        if self
+            .refusal
+            .as_ref()
+            .is_some_and(|(kind, _)| *kind == command)
+        {
+            self.refusal = None;
+        }
+    }
+
+    /// Why the server last refused a command of `kind`, while it stands.
+    pub fn refusal_of(&self, kind: CommandKind) -> Option<&str> {
+        self.refusal
+            .as_ref()
+            .filter(|(k, _)| *k == kind)
+            .map(|(_, why)| why.as_str())
     }
 }
 
@@ -157,6 +195,9 @@ pub fn show(ui: &mut Ui, model: &PanelModel<'_>, controls: &mut Controls) -> Vec
             readouts::positions(ui, state);
             ui.add_space(6.0);
             readouts::joints(ui, state);
+            if let Some(tally) = model.tally {
+                hint(ui, &tally.summary());
+            }
             ui.add_space(6.0);
             readouts::drive(ui, state);
             alarms(ui, state);
@@ -192,7 +233,7 @@ pub fn show(ui: &mut Ui, model: &PanelModel<'_>, controls: &mut Controls) -> Vec
         wall::show(ui, can_move, model, controls, cmds);
     });
     section(ui, "Trajectory", false, |ui| {
-        motion::trajectory(ui, can_move, model, controls, cmds);
+        trajectory::show(ui, can_move, model, controls, cmds);
     });
     commands
 }
@@ -278,7 +319,7 @@ fn link(ui: &mut Ui, model: &PanelModel<'_>) {
             ui.label(wall::summary(&state.wall, model.facts));
             ui.end_row();
             ui.label("Trajectory");
-            ui.label(motion::trajectory_summary(state));
+            ui.label(trajectory::summary(state));
             ui.end_row();
             // Only while pushed: a push changes every current, so say so where it is seen.
             if let Some(magnitude) = motion::push_magnitude(state) {
@@ -349,30 +390,15 @@ fn alarms(ui: &mut Ui, state: &State) {
 }
 
 fn actions(ui: &mut Ui, enabled: bool, commands: &mut Vec<ClientMessage>) {
-    ui.horizontal(|ui| {
-        let size = egui::vec2(72.0, 32.0);
-        if ui
-            .add_enabled(enabled, Button::new("Home").min_size(size))
-            .clicked()
-        {
-            commands.push(ClientMessage::Home);
-        }
-        // Always clickable: if it cannot be sent the note says so, rather than a greyed button.
-        let estop = Button::new(RichText::new("E-stop").strong().color(Color32::WHITE))
-            .fill(Color32::from_rgb(176, 32, 32))
-            .min_size(size);
-        if ui.add(estop).clicked() {
-            commands.push(ClientMessage::Estop);
-        }
-        let reset = Button::new("Reset").min_size(size);
-        if ui
-            .add_enabled(enabled, reset)
-            .on_hover_text("Clear a latched e-stop or fault")
-            .clicked()
-        {
-            commands.push(ClientMessage::Reset);
-        }
-    });
+    // E-STOP and Reset are in the top bar ([`topbar`]), always in view.
+    let size = egui::vec2(72.0, 28.0);
+    if ui
+        .add_enabled(enabled, Button::new("Home").min_size(size))
+        .on_hover_text("Target the home pose")
+        .clicked()
+    {
+        commands.push(ClientMessage::Home);
+    }
 }
 
 /// True when the person has finished changing a field: a drag let go, or a change made without

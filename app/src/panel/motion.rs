@@ -1,19 +1,13 @@
-//! The sections that move the robot: Jog (steps, or continuous while held), Push (simulator only)
-//! and Trajectory (the VCA paper's circle, a line home, stop).
+//! The sections that move the robot by hand: Jog (steps, or continuous while held, from the keys,
+//! the buttons or a gamepad) and Push (simulator only). Trajectories are in [`super::trajectory`].
 
-use delta_core::limits;
-use delta_core::protocol::{ClientMessage, State, TrajectoryKind, TrajectoryRequest};
+use delta_core::protocol::{ClientMessage, State};
 use egui::{Button, Color32, DragValue, Grid, RichText, Ui};
 
 use super::{Controls, PanelModel, fixed, hint};
 use crate::jog::{self, DIRECTIONS, STEPS_MM};
 use crate::push::{self, PANEL_RANGE_N, PANEL_STEP_N};
 use crate::status::AMBER;
-
-/// The circle at start: the VCA paper's Fig. 8, radius 4 mm, mm.
-pub const CIRCLE_RADIUS_MM: f64 = 4.0;
-/// The circle's period at start, s.
-pub const CIRCLE_PERIOD_S: f64 = 4.0;
 
 /// Step size, the six jog buttons, and the continuous jog: "hold to move" and its speed.
 pub fn jogging(
@@ -64,7 +58,8 @@ pub fn jogging(
     });
     hint(
         ui,
-        "Keys: arrows jog X and Y, Page Up / Page Down jog Z; with Shift they move while held",
+        "Keys: arrows jog X and Y, Page Up / Page Down jog Z; with Shift they move while held. \
+         Gamepad: hold the left shoulder button, left stick X and Y, right stick Z",
     );
 }
 
@@ -134,82 +129,4 @@ fn applied(ui: &mut Ui, state: &State) {
         ui.label(RichText::new(vector).monospace().color(colour));
         ui.label(RichText::new(format!("|F| {magnitude:.2} N")).color(colour));
     });
-}
-
-/// The circle about home (radius and period editable), a straight line home, and stop.
-pub fn trajectory(
-    ui: &mut Ui,
-    enabled: bool,
-    _model: &PanelModel<'_>,
-    controls: &mut Controls,
-    commands: &mut Vec<ClientMessage>,
-) {
-    ui.horizontal(|ui| {
-        let radius = DragValue::new(&mut controls.circle_radius_mm)
-            .prefix("radius ")
-            .suffix(" mm")
-            .range(limits::CIRCLE_RADIUS.scaled(1e3))
-            .speed(0.05)
-            .fixed_decimals(2);
-        ui.add(radius);
-        let period = DragValue::new(&mut controls.circle_period_s)
-            .prefix("period ")
-            .suffix(" s")
-            .range(limits::CIRCLE_PERIOD.range())
-            .speed(0.05)
-            .fixed_decimals(1);
-        ui.add(period);
-    });
-    ui.horizontal(|ui| {
-        let size = egui::vec2(88.0, 28.0);
-        if ui
-            .add_enabled(enabled, Button::new("Start circle").min_size(size))
-            .on_hover_text("A horizontal circle about home, until stopped")
-            .clicked()
-        {
-            commands.push(circle(controls.circle_radius_mm, controls.circle_period_s));
-        }
-        if ui
-            .add_enabled(enabled, Button::new("Line home").min_size(size))
-            .on_hover_text("A straight line home at the speed limit")
-            .clicked()
-        {
-            commands.push(ClientMessage::Trajectory(TrajectoryRequest::Home {
-                speed: None,
-            }));
-        }
-        if ui
-            .add_enabled(enabled, Button::new("Stop").min_size(size))
-            .on_hover_text("Stop where the setpoint can, along its present motion")
-            .clicked()
-        {
-            commands.push(ClientMessage::Trajectory(TrajectoryRequest::Stop));
-        }
-    });
-    hint(
-        ui,
-        "Jogs, Home and trajectories move the robot in position mode only",
-    );
-}
-
-/// The circle about home of `radius_mm` and `period_s`, until stopped.
-pub fn circle(radius_mm: f64, period_s: f64) -> ClientMessage {
-    ClientMessage::Trajectory(TrajectoryRequest::Circle {
-        center: None,
-        radius: radius_mm * 1e-3,
-        period: period_s,
-        revolutions: None,
-    })
-}
-
-/// "none", or "circle, 3.2 s".
-pub fn trajectory_summary(state: &State) -> String {
-    let t = &state.trajectory;
-    if t.kind == TrajectoryKind::None {
-        "none".to_owned()
-    } else if t.elapsed.is_finite() {
-        format!("{}, {:.1} s", t.kind, t.elapsed)
-    } else {
-        t.kind.name().to_owned()
-    }
 }

@@ -193,6 +193,7 @@ pub fn circling_with_wall() -> State {
     s.trajectory = TrajectoryState {
         kind: TrajectoryKind::Circle,
         elapsed: 3.2,
+        progress: None,
     };
     s.wall = Wall {
         enabled: true,
@@ -214,5 +215,51 @@ pub fn replaying() -> State {
         speed: 1.0,
         paused: false,
     });
+    s
+}
+
+/// Two seconds at 60 Hz of a jog from home towards the [`jogged`] pose, oldest first: the
+/// platform moving (with a trail, where the 3D view draws one) and the currents changing with it.
+pub fn jogging_history() -> Vec<State> {
+    let mid = robot().geometry.mid_stroke();
+    let end = jogged();
+    (0..=120)
+        .map(|i| {
+            let f = f64::from(i) / 120.0;
+            let ease = f * f * (3.0 - 2.0 * f);
+            let theta: [f64; 3] = std::array::from_fn(|j| mid + ease * (end.joints[j].theta - mid));
+            let target: [f64; 3] = std::array::from_fn(|j| end.joints[j].theta_target);
+            let current = [0.42 - 0.27 * ease, 0.42 + 0.5 * ease, 0.42 + 0.19 * ease];
+            let mut s = state(theta, target, current, [JointStatus::Tracking; 3]);
+            s.t = 50.0 + 2.0 * f;
+            s.seq = 50_000 + u64::try_from(i).expect("small");
+            s
+        })
+        .collect()
+}
+
+/// The platform pressed 2 mm into the virtual wall (on, 1.5 N/mm): the target is below the
+/// surface, the platform rests on it, and the wall's force raises the currents.
+pub fn wall_contact() -> State {
+    let kin = kin();
+    let home = kin.home().expect("home").p;
+    let below = |dz: f64| {
+        let p = home - nalgebra::Vector3::z() * dz;
+        kin.inverse(&p).expect("reachable").theta()
+    };
+    let (surface, deep) = (below(1.0e-3), below(3.0e-3));
+    let mut s = state(
+        surface,
+        deep,
+        [1.35, 1.35, 1.35],
+        [JointStatus::Tracking; 3],
+    );
+    s.wall = Wall {
+        enabled: true,
+        z: s.ee[2],
+        stiffness: 1500.0,
+        damping: 2.0,
+        inertia: 0.0,
+    };
     s
 }
