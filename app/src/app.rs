@@ -189,6 +189,11 @@ impl DeltaApp {
         self.view.camera()
     }
 
+    /// The 3D view: its camera, trail, envelope switch and any drag in progress.
+    pub fn view3d(&self) -> &View3d {
+        &self.view
+    }
+
     /// The push by hand (shift+drag on the 3D view) in progress, N, if any.
     pub fn hand_push(&self) -> Option<[f64; 3]> {
         self.view.hand_force()
@@ -208,6 +213,7 @@ impl DeltaApp {
         self.states_taken += 1;
         self.history.push(&state);
         self.session.follow(&state);
+        self.view.observe(&state);
         self.state = Some(state);
     }
 
@@ -306,6 +312,7 @@ impl eframe::App for DeltaApp {
                         // server let go of whatever this connection held.
                         self.state = None;
                         self.history.clear();
+                        self.view.clear_trail();
                         self.session.disconnected();
                         self.lag = StreamLag::default();
                         self.states_taken = 0;

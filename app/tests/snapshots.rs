@@ -33,7 +33,7 @@ fn check(name: &str, state: &State) {
 }
 
 /// Compares `image` with `tests/snapshots/<name>.png`.
-fn compare(name: &str, image: &image::RgbaImage) {
+pub fn compare(name: &str, image: &image::RgbaImage) {
     let options = SnapshotOptions::new()
         .threshold(THRESHOLD)
         .max_failed_pixels(MAX_FAILED_PIXELS)

@@ -1,5 +1,8 @@
-//! An orbit camera around the robot: drag to turn, scroll to zoom. Z is up, as in the robot frame.
+//! An orbit camera around the robot: drag to turn, pan to move the centre, scroll to zoom. Z is
+//! up, as in the robot frame. It also maps between the view's screen points and the robot frame
+//! (projecting a point, casting a ray through a pixel), for labels and for dragging the target.
 
+use egui::{Pos2, Rect};
 use nalgebra::{Matrix4, Point3, Vector3};
 
 /// Where the eye is, as angles and a distance about a fixed point.
@@ -21,6 +24,9 @@ pub struct OrbitCamera {
 const PITCH_LIMIT: f32 = 1.45;
 /// Radians per point of drag.
 const DRAG_SPEED: f32 = 0.008;
+/// The zoom range, eye to centre, m.
+const MIN_DISTANCE: f32 = 0.05;
+const MAX_DISTANCE: f32 = 10.0;
 /// Scale of the distance per point of scroll (exponential, so zoom feels even at any distance).
 const SCROLL_SPEED: f32 = 0.0015;
 
@@ -46,6 +52,23 @@ impl OrbitCamera {
         self.pitch = (self.pitch + dy * DRAG_SPEED).clamp(-PITCH_LIMIT, PITCH_LIMIT);
     }
 
+    /// Moves the orbit centre in the view plane by a drag of `(dx, dy)` points on a view
+    /// `view_height` points tall: the point under the cursor stays under it (at the centre's
+    /// depth), as a grab-and-move pan feels. Nonsense input moves nothing.
+    pub fn pan(&mut self, dx: f32, dy: f32, view_height: f32) {
+        if !(dx.is_finite() && dy.is_finite() && view_height.is_finite() && view_height > 1.0) {
+            return;
+        }
+        let metres_per_point = 2.0 * self.distance * (0.5 * self.fov_y).tan() / view_height;
+        let (right, up) = self.screen_axes();
+        let shift = metres_per_point * (-dx * right + dy * up);
+        let moved = Vector3::from(self.target) + shift;
+        // Never further than the zoom range from the robot, so the view cannot get lost.
+        if moved.iter().all(|c| c.is_finite()) && moved.norm() <= MAX_DISTANCE {
+            self.target = moved.into();
+        }
+    }
+
     /// Zooms by `scroll` points of wheel (positive: closer) and a pinch `factor` (>1: closer).
     pub fn zoom(&mut self, scroll: f32, factor: f32) {
         let factor = if factor.is_finite() && factor > 0.0 {
@@ -53,7 +76,8 @@ impl OrbitCamera {
         } else {
             1.0
         };
-        self.distance = (self.distance * (-scroll * SCROLL_SPEED).exp() / factor).clamp(0.05, 10.0);
+        self.distance = (self.distance * (-scroll * SCROLL_SPEED).exp() / factor)
+            .clamp(MIN_DISTANCE, MAX_DISTANCE);
     }
 
     /// The eye position, robot frame.
@@ -85,6 +109,38 @@ impl OrbitCamera {
         let near = (self.distance * 0.02).max(1e-3);
         let far = self.distance * 10.0 + 1.0;
         perspective_zo(self.fov_y, aspect.max(1e-3), near, far) * view
+    }
+
+    /// Where the robot-frame point `p` appears in the view `rect` (points), or `None` when it is
+    /// behind the eye or not finite.
+    pub fn project(&self, rect: Rect, p: Vector3<f32>) -> Option<Pos2> {
+        let clip = self.view_proj(rect.aspect_ratio()) * p.push(1.0);
+        if !(clip.w > 1e-6 && clip.iter().all(|c| c.is_finite())) {
+            return None;
+        }
+        let ndc = clip.xy() / clip.w;
+        Some(Pos2::new(
+            rect.center().x + 0.5 * ndc.x * rect.width(),
+            rect.center().y - 0.5 * ndc.y * rect.height(),
+        ))
+    }
+
+    /// The ray from the eye through `pos` in the view `rect`: its origin and unit direction,
+    /// robot frame. The inverse of [`Self::project`].
+    pub fn ray(&self, rect: Rect, pos: Pos2) -> (Vector3<f32>, Vector3<f32>) {
+        let eye = self.eye().coords;
+        let forward = (Vector3::from(self.target) - eye)
+            .try_normalize(1e-9)
+            .unwrap_or_else(|| -Vector3::z());
+        let (right, up) = self.screen_axes();
+        let half_h = (0.5 * self.fov_y).tan();
+        let half_w = half_h * rect.aspect_ratio().max(1e-3);
+        let nx = (pos.x - rect.center().x) / (0.5 * rect.width().max(1.0));
+        let ny = (rect.center().y - pos.y) / (0.5 * rect.height().max(1.0));
+        let dir = (forward + nx * half_w * right + ny * half_h * up)
+            .try_normalize(1e-9)
+            .unwrap_or(forward);
+        (eye, dir)
     }
 
     /// Direction towards the key light, world frame: above and to the left of the eye, so the
@@ -150,6 +206,40 @@ mod tests {
         let (r, u) = (project(right), project(up));
         assert!(r.x > 0.0 && r.y.abs() < 1e-5, "{r:?}");
         assert!(u.y > 0.0 && u.x.abs() < 1e-5, "{u:?}");
+    }
+
+    #[test]
+    fn pan_moves_the_centre_in_the_view_plane_and_keeps_the_view() {
+        let mut camera = OrbitCamera::framing(0.16, 0.2);
+        let before = camera;
+        let (right, up) = camera.screen_axes();
+        camera.pan(100.0, 0.0, 500.0);
+        let shift = Vector3::from(camera.target) - Vector3::from(before.target);
+        // Dragging right moves the scene right: the centre goes left, in the view plane.
+        assert!(shift.dot(&right) < -1e-4, "{shift:?}");
+        assert!(shift.dot(&up).abs() < 1e-6, "{shift:?}");
+        assert_eq!(
+            (camera.yaw, camera.pitch, camera.distance),
+            (before.yaw, before.pitch, before.distance)
+        );
+        camera.pan(f32::NAN, 0.0, 500.0);
+        camera.pan(1e30, 0.0, 500.0);
+        assert!(Vector3::from(camera.target).norm() <= MAX_DISTANCE);
+    }
+
+    #[test]
+    fn a_ray_through_a_projected_point_passes_through_it() {
+        let camera = OrbitCamera::framing(0.16, 0.2);
+        let rect = Rect::from_min_size(Pos2::new(360.0, 0.0), egui::vec2(920.0, 580.0));
+        let p = Vector3::new(0.03, -0.02, 0.15);
+        let pos = camera.project(rect, p).expect("in front of the eye");
+        assert!(rect.contains(pos), "{pos:?}");
+        let (origin, dir) = camera.ray(rect, pos);
+        let to_p = p - origin;
+        let miss = (to_p - to_p.dot(&dir) * dir).norm();
+        assert!(miss < 1e-5, "{miss}");
+        let behind = 2.0 * camera.eye().coords - Vector3::from(camera.target);
+        assert_eq!(camera.project(rect, behind), None);
     }
 
     #[test]

@@ -7,6 +7,7 @@
 //! measured angle. So the drawn spring stretches exactly as the modelled one does.
 
 use delta_core::protocol::State;
+use delta_core::robot::Spring;
 use egui::Color32;
 use nalgebra::Vector3;
 
@@ -85,6 +86,11 @@ pub fn springs(mesh: &mut Mesh, model: &RobotModel, state: &State) {
     }
 }
 
+/// The lowest point of a spring's fixed mount block, m (what the floor must stay under).
+pub fn lowest_mount(spring: &Spring) -> f32 {
+    (spring.base_mount[1] as f32).min(0.0) - MOUNT_HALF[2]
+}
+
 /// The centre line of a coil spring from `a` to `b`: a straight hook at each end and
 /// [`COIL_TURNS`] turns between them. Empty when the ends are not finite or coincide.
 pub fn coil(a: Vec3, b: Vec3) -> Vec<Vec3> {
@@ -120,14 +126,10 @@ pub fn coil(a: Vec3, b: Vec3) -> Vec<Vec3> {
 /// stays outside the robot for a push from outside. L is [`ARROW_M_PER_N`] per newton, clamped to
 /// 25..150 mm. A non-finite force or position draws nothing.
 pub fn push_arrow(mesh: &mut Mesh, state: &State) {
-    let force = Vector3::from(state.force_ext);
-    let magnitude = force.norm();
-    if !(magnitude.is_finite() && magnitude > MIN_FORCE_N) {
+    let Some(arrow) = Arrow::of(state) else {
         return;
-    }
-    let tip = v(&Vector3::from(state.ee));
-    let dir = v(&(force / magnitude));
-    let length = (magnitude as f32 * ARROW_M_PER_N).clamp(ARROW_MIN_LENGTH, ARROW_MAX_LENGTH);
+    };
+    let (tip, dir, length) = (arrow.tip, arrow.dir, arrow.length);
     let head_base = tip - ARROW_HEAD_LENGTH * dir;
     mesh.cylinder(
         tip - length * dir,
@@ -136,6 +138,44 @@ pub fn push_arrow(mesh: &mut Mesh, state: &State) {
         lin(ARROW_SHAFT),
     );
     mesh.cone(head_base, tip, ARROW_HEAD_RADIUS, lin(ARROW_HEAD));
+}
+
+/// The push arrow's placement: tip at the platform, unit direction along the force, length.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Arrow {
+    /// The tip, at the platform centre, m.
+    pub tip: Vec3,
+    /// Unit vector along the force.
+    pub dir: Vec3,
+    /// Tail to tip, m.
+    pub length: f32,
+    /// The force's magnitude, N (what the label says).
+    pub newtons: f64,
+}
+
+impl Arrow {
+    /// The arrow for `state`'s push, or None when it is weaker than [`MIN_FORCE_N`] or not a
+    /// number.
+    pub fn of(state: &State) -> Option<Self> {
+        let force = Vector3::from(state.force_ext);
+        let magnitude = force.norm();
+        let tip = v(&Vector3::from(state.ee));
+        if !(magnitude.is_finite() && magnitude > MIN_FORCE_N && tip.iter().all(|c| c.is_finite()))
+        {
+            return None;
+        }
+        Some(Self {
+            tip,
+            dir: v(&(force / magnitude)),
+            length: (magnitude as f32 * ARROW_M_PER_N).clamp(ARROW_MIN_LENGTH, ARROW_MAX_LENGTH),
+            newtons: magnitude,
+        })
+    }
+
+    /// The tail, where the label goes, m.
+    pub fn tail(&self) -> Vec3 {
+        self.tip - self.length * self.dir
+    }
 }
 
 /// `a` blended towards `b` by `t` (0..1), in linear light.

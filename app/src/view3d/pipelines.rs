@@ -3,6 +3,8 @@
 //! - scene (`scene.wgsl`): the opaque meshes into the offscreen colour + depth targets;
 //! - translucent (the same shader): see-through meshes over them, blended, testing depth but
 //!   not writing it, so they hide nothing behind them;
+//! - x-ray (the same shader): the workspace envelope, blended over everything without a depth
+//!   test, since the platform it surrounds would otherwise hide most of it;
 //! - copy (`blit.wgsl`): the resolved offscreen colour into egui's render pass.
 
 use std::borrow::Cow;
@@ -38,6 +40,8 @@ pub struct Pipelines {
     pub scene: wgpu::RenderPipeline,
     /// Draws the see-through meshes offscreen, after the opaque ones.
     pub translucent: wgpu::RenderPipeline,
+    /// Draws a see-through mesh over everything (no depth test).
+    pub xray: wgpu::RenderPipeline,
     /// Copies the offscreen colour into egui's pass.
     pub blit: wgpu::RenderPipeline,
     /// Group 0 of the scene pipeline: the uniform buffer.
@@ -85,8 +89,15 @@ impl Pipelines {
             ],
         });
         Self {
-            scene: scene_pipeline(device, &uniform_layout, color_format, samples, false),
-            translucent: scene_pipeline(device, &uniform_layout, color_format, samples, true),
+            scene: scene_pipeline(device, &uniform_layout, color_format, samples, Pass::Opaque),
+            translucent: scene_pipeline(
+                device,
+                &uniform_layout,
+                color_format,
+                samples,
+                Pass::Translucent,
+            ),
+            xray: scene_pipeline(device, &uniform_layout, color_format, samples, Pass::Xray),
             blit: blit_pipeline(device, &blit_layout, color_format),
             uniform_layout,
             blit_layout,
@@ -112,18 +123,30 @@ const TRANSLUCENT_BLEND: wgpu::BlendState = wgpu::BlendState {
     alpha: wgpu::BlendComponent::OVER,
 };
 
+/// Which of the scene shader's three pipelines.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Pass {
+    /// Depth tested and written, no blending.
+    Opaque,
+    /// Depth tested, not written, blended.
+    Translucent,
+    /// Not depth tested, blended.
+    Xray,
+}
+
 fn scene_pipeline(
     device: &wgpu::Device,
     layout: &wgpu::BindGroupLayout,
     format: wgpu::TextureFormat,
     samples: u32,
-    translucent: bool,
+    pass: Pass,
 ) -> wgpu::RenderPipeline {
     let module = shader(device, "delta scene", include_str!("scene.wgsl"));
-    let label = if translucent {
-        "delta scene translucent"
-    } else {
-        "delta scene"
+    let translucent = pass != Pass::Opaque;
+    let label = match pass {
+        Pass::Opaque => "delta scene",
+        Pass::Translucent => "delta scene translucent",
+        Pass::Xray => "delta scene x-ray",
     };
     let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some(label),
@@ -149,7 +172,11 @@ fn scene_pipeline(
         depth_stencil: Some(wgpu::DepthStencilState {
             format: DEPTH_FORMAT,
             depth_write_enabled: Some(!translucent),
-            depth_compare: Some(wgpu::CompareFunction::Less),
+            depth_compare: Some(if pass == Pass::Xray {
+                wgpu::CompareFunction::Always
+            } else {
+                wgpu::CompareFunction::Less
+            }),
             stencil: wgpu::StencilState::default(),
             bias: wgpu::DepthBiasState::default(),
         }),

@@ -4,6 +4,14 @@
 //! Rendering into our own colour + depth texture means the view does not care whether egui's pass
 //! has a depth buffer or multisampling (it has neither by default), and keeps every feature within
 //! WebGL2: a uniform buffer, plain vertex attributes, a sampled texture of egui's own target format.
+//!
+//! Two vertex buffers: the robot's parts, rebuilt every frame, and the static parts (floor, axes,
+//! workspace envelope), uploaded once per robot. Draw order: static opaque, moving opaque (depth
+//! written), then the see-through parts blended without depth writes, so they never hide what
+//! lies behind them: the workspace envelope over everything (it surrounds the platform, which
+//! would hide it), then the wall and the ghost depth-tested.
+
+use std::sync::Arc;
 
 use egui::epaint::ViewportInPixels;
 use egui_wgpu::{CallbackResources, CallbackTrait, ScreenDescriptor, wgpu};
@@ -12,6 +20,7 @@ use wgpu::util::DeviceExt as _;
 use super::camera::OrbitCamera;
 use super::mesh::Mesh;
 use super::pipelines::{DEPTH_FORMAT, Pipelines, Uniforms};
+use super::statics::StaticScene;
 
 /// Multisampling of the offscreen pass, when the adapter supports it for our formats.
 const SCENE_SAMPLES: u32 = 4;
@@ -40,6 +49,10 @@ pub struct SceneCallback {
     pub mesh: Mesh,
     /// Where the see-through meshes start in `mesh.indices`.
     pub translucent_from: usize,
+    /// The parts that depend only on the robot, if it is known.
+    pub statics: Option<Arc<StaticScene>>,
+    /// Whether to draw the workspace envelope (part of `statics`).
+    pub show_envelope: bool,
 }
 
 /// Pipelines, buffers and the offscreen targets, kept in egui's `callback_resources`.
@@ -53,6 +66,12 @@ struct SceneRenderer {
     index_count: u32,
     /// Where the see-through triangles start, in indices.
     translucent_from: u32,
+    /// The static parts' buffers, the id of the [`StaticScene`] in them, and where its
+    /// envelope starts and ends, in indices.
+    static_vertices: GrowingBuffer,
+    static_indices: GrowingBuffer,
+    static_id: Option<u64>,
+    static_ranges: [u32; 2],
     color_format: wgpu::TextureFormat,
     samples: u32,
     max_size: u32,
@@ -163,6 +182,18 @@ impl SceneRenderer {
             indices: GrowingBuffer::new(device, "delta scene indices", wgpu::BufferUsages::INDEX),
             index_count: 0,
             translucent_from: 0,
+            static_vertices: GrowingBuffer::new(
+                device,
+                "delta static vertices",
+                wgpu::BufferUsages::VERTEX,
+            ),
+            static_indices: GrowingBuffer::new(
+                device,
+                "delta static indices",
+                wgpu::BufferUsages::INDEX,
+            ),
+            static_id: None,
+            static_ranges: [0, 0],
             color_format,
             samples,
             max_size: device.limits().max_texture_dimension_2d,
@@ -236,6 +267,29 @@ impl SceneRenderer {
         }
     }
 
+    /// Uploads `statics` unless it is what the static buffers hold already.
+    fn upload_statics(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        statics: &StaticScene,
+    ) {
+        if self.static_id == Some(statics.id) {
+            return;
+        }
+        let mesh = &statics.mesh;
+        self.static_vertices
+            .write(device, queue, bytemuck::cast_slice(&mesh.vertices));
+        self.static_indices
+            .write(device, queue, bytemuck::cast_slice(&mesh.indices));
+        let count = u32::try_from(mesh.indices.len()).unwrap_or(0);
+        let from = u32::try_from(statics.envelope_from)
+            .unwrap_or(u32::MAX)
+            .min(count);
+        self.static_ranges = [from, count];
+        self.static_id = Some(statics.id);
+    }
+
     /// The clear colour as the colour attachment stores it.
     fn background(&self) -> wgpu::Color {
         let [r, g, b, _] = if self.color_format.is_srgb() {
@@ -301,6 +355,17 @@ impl CallbackTrait for SceneCallback {
             .unwrap_or(u32::MAX)
             .min(renderer.index_count);
 
+        match &self.statics {
+            Some(statics) => renderer.upload_statics(device, queue, statics),
+            None => renderer.static_ranges = [0, 0],
+        }
+        let [envelope_from, static_count] = renderer.static_ranges;
+        let envelope = if self.show_envelope {
+            envelope_from..static_count
+        } else {
+            envelope_from..envelope_from
+        };
+
         let background = renderer.background();
         renderer.ensure_target(device, [width, height]);
         let Some(target) = renderer.target.as_ref() else {
@@ -331,22 +396,30 @@ impl CallbackTrait for SceneCallback {
             }),
             ..Default::default()
         });
-        if renderer.index_count > 0 {
-            let (opaque, clear) = (
-                0..renderer.translucent_from,
-                renderer.translucent_from..renderer.index_count,
-            );
-            pass.set_bind_group(0, &renderer.uniform_bind_group, &[]);
-            pass.set_vertex_buffer(0, renderer.vertices.buffer.slice(..));
-            pass.set_index_buffer(renderer.indices.buffer.slice(..), wgpu::IndexFormat::Uint32);
-            if !opaque.is_empty() {
-                pass.set_pipeline(&renderer.pipelines.scene);
-                pass.draw_indexed(opaque, 0, 0..1);
+        let (opaque, clear) = (
+            0..renderer.translucent_from,
+            renderer.translucent_from..renderer.index_count,
+        );
+        pass.set_bind_group(0, &renderer.uniform_bind_group, &[]);
+        let draws = [
+            (false, 0..envelope_from, &renderer.pipelines.scene),
+            (true, opaque, &renderer.pipelines.scene),
+            (false, envelope, &renderer.pipelines.xray),
+            (true, clear, &renderer.pipelines.translucent),
+        ];
+        for (moving, range, pipeline) in draws {
+            if range.is_empty() {
+                continue;
             }
-            if !clear.is_empty() {
-                pass.set_pipeline(&renderer.pipelines.translucent);
-                pass.draw_indexed(clear, 0, 0..1);
-            }
+            let (vertices, indices) = if moving {
+                (&renderer.vertices, &renderer.indices)
+            } else {
+                (&renderer.static_vertices, &renderer.static_indices)
+            };
+            pass.set_pipeline(pipeline);
+            pass.set_vertex_buffer(0, vertices.buffer.slice(..));
+            pass.set_index_buffer(indices.buffer.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(range, 0, 0..1);
         }
         Vec::new()
     }

@@ -4,7 +4,12 @@
 //! model the server uses. When the pose cannot be assembled (angles far out of range, a bad robot
 //! description) the parts that depend only on θ1 (base, actuators, upper links, springs) are
 //! still drawn. The springs and the push arrow are in [`super::forces`], the setpoint and the
-//! virtual wall in [`super::overlay`].
+//! virtual wall in [`super::overlay`], the ghost target in [`super::ghost`]; the floor, axes and workspace envelope, which never move, in
+//! [`super::statics`].
+//!
+//! Each leg's upper link and actuator housing take the joint's status colour ([`joint_look`]:
+//! green tracking, amber limiting, red unpowered, blue saturated), so which leg the current limit
+//! holds reads from across the room.
 
 use delta_core::kinematics::{DeltaKinematics, Pose};
 use delta_core::protocol::{JointState, JointStatus, State};
@@ -13,7 +18,7 @@ use nalgebra::Vector3;
 
 use super::mesh::{Mesh, Vec3, lin, v};
 use super::model::RobotModel;
-use super::{forces, overlay};
+use super::{forces, ghost, overlay};
 use crate::status::joint_look;
 
 /// Half the spacing of the two rods of a lower parallelogram, along the actuator axis, m.
@@ -30,17 +35,16 @@ const CROSS_BAR_RADIUS: f32 = 0.0025;
 const PLATFORM_EDGE_RADIUS: f32 = 0.003;
 const PLATFORM_THICKNESS: f32 = 0.004;
 const EFFECTOR_RADIUS: f32 = 0.004;
-const TARGET_RADIUS: f32 = 0.006;
-const AXIS_LENGTH: f32 = 0.04;
-const AXIS_RADIUS: f32 = 0.0012;
+const TARGET_RADIUS: f32 = 0.0045;
+/// The floor lies this far below the robot's lowest part, m.
+const FLOOR_GAP: f32 = 0.002;
 
 /// Part colours (sRGB).
 const BASE: Color32 = Color32::from_rgb(96, 102, 114);
 const BASE_EDGE: Color32 = Color32::from_rgb(70, 75, 86);
 const JOINT: Color32 = Color32::from_rgb(200, 204, 212);
-const UPPER_LINK: Color32 = Color32::from_rgb(64, 128, 210);
 const ROD: Color32 = Color32::from_rgb(222, 222, 228);
-const PLATFORM: Color32 = Color32::from_rgb(80, 176, 112);
+const PLATFORM: Color32 = Color32::from_rgb(150, 158, 174);
 const EFFECTOR: Color32 = Color32::from_rgb(240, 240, 240);
 const TARGET: Color32 = Color32::from_rgb(236, 64, 208);
 
@@ -60,22 +64,22 @@ fn actuator_color(joint: &JointState) -> Color32 {
 pub struct Scene {
     /// Everything opaque.
     pub mesh: Mesh,
-    /// See-through parts (the wall), drawn after the opaque ones.
+    /// See-through parts (the wall, the ghost target), drawn after the opaque ones.
     pub translucent: Mesh,
     /// Why the lower links and platform are missing, when they are.
     pub problem: Option<String>,
 }
 
-/// Builds the meshes for `state` on the robot of `model`.
-pub fn build(model: &RobotModel, state: &State) -> Scene {
+/// Builds the meshes for `state` on the robot of `model`, with the ghost target at `ghost_at`
+/// (the target, or where a drag has it).
+pub fn build(model: &RobotModel, state: &State, ghost_at: Vector3<f64>) -> Scene {
     let kin = &model.kin;
     let mut mesh = Mesh::default();
     let theta = state.joints.map(|j| j.theta);
     let pose = kin.assemble(&theta);
 
-    axes(&mut mesh);
     base(&mut mesh, kin, state);
-    upper_links(&mut mesh, kin, &theta);
+    upper_links(&mut mesh, kin, state);
     forces::springs(&mut mesh, model, state);
     let problem = match &pose {
         Ok(pose) => {
@@ -90,22 +94,11 @@ pub fn build(model: &RobotModel, state: &State) -> Scene {
     forces::push_arrow(&mut mesh, state);
     let mut translucent = Mesh::default();
     overlay::wall(&mut translucent, &mut mesh, kin, state);
+    ghost::ghost(&mut translucent, kin, ghost_at);
     Scene {
         mesh,
         translucent,
         problem,
-    }
-}
-
-/// Small X/Y/Z axes at the base centre (red, green, blue), so the frame reads at a glance.
-fn axes(mesh: &mut Mesh) {
-    let colours = [
-        Color32::from_rgb(220, 60, 60),
-        Color32::from_rgb(60, 200, 80),
-        Color32::from_rgb(70, 110, 240),
-    ];
-    for (axis, colour) in [Vec3::x(), Vec3::y(), Vec3::z()].into_iter().zip(colours) {
-        mesh.cylinder(Vec3::zeros(), AXIS_LENGTH * axis, AXIS_RADIUS, lin(colour));
     }
 }
 
@@ -135,13 +128,15 @@ fn base(mesh: &mut Mesh, kin: &DeltaKinematics, state: &State) {
     }
 }
 
-/// Upper links B_i → M_i: these depend on θ1 alone, so they are drawn even without a pose.
-fn upper_links(mesh: &mut Mesh, kin: &DeltaKinematics, theta: &[f64; 3]) {
+/// Upper links B_i → M_i in their joint's status colour: these depend on θ1 alone, so they are
+/// drawn even without a pose.
+fn upper_links(mesh: &mut Mesh, kin: &DeltaKinematics, state: &State) {
     let l1 = kin.geometry().l1;
-    for (leg, &t) in kin.legs().iter().zip(theta) {
-        let (base, elbow) = (v(&leg.base), v(&leg.elbow(l1, t)));
+    for (leg, joint) in kin.legs().iter().zip(&state.joints) {
+        let (base, elbow) = (v(&leg.base), v(&leg.elbow(l1, joint.theta)));
+        let colour = lin(joint_look(joint).colour);
         mesh.sphere(base, JOINT_RADIUS, lin(JOINT));
-        mesh.cylinder(base, elbow, UPPER_LINK_RADIUS, lin(UPPER_LINK));
+        mesh.cylinder(base, elbow, UPPER_LINK_RADIUS, colour);
         mesh.sphere(elbow, JOINT_RADIUS, lin(JOINT));
     }
 }
@@ -174,6 +169,22 @@ fn lower_links_and_platform(mesh: &mut Mesh, kin: &DeltaKinematics, pose: &Pose)
         );
     }
     mesh.sphere(v(&pose.p), EFFECTOR_RADIUS, lin(EFFECTOR));
+}
+
+/// Height of the floor under the robot, m: just below its lowest part, the base plate or the
+/// spring mounts hung under it.
+pub fn floor_height(model: &RobotModel) -> f32 {
+    let plate = -ACTUATOR_HALF[2] - 0.5 * BASE_PLATE_THICKNESS;
+    let lowest = if model.spring.stiffness > 0.0 {
+        plate.min(forces::lowest_mount(&model.spring))
+    } else {
+        plate
+    };
+    if lowest.is_finite() {
+        lowest - FLOOR_GAP
+    } else {
+        plate - FLOOR_GAP
+    }
 }
 
 /// The robot's reach from the base centre and home height, m: what the camera must frame.
@@ -221,10 +232,34 @@ mod tests {
         })
     }
 
+    fn target() -> Vector3<f64> {
+        Vector3::new(0.0, 0.0, 0.16)
+    }
+
+    #[test]
+    fn the_floor_is_under_every_part() {
+        let model = RobotModel::new(&RobotDescription::vca_delta());
+        let floor = floor_height(&model);
+        let scene = build(&model, &state([0.0; 3]), target());
+        assert!(scene.mesh.vertices.iter().all(|v| v.position[2] > floor));
+        assert!(floor > -0.06, "close under the robot: {floor}");
+    }
+
+    #[test]
+    fn each_upper_link_wears_its_joint_status() {
+        let model = RobotModel::new(&RobotDescription::vca_delta());
+        let mut s = state([0.13; 3]);
+        s.joints[1].status = JointStatus::Limiting;
+        let scene = build(&model, &s, target());
+        let has = |c: Color32| scene.mesh.vertices.iter().any(|v| v.color == lin(c));
+        assert!(has(crate::status::AMBER) && has(crate::status::GREEN));
+        assert!(!has(crate::status::RED));
+    }
+
     #[test]
     fn home_builds_everything() {
         let model = RobotModel::new(&RobotDescription::vca_delta());
-        let scene = build(&model, &state([0.13; 3]));
+        let scene = build(&model, &state([0.13; 3]), target());
         assert!(scene.problem.is_none());
         assert!(!scene.mesh.is_empty());
     }
@@ -232,9 +267,12 @@ mod tests {
     #[test]
     fn unreachable_angles_draw_what_they_can() {
         let model = RobotModel::new(&RobotDescription::vca_delta());
-        let full = build(&model, &state([0.13; 3])).mesh.indices.len();
+        let full = build(&model, &state([0.13; 3]), target())
+            .mesh
+            .indices
+            .len();
         for theta in [[f64::NAN; 3], [0.1, f64::INFINITY, 0.1]] {
-            let scene = build(&model, &state(theta));
+            let scene = build(&model, &state(theta), target());
             assert!(scene.mesh.indices.len() < full, "{theta:?}");
             assert!(
                 scene
