@@ -107,7 +107,7 @@ mod tests {
         }
         let majors: Vec<f32> = lines.iter().filter(|l| l.1).map(|l| l.0).collect();
         assert_eq!(majors.len(), 5, "{majors:?}");
-        assert!(majors.iter().any(|&s| s == 0.0));
+        assert!(majors.contains(&0.0));
         for s in majors {
             let k = (s / GRID_SPACING).round() as i32;
             assert_eq!(k % MAJOR_EVERY, 0);

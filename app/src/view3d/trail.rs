@@ -207,6 +207,7 @@ mod tests {
         trail.observe(3.0, [0.02, 0.0, 0.16]);
         assert_eq!(trail.len(), 1);
         trail.clear();
-        assert!(trail.is_empty() && trail.len() == 0);
+        assert!(trail.is_empty());
+        assert_eq!(trail.points(), Vec::<Vec3>::new());
     }
 }
