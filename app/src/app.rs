@@ -1,4 +1,4 @@
-//! The eframe app: the side panel on the left, the current plots along the bottom (with the
+//! The eframe app: the side panel on the left, the plots along the bottom (with the
 //! replay timeline above them while the server replays a recording), the 3D view filling the rest,
 //! and the link to the server underneath. Every frame: take in what arrived (`receive.rs`), draw,
 //! send what the person asked for, less what the session's lock holds back.
@@ -53,8 +53,10 @@ pub struct DeltaApp {
     snapshot: bool,
     robot: Option<Robot>,
     state: Option<State>,
-    /// The recent currents, for the plots.
+    /// The recent samples, for the plots.
     history: History,
+    /// What the plot bar is set to: tab, window, paused.
+    plots: plot::PlotView,
     controls: Controls,
     /// The claim on control and the server's notices, for this connection.
     session: Session,
@@ -64,6 +66,8 @@ pub struct DeltaApp {
     continuous: ContinuousJog,
     note: Option<Note>,
     view: View3d,
+    /// Whether the 3D view is drawn at all (off only to time the rest of the UI, in a bench).
+    draw_3d: bool,
     /// How far behind the server the stream is taken in, and whether the traces flow.
     lag: StreamLag,
     /// State frames taken in, commands sent and step jogs among them, since the link came up.
@@ -127,12 +131,14 @@ impl DeltaApp {
             robot: None,
             state: None,
             history: History::default(),
+            plots: plot::PlotView::default(),
             controls: Controls::default(),
             session: Session::default(),
             scrub: timeline::Scrub::default(),
             continuous: ContinuousJog::default(),
             note: None,
             view: View3d::new(gpu, !snapshot),
+            draw_3d: true,
             lag: StreamLag::default(),
             states_taken: 0,
             commands_sent: 0,
@@ -151,9 +157,19 @@ impl DeltaApp {
         self.state.as_ref()
     }
 
-    /// The recent currents the plots show.
+    /// The recent samples the plots show (live; see [`Self::plots`] for what is shown).
     pub fn history(&self) -> &History {
         &self.history
+    }
+
+    /// What the plot bar is set to.
+    pub fn plots(&self) -> &plot::PlotView {
+        &self.plots
+    }
+
+    /// The plot bar, to set as if chosen there (a bench's window, a test's export folder).
+    pub fn plots_mut(&mut self) -> &mut plot::PlotView {
+        &mut self.plots
     }
 
     /// What the person has set in the panel.
@@ -182,6 +198,12 @@ impl DeltaApp {
                 0.0
             }
         });
+    }
+
+    /// Draws the 3D view, or leaves its place empty: the frame-time bench times the UI both
+    /// ways, to report the 3D pass on its own.
+    pub fn set_3d(&mut self, draw: bool) {
+        self.draw_3d = draw;
     }
 
     /// The 3D view's camera, as the next frame will use it.
@@ -213,6 +235,7 @@ impl DeltaApp {
 
     fn set_robot(&mut self, robot: &RobotDescription, driver: &str) {
         let model = RobotModel::new(robot);
+        self.history.set_kinematics(Some(model.kin));
         self.controls.haptics.follow(&robot.haptics);
         self.continuous.set_deadman(robot.motion.deadman);
         // Reframe only for a different robot, so a reconnect keeps the view the person chose.
@@ -374,7 +397,9 @@ impl eframe::App for DeltaApp {
             .resizable(true)
             .default_size(plot::PANEL_HEIGHT)
             .size_range(low..=high)
-            .show(ui, |ui| plot::show(ui, &self.history, self.state.as_ref()));
+            .show(ui, |ui| {
+                plot::show(ui, &self.history, self.state.as_ref(), &mut self.plots);
+            });
         if let Some(replay) = self.state.as_ref().and_then(|s| s.replay.as_ref()) {
             // Added after the plots, so it sits above them.
             let can_send = matches!(model.status, LinkStatus::Connected | LinkStatus::Offline);
@@ -403,8 +428,15 @@ impl eframe::App for DeltaApp {
         let view = &mut self.view;
         view.set_pushable(lock.is_none());
         let state = self.state.as_ref();
+        let draw_3d = self.draw_3d;
         let pushes = egui::CentralPanel::no_frame()
-            .show(ui, |ui| view.show(ui, robot, state))
+            .show(ui, |ui| {
+                if draw_3d {
+                    view.show(ui, robot, state)
+                } else {
+                    Vec::new()
+                }
+            })
             .inner;
         commands.extend(pushes);
         let locked = lock.is_some();

@@ -5,7 +5,8 @@
 //! - [`connection`]: the WebSocket to the server (ewebsock on both targets), or an offline outbox;
 //! - [`panel`]: readouts and controls; [`jog`]: jog directions, keys, steps, continuous jogs;
 //! - [`status`]: a joint's status word and colour, shared by the panel, plots and 3D view;
-//! - [`history`] and [`plot`]: the last 10 s of coil currents, plotted per joint;
+//! - [`history`] (in a fixed [`ring`]) and [`plot`]: the last 30 s of currents, angles,
+//!   end-effector and forces, plotted per joint or axis ([`decimate`]d to the pixels), exported as CSV;
 //! - [`lag`]: how far behind its stream the app is, and the traces turned off while it is behind;
 //! - [`page`]: the title, and in the browser a status on `<body>` that tests wait on;
 //! - [`push`]: pushing the platform, from the push panel or by shift+drag on the 3D view;
@@ -17,6 +18,7 @@
 
 pub mod app;
 pub mod connection;
+pub mod decimate;
 pub mod history;
 pub mod jog;
 pub mod lag;
@@ -24,6 +26,7 @@ pub mod page;
 pub mod panel;
 pub mod plot;
 pub mod push;
+pub mod ring;
 pub mod session;
 pub mod status;
 pub mod timeline;

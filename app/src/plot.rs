@@ -1,68 +1,212 @@
-//! The live current plots under the 3D view, one per joint side by side: the measured coil current,
-//! the current the static model expects, and the band the current limit allows (expected ±
-//! margin), over the last [`WINDOW_S`] of control-loop time. A measured line that reaches the band
-//! edge turns amber where the limit took hold, so a person watches the limit act.
+//! The plot panel under the 3D view: a bar to pick what is plotted (coil currents, joint angles,
+//! the end-effector, forces), how many seconds are shown (2-30), to pause, and to export what is
+//! shown as CSV; then three plots side by side, per joint or per axis.
 //!
-//! The view is fixed to the newest 10 s and scaled to fit; the plots do not pan or zoom, so a
-//! stray drag cannot leave one showing the past while the robot moves on.
+//! Each plot is fixed to the newest seconds and scaled to fit; the plots do not pan or zoom, so a
+//! stray drag cannot leave one showing the past while the robot moves on. Pausing freezes a copy
+//! of the history (the live one keeps filling, within its fixed size), so the paused plots, and
+//! their export, hold still while the robot carries on; resuming drops the copy. Hovering a plot
+//! reads out the time and value under the pointer, with units.
+
+mod currents;
+pub mod export;
+mod lines;
 
 use delta_core::protocol::State;
 use egui::{Color32, RichText, Sense, Stroke, Ui};
-use egui_plot::{
-    AxisHints, FilledArea, Line, LineStyle, Plot, PlotBounds, PlotPoints, Points,
-    uniform_grid_spacer,
-};
+use egui_plot::{AxisHints, HoverPosition, Plot, PlotBounds, uniform_grid_spacer};
 
-use crate::history::{History, Series, WINDOW_S};
-use crate::status::{AMBER, joint_look};
+use crate::history::{History, WINDOW_S};
 
 /// Height of the plot panel at start, points.
-pub const PANEL_HEIGHT: f32 = 220.0;
+pub const PANEL_HEIGHT: f32 = 240.0;
 /// The smallest and largest height it can be dragged to, points.
-pub const PANEL_HEIGHT_RANGE: [f32; 2] = [120.0, 480.0];
-/// Points drawn per line at most: about one per pixel of a plot's width.
-const MAX_POINTS: usize = 400;
-/// The smallest current span shown, A: keeps a steady current from being blown up into noise.
-const MIN_SPAN_A: f64 = 0.2;
-/// Room right of the newest point, s, so its marker is not cut in half by the edge.
-const RIGHT_MARGIN_S: f64 = 0.25;
+pub const PANEL_HEIGHT_RANGE: [f32; 2] = [140.0, 480.0];
+/// The shortest and longest window the slider offers, s.
+pub const WINDOW_RANGE_S: [f64; 2] = [2.0, WINDOW_S];
+/// The window shown at start, s.
+pub const DEFAULT_WINDOW_S: f64 = 10.0;
+/// Room right of the newest point, as a share of the window, so its marker is not cut in half by
+/// the edge.
+const RIGHT_MARGIN: f64 = 0.025;
 
-const MEASURED: Color32 = Color32::from_rgb(235, 236, 242);
-const EXPECTED: Color32 = Color32::from_rgb(150, 152, 162);
-const BAND_EDGE: Color32 = Color32::from_rgb(110, 200, 120);
-
-fn band_fill() -> Color32 {
-    Color32::from_rgba_unmultiplied(110, 200, 120, 40)
+/// What the plots show.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Tab {
+    /// Per joint: measured and expected coil current and the limit's band, A.
+    #[default]
+    Currents,
+    /// Per joint: measured angle and its target, degrees.
+    Angles,
+    /// Per axis: end-effector position and its target, mm.
+    EndEffector,
+    /// Per axis: the external push, and along Z the wall's, N.
+    Forces,
 }
 
-/// The panel: a legend line, then the three plots.
-pub fn show(ui: &mut Ui, history: &History, state: Option<&State>) {
-    ui.horizontal(|ui| {
-        ui.label(RichText::new("Coil current (A)").strong());
-        ui.label(
-            RichText::new(format!("against t (s), last {WINDOW_S:.0} s")).color(Color32::GRAY),
-        );
-        ui.add_space(8.0);
-        key(ui, Swatch::Line, MEASURED, "measured");
-        key(ui, Swatch::Dashed, EXPECTED, "expected");
-        match state.map(|s| s.compliance) {
-            Some(c) if c.enabled => {
-                key(
-                    ui,
-                    Swatch::Band,
-                    BAND_EDGE,
-                    &format!("limit band ±{:.2} A", c.margin),
-                );
-            }
-            Some(_) => key(ui, Swatch::Band, Color32::GRAY, "limit off"),
-            None => key(ui, Swatch::Band, Color32::GRAY, "no data yet"),
+impl Tab {
+    /// Every tab, in the bar's order.
+    pub const ALL: [Self; 4] = [
+        Self::Currents,
+        Self::Angles,
+        Self::EndEffector,
+        Self::Forces,
+    ];
+
+    /// The tab's label in the bar.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Currents => "Currents",
+            Self::Angles => "Angles",
+            Self::EndEffector => "End-effector",
+            Self::Forces => "Forces",
         }
-        key(ui, Swatch::Line, AMBER, "limiting");
-    });
-    let t_end = history.latest_t().unwrap_or(0.0);
-    ui.columns(3, |columns| {
-        for (joint, ui) in columns.iter_mut().enumerate() {
-            joint_plot(ui, joint, history, state, t_end);
+    }
+
+    /// A short name for file names.
+    pub fn slug(self) -> &'static str {
+        match self {
+            Self::Currents => "currents",
+            Self::Angles => "angles",
+            Self::EndEffector => "end-effector",
+            Self::Forces => "forces",
+        }
+    }
+}
+
+/// What the person chose in the plot bar.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlotView {
+    /// What is plotted.
+    pub tab: Tab,
+    /// How many seconds are shown, within [`WINDOW_RANGE_S`].
+    pub window_s: f64,
+    /// The history as it was when paused; none while live.
+    frozen: Option<Box<History>>,
+    /// What the last export did, for the bar.
+    exported: Option<Result<String, String>>,
+    /// Where a native export writes its file.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub export_dir: std::path::PathBuf,
+}
+
+impl Default for PlotView {
+    fn default() -> Self {
+        Self {
+            tab: Tab::default(),
+            window_s: DEFAULT_WINDOW_S,
+            frozen: None,
+            exported: None,
+            #[cfg(not(target_arch = "wasm32"))]
+            export_dir: std::path::PathBuf::from("."),
+        }
+    }
+}
+
+impl PlotView {
+    /// True while paused.
+    pub fn paused(&self) -> bool {
+        self.frozen.is_some()
+    }
+
+    /// Pauses on a copy of `live`, or resumes.
+    pub fn set_paused(&mut self, paused: bool, live: &History) {
+        self.frozen = paused.then(|| Box::new(live.clone()));
+    }
+
+    /// The history shown: the frozen copy while paused, else `live`.
+    pub fn shown<'a>(&'a self, live: &'a History) -> &'a History {
+        self.frozen.as_deref().unwrap_or(live)
+    }
+
+    /// The time span shown, s: the window up to the newest sample shown.
+    pub fn span(&self, live: &History) -> [f64; 2] {
+        let end = self.shown(live).latest_t().unwrap_or(0.0);
+        [end - self.window(), end]
+    }
+
+    /// The window, s, clamped to [`WINDOW_RANGE_S`].
+    pub fn window(&self) -> f64 {
+        let [low, high] = WINDOW_RANGE_S;
+        if self.window_s.is_finite() {
+            self.window_s.clamp(low, high)
+        } else {
+            DEFAULT_WINDOW_S
+        }
+    }
+
+    /// What is shown, as CSV (see [`export::csv`]).
+    pub fn csv(&self, live: &History) -> String {
+        let [t0, t1] = self.span(live);
+        export::csv(self.shown(live), self.tab, t0, t1)
+    }
+
+    /// What the last export did: the file written (or downloaded), or why not.
+    pub fn exported(&self) -> Option<&Result<String, String>> {
+        self.exported.as_ref()
+    }
+
+    fn export(&mut self, live: &History) {
+        let name = export::file_name(self.tab);
+        let csv = self.csv(live);
+        #[cfg(not(target_arch = "wasm32"))]
+        let result = export::write(&self.export_dir.join(&name), &csv);
+        #[cfg(target_arch = "wasm32")]
+        let result = export::download(&name, &csv).map(|()| name);
+        if let Err(e) = &result {
+            log::warn!("CSV export failed: {e}");
+        }
+        self.exported = Some(result);
+    }
+}
+
+/// The panel: the bar, a legend line, then the three plots of the chosen tab.
+pub fn show(ui: &mut Ui, live: &History, state: Option<&State>, view: &mut PlotView) {
+    bar(ui, live, view);
+    let history = view.shown(live);
+    let span = view.span(live);
+    match view.tab {
+        Tab::Currents => currents::show(ui, history, state, span),
+        tab => lines::show(ui, tab, history, state, span),
+    }
+}
+
+/// The tabs, the window slider, Pause/Resume and Export CSV.
+fn bar(ui: &mut Ui, live: &History, view: &mut PlotView) {
+    ui.horizontal(|ui| {
+        for tab in Tab::ALL {
+            if ui.selectable_label(view.tab == tab, tab.label()).clicked() {
+                view.tab = tab;
+            }
+        }
+        ui.separator();
+        let [low, high] = WINDOW_RANGE_S;
+        ui.add(
+            egui::Slider::new(&mut view.window_s, low..=high)
+                .step_by(1.0)
+                .suffix(" s")
+                .text("window"),
+        );
+        let (label, hint) = if view.paused() {
+            ("Resume", "follow the robot again")
+        } else {
+            ("Pause", "hold the plots still; the history keeps filling")
+        };
+        if ui.button(label).on_hover_text(hint).clicked() {
+            view.set_paused(!view.paused(), live);
+        }
+        let hint = "save what the plots show, every sample of the window";
+        if ui.button("Export CSV").on_hover_text(hint).clicked() {
+            view.export(live);
+        }
+        match &view.exported {
+            Some(Ok(name)) => {
+                ui.label(RichText::new(format!("saved {name}")).color(Color32::GRAY));
+            }
+            Some(Err(e)) => {
+                ui.label(RichText::new(format!("export failed: {e}")).color(Color32::LIGHT_RED));
+            }
+            None => {}
         }
     });
 }
@@ -106,22 +250,11 @@ fn key(ui: &mut Ui, swatch: Swatch, colour: Color32, text: &str) {
     ui.label(RichText::new(text).color(colour));
 }
 
-/// One joint's plot, titled with its number and status.
-fn joint_plot(ui: &mut Ui, joint: usize, history: &History, state: Option<&State>, t_end: f64) {
-    let title = format!("Joint {}", joint + 1);
-    match state.and_then(|s| s.joints.get(joint)) {
-        Some(j) => {
-            let look = joint_look(j);
-            ui.label(RichText::new(format!("{title} · {}", look.label)).color(look.colour));
-        }
-        None => {
-            ui.label(title);
-        }
-    }
-    let series = history.series(joint, MAX_POINTS);
-    let bounds = bounds(&series, t_end);
-    Plot::new(("current plot", joint))
-        .height(ui.available_height().max(40.0))
+/// A plot of the panel, fixed to `bounds`: no pan or zoom, a grid line every second or so, and a
+/// hover readout of the time and value in `unit`.
+fn fixed_plot<'a>(id: (&'static str, usize), height: f32, unit: &'static str) -> Plot<'a> {
+    Plot::new(id)
+        .height(height.max(40.0))
         .allow_drag(false)
         .allow_zoom(false)
         .allow_scroll(false)
@@ -129,128 +262,59 @@ fn joint_plot(ui: &mut Ui, joint: usize, history: &History, state: Option<&State
         .allow_double_click_reset(false)
         .allow_axis_zoom_drag(false)
         .sense(Sense::hover())
-        // A line every second, a label every two: egui_plot's default labels only every 10 s
-        // on a plot this narrow.
-        .x_grid_spacer(uniform_grid_spacer(|_| [1.0, 2.0, 10.0]))
-        .custom_x_axes(vec![AxisHints::new_x().label_spacing(36.0..=48.0)])
-        .show(ui, |plot| {
-            plot.set_plot_bounds(bounds);
-            for (from, to) in runs(series.len(), |i| {
-                series.low[i].is_finite() && series.high[i].is_finite()
-            }) {
-                let area = FilledArea::new(
-                    "limit band",
-                    &series.t[from..to],
-                    &series.low[from..to],
-                    &series.high[from..to],
-                )
-                .fill_color(band_fill())
-                .stroke(Stroke::new(1.0, BAND_EDGE));
-                plot.add(area);
+        // Lines every second, labels every two (or 5 and 10 s on a long window): egui_plot's
+        // default labels only every 10 s on a plot this narrow.
+        .x_grid_spacer(uniform_grid_spacer(|input| {
+            let span = input.bounds.1 - input.bounds.0;
+            if span > 15.0 {
+                [1.0, 5.0, 10.0]
+            } else {
+                [1.0, 2.0, 10.0]
             }
-            plot.line(
-                Line::new("expected", points(&series.t, &series.expected))
-                    .color(EXPECTED)
-                    .style(LineStyle::Dashed { length: 6.0 }),
-            );
-            measured(plot, &series);
+        }))
+        .custom_x_axes(vec![AxisHints::new_x().label_spacing(36.0..=48.0)])
+        .label_formatter(move |pos| Some(readout(pos, unit)))
+}
+
+/// The hover readout: the line's name (when near one), the time and the value.
+fn readout(pos: &HoverPosition<'_>, unit: &str) -> String {
+    match pos {
+        HoverPosition::NearDataPoint {
+            plot_name,
+            position,
+            ..
+        } => format!(
+            "{plot_name}\nt {:.3} s\n{:.3} {unit}",
+            position.x, position.y
+        ),
+        HoverPosition::Elsewhere { position } => {
+            format!("t {:.3} s\n{:.3} {unit}", position.x, position.y)
+        }
+    }
+}
+
+/// The view: `span` across (with a little room right), and `values` with a margin up and down,
+/// at least `min_span` tall.
+fn bounds(values: impl Iterator<Item = f64>, span: [f64; 2], min_span: f64) -> PlotBounds {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
         });
-}
-
-/// The measured current, white where the joint tracked and amber where the limit held it (each
-/// run shares its first point with the run before, so the line has no gaps), and the newest
-/// sample as a dot on a bar of the band at that instant.
-fn measured(plot: &mut egui_plot::PlotUi<'_>, series: &Series) {
-    let n = series.len();
-    let mut start = 0;
-    while start < n {
-        let limiting = series.limiting[start];
-        let mut end = start + 1;
-        while end < n && series.limiting[end] == limiting {
-            end += 1;
-        }
-        let from = start.saturating_sub(1);
-        let (colour, name) = if limiting {
-            (AMBER, "measured, limiting")
-        } else {
-            (MEASURED, "measured")
-        };
-        plot.line(
-            Line::new(
-                name,
-                points(&series.t[from..end], &series.current[from..end]),
-            )
-            .color(colour)
-            .width(2.0),
-        );
-        start = end;
-    }
-    if let (Some(&t), Some(&i), Some(&limiting)) = (
-        series.t.last(),
-        series.current.last(),
-        series.limiting.last(),
-    ) {
-        // The band now, as a bar behind the newest point: readable even from a single sample.
-        if let (Some(&low), Some(&high)) = (series.low.last(), series.high.last())
-            && low.is_finite()
-            && high.is_finite()
-        {
-            plot.line(
-                Line::new("limit band now", vec![[t, low], [t, high]])
-                    .color(BAND_EDGE)
-                    .width(3.0),
-            );
-        }
-        let colour = if limiting { AMBER } else { MEASURED };
-        plot.points(Points::new("now", vec![[t, i]]).radius(3.0).color(colour));
-    }
-}
-
-/// The view: the newest [`WINDOW_S`] across, and every plotted current with a margin up and
-/// down, at least [`MIN_SPAN_A`] tall.
-fn bounds(series: &Series, t_end: f64) -> PlotBounds {
-    let values = series
-        .current
-        .iter()
-        .chain(&series.expected)
-        .chain(&series.low)
-        .chain(&series.high)
-        .copied()
-        .filter(|v| v.is_finite());
-    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-        (lo.min(v), hi.max(v))
-    });
     let (lo, hi) = if lo <= hi { (lo, hi) } else { (0.0, 0.0) };
     let centre = 0.5 * (lo + hi);
-    let half = (0.5 * (hi - lo) * 1.1).max(0.5 * MIN_SPAN_A);
+    let half = (0.5 * (hi - lo) * 1.1).max(0.5 * min_span);
+    let [t0, t1] = span;
     PlotBounds::from_min_max(
-        [t_end - WINDOW_S, centre - half],
-        [t_end + RIGHT_MARGIN_S, centre + half],
+        [t0, centre - half],
+        [t1 + RIGHT_MARGIN * (t1 - t0), centre + half],
     )
 }
 
-/// The runs of indices `0..n` where `keep` holds, as `(from, to)` ranges of two points or more.
-fn runs(n: usize, keep: impl Fn(usize) -> bool) -> Vec<(usize, usize)> {
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < n {
-        if !keep(i) {
-            i += 1;
-            continue;
-        }
-        let from = i;
-        while i < n && keep(i) {
-            i += 1;
-        }
-        if i - from >= 2 {
-            out.push((from, i));
-        }
-    }
-    out
-}
-
-fn points(t: &[f64], y: &[f64]) -> PlotPoints<'static> {
-    t.iter().zip(y).map(|(&t, &y)| [t, y]).collect()
+/// About one bucket per pixel column of a plot `width` points wide.
+fn buckets(ui: &Ui, width: f32) -> usize {
+    let pixels = width * ui.ctx().pixels_per_point();
+    (pixels.round() as usize).clamp(16, 4096)
 }
 
 #[cfg(test)]
@@ -258,27 +322,47 @@ mod tests {
     use super::*;
 
     #[test]
-    fn runs_are_the_stretches_of_two_or_more() {
-        let keep = [true, true, false, true, false, true, true, true];
-        assert_eq!(runs(keep.len(), |i| keep[i]), [(0, 2), (5, 8)]);
-        assert!(runs(0, |_| true).is_empty());
+    fn the_view_is_the_window_and_never_flat() {
+        let b = bounds([0.4, 0.4].into_iter(), [-5.0, 5.0], 0.2);
+        assert_eq!(b.min()[0], -5.0);
+        assert!((b.max()[0] - 5.25).abs() < 1e-12);
+        assert!((b.max()[1] - b.min()[1] - 0.2).abs() < 1e-12);
+        assert!(b.min()[1] < 0.4 && b.max()[1] > 0.4);
+        let empty = bounds(std::iter::empty(), [0.0, 10.0], 1.0);
+        assert!(empty.min()[1].is_finite() && empty.max()[1].is_finite());
     }
 
     #[test]
-    fn the_view_is_the_last_ten_seconds_and_never_flat() {
-        let series = Series {
-            t: vec![4.0, 5.0],
-            current: vec![0.4, 0.4],
-            expected: vec![0.4, 0.4],
-            low: vec![f64::NAN; 2],
-            high: vec![f64::NAN; 2],
-            limiting: vec![false; 2],
+    fn the_window_is_clamped_and_pausing_freezes_a_copy() {
+        let mut view = PlotView {
+            window_s: 99.0,
+            ..PlotView::default()
         };
-        let b = bounds(&series, 5.0);
-        assert_eq!((b.min()[0], b.max()[0]), (-5.0, 5.0 + RIGHT_MARGIN_S));
-        assert!((b.max()[1] - b.min()[1] - MIN_SPAN_A).abs() < 1e-12);
-        assert!(b.min()[1] < 0.4 && b.max()[1] > 0.4);
-        let empty = bounds(&Series::default(), 0.0);
-        assert!(empty.min()[1].is_finite() && empty.max()[1].is_finite());
+        assert_eq!(view.window(), WINDOW_S);
+        view.window_s = f64::NAN;
+        assert_eq!(view.window(), DEFAULT_WINDOW_S);
+        let mut live = History::default();
+        let mut s = State::from(delta_core::protocol::Snapshot::default());
+        s.snapshot.t = 1.0;
+        live.push(&s);
+        view.set_paused(true, &live);
+        s.snapshot.t = 2.0;
+        live.push(&s);
+        assert_eq!(view.span(&live)[1], 1.0, "paused");
+        view.set_paused(false, &live);
+        assert_eq!(view.span(&live)[1], 2.0, "live again");
+    }
+
+    #[test]
+    fn the_readout_has_units() {
+        let position = egui_plot::PlotPoint::new(1.23456, 0.5);
+        let near = HoverPosition::NearDataPoint {
+            plot_name: "measured",
+            position,
+            index: 0,
+        };
+        assert_eq!(readout(&near, "A"), "measured\nt 1.235 s\n0.500 A");
+        let elsewhere = HoverPosition::Elsewhere { position };
+        assert_eq!(readout(&elsewhere, "mm"), "t 1.235 s\n0.500 mm");
     }
 }

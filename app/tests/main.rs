@@ -10,5 +10,6 @@ mod cli;
 mod controls;
 mod interaction;
 mod live_link;
+mod plots;
 mod session;
 mod snapshots;

@@ -51,6 +51,7 @@ fn main() -> anyhow::Result<()> {
                 ("delta-core", "sim"),
                 ("delta-server", "serve"),
                 ("delta-server", "link"),
+                ("delta-app", "ui_frame"),
             ] {
                 cmd::run(cmd::cargo(&root).args([
                     "bench",

@@ -1,0 +1,195 @@
+//! The whole UI's frame time, offscreen: the app as `delta-app --snapshot` renders it (1280×800,
+//! egui_kittest's wgpu renderer, lavapipe where there is no GPU), with 30 s of 1 kHz trace samples
+//! in the history and the plots' window at 30 s, so every plot of the shown tab draws 30 000
+//! samples (decimated to its pixels). Each frame first takes in a batch of 33 new samples and a
+//! state frame every other frame, as the live stream brings them, so the plots move every frame.
+//!
+//! Per tab, the frame is timed without the 3D pass (the 3D view's place left empty), then on the
+//! Currents tab with it; the 3D pass is the difference of the two medians. A frame is
+//! `step` (egui's pass: the app's logic, layout and shapes, plus egui_kittest's AccessKit tree
+//! update, which a real window does not do) and `render` (tessellation, the wgpu draw and the wait
+//! for it, and the read-back of the 4 MB image, which a real window does not do either).
+//!
+//! `cargo bench -p delta-app --bench ui_frame` (or `cargo xtask bench`) prints a table; the goal
+//! (issue 13) is a frame under 8 ms on lavapipe without the 3D pass.
+
+use std::time::{Duration, Instant};
+
+use delta_app::DeltaApp;
+use delta_app::plot::Tab;
+use delta_app::snapshot;
+use delta_core::kinematics::DeltaKinematics;
+use delta_core::protocol::{
+    JointState, JointStatus, ServerMessage, Snapshot, State, TraceBatch, TraceSample,
+};
+use delta_core::robot::RobotDescription;
+use egui_kittest::Harness;
+
+const FRAMES: usize = 60;
+const WARM_UP: usize = 5;
+const RATE_HZ: u64 = 1000;
+const BATCH: u64 = 33;
+
+/// The loop's sample `k` (1 ms apart): currents and angles moving as on a circle, with ripple.
+fn trace(k: u64, mid: f64) -> TraceSample {
+    let t = k as f64 / RATE_HZ as f64;
+    let phase = |j: usize| t * std::f64::consts::TAU / 4.0 + j as f64 * 2.1;
+    TraceSample {
+        seq: k,
+        t,
+        t_ns: 0,
+        current: std::array::from_fn(|j| 0.5 + 0.2 * phase(j).sin() + 0.01 * (t * 700.0).sin()),
+        current_expected: std::array::from_fn(|j| 0.5 + 0.19 * phase(j).sin()),
+        theta: std::array::from_fn(|j| mid + 0.05 * phase(j).sin()),
+        pwm: [0; 3],
+    }
+}
+
+/// The state at sample `k`: the traced angles, their end-effector, a push and the limit on.
+fn state(k: u64, robot: &RobotDescription, kin: &DeltaKinematics) -> State {
+    let mid = robot.geometry.mid_stroke();
+    let s = trace(k, mid);
+    let ee = kin
+        .forward(&s.theta)
+        .map_or([0.0, 0.0, 0.15], |p| p.p.into());
+    let joints = std::array::from_fn(|j| JointState {
+        theta: s.theta[j],
+        theta_target: s.theta[j] + 0.001,
+        current: s.current[j],
+        current_expected: s.current_expected[j],
+        current_limit: 6.0,
+        status: JointStatus::Tracking,
+        ..JointState::default()
+    });
+    let mut snapshot = Snapshot {
+        seq: k,
+        t: s.t,
+        ee,
+        target: ee,
+        setpoint: ee,
+        force_ext: [0.5 * (s.t).sin(), 0.0, -1.0],
+        joints,
+        ..Snapshot::default()
+    };
+    snapshot.compliance.enabled = true;
+    snapshot.compliance.margin = 0.3;
+    State::from(snapshot)
+}
+
+fn batch(from: u64, n: u64, mid: f64) -> ServerMessage {
+    ServerMessage::Trace(TraceBatch {
+        samples: (from..from + n).map(|k| trace(k, mid)).collect(),
+        lost: 0,
+    })
+}
+
+/// Frame timings: step and render, sorted each.
+struct Times {
+    step: Vec<Duration>,
+    render: Vec<Duration>,
+    total: Vec<Duration>,
+}
+
+fn percentile(sorted: &[Duration], p: f64) -> f64 {
+    let i = ((sorted.len() - 1) as f64 * p).round() as usize;
+    sorted[i].as_secs_f64() * 1e3
+}
+
+fn frames(
+    h: &mut Harness<'static, DeltaApp>,
+    k: &mut u64,
+    robot: &RobotDescription,
+    kin: &DeltaKinematics,
+) -> Times {
+    let mid = robot.geometry.mid_stroke();
+    let mut times = Times {
+        step: Vec::new(),
+        render: Vec::new(),
+        total: Vec::new(),
+    };
+    for frame in 0..WARM_UP + FRAMES {
+        let app = h.state_mut();
+        app.receive(batch(*k, BATCH, mid));
+        *k += BATCH;
+        if frame % 2 == 0 {
+            app.receive(ServerMessage::State(state(*k - 1, robot, kin)));
+        }
+        let start = Instant::now();
+        h.step();
+        let stepped = Instant::now();
+        h.render().expect("render");
+        let end = Instant::now();
+        if frame >= WARM_UP {
+            times.step.push(stepped - start);
+            times.render.push(end - stepped);
+            times.total.push(end - start);
+        }
+    }
+    times.step.sort();
+    times.render.sort();
+    times.total.sort();
+    times
+}
+
+fn row(name: &str, t: &Times) -> f64 {
+    let median = percentile(&t.total, 0.5);
+    println!(
+        "| {name:<26} | {:>7.2} | {:>7.2} | {:>7.2} | {:>7.2} | {median:>7.2} | {:>7.2} |",
+        percentile(&t.step, 0.5),
+        percentile(&t.step, 0.95),
+        percentile(&t.render, 0.5),
+        percentile(&t.render, 0.95),
+        percentile(&t.total, 0.95),
+    );
+    median
+}
+
+fn main() {
+    // `cargo test --all-targets` runs bench binaries too, without `--bench`: measure only when asked.
+    if !std::env::args().any(|a| a == "--bench") {
+        println!("benchmark: run it with `cargo bench` (or `cargo xtask bench`)");
+        return;
+    }
+    let robot = RobotDescription::vca_delta();
+    let kin = DeltaKinematics::new(&robot.geometry);
+    let mut h = snapshot::harness(&robot, &[state(0, &robot, &kin)], snapshot::DEFAULT_SIZE)
+        .expect("offscreen harness (is Mesa's lavapipe installed?)");
+    let mid = robot.geometry.mid_stroke();
+    // 30 s of samples before the first frame timed.
+    let mut k = 1;
+    while k < 30 * RATE_HZ {
+        let app = h.state_mut();
+        app.receive(batch(k, BATCH, mid));
+        k += BATCH;
+        app.receive(ServerMessage::State(state(k - 1, &robot, &kin)));
+    }
+    h.state_mut().plots_mut().window_s = 30.0;
+    let samples = h.state().history().len();
+    println!("1280×800, {samples} samples in the history, 30 s window, {FRAMES} frames each (ms):");
+    println!(
+        "| {:<26} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} |",
+        "frame", "step", "p95", "render", "p95", "frame", "p95"
+    );
+    println!(
+        "|{:-<28}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|",
+        "", "", "", "", "", "", ""
+    );
+    h.state_mut().set_3d(false);
+    let mut without = f64::NAN;
+    for tab in Tab::ALL {
+        h.state_mut().plots_mut().tab = tab;
+        let times = frames(&mut h, &mut k, &robot, &kin);
+        let median = row(&format!("{}, no 3D", tab.label()), &times);
+        if tab == Tab::Currents {
+            without = median;
+        }
+    }
+    h.state_mut().set_3d(true);
+    h.state_mut().plots_mut().tab = Tab::Currents;
+    let times = frames(&mut h, &mut k, &robot, &kin);
+    let with = row("Currents, with 3D", &times);
+    println!(
+        "3D pass (with − without, Currents, medians): {:.2} ms",
+        with - without
+    );
+}
