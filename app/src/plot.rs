@@ -184,13 +184,17 @@ fn bar(ui: &mut Ui, live: &History, view: &mut PlotView) {
         ui.add(
             egui::Slider::new(&mut view.window_s, low..=high)
                 .step_by(1.0)
+                .fixed_decimals(0)
                 .suffix(" s")
                 .text("window"),
         );
         let (label, hint) = if view.paused() {
-            ("Resume", "follow the robot again")
+            ("Resume plots", "follow the robot again")
         } else {
-            ("Pause", "hold the plots still; the history keeps filling")
+            (
+                "Pause plots",
+                "hold the plots still; the history keeps filling",
+            )
         };
         if ui.button(label).on_hover_text(hint).clicked() {
             view.set_paused(!view.paused(), live);

@@ -224,14 +224,14 @@ fn the_panel_reflects_mode_limit_wall_and_trajectory() {
 }
 
 #[test]
-fn the_plots_keep_ten_seconds_and_show_the_limit_acting() {
+fn the_plots_keep_thirty_seconds_and_show_the_limit_acting() {
     let mut h = harness(&[]);
     let history = common::limiting_history();
     for state in &history {
         h.state_mut().receive(ServerMessage::State(state.clone()));
     }
     h.run();
-    // The home state the harness started with (t = 1 s) is older than 10 s before the last.
+    // The home state the harness started with (t = 1 s) is older than 30 s before the last.
     assert_eq!(h.state().history().len(), history.len());
     h.get_by_label("Joint 2 · limiting");
     h.get_by_label("Joint 1 · tracking");
@@ -241,9 +241,9 @@ fn the_plots_keep_ten_seconds_and_show_the_limit_acting() {
         2,
         "the badge and the legend"
     );
-    // Five seconds on: what is older than ten seconds before it goes, the rest and it stay.
+    // 25 s on: what is older than thirty seconds before it goes, the rest and it stay.
     let mut later = history[history.len() - 1].clone();
-    later.t += 5.0;
+    later.t += 25.0;
     let kept = history
         .iter()
         .filter(|s| s.t >= later.t - delta_app::history::WINDOW_S)
@@ -253,7 +253,7 @@ fn the_plots_keep_ten_seconds_and_show_the_limit_acting() {
         "the fixture spans the edge"
     );
     h.state_mut().receive(ServerMessage::State(later));
-    assert_eq!(h.state().history().len(), kept + 1, "trimmed to 10 s");
+    assert_eq!(h.state().history().len(), kept + 1, "trimmed to 30 s");
 }
 
 #[test]

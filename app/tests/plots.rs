@@ -1,4 +1,4 @@
-//! The plot bar, clicked by label: the tabs, the window slider, Pause/Resume and Export CSV, on
+//! The plot bar, clicked by label: the tabs, the window slider, Pause/Resume plots and Export CSV, on
 //! the app offline (no server, no GPU) after ten seconds of states at 60 Hz.
 
 use crate::common;
@@ -82,7 +82,7 @@ fn the_window_slider_sets_the_seconds_shown() {
 #[test]
 fn pause_holds_the_shown_data_still_while_the_history_fills() {
     let mut h = harness();
-    click_button(&mut h, "Pause");
+    click_button(&mut h, "Pause plots");
     assert!(h.state().plots().paused());
     let shown = |h: &Harness<'_, DeltaApp>| h.state().plots().csv(h.state().history());
     let before = shown(&h);
@@ -91,12 +91,12 @@ fn pause_holds_the_shown_data_still_while_the_history_fills() {
     assert_eq!(shown(&h), before, "the plots and their export hold still");
     let span = h.state().plots().span(h.state().history());
     assert_eq!(span[1], 110.0);
-    click_button(&mut h, "Resume");
+    click_button(&mut h, "Resume plots");
     assert!(!h.state().plots().paused());
     let span = h.state().plots().span(h.state().history());
     assert_eq!(span[1], 112.0, "following the robot again");
     assert_ne!(shown(&h), before);
-    h.get_by_role_and_label(Role::Button, "Pause");
+    h.get_by_role_and_label(Role::Button, "Pause plots");
 }
 
 #[test]
