@@ -11,6 +11,7 @@ mod controls;
 mod gains;
 mod interaction;
 mod live_link;
+mod plots;
 mod scene;
 mod session;
 mod snapshots;
