@@ -83,9 +83,11 @@ fn batch(from: u64, n: u64, mid: f64) -> ServerMessage {
     })
 }
 
-/// Frame timings: step and render, sorted each.
+/// Frame timings: step, tessellation (timed on its own, again inside render) and render, sorted
+/// each.
 struct Times {
     step: Vec<Duration>,
+    tessellate: Vec<Duration>,
     render: Vec<Duration>,
     total: Vec<Duration>,
 }
@@ -104,6 +106,7 @@ fn frames(
     let mid = robot.geometry.mid_stroke();
     let mut times = Times {
         step: Vec::new(),
+        tessellate: Vec::new(),
         render: Vec::new(),
         total: Vec::new(),
     };
@@ -117,15 +120,22 @@ fn frames(
         let start = Instant::now();
         h.step();
         let stepped = Instant::now();
+        let shapes = h.output().shapes.clone();
+        let tessellated = h.ctx.tessellate(shapes, h.ctx.pixels_per_point());
+        let tessellation = stepped.elapsed();
+        drop(tessellated);
+        let stepped = Instant::now();
         h.render().expect("render");
         let end = Instant::now();
         if frame >= WARM_UP {
-            times.step.push(stepped - start);
+            times.step.push(stepped - start - tessellation);
+            times.tessellate.push(tessellation);
             times.render.push(end - stepped);
             times.total.push(end - start);
         }
     }
     times.step.sort();
+    times.tessellate.sort();
     times.render.sort();
     times.total.sort();
     times
@@ -134,9 +144,10 @@ fn frames(
 fn row(name: &str, t: &Times) -> f64 {
     let median = percentile(&t.total, 0.5);
     println!(
-        "| {name:<26} | {:>7.2} | {:>7.2} | {:>7.2} | {:>7.2} | {median:>7.2} | {:>7.2} |",
+        "| {name:<26} | {:>7.2} | {:>7.2} | {:>7.2} | {:>7.2} | {:>7.2} | {median:>7.2} | {:>7.2} |",
         percentile(&t.step, 0.5),
         percentile(&t.step, 0.95),
+        percentile(&t.tessellate, 0.5),
         percentile(&t.render, 0.5),
         percentile(&t.render, 0.95),
         percentile(&t.total, 0.95),
@@ -167,12 +178,12 @@ fn main() {
     let samples = h.state().history().len();
     println!("1280×800, {samples} samples in the history, 30 s window, {FRAMES} frames each (ms):");
     println!(
-        "| {:<26} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} |",
-        "frame", "step", "p95", "render", "p95", "frame", "p95"
+        "| {:<26} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} |",
+        "frame", "step", "p95", "tess", "render", "p95", "frame", "p95"
     );
     println!(
-        "|{:-<28}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|",
-        "", "", "", "", "", "", ""
+        "|{:-<28}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|",
+        "", "", "", "", "", "", "", ""
     );
     h.state_mut().set_3d(false);
     let mut without = f64::NAN;
