@@ -103,10 +103,11 @@ mod tests {
     use super::*;
 
     fn stamped(t_s: f64, target: [f64; 3]) -> State {
-        let mut state = State::default();
-        state.t_ns = (t_s * 1e9) as u64;
-        state.target = target;
-        state
+        let snapshot = delta_core::protocol::Snapshot {
+            target,
+            ..Default::default()
+        };
+        State::stamped(snapshot, (t_s * 1e9) as u64)
     }
 
     #[test]

@@ -74,8 +74,10 @@ mod tests {
     use super::*;
 
     fn at(t: f64, status: [JointStatus; 3]) -> State {
-        let mut state = State::default();
-        state.t = t;
+        let mut state = State::from(delta_core::protocol::Snapshot {
+            t,
+            ..Default::default()
+        });
         for (joint, s) in state.joints.iter_mut().zip(status) {
             joint.status = s;
         }

@@ -54,7 +54,7 @@ fn shaped(axis: f64) -> f64 {
 /// right/up moves +X/+Y, right stick up moves +Z. Zero unless the deadman is held; each axis
 /// with its own dead zone, the whole no faster than `speed_mm_s` (a diagonal is not faster).
 pub fn velocity(pad: &PadInput, speed_mm_s: f64) -> [f64; 3] {
-    if !pad.deadman || !(speed_mm_s.is_finite() && speed_mm_s > 0.0) {
+    if !(pad.deadman && speed_mm_s.is_finite() && speed_mm_s > 0.0) {
         return [0.0; 3];
     }
     let v = [
