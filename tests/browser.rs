@@ -19,19 +19,19 @@ use fantoccini::key::Key;
 use fantoccini::{Client, ClientBuilder, Locator};
 use serde_json::json;
 
-const CHROMIUM: &str = "/usr/bin/chromium";
-const CHROMEDRIVER: &str = "/usr/bin/chromedriver";
+pub(crate) const CHROMIUM: &str = "/usr/bin/chromium";
+pub(crate) const CHROMEDRIVER: &str = "/usr/bin/chromedriver";
 /// Loading and compiling the bundle on SwiftShader on a 2-core machine is slow; be patient.
-const LOAD_TIMEOUT: Duration = Duration::from_secs(90);
+pub(crate) const LOAD_TIMEOUT: Duration = Duration::from_secs(90);
 
 /// ChromeDriver on a free port, killed when dropped.
-struct Driver {
+pub(crate) struct Driver {
     child: Child,
     url: String,
 }
 
 impl Driver {
-    fn start() -> Self {
+    pub(crate) fn start() -> Self {
         let port = TcpListener::bind("127.0.0.1:0")
             .and_then(|l| l.local_addr())
             .expect("free port")
@@ -64,11 +64,11 @@ impl Drop for Driver {
     }
 }
 
-fn bundle() -> PathBuf {
+pub(crate) fn bundle() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/dist")
 }
 
-async fn open_browser(driver: &Driver, profile: &Path) -> Client {
+pub(crate) async fn open_browser(driver: &Driver, profile: &Path) -> Client {
     let args = [
         "--headless",
         "--no-sandbox",
@@ -99,7 +99,7 @@ async fn open_browser(driver: &Driver, profile: &Path) -> Client {
 }
 
 /// The page's title, its status element and what the app wrote on `<body>`, for failure messages.
-async fn page_status(client: &Client) -> String {
+pub(crate) async fn page_status(client: &Client) -> String {
     let title = client.title().await.unwrap_or_default();
     let status = match client.find(Locator::Id("status")).await {
         Ok(e) => e.text().await.unwrap_or_default(),
@@ -112,16 +112,16 @@ async fn page_status(client: &Client) -> String {
 /// What the app writes on `<body>` every frame (`app/src/page.rs`): the link, state frames taken
 /// in, whether it has the keyboard, commands and step jogs sent, its lag behind the stream.
 #[derive(Debug, Clone, PartialEq)]
-struct AppStatus {
-    link: String,
-    states: u64,
-    focused: bool,
-    sent: u64,
-    jogs: u64,
-    lag_ms: u64,
+pub(crate) struct AppStatus {
+    pub(crate) link: String,
+    pub(crate) states: u64,
+    pub(crate) focused: bool,
+    pub(crate) sent: u64,
+    pub(crate) jogs: u64,
+    pub(crate) lag_ms: u64,
 }
 
-async fn app_status(client: &Client) -> Option<AppStatus> {
+pub(crate) async fn app_status(client: &Client) -> Option<AppStatus> {
     let read = "const d = document.body.dataset; return d.link === undefined ? null : \
                 [d.link, d.states, d.focused, d.sent, d.jogs, d.lagMs];";
     let value = client.execute(read, vec![]).await.ok()?;
@@ -138,7 +138,7 @@ async fn app_status(client: &Client) -> Option<AppStatus> {
 }
 
 /// Waits until the app's status satisfies `done` (what it waits for, for the failure message).
-async fn wait_for_app(
+pub(crate) async fn wait_for_app(
     client: &Client,
     what: &str,
     timeout: Duration,

@@ -14,6 +14,7 @@ mod control;
 mod emulator;
 mod haptic_robot;
 mod load;
+mod offline_demo;
 mod operate;
 mod private;
 mod recording;

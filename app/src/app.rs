@@ -13,6 +13,7 @@ use crate::connection::{Connection, Incoming, LinkStatus};
 use crate::history::History;
 use crate::jog::{self, ContinuousJog};
 use crate::lag::StreamLag;
+use crate::offline_demo;
 use crate::page::{self, PageStatus};
 use crate::panel::{self, Controls, Note, PanelModel, RobotFacts};
 use crate::plot;
@@ -81,6 +82,19 @@ impl DeltaApp {
         let ctx = cc.egui_ctx.clone();
         let connection = Connection::live_with_token(url, token, move || ctx.request_repaint());
         Self::new(cc, connection, false)
+    }
+
+    /// The live app in the browser: like [`Self::live`], but when no server answers within
+    /// [`crate::offline_demo::FALLBACK_AFTER_S`] it runs the offline demo instead.
+    pub fn live_or_demo(cc: &eframe::CreationContext<'_>, url: &str) -> Self {
+        let ctx = cc.egui_ctx.clone();
+        let connection = Connection::live_or_demo(url, move || ctx.request_repaint());
+        Self::new(cc, connection, false)
+    }
+
+    /// The offline demo: the robot simulated in the app, no server (`?demo`, `--demo`).
+    pub fn demo(cc: &eframe::CreationContext<'_>) -> Self {
+        Self::new(cc, Connection::demo(), false)
     }
 
     /// An app without a server, showing `robot` in `state`: for tests, which read what it would
@@ -271,6 +285,10 @@ impl DeltaApp {
             sent: self.commands_sent,
             jogs: self.jogs_sent,
             lag_ms: (self.lag.lag() * 1e3).round() as u64,
+            target_z_um: self
+                .state
+                .as_ref()
+                .map(|s| (s.target[2] * 1e6).round() as i64),
         };
         page::show(ctx, status, &mut self.shown);
     }
@@ -331,10 +349,11 @@ impl eframe::App for DeltaApp {
                 Incoming::Unreadable { .. } => {}
             }
         }
-        if let Connection::Live(live) = &self.connection
-            && let Some(wait) = live.redial_in(now)
-        {
-            ctx.request_repaint_after_secs(wait as f32 + 0.01);
+        match self.connection.poll_in(now) {
+            // The demo's loop runs on frames: in the browser, one per requestAnimationFrame.
+            Some(wait) if wait <= 0.0 => ctx.request_repaint(),
+            Some(wait) => ctx.request_repaint_after_secs(wait as f32 + 0.01),
+            None => {}
         }
         self.pace_traces(now);
         self.show_status(ctx);
@@ -361,6 +380,9 @@ impl eframe::App for DeltaApp {
             lock: lock.as_ref(),
             dropped: [self.session.dropped_frames(), self.session.lost_samples()],
         };
+        if model.status == LinkStatus::Demo {
+            offline_demo::show_banner(ui);
+        }
         let controls = &mut self.controls;
         egui::Panel::left("panel")
             .resizable(false)
@@ -377,7 +399,7 @@ impl eframe::App for DeltaApp {
             .show(ui, |ui| plot::show(ui, &self.history, self.state.as_ref()));
         if let Some(replay) = self.state.as_ref().and_then(|s| s.replay.as_ref()) {
             // Added after the plots, so it sits above them.
-            let can_send = matches!(model.status, LinkStatus::Connected | LinkStatus::Offline);
+            let can_send = model.status.can_send();
             // The replay's own controls stay live in a replay, unless someone else steers it.
             let held_by = lock
                 .as_ref()

@@ -1,12 +1,22 @@
 //! The link to `delta-server`: one WebSocket (ewebsock, native and browser alike) that reconnects
-//! on its own, or an offline outbox for tests and snapshots.
+//! on its own, the offline demo's simulated robot in its place, or an offline outbox for tests
+//! and snapshots.
 //!
 //! The UI never talks to the socket directly. It hands [`ClientMessage`]s to [`Connection::send`]
 //! and takes parsed [`Incoming`] frames from [`Connection::poll`]; the [`Connection::Offline`]
 //! variant keeps what would have been sent, so tests can check the exact commands a click produces.
+//!
+//! A page that finds no server turns into the offline demo ([`Connection::live_or_demo`]): when
+//! no socket has opened within [`FALLBACK_AFTER_S`] of the first dial, the link becomes a
+//! [`Connection::Local`]. Only then: a link that was ever up stays a link, and after a drop shows
+//! `disconnected` and redials, so a robot that went away is never silently replaced by a
+//! simulated one.
 
 use delta_core::protocol::{ClientMessage, ServerMessage};
 use ewebsock::{WsEvent, WsMessage, WsReceiver, WsSender};
+
+pub use crate::offline_demo::FALLBACK_AFTER_S;
+use crate::offline_demo::LocalSim;
 
 /// How long to wait after a drop before dialling again, s.
 pub const RECONNECT_DELAY_S: f64 = 1.0;
@@ -22,6 +32,8 @@ pub enum LinkStatus {
     Disconnected,
     /// No server at all: a rendered snapshot or a test.
     Offline,
+    /// No server: the offline demo's simulated robot runs in the app.
+    Demo,
 }
 
 impl LinkStatus {
@@ -32,7 +44,16 @@ impl LinkStatus {
             LinkStatus::Connected => "connected",
             LinkStatus::Disconnected => "disconnected",
             LinkStatus::Offline => "offline",
+            LinkStatus::Demo => "offline demo",
         }
+    }
+
+    /// Whether commands can go out: to a server, to the demo, or to a test's outbox.
+    pub fn can_send(self) -> bool {
+        matches!(
+            self,
+            LinkStatus::Connected | LinkStatus::Offline | LinkStatus::Demo
+        )
     }
 
     /// The browser tab title for this status; end-to-end tests wait on these exact strings.
@@ -61,6 +82,8 @@ pub enum Incoming {
 pub enum Connection {
     /// A WebSocket to the server.
     Live(Live),
+    /// No server: the offline demo's simulated robot answers instead.
+    Local(Box<LocalSim>),
     /// No server: commands collect in `outbox`.
     Offline {
         /// Everything [`Connection::send`] was given, oldest first.
@@ -86,6 +109,26 @@ impl Connection {
         Connection::Live(Live::new(url.into(), token, std::sync::Arc::new(wake)))
     }
 
+    /// [`Self::live`], that turns into the offline demo when no socket has opened within
+    /// [`FALLBACK_AFTER_S`] of the first dial (and never once one has).
+    pub fn live_or_demo(url: impl Into<String>, wake: impl Fn() + Send + Sync + 'static) -> Self {
+        let mut live = Live::new(url.into(), None, std::sync::Arc::new(wake));
+        live.fallback = Fallback::After(FALLBACK_AFTER_S);
+        Connection::Live(live)
+    }
+
+    /// The offline demo: the default robot simulated in the app, no server.
+    pub fn demo() -> Self {
+        match LocalSim::vca_delta() {
+            Ok(sim) => Connection::Local(Box::new(sim)),
+            // The shipped robot has a home pose (its tests say so); reaching this is a defect.
+            Err(e) => {
+                log::error!("the offline demo cannot start: {e}");
+                Self::offline()
+            }
+        }
+    }
+
     /// No server: sent commands are kept for inspection.
     pub fn offline() -> Self {
         Connection::Offline { outbox: Vec::new() }
@@ -95,6 +138,7 @@ impl Connection {
     pub fn status(&self) -> LinkStatus {
         match self {
             Connection::Live(live) => live.status,
+            Connection::Local(_) => LinkStatus::Demo,
             Connection::Offline { .. } => LinkStatus::Offline,
         }
     }
@@ -103,7 +147,7 @@ impl Connection {
     pub fn url(&self) -> Option<&str> {
         match self {
             Connection::Live(live) => Some(&live.url),
-            Connection::Offline { .. } => None,
+            Connection::Local(_) | Connection::Offline { .. } => None,
         }
     }
 
@@ -112,6 +156,7 @@ impl Connection {
     pub fn send(&mut self, message: ClientMessage) -> bool {
         match self {
             Connection::Live(live) => live.send(&message),
+            Connection::Local(sim) => sim.send(message),
             Connection::Offline { outbox } => {
                 outbox.push(message);
                 true
@@ -122,7 +167,7 @@ impl Connection {
     /// What would have been sent, for an offline connection; empty for a live one.
     pub fn outbox(&self) -> &[ClientMessage] {
         match self {
-            Connection::Live(_) => &[],
+            Connection::Live(_) | Connection::Local(_) => &[],
             Connection::Offline { outbox } => outbox,
         }
     }
@@ -137,19 +182,60 @@ impl Connection {
         }
     }
 
-    /// True for a connection to a server (as opposed to the offline stand-in).
+    /// True for a robot that streams (a server, or the demo's), as opposed to the offline
+    /// stand-in of tests and snapshots.
     pub fn is_live(&self) -> bool {
-        matches!(self, Connection::Live(_))
+        matches!(self, Connection::Live(_) | Connection::Local(_))
     }
 
-    /// Drains socket events and (re)dials when due. `now` is any monotonic clock in seconds
-    /// (egui's input time). Never blocks.
+    /// Drains socket events and (re)dials when due, or runs the demo's loop up to `now`. `now` is
+    /// any monotonic clock in seconds (egui's input time). Never blocks.
     pub fn poll(&mut self, now: f64) -> Vec<Incoming> {
+        if let Connection::Live(live) = self
+            && live.fallback_due(now)
+        {
+            log::info!(
+                "no server at {} within {FALLBACK_AFTER_S} s: running the offline demo",
+                live.url
+            );
+            *self = Self::demo();
+        }
         match self {
             Connection::Live(live) => live.poll(now),
+            Connection::Local(sim) => {
+                // The demo is up from its first poll on, as a socket is once it opens.
+                let status = (!sim.started()).then_some(Incoming::Status(LinkStatus::Demo));
+                let messages = sim.poll(now).into_iter();
+                status
+                    .into_iter()
+                    .chain(messages.map(|m| Incoming::Message(Box::new(m))))
+                    .collect()
+            }
             Connection::Offline { .. } => Vec::new(),
         }
     }
+
+    /// Seconds until the app should poll again although nothing woke it: the next dial or the
+    /// demo fallback of a link, the next frame (0) for the demo's loop; `None` when only events
+    /// matter.
+    pub fn poll_in(&self, now: f64) -> Option<f64> {
+        match self {
+            Connection::Live(live) => live.redial_in(now),
+            Connection::Local(_) => Some(0.0),
+            Connection::Offline { .. } => None,
+        }
+    }
+}
+
+/// Whether a link turns into the offline demo when no server answers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Fallback {
+    /// Never (the native app, and any link once it has been up).
+    Never,
+    /// After this many seconds from the first dial.
+    After(f64),
+    /// At this app time, s, unless a socket opens first.
+    At(f64),
 }
 
 /// A WebSocket that redials [`RECONNECT_DELAY_S`] after every drop.
@@ -164,6 +250,8 @@ pub struct Live {
     status: LinkStatus,
     /// When to dial next; `None` while a socket is up or being opened.
     redial_at: Option<f64>,
+    /// When to give up on the server and run the demo.
+    fallback: Fallback,
 }
 
 impl Live {
@@ -180,6 +268,19 @@ impl Live {
             socket: None,
             status: LinkStatus::Connecting,
             redial_at: Some(f64::NEG_INFINITY),
+            fallback: Fallback::Never,
+        }
+    }
+
+    /// True once the demo fallback is due: no socket has opened by its time.
+    fn fallback_due(&mut self, now: f64) -> bool {
+        match self.fallback {
+            Fallback::After(wait) => {
+                self.fallback = Fallback::At(now + wait);
+                false
+            }
+            Fallback::At(at) => self.status != LinkStatus::Connected && now >= at,
+            Fallback::Never => false,
         }
     }
 
@@ -210,6 +311,8 @@ impl Live {
                 WsEvent::Opened => {
                     log::info!("connected to {}", self.url);
                     self.last_error = None;
+                    // A robot was here: losing it must show, not turn into a simulation.
+                    self.fallback = Fallback::Never;
                     self.set_status(LinkStatus::Connected, &mut incoming);
                 }
                 WsEvent::Message(WsMessage::Text(text)) => incoming.push(parse_frame(&text)),
@@ -267,9 +370,18 @@ impl Live {
         }
     }
 
-    /// Seconds until the next dial, while one is scheduled (so the UI can wake up for it).
+    /// Seconds until the next dial or the demo fallback, whichever is sooner, while one is
+    /// scheduled (so the UI can wake up for it).
     pub fn redial_in(&self, now: f64) -> Option<f64> {
-        self.redial_at.map(|at| (at - now).max(0.0))
+        let fallback = match self.fallback {
+            Fallback::At(at) => Some(at),
+            Fallback::After(_) | Fallback::Never => None,
+        };
+        let next = match (self.redial_at, fallback) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+        next.map(|at| (at - now).max(0.0))
     }
 }
 
@@ -364,6 +476,37 @@ mod tests {
     }
 
     #[test]
+    fn no_server_turns_into_the_demo() {
+        let mut c = Connection::live_or_demo("ws://127.0.0.1:9/ws", || {});
+        let mut seen = Vec::new();
+        let mut now = 100.0;
+        while now < 100.0 + FALLBACK_AFTER_S + 1.0 && c.status() != LinkStatus::Demo {
+            seen.extend(c.poll(now));
+            now += 0.05;
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        assert_eq!(c.status(), LinkStatus::Demo, "{seen:?}");
+        assert!(
+            now >= 100.0 + FALLBACK_AFTER_S,
+            "not before its time: {now}"
+        );
+        seen.extend(c.poll(now + 0.02));
+        assert!(
+            seen.contains(&Incoming::Status(LinkStatus::Demo)),
+            "{seen:?}"
+        );
+        let hello = |i: &Incoming| matches!(i, Incoming::Message(m) if matches!(**m, ServerMessage::Hello(_)));
+        assert!(seen.iter().any(hello), "the demo says hello");
+        assert!(c.send(ClientMessage::Home));
+        assert_eq!(c.poll_in(now), Some(0.0));
+        // A plain link never does.
+        let mut plain = Connection::live("ws://127.0.0.1:9/ws", || {});
+        plain.poll(0.0);
+        plain.poll(1e6);
+        assert!(matches!(plain, Connection::Live(_)));
+    }
+
+    #[test]
     fn titles_are_exact() {
         assert_eq!(LinkStatus::Connected.title(), "delta-teleop: connected");
         assert_eq!(LinkStatus::Connecting.title(), "delta-teleop: connecting");
@@ -371,6 +514,7 @@ mod tests {
             LinkStatus::Disconnected.title(),
             "delta-teleop: disconnected"
         );
+        assert_eq!(LinkStatus::Demo.title(), "delta-teleop: offline demo");
     }
 
     #[test]

@@ -6,6 +6,7 @@
 //! - [`panel`]: readouts and controls; [`jog`]: jog directions, keys, steps, continuous jogs;
 //! - [`status`]: a joint's status word and colour, shared by the panel, plots and 3D view;
 //! - [`history`] and [`plot`]: the last 10 s of coil currents, plotted per joint;
+//! - [`offline_demo`]: the supervisor and simulator running in the app when there is no server;
 //! - [`lag`]: how far behind its stream the app is, and the traces turned off while it is behind;
 //! - [`page`]: the title, and in the browser a status on `<body>` that tests wait on;
 //! - [`push`]: pushing the platform, from the push panel or by shift+drag on the 3D view;
@@ -20,6 +21,7 @@ pub mod connection;
 pub mod history;
 pub mod jog;
 pub mod lag;
+pub mod offline_demo;
 pub mod page;
 pub mod panel;
 pub mod plot;

@@ -26,6 +26,10 @@ struct Cli {
     #[arg(long, value_name = "TOKEN", value_parser = check_token)]
     token: Option<String>,
 
+    /// Run the offline demo: the robot simulated in this app, no server.
+    #[arg(long, conflicts_with_all = ["server", "token", "snapshot"])]
+    demo: bool,
+
     /// Render one frame of the UI to this PNG and exit, instead of opening a window.
     #[arg(long, value_name = "OUT.png", requires = "state")]
     snapshot: Option<PathBuf>,
@@ -82,7 +86,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     cli.server
                 );
             }
-            run_window(cli.server, token)
+            run_window((!cli.demo).then_some(cli.server), token)
         }
     }
 }
@@ -99,10 +103,15 @@ fn env_token() -> anyhow::Result<Option<String>> {
     }
 }
 
-fn run_window(url: String, token: Option<String>) -> anyhow::Result<()> {
+/// A window on the server at `url`, or on the offline demo when there is none.
+fn run_window(url: Option<String>, token: Option<String>) -> anyhow::Result<()> {
+    let title = match url {
+        Some(_) => LinkStatus::Connecting.title(),
+        None => LinkStatus::Demo.title(),
+    };
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
-            .with_title(LinkStatus::Connecting.title())
+            .with_title(title)
             .with_inner_size([1280.0, 800.0]),
         // The 3D view's copy pipeline assumes eframe's default egui pass: one sample, no depth.
         multisampling: 1,
@@ -113,7 +122,12 @@ fn run_window(url: String, token: Option<String>) -> anyhow::Result<()> {
     eframe::run_native(
         "delta-teleop",
         options,
-        Box::new(move |cc| Ok(Box::new(DeltaApp::live(cc, &url, token)))),
+        Box::new(move |cc| {
+            Ok(Box::new(match url {
+                Some(url) => DeltaApp::live(cc, &url, token),
+                None => DeltaApp::demo(cc),
+            }))
+        }),
     )
     .map_err(|e| anyhow!("cannot run the window: {e}"))
 }

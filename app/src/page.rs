@@ -1,13 +1,16 @@
 //! What the app tells the page or window it runs in: the title (`delta-teleop: connected`), and in
 //! the browser a status on `<body>` for end-to-end tests to wait on instead of sleeping:
 //!
-//! - `data-link`: the link's status word (`connecting`, `connected`, `disconnected`, `offline`);
+//! - `data-link`: the link's status word (`connecting`, `connected`, `disconnected`, `offline`,
+//!   `offline demo`);
 //! - `data-states`: state frames taken in since the link last came up;
 //! - `data-focused`: `true` once a frame has run with the keyboard (eframe drops key events while
 //!   the page has not given the canvas focus);
 //! - `data-sent`: commands sent since the link last came up, and `data-jogs` the step jogs among
 //!   them (a jog key or button), so a test knows its key press was seen;
-//! - `data-lag-ms`: how far behind the server the state frames are taken in ([`crate::lag`]).
+//! - `data-lag-ms`: how far behind the server the state frames are taken in ([`crate::lag`]);
+//! - `data-target-z-um`: the target's height in the latest state, µm (empty before one), so a
+//!   test sees a jog take effect.
 //!
 //! The app fills in one [`PageStatus`] a frame on every platform; only this module knows where it
 //! goes (the window title natively, the tab title and `<body>` in the browser).
@@ -29,11 +32,13 @@ pub struct PageStatus {
     pub jogs: u64,
     /// How far behind the server the state frames are taken in, ms.
     pub lag_ms: u64,
+    /// The target's height in the latest state, µm.
+    pub target_z_um: Option<i64>,
 }
 
 impl PageStatus {
     /// The `data-*` attributes of `<body>`, name and value, in the order the module doc lists them.
-    pub fn attributes(&self) -> [(&'static str, String); 6] {
+    pub fn attributes(&self) -> [(&'static str, String); 7] {
         [
             ("data-link", self.link.label().to_owned()),
             ("data-states", self.states.to_string()),
@@ -41,6 +46,10 @@ impl PageStatus {
             ("data-sent", self.sent.to_string()),
             ("data-jogs", self.jogs.to_string()),
             ("data-lag-ms", self.lag_ms.to_string()),
+            (
+                "data-target-z-um",
+                self.target_z_um.map(|z| z.to_string()).unwrap_or_default(),
+            ),
         ]
     }
 }
@@ -106,6 +115,7 @@ mod tests {
             sent: 1,
             jogs: 1,
             lag_ms: 40,
+            target_z_um: Some(-170_000),
         };
         let attributes = status.attributes().map(|(n, v)| format!("{n}={v}"));
         assert_eq!(
@@ -116,7 +126,8 @@ mod tests {
                 "data-focused=true",
                 "data-sent=1",
                 "data-jogs=1",
-                "data-lag-ms=40"
+                "data-lag-ms=40",
+                "data-target-z-um=-170000"
             ]
         );
     }

@@ -72,6 +72,28 @@ pub fn harness(
     Ok(harness)
 }
 
+/// The offline demo ([`DeltaApp::demo`]) offscreen, `size` pixels, after `seconds` of its
+/// simulation: egui_kittest's clock steps a quarter second a frame, of which the demo's loop runs
+/// its catch-up cap ([`crate::offline_demo::MAX_CATCH_UP_S`]), so the frames run whole and the
+/// picture is the same on every machine. The demo never stops asking for frames, so this runs a
+/// fixed count of them rather than until the UI is idle.
+pub fn demo_harness(size: [u32; 2], seconds: f64) -> anyhow::Result<Harness<'static, DeltaApp>> {
+    let [width, height] = size;
+    if !(1..=MAX_EDGE).contains(&width) || !(1..=MAX_EDGE).contains(&height) {
+        bail!("snapshot size {width}x{height} is outside 1..={MAX_EDGE} pixels per edge");
+    }
+    let renderer = WgpuTestRenderer::from_render_state(render_state()?);
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(width as f32, height as f32))
+        .with_pixels_per_point(1.0)
+        .with_accessibility_check(false)
+        .renderer(renderer)
+        .build_eframe(|cc| DeltaApp::demo(cc));
+    let frames = (seconds / crate::offline_demo::MAX_CATCH_UP_S).ceil() as usize;
+    harness.run_steps(frames.max(1));
+    Ok(harness)
+}
+
 /// Lets the UI settle and renders it, checking the image is `size` pixels.
 pub fn finish(
     harness: &mut Harness<'static, DeltaApp>,

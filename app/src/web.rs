@@ -1,9 +1,13 @@
 //! The browser entry point: `start(canvas_id)`, called by `web/index.html` once the WASM loads.
 //!
 //! The page is served by `delta-server`, so the app talks to `/ws` on the page's own origin
-//! (`wss://` when the page came over HTTPS). The tab title carries the link status
-//! (`delta-teleop: connected`, see [`crate::page`]), and a failure to start or a later panic is
-//! written into the page's `#status` element, so it shows as text rather than a blank canvas.
+//! (`wss://` when the page came over HTTPS). Served by anything else (a static file server, a
+//! file share) there is no server: with `?demo` in the URL the app runs the offline demo at once
+//! ([`crate::offline_demo`]), and otherwise it does so when nothing answered within 5 s of loading.
+//! A link that was ever up is never replaced by the demo. The tab title carries the link status
+//! (`delta-teleop: connected`, `delta-teleop: offline demo`, see [`crate::page`]), and a failure to
+//! start or a later panic is written into the page's `#status` element, so it shows as text rather
+//! than a blank canvas.
 
 use wasm_bindgen::JsCast as _;
 use wasm_bindgen::prelude::*;
@@ -30,8 +34,13 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
         .dyn_into::<web_sys::HtmlCanvasElement>()
         .map_err(|_| JsValue::from_str(&format!("`{canvas_id}` is not a <canvas>")))?;
     let url = server_url()?;
-    log::info!("delta-teleop: server at {url}");
-    set_document_title(&LinkStatus::Connecting.title());
+    let demo = asks_for_demo()?;
+    if demo {
+        log::info!("delta-teleop: offline demo (?demo)");
+    } else {
+        log::info!("delta-teleop: server at {url}");
+        set_document_title(&LinkStatus::Connecting.title());
+    }
 
     let mut options = eframe::WebOptions::default();
     // WebGL2 everywhere: WebGPU support in (headless) browsers varies, and the 3D view only needs
@@ -47,7 +56,13 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
             options,
             // No token here: the server's cookie (set by visiting `/?token=...`) rides along
             // with the WebSocket to the same origin.
-            Box::new(move |cc| Ok(Box::new(DeltaApp::live(cc, &url, None)))),
+            Box::new(move |cc| {
+                Ok(Box::new(if demo {
+                    DeltaApp::demo(cc)
+                } else {
+                    DeltaApp::live_or_demo(cc, &url)
+                }))
+            }),
         )
         .await
 }
@@ -61,6 +76,12 @@ fn server_url() -> Result<String, JsValue> {
         "ws:"
     };
     Ok(format!("{scheme}//{}/ws", location.host()?))
+}
+
+/// True when the page's query names `demo` (`?demo`, `?demo=1`, `?x=y&demo`).
+fn asks_for_demo() -> Result<bool, JsValue> {
+    let search = web_sys::window().ok_or("no window")?.location().search()?;
+    Ok(crate::offline_demo::query_asks_for_demo(&search))
 }
 
 /// Writes `text` into the page's status element.

@@ -92,6 +92,18 @@ fn controls() {
     compare("controls", &image);
 }
 
+/// The offline demo after 2 s of its simulation: the banner across the top, the link "offline
+/// demo", the simulated robot risen from its end stops to home, the plots of its rise.
+#[test]
+fn offline_demo() {
+    let size = snapshot::DEFAULT_SIZE;
+    let mut h = snapshot::demo_harness(size, 2.0).expect("harness");
+    h.get_by_label(delta_app::offline_demo::BANNER);
+    let image = h.render().expect("render");
+    assert_eq!(image.dimensions(), (size[0], size[1]));
+    compare("offline_demo", &image);
+}
+
 /// A recording replayed 1:23.4 into 5:00, playing at 1×: the timeline strip above the plots, the
 /// motion controls greyed out under "replay: read-only", the e-stop still red.
 #[test]

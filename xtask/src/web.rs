@@ -10,7 +10,7 @@ use crate::cmd;
 /// Which cargo profile to build the bundle with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Profile {
-    /// Small and fast: `wasm-release` (opt-level s, thin LTO).
+    /// Small: `wasm-release` (opt-level z, fat LTO, one codegen unit, stripped).
     Release,
     /// Quick to build: `dev`.
     Debug,
@@ -76,12 +76,51 @@ pub fn build(root: &Path, profile: Profile) -> anyhow::Result<()> {
         // module path: a blank page.
         .omit_default_module_path(false)
         .typescript(false)
+        // Function names for backtraces: 1.4 MB raw, about 0.4 MB gzipped, of no use to a page
+        // (a panic's message still reaches it through the panic hook).
+        .remove_name_section(true)
+        .remove_producers_section(true)
         .generate(&dist)
         .context("wasm-bindgen failed")?;
 
     copy_static_files(&root.join("web"), &dist)?;
+    report_size(&dist.join("delta_app_bg.wasm"))?;
     println!("xtask: web bundle ready in {}", dist.display());
     Ok(())
+}
+
+/// What issue 13 caps the gzipped `.wasm` at, bytes (2.5 MiB).
+pub const GZIP_BUDGET: u64 = 5 * 1024 * 1024 / 2;
+
+/// Prints the `.wasm`'s size, raw and gzipped at level 9 (what `gzip -9` does, by flate2's
+/// miniz_oxide; within a fraction of a percent of GNU gzip's), and warns past the budget.
+fn report_size(wasm: &Path) -> anyhow::Result<()> {
+    let bytes = std::fs::read(wasm).with_context(|| format!("cannot read {}", wasm.display()))?;
+    let gzipped = gzip9_len(&bytes)?;
+    let mib = |n: u64| n as f64 / (1024.0 * 1024.0);
+    let raw = bytes.len() as u64;
+    println!(
+        "xtask: {}: {raw} bytes ({:.2} MiB) raw, {gzipped} bytes ({:.2} MiB) gzip -9",
+        wasm.file_name()
+            .map_or_else(Default::default, |n| n.to_string_lossy()),
+        mib(raw),
+        mib(gzipped)
+    );
+    if gzipped > GZIP_BUDGET {
+        println!(
+            "xtask: warning: the gzipped .wasm is over its {:.2} MiB budget",
+            mib(GZIP_BUDGET)
+        );
+    }
+    Ok(())
+}
+
+/// The length of `bytes` gzipped at level 9.
+fn gzip9_len(bytes: &[u8]) -> anyhow::Result<u64> {
+    use std::io::Write as _;
+    let mut encoder = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+    encoder.write_all(bytes).context("gzip")?;
+    Ok(encoder.finish().context("gzip")?.len() as u64)
 }
 
 /// Copies the files directly in `web/` (the page and its loader) next to the generated ones.

@@ -149,7 +149,7 @@ pub fn show(ui: &mut Ui, model: &PanelModel<'_>, controls: &mut Controls) -> Vec
     }
     ui.heading("delta-teleop");
     link(ui, model);
-    let can_send = matches!(model.status, LinkStatus::Connected | LinkStatus::Offline);
+    let can_send = model.status.can_send();
     operator::show(ui, can_send, model, controls, &mut commands);
     ui.separator();
     match model.state {
@@ -245,6 +245,7 @@ fn link(ui: &mut Ui, model: &PanelModel<'_>) {
             (false, LinkStatus::Connecting) => ("connecting", AMBER),
             (false, LinkStatus::Disconnected) => ("disconnected, retrying", RED),
             (false, LinkStatus::Offline) => ("offline", Color32::GRAY),
+            (false, LinkStatus::Demo) => ("offline demo (simulated here)", AMBER),
         };
         ui.label(RichText::new(text).color(colour).strong());
         ui.end_row();
