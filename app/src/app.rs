@@ -15,6 +15,7 @@ use crate::history::History;
 use crate::jog::{self, ContinuousJog};
 use crate::lag::StreamLag;
 use crate::latency::{self, Latency};
+use crate::offline_demo;
 use crate::page::{self, PageStatus};
 use crate::panel::topbar::{self, TopBar};
 use crate::panel::{self, Controls, Note, PanelModel, RobotFacts};
@@ -101,6 +102,19 @@ impl DeltaApp {
         let mut app = Self::new(cc, connection, false);
         app.gamepads = Gamepads::start();
         app
+    }
+
+    /// The live app in the browser: like [`Self::live`], but when no server answers within
+    /// [`crate::offline_demo::FALLBACK_AFTER_S`] it runs the offline demo instead.
+    pub fn live_or_demo(cc: &eframe::CreationContext<'_>, url: &str) -> Self {
+        let ctx = cc.egui_ctx.clone();
+        let connection = Connection::live_or_demo(url, move || ctx.request_repaint());
+        Self::new(cc, connection, false)
+    }
+
+    /// The offline demo: the robot simulated in the app, no server (`?demo`, `--demo`).
+    pub fn demo(cc: &eframe::CreationContext<'_>) -> Self {
+        Self::new(cc, Connection::demo(), false)
     }
 
     /// An app without a server, showing `robot` in `state`: for tests, which read what it would
@@ -345,6 +359,10 @@ impl DeltaApp {
                     .iter()
                     .any(|j| crate::status::joint_look(j).limiting)
             }),
+            target_z_um: self
+                .state
+                .as_ref()
+                .map(|s| (s.target[2] * 1e6).round() as i64),
         };
         page::show(ctx, status, &mut self.shown);
     }
@@ -410,10 +428,11 @@ impl eframe::App for DeltaApp {
                 Incoming::Unreadable { .. } => {}
             }
         }
-        if let Connection::Live(live) = &self.connection
-            && let Some(wait) = live.redial_in(now)
-        {
-            ctx.request_repaint_after_secs(wait as f32 + 0.01);
+        match self.connection.poll_in(now) {
+            // The demo's loop runs on frames: in the browser, one per requestAnimationFrame.
+            Some(wait) if wait <= 0.0 => ctx.request_repaint(),
+            Some(wait) => ctx.request_repaint_after_secs(wait as f32 + 0.01),
+            None => {}
         }
         self.pace_traces(now);
         self.show_status(ctx);
@@ -462,6 +481,9 @@ impl eframe::App for DeltaApp {
             .resizable(false)
             .exact_size(topbar::HEIGHT)
             .show(ui, |ui| topbar::show(ui, &bar, &mut commands));
+        if model.status == LinkStatus::Demo {
+            offline_demo::show_banner(ui);
+        }
         let controls = &mut self.controls;
         egui::Panel::left("panel")
             .resizable(false)
@@ -480,7 +502,7 @@ impl eframe::App for DeltaApp {
             });
         if let Some(replay) = self.state.as_ref().and_then(|s| s.replay.as_ref()) {
             // Added after the plots, so it sits above them.
-            let can_send = matches!(model.status, LinkStatus::Connected | LinkStatus::Offline);
+            let can_send = model.status.can_send();
             // The replay's own controls stay live in a replay, unless someone else steers it.
             let held_by = lock
                 .as_ref()

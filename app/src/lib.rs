@@ -7,6 +7,7 @@
 //! - [`status`]: a joint's status word and colour, shared by the panel, plots and 3D view;
 //! - [`history`] (in a fixed [`ring`]) and [`plot`]: the last 30 s of currents, angles,
 //!   end-effector and forces, plotted per joint or axis ([`decimate`]d to the pixels), exported as CSV;
+//! - [`offline_demo`]: the supervisor and simulator running in the app when there is no server;
 //! - [`lag`]: how far behind its stream the app is, and the traces turned off while it is behind;
 //! - [`latency`]: the state's age and the jog round trip, for the top bar;
 //! - [`tally`]: limit events and the share of time limiting, beside the joints' badges;
@@ -27,6 +28,7 @@ pub mod history;
 pub mod jog;
 pub mod lag;
 pub mod latency;
+pub mod offline_demo;
 pub mod page;
 pub mod panel;
 pub mod plot;

@@ -1,7 +1,8 @@
 //! What the app tells the page or window it runs in: the title (`delta-teleop: connected`), and in
 //! the browser a status on `<body>` for end-to-end tests to wait on instead of sleeping:
 //!
-//! - `data-link`: the link's status word (`connecting`, `connected`, `disconnected`, `offline`);
+//! - `data-link`: the link's status word (`connecting`, `connected`, `disconnected`, `offline`,
+//!   `offline demo`);
 //! - `data-states`: state frames taken in since the link last came up;
 //! - `data-focused`: `true` once a frame has run with the keyboard (eframe drops key events while
 //!   the page has not given the canvas focus);
@@ -9,7 +10,9 @@
 //!   them (a jog key or button), so a test knows its key press was seen;
 //! - `data-lag-ms`: how far behind the server the state frames are taken in ([`crate::lag`]);
 //! - `data-estop`: `true` while the latest state has the e-stop latched;
-//! - `data-limiting`: `true` while the latest state has a joint held by its current limit.
+//! - `data-limiting`: `true` while the latest state has a joint held by its current limit;
+//! - `data-target-z-um`: the target's height in the latest state, µm (empty before one), so a
+//!   test sees a jog take effect.
 //!
 //! The app fills in one [`PageStatus`] a frame on every platform; only this module knows where it
 //! goes (the window title natively, the tab title and `<body>` in the browser).
@@ -35,11 +38,13 @@ pub struct PageStatus {
     pub estop: bool,
     /// A joint is limiting.
     pub limiting: bool,
+    /// The target's height in the latest state, µm.
+    pub target_z_um: Option<i64>,
 }
 
 impl PageStatus {
     /// The `data-*` attributes of `<body>`, name and value, in the order the module doc lists them.
-    pub fn attributes(&self) -> [(&'static str, String); 8] {
+    pub fn attributes(&self) -> [(&'static str, String); 9] {
         [
             ("data-link", self.link.label().to_owned()),
             ("data-states", self.states.to_string()),
@@ -49,6 +54,10 @@ impl PageStatus {
             ("data-lag-ms", self.lag_ms.to_string()),
             ("data-estop", self.estop.to_string()),
             ("data-limiting", self.limiting.to_string()),
+            (
+                "data-target-z-um",
+                self.target_z_um.map(|z| z.to_string()).unwrap_or_default(),
+            ),
         ]
     }
 }
@@ -116,6 +125,7 @@ mod tests {
             lag_ms: 40,
             estop: false,
             limiting: true,
+            target_z_um: Some(-170_000),
         };
         let attributes = status.attributes().map(|(n, v)| format!("{n}={v}"));
         assert_eq!(
@@ -128,7 +138,8 @@ mod tests {
                 "data-jogs=1",
                 "data-lag-ms=40",
                 "data-estop=false",
-                "data-limiting=true"
+                "data-limiting=true",
+                "data-target-z-um=-170000"
             ]
         );
     }

@@ -75,6 +75,18 @@ pub fn harness_disconnected(
     Ok(harness)
 }
 
+/// The offline demo ([`DeltaApp::demo`]) offscreen, `size` pixels, after `seconds` of its
+/// simulation: egui_kittest's clock steps a quarter second a frame, of which the demo's loop runs
+/// its catch-up cap ([`crate::offline_demo::MAX_CATCH_UP_S`]), so the frames run whole and the
+/// picture is the same on every machine. The demo never stops asking for frames, so this runs a
+/// fixed count of them rather than until the UI is idle.
+pub fn demo_harness(size: [u32; 2], seconds: f64) -> anyhow::Result<Harness<'static, DeltaApp>> {
+    let mut harness = harness_of(size, DeltaApp::demo)?;
+    let frames = (seconds / crate::offline_demo::MAX_CATCH_UP_S).ceil() as usize;
+    harness.run_steps(frames.max(1));
+    Ok(harness)
+}
+
 /// An offscreen harness of `size` pixels around the app `make` builds.
 fn harness_of(
     size: [u32; 2],
