@@ -108,6 +108,7 @@ fn link_word(snapshot: bool, status: LinkStatus) -> (&'static str, Color32) {
         (false, LinkStatus::Connecting) => ("connecting", AMBER),
         (false, LinkStatus::Disconnected) => ("disconnected", RED),
         (false, LinkStatus::Offline) => ("offline", Color32::GRAY),
+        (false, LinkStatus::Demo) => ("offline demo", GREEN),
     }
 }
 
