@@ -210,7 +210,7 @@ fn the_trail_stays_bounded_over_a_long_stream() {
 /// the target: grid, axes, the workspace envelope, the ghost ahead of the platform and the
 /// fading trail behind it. (The wall's plane is in the `controls` snapshot: here it would cover
 /// the small workspace.)
-fn circling_history() -> Vec<State> {
+pub(crate) fn circling_history() -> Vec<State> {
     let kin = kin();
     let home = kin.home().expect("home").p;
     let at = |phase: f64| home + 8e-3 * Vector3::new(phase.cos(), phase.sin(), 0.0);
@@ -231,17 +231,4 @@ fn circling_history() -> Vec<State> {
         states.push(s);
     }
     states
-}
-
-#[test]
-fn scene_snapshot_shows_grid_axes_ghost_trail_and_envelope() {
-    let history = circling_history();
-    assert!(
-        history.len() > 80,
-        "the circle is reachable: {}",
-        history.len()
-    );
-    let image = snapshot::render_history(&common::robot(), &history, snapshot::DEFAULT_SIZE)
-        .expect("render");
-    crate::snapshots::compare("scene", &image);
 }

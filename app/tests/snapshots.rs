@@ -137,3 +137,18 @@ fn offline_demo() {
 fn replay() {
     check("replay", &common::replaying());
 }
+
+/// The 3D scene on its own terms: grid, axes, the ghost target, the trail of a circle and the
+/// workspace envelope.
+#[test]
+fn scene() {
+    let history = crate::scene::circling_history();
+    assert!(
+        history.len() > 80,
+        "the circle is reachable: {}",
+        history.len()
+    );
+    let image = snapshot::render_history(&common::robot(), &history, snapshot::DEFAULT_SIZE)
+        .expect("render");
+    compare("scene", &image);
+}
