@@ -472,8 +472,7 @@ impl eframe::App for DeltaApp {
         let bar = TopBar {
             status: model.status,
             snapshot: model.snapshot,
-            can_reset: model.status.can_send()
-                && lock.is_none(),
+            can_reset: model.status.can_send() && lock.is_none(),
             state: self.state.as_ref(),
             latency: &self.latency,
         };
