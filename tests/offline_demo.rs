@@ -42,7 +42,13 @@ impl StaticServer {
             .spawn(move || {
                 for stream in listener.incoming().flatten() {
                     let root = root.clone();
-                    std::thread::spawn(move || serve_file(stream, &root));
+                    // One thread per request: the browser fetches the page, script and WASM at once.
+                    let spawned = std::thread::Builder::new()
+                        .name("static-file".into())
+                        .spawn(move || serve_file(stream, &root));
+                    if let Err(e) = spawned {
+                        eprintln!("static file server: no thread for a request: {e}");
+                    }
                 }
             })
             .expect("start the file server");
