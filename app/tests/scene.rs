@@ -6,7 +6,6 @@
 use crate::common;
 
 use delta_app::DeltaApp;
-use delta_app::snapshot;
 use delta_app::view3d::trail;
 use delta_core::kinematics::DeltaKinematics;
 use delta_core::protocol::{ClientMessage, JointStatus, ServerMessage, State, Target};
