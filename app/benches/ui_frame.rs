@@ -5,10 +5,12 @@
 //! state frame every other frame, as the live stream brings them, so the plots move every frame.
 //!
 //! Per tab, the frame is timed without the 3D pass (the 3D view's place left empty), then on the
-//! Currents tab with it; the 3D pass is the difference of the two medians. A frame is
-//! `step` (egui's pass: the app's logic, layout and shapes, plus egui_kittest's AccessKit tree
-//! update, which a real window does not do) and `render` (tessellation, the wgpu draw and the wait
-//! for it, and the read-back of the 4 MB image, which a real window does not do either).
+//! Currents tab with it; the 3D pass is the difference of the two medians. A frame is `step`
+//! (egui's pass: the app's logic, layout and shapes, plus egui_kittest's AccessKit tree update,
+//! which a real window does not do), `tess` (the shapes to triangles) and `draw` (as a window draws:
+//! the triangles and the 3D view's paint callback rendered by egui-wgpu into one target texture kept
+//! from frame to frame, then a wait for the device, which on lavapipe is the CPU rasterising; no
+//! read-back, no new texture a frame as `Harness::render` makes for a snapshot).
 //!
 //! `cargo bench -p delta-app --bench ui_frame` (or `cargo xtask bench`) prints a table; the goal
 //! (issue 13) is a frame under 8 ms on lavapipe without the 3D pass.
@@ -83,13 +85,79 @@ fn batch(from: u64, n: u64, mid: f64) -> ServerMessage {
     })
 }
 
-/// Frame timings: step, tessellation (timed on its own, again inside render) and render, sorted
-/// each.
+/// Frame timings, sorted each.
 struct Times {
     step: Vec<Duration>,
     tessellate: Vec<Duration>,
-    render: Vec<Duration>,
+    draw: Vec<Duration>,
     total: Vec<Duration>,
+}
+
+/// Draws frames as a window does: into one target texture, kept, with nothing read back.
+struct WindowDraw {
+    gpu: egui_wgpu::RenderState,
+    view: wgpu::TextureView,
+    size: [u32; 2],
+}
+
+impl WindowDraw {
+    fn new(gpu: egui_wgpu::RenderState, size: [u32; 2]) -> Self {
+        let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("bench frame"),
+            size: wgpu::Extent3d {
+                width: size[0],
+                height: size[1],
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: gpu.target_format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        Self { gpu, view, size }
+    }
+
+    /// Renders `jobs` and waits until the device has finished them.
+    fn draw(&self, jobs: &[egui::ClippedPrimitive], pixels_per_point: f32) {
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: self.size,
+            pixels_per_point,
+        };
+        let (device, queue) = (&self.gpu.device, &self.gpu.queue);
+        let mut renderer = self.gpu.renderer.write();
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("bench frame"),
+        });
+        let user = renderer.update_buffers(device, queue, &mut encoder, jobs, &screen);
+        {
+            let mut pass = encoder
+                .begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("bench frame"),
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view: &self.view,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                            store: wgpu::StoreOp::Store,
+                        },
+                        depth_slice: None,
+                    })],
+                    ..Default::default()
+                })
+                .forget_lifetime();
+            renderer.render(&mut pass, jobs, &screen);
+        }
+        queue.submit(user.into_iter().chain(std::iter::once(encoder.finish())));
+        device
+            .poll(wgpu::PollType::Wait {
+                submission_index: None,
+                timeout: Some(Duration::from_secs(30)),
+            })
+            .expect("the device finished the frame");
+    }
 }
 
 fn percentile(sorted: &[Duration], p: f64) -> f64 {
@@ -99,6 +167,7 @@ fn percentile(sorted: &[Duration], p: f64) -> f64 {
 
 fn frames(
     h: &mut Harness<'static, DeltaApp>,
+    window: &WindowDraw,
     k: &mut u64,
     robot: &RobotDescription,
     kin: &DeltaKinematics,
@@ -107,7 +176,7 @@ fn frames(
     let mut times = Times {
         step: Vec::new(),
         tessellate: Vec::new(),
-        render: Vec::new(),
+        draw: Vec::new(),
         total: Vec::new(),
     };
     for frame in 0..WARM_UP + FRAMES {
@@ -121,23 +190,25 @@ fn frames(
         h.step();
         let stepped = Instant::now();
         let shapes = h.output().shapes.clone();
-        let tessellated = h.ctx.tessellate(shapes, h.ctx.pixels_per_point());
-        let tessellation = stepped.elapsed();
-        drop(tessellated);
-        let stepped = Instant::now();
-        h.render().expect("render");
+        let jobs = h.ctx.tessellate(shapes, h.ctx.pixels_per_point());
+        let tessellated = Instant::now();
+        window.draw(&jobs, h.ctx.pixels_per_point());
         let end = Instant::now();
         if frame >= WARM_UP {
-            times.step.push(stepped - start - tessellation);
-            times.tessellate.push(tessellation);
-            times.render.push(end - stepped);
+            times.step.push(stepped - start);
+            times.tessellate.push(tessellated - stepped);
+            times.draw.push(end - tessellated);
             times.total.push(end - start);
         }
     }
-    times.step.sort();
-    times.tessellate.sort();
-    times.render.sort();
-    times.total.sort();
+    for t in [
+        &mut times.step,
+        &mut times.tessellate,
+        &mut times.draw,
+        &mut times.total,
+    ] {
+        t.sort();
+    }
     times
 }
 
@@ -148,8 +219,8 @@ fn row(name: &str, t: &Times) -> f64 {
         percentile(&t.step, 0.5),
         percentile(&t.step, 0.95),
         percentile(&t.tessellate, 0.5),
-        percentile(&t.render, 0.5),
-        percentile(&t.render, 0.95),
+        percentile(&t.draw, 0.5),
+        percentile(&t.draw, 0.95),
         percentile(&t.total, 0.95),
     );
     median
@@ -163,8 +234,11 @@ fn main() {
     }
     let robot = RobotDescription::vca_delta();
     let kin = DeltaKinematics::new(&robot.geometry);
-    let mut h = snapshot::harness(&robot, &[state(0, &robot, &kin)], snapshot::DEFAULT_SIZE)
-        .expect("offscreen harness (is Mesa's lavapipe installed?)");
+    let (mut h, gpu) =
+        snapshot::harness_with_gpu(&robot, &[state(0, &robot, &kin)], snapshot::DEFAULT_SIZE)
+            .expect("offscreen harness (is Mesa's lavapipe installed?)");
+    println!("adapter: {:?}", gpu.adapter.get_info().name);
+    let window = WindowDraw::new(gpu, snapshot::DEFAULT_SIZE);
     let mid = robot.geometry.mid_stroke();
     // 30 s of samples before the first frame timed.
     let mut k = 1;
@@ -179,7 +253,7 @@ fn main() {
     println!("1280×800, {samples} samples in the history, 30 s window, {FRAMES} frames each (ms):");
     println!(
         "| {:<26} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} |",
-        "frame", "step", "p95", "tess", "render", "p95", "frame", "p95"
+        "frame", "step", "p95", "tess", "draw", "p95", "frame", "p95"
     );
     println!(
         "|{:-<28}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|",
@@ -189,7 +263,7 @@ fn main() {
     let mut without = f64::NAN;
     for tab in Tab::ALL {
         h.state_mut().plots_mut().tab = tab;
-        let times = frames(&mut h, &mut k, &robot, &kin);
+        let times = frames(&mut h, &window, &mut k, &robot, &kin);
         let median = row(&format!("{}, no 3D", tab.label()), &times);
         if tab == Tab::Currents {
             without = median;
@@ -197,7 +271,7 @@ fn main() {
     }
     h.state_mut().set_3d(true);
     h.state_mut().plots_mut().tab = Tab::Currents;
-    let times = frames(&mut h, &mut k, &robot, &kin);
+    let times = frames(&mut h, &window, &mut k, &robot, &kin);
     let with = row("Currents, with 3D", &times);
     println!(
         "3D pass (with − without, Currents, medians): {:.2} ms",

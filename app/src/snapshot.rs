@@ -46,11 +46,31 @@ pub fn harness(
     states: &[State],
     size: [u32; 2],
 ) -> anyhow::Result<Harness<'static, DeltaApp>> {
+    harness_on(robot, states, size, render_state()?)
+}
+
+/// [`harness`], and the wgpu device it renders on, for a caller that draws its frames as a window
+/// does (into one target, with no read-back): the frame-time bench.
+pub fn harness_with_gpu(
+    robot: &RobotDescription,
+    states: &[State],
+    size: [u32; 2],
+) -> anyhow::Result<(Harness<'static, DeltaApp>, egui_wgpu::RenderState)> {
+    let gpu = render_state()?;
+    Ok((harness_on(robot, states, size, gpu.clone())?, gpu))
+}
+
+fn harness_on(
+    robot: &RobotDescription,
+    states: &[State],
+    size: [u32; 2],
+    gpu: egui_wgpu::RenderState,
+) -> anyhow::Result<Harness<'static, DeltaApp>> {
     let Some((first, rest)) = states.split_first() else {
         bail!("no state to render");
     };
     let (robot, first) = (robot.clone(), first.clone());
-    let mut harness = harness_of(size, move |cc| DeltaApp::snapshot(cc, &robot, first))?;
+    let mut harness = harness_of_on(size, gpu, move |cc| DeltaApp::snapshot(cc, &robot, first))?;
     for state in rest {
         harness
             .state_mut()
@@ -92,11 +112,20 @@ fn harness_of(
     size: [u32; 2],
     make: impl FnOnce(&eframe::CreationContext<'_>) -> DeltaApp + 'static,
 ) -> anyhow::Result<Harness<'static, DeltaApp>> {
+    harness_of_on(size, render_state()?, make)
+}
+
+/// [`harness_of`] on the device `gpu`.
+fn harness_of_on(
+    size: [u32; 2],
+    gpu: egui_wgpu::RenderState,
+    make: impl FnOnce(&eframe::CreationContext<'_>) -> DeltaApp + 'static,
+) -> anyhow::Result<Harness<'static, DeltaApp>> {
     let [width, height] = size;
     if !(1..=MAX_EDGE).contains(&width) || !(1..=MAX_EDGE).contains(&height) {
         bail!("snapshot size {width}x{height} is outside 1..={MAX_EDGE} pixels per edge");
     }
-    let renderer = WgpuTestRenderer::from_render_state(render_state()?);
+    let renderer = WgpuTestRenderer::from_render_state(gpu);
     Ok(Harness::builder()
         .with_size(egui::vec2(width as f32, height as f32))
         .with_pixels_per_point(1.0)
