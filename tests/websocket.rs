@@ -192,9 +192,13 @@ fn a_client_that_does_not_read_is_still_heard() {
             if (x - x0 - f64::from(jogs) * STEP).abs() < 1e-9 {
                 break;
             }
-            // The jog is read at once, or the connection is gone (the socket was given up just now).
+            // The jog is read at once, or the socket was given up just now with it unread.
+            if !connected() {
+                jogs -= 1;
+                break;
+            }
             assert!(
-                sent.elapsed() < Duration::from_secs(1) || !connected(),
+                sent.elapsed() < Duration::from_secs(1),
                 "jog {jogs} was not read within 1 s: target x {x} m, {x0} m at first"
             );
             std::thread::sleep(Duration::from_millis(1));
