@@ -3,13 +3,13 @@
 //! so every opened section is on screen without scrolling.
 
 use crate::common;
+use crate::common::ui::{click, section, set};
 
 use delta_app::DeltaApp;
 use delta_core::protocol::{
     ClientMessage, CommandKind, ComplianceRequest, ErrorFrame, Mode, ModeRequest, ServerMessage,
     State, TrajectoryRequest, WallRequest,
 };
-use egui::accesskit::Role;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
 
@@ -26,22 +26,6 @@ fn harness(open: &[&str]) -> Harness<'static, DeltaApp> {
         section(&mut h, title);
     }
     h
-}
-
-fn section(h: &mut Harness<'_, DeltaApp>, title: &str) {
-    h.get_by_role_and_label(Role::DisclosureTriangle, title)
-        .click();
-    h.run();
-}
-
-fn click(h: &mut Harness<'_, DeltaApp>, label: &str) {
-    h.get_by_role_and_label(Role::Button, label).click();
-    h.run();
-}
-
-fn set(h: &mut Harness<'_, DeltaApp>, label: &str, value: f64) {
-    h.get_by_label(label).set_value_accesskit(value);
-    h.run();
 }
 
 fn mode(mode: Mode) -> ClientMessage {

@@ -3,6 +3,7 @@
 //! (The Control, Wall and Trajectory sections are in `controls.rs`.)
 
 use crate::common;
+use crate::common::ui::click;
 
 use delta_app::DeltaApp;
 use delta_core::protocol::{
@@ -27,11 +28,6 @@ fn toggle_section(h: &mut Harness<'_, DeltaApp>, title: &str) {
 }
 
 /// Clicks the button `label` (a section header may share its name).
-fn click_button(h: &mut Harness<'_, DeltaApp>, label: &str) {
-    h.get_by_role_and_label(Role::Button, label).click();
-    h.run();
-}
-
 fn jog(dx: f64, dy: f64, dz: f64) -> ClientMessage {
     ClientMessage::Jog(Jog { dx, dy, dz })
 }
@@ -138,7 +134,7 @@ fn server_frames_update_the_panel() {
     );
     // The panel offers the way out it names, and nothing was sent on the frame's account.
     assert!(h.state().sent().is_empty(), "{:?}", h.state().sent());
-    click_button(&mut h, "Reset");
+    click(&mut h, "Reset");
     assert_eq!(h.state().sent(), [ClientMessage::Reset]);
 }
 
@@ -152,7 +148,7 @@ fn the_push_panel_sends_what_was_set_and_release_sends_zeros() {
     h.get_by_label("Fz").set_value_accesskit(-2.5);
     h.run();
     assert_eq!(h.state().push_force(), [3.0, 0.0, -2.5]);
-    click_button(&mut h, "Push");
+    click(&mut h, "Push");
     h.get_by_label("Release").click();
     h.run();
     assert_eq!(
@@ -169,13 +165,13 @@ fn the_push_panel_keeps_to_its_range() {
     h.get_by_label("Fy").set_value_accesskit(40.0);
     h.run();
     assert_eq!(h.state().push_force(), [0.0, 10.0, 0.0]);
-    click_button(&mut h, "Push");
+    click(&mut h, "Push");
     assert_eq!(h.state().sent(), [push(0.0, 10.0, 0.0)]);
     // Typed in: clamped the same way, and what is not a number reads as none.
     h.state_mut().set_push_force([f64::NAN, -99.0, 1.5]);
     h.run();
     assert_eq!(h.state().push_force(), [0.0, -10.0, 1.5]);
-    click_button(&mut h, "Push");
+    click(&mut h, "Push");
     assert_eq!(h.state().sent()[1..], [push(0.0, -10.0, 1.5)]);
 }
 

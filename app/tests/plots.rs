@@ -2,6 +2,7 @@
 //! the app offline (no server, no GPU) after ten seconds of states at 60 Hz.
 
 use crate::common;
+use crate::common::ui::click;
 
 use delta_app::DeltaApp;
 use delta_app::plot::Tab;
@@ -32,11 +33,6 @@ fn more(h: &mut Harness<'static, DeltaApp>, n: u32) {
         s.snapshot.seq = last.seq + u64::from(i);
         h.state_mut().receive(ServerMessage::State(s));
     }
-    h.run();
-}
-
-fn click_button(h: &mut Harness<'_, DeltaApp>, label: &str) {
-    h.get_by_role_and_label(Role::Button, label).click();
     h.run();
 }
 
@@ -82,7 +78,7 @@ fn the_window_slider_sets_the_seconds_shown() {
 #[test]
 fn pause_holds_the_shown_data_still_while_the_history_fills() {
     let mut h = harness();
-    click_button(&mut h, "Pause plots");
+    click(&mut h, "Pause plots");
     assert!(h.state().plots().paused());
     let shown = |h: &Harness<'_, DeltaApp>| h.state().plots().csv(h.state().history());
     let before = shown(&h);
@@ -91,7 +87,7 @@ fn pause_holds_the_shown_data_still_while_the_history_fills() {
     assert_eq!(shown(&h), before, "the plots and their export hold still");
     let span = h.state().plots().span(h.state().history());
     assert_eq!(span[1], 110.0);
-    click_button(&mut h, "Resume plots");
+    click(&mut h, "Resume plots");
     assert!(!h.state().plots().paused());
     let span = h.state().plots().span(h.state().history());
     assert_eq!(span[1], 112.0, "following the robot again");
@@ -108,7 +104,7 @@ fn export_writes_every_sample_of_the_shown_window() {
     h.get_by_role_and_label(Role::Slider, "window")
         .set_value_accesskit(5.0);
     h.run();
-    click_button(&mut h, "Export CSV");
+    click(&mut h, "Export CSV");
     let path = match h.state().plots().exported() {
         Some(Ok(path)) => std::path::PathBuf::from(path),
         other => panic!("no export: {other:?}"),

@@ -4,6 +4,7 @@
 //! releases, and the panel says who holds control.
 
 use crate::common;
+use crate::common::ui::click;
 
 use delta_app::DeltaApp;
 use delta_core::protocol::{
@@ -18,11 +19,6 @@ fn harness_with(state: State) -> Harness<'static, DeltaApp> {
     Harness::builder()
         .with_size(egui::vec2(1280.0, 1400.0))
         .build_eframe(move |cc| DeltaApp::offline(cc, &common::robot(), Some(state)))
-}
-
-fn click(h: &mut Harness<'_, DeltaApp>, label: &str) {
-    h.get_by_role_and_label(Role::Button, label).click();
-    h.run();
 }
 
 fn disabled(h: &Harness<'_, DeltaApp>, label: &str) -> bool {

@@ -1,6 +1,7 @@
 //! The Trajectory section: line, waypoints (rows added and removed), and the progress bar.
 
 use crate::common;
+use crate::common::ui::{click, set};
 
 use delta_app::DeltaApp;
 use delta_core::protocol::{
@@ -19,16 +20,6 @@ fn harness_with(state: State) -> Harness<'static, DeltaApp> {
         .click();
     h.run();
     h
-}
-
-fn click(h: &mut Harness<'_, DeltaApp>, label: &str) {
-    h.get_by_role_and_label(Role::Button, label).click();
-    h.run();
-}
-
-fn set(h: &mut Harness<'_, DeltaApp>, label: &str, value: f64) {
-    h.get_by_label(label).set_value_accesskit(value);
-    h.run();
 }
 
 fn close(a: &[f64; 3], b: &[f64; 3]) -> bool {

@@ -1,6 +1,8 @@
 //! Fixed robot states for the app's tests, built from the real kinematics so every pose drawn is
 //! one the robot can take.
 
+pub mod ui;
+
 use delta_core::driver::{DriverInfo, Startup};
 use delta_core::kinematics::DeltaKinematics;
 use delta_core::protocol::{
