@@ -91,6 +91,9 @@ struct Times {
     tessellate: Vec<Duration>,
     draw: Vec<Duration>,
     total: Vec<Duration>,
+    /// Meshes (draw calls) and triangles of the last frame.
+    meshes: usize,
+    triangles: usize,
 }
 
 /// Draws frames as a window does: into one target texture, kept, with nothing read back.
@@ -98,10 +101,12 @@ struct WindowDraw {
     gpu: egui_wgpu::RenderState,
     view: wgpu::TextureView,
     size: [u32; 2],
+    /// What the target is cleared to first: the app's clear colour, as eframe clears a window.
+    clear: wgpu::Color,
 }
 
 impl WindowDraw {
-    fn new(gpu: egui_wgpu::RenderState, size: [u32; 2]) -> Self {
+    fn new(gpu: egui_wgpu::RenderState, size: [u32; 2], clear: [f32; 4]) -> Self {
         let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("bench frame"),
             size: wgpu::Extent3d {
@@ -117,7 +122,14 @@ impl WindowDraw {
             view_formats: &[],
         });
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-        Self { gpu, view, size }
+        let [r, g, b, a] = clear.map(f64::from);
+        let clear = wgpu::Color { r, g, b, a };
+        Self {
+            gpu,
+            view,
+            size,
+            clear,
+        }
     }
 
     /// Renders `jobs` and waits until the device has finished them.
@@ -140,7 +152,7 @@ impl WindowDraw {
                         view: &self.view,
                         resolve_target: None,
                         ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                            load: wgpu::LoadOp::Clear(self.clear),
                             store: wgpu::StoreOp::Store,
                         },
                         depth_slice: None,
@@ -158,6 +170,15 @@ impl WindowDraw {
             })
             .expect("the device finished the frame");
     }
+}
+
+/// Meshes and triangles in a frame's primitives (a paint callback counts as one mesh, no triangles).
+fn count(jobs: &[egui::ClippedPrimitive]) -> (usize, usize) {
+    jobs.iter()
+        .fold((0, 0), |(meshes, triangles), job| match &job.primitive {
+            egui::epaint::Primitive::Mesh(mesh) => (meshes + 1, triangles + mesh.indices.len() / 3),
+            egui::epaint::Primitive::Callback(_) => (meshes + 1, triangles),
+        })
 }
 
 fn percentile(sorted: &[Duration], p: f64) -> f64 {
@@ -178,6 +199,8 @@ fn frames(
         tessellate: Vec::new(),
         draw: Vec::new(),
         total: Vec::new(),
+        meshes: 0,
+        triangles: 0,
     };
     for frame in 0..WARM_UP + FRAMES {
         let app = h.state_mut();
@@ -194,6 +217,7 @@ fn frames(
         let tessellated = Instant::now();
         window.draw(&jobs, h.ctx.pixels_per_point());
         let end = Instant::now();
+        (times.meshes, times.triangles) = count(&jobs);
         if frame >= WARM_UP {
             times.step.push(stepped - start);
             times.tessellate.push(tessellated - stepped);
@@ -215,13 +239,15 @@ fn frames(
 fn row(name: &str, t: &Times) -> f64 {
     let median = percentile(&t.total, 0.5);
     println!(
-        "| {name:<26} | {:>7.2} | {:>7.2} | {:>7.2} | {:>7.2} | {:>7.2} | {median:>7.2} | {:>7.2} |",
+        "| {name:<26} | {:>7.2} | {:>7.2} | {:>7.2} | {:>7.2} | {:>7.2} | {median:>7.2} | {:>7.2} | {:>6} | {:>7} |",
         percentile(&t.step, 0.5),
         percentile(&t.step, 0.95),
         percentile(&t.tessellate, 0.5),
         percentile(&t.draw, 0.5),
         percentile(&t.draw, 0.95),
         percentile(&t.total, 0.95),
+        t.meshes,
+        t.triangles,
     );
     median
 }
@@ -238,7 +264,8 @@ fn main() {
         snapshot::harness_with_gpu(&robot, &[state(0, &robot, &kin)], snapshot::DEFAULT_SIZE)
             .expect("offscreen harness (is Mesa's lavapipe installed?)");
     println!("adapter: {:?}", gpu.adapter.get_info().name);
-    let window = WindowDraw::new(gpu, snapshot::DEFAULT_SIZE);
+    let clear = delta_app::backdrop::clear_color(&h.ctx.global_style().visuals);
+    let window = WindowDraw::new(gpu, snapshot::DEFAULT_SIZE, clear);
     let mid = robot.geometry.mid_stroke();
     // 30 s of samples before the first frame timed.
     let mut k = 1;
@@ -252,12 +279,12 @@ fn main() {
     let samples = h.state().history().len();
     println!("1280×800, {samples} samples in the history, 30 s window, {FRAMES} frames each (ms):");
     println!(
-        "| {:<26} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} |",
-        "frame", "step", "p95", "tess", "draw", "p95", "frame", "p95"
+        "| {:<26} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>6} | {:>7} |",
+        "frame", "step", "p95", "tess", "draw", "p95", "frame", "p95", "meshes", "tris"
     );
     println!(
-        "|{:-<28}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|",
-        "", "", "", "", "", "", "", ""
+        "|{:-<28}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<8}|{:-<9}|",
+        "", "", "", "", "", "", "", "", "", ""
     );
     h.state_mut().set_3d(false);
     let mut without = f64::NAN;

@@ -10,6 +10,7 @@ use delta_core::kinematics::DeltaKinematics;
 use delta_core::protocol::{ClientMessage, ServerMessage, State, TracesRequest};
 use delta_core::robot::RobotDescription;
 
+use crate::backdrop::{self, Backdrop};
 use crate::connection::{Connection, Incoming, LinkStatus};
 use crate::gamepad::{self, Gamepads};
 use crate::history::History;
@@ -57,6 +58,7 @@ fn facts(robot: &RobotDescription, kin: &DeltaKinematics) -> Option<RobotFacts> 
 pub struct DeltaApp {
     connection: Connection,
     snapshot: bool,
+    backdrop: Backdrop,
     robot: Option<Robot>,
     state: Option<State>,
     /// The recent samples, for the plots.
@@ -172,6 +174,7 @@ impl DeltaApp {
         Self {
             connection,
             snapshot,
+            backdrop: Backdrop::Cleared,
             robot: None,
             state: None,
             history: History::default(),
@@ -355,8 +358,14 @@ impl eframe::App for DeltaApp {
         self.show_status(ctx);
     }
 
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        backdrop::clear_color(visuals)
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let now = ui.input(|i| i.time);
+        backdrop::paint(ui.ctx(), self.backdrop);
+        let panel = backdrop::panel_frame(ui.style());
         // First, before any widget can take Space as a click (see `topbar`).
         let mut commands = Vec::new();
         if !self.snapshot && topbar::estop_keys(ui.ctx()) {
@@ -396,6 +405,7 @@ impl eframe::App for DeltaApp {
         egui::Panel::top("topbar")
             .resizable(false)
             .exact_size(topbar::HEIGHT)
+            .frame(panel)
             .show(ui, |ui| topbar::show(ui, &bar, &mut commands));
         if model.status == LinkStatus::Demo {
             offline_demo::show_banner(ui);
@@ -404,6 +414,7 @@ impl eframe::App for DeltaApp {
         egui::Panel::left("panel")
             .resizable(false)
             .exact_size(PANEL_WIDTH)
+            .frame(panel)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical()
                     .show(ui, |ui| commands.extend(panel::show(ui, &model, controls)));
@@ -413,6 +424,7 @@ impl eframe::App for DeltaApp {
             .resizable(true)
             .default_size(plot::PANEL_HEIGHT)
             .size_range(low..=high)
+            .frame(panel)
             .show(ui, |ui| {
                 plot::show(ui, &self.history, self.state.as_ref(), &mut self.plots);
             });
@@ -428,6 +440,7 @@ impl eframe::App for DeltaApp {
             let steer = egui::Panel::bottom("timeline")
                 .resizable(false)
                 .exact_size(timeline::HEIGHT)
+                .frame(panel)
                 .show(ui, |ui| {
                     timeline::show(
                         ui,

@@ -2,6 +2,7 @@
 //! (WASM, served by `delta-server` at `/`), and as an offscreen renderer of single frames.
 //!
 //! - [`app`]: [`DeltaApp`], the eframe app: side panel, 3D view, current plots, link;
+//! - [`backdrop`]: the window cleared to the panels' colour instead of the panels filling it;
 //! - [`connection`]: the WebSocket to the server (ewebsock on both targets), or an offline outbox;
 //! - [`panel`]: readouts and controls; [`jog`]: jog directions, keys, steps, continuous jogs;
 //! - [`status`]: a joint's status word and colour, shared by the panel, plots and 3D view;
@@ -21,6 +22,7 @@
 //! - `web` (wasm32): the `start(canvas_id)` entry point the page calls.
 
 pub mod app;
+pub mod backdrop;
 pub mod connection;
 pub mod decimate;
 pub mod gamepad;

@@ -219,7 +219,10 @@ fn bar(ui: &mut Ui, live: &History, view: &mut PlotView) {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Swatch {
     Line,
-    Dashed,
+    /// A reference line (expected, target): 1 px and grey. Not dashed: egui draws each dash as a
+    /// line of its own, and along a trace decimated to min/max per column those were a fifth of
+    /// a frame's triangles.
+    Thin,
     Band,
 }
 
@@ -233,22 +236,12 @@ fn key(ui: &mut Ui, swatch: Swatch, colour: Color32, text: &str) {
         Swatch::Line => {
             painter.line_segment([left, right], Stroke::new(2.0, colour));
         }
-        Swatch::Dashed => {
-            let dash = egui::vec2(5.0, 0.0);
-            for start in [left, left + 1.3 * dash + egui::vec2(1.0, 0.0), right - dash] {
-                painter.line_segment([start, start + dash], Stroke::new(1.5, colour));
-            }
+        Swatch::Thin => {
+            painter.line_segment([left, right], Stroke::new(1.0, colour));
         }
         Swatch::Band => {
             let fill = Color32::from_rgba_unmultiplied(colour.r(), colour.g(), colour.b(), 60);
             painter.rect_filled(rect.shrink2(egui::vec2(0.0, 1.0)), 1.0, fill);
-            let top = rect.shrink2(egui::vec2(0.0, 1.0));
-            for y in [top.top(), top.bottom()] {
-                painter.line_segment(
-                    [egui::pos2(top.left(), y), egui::pos2(top.right(), y)],
-                    Stroke::new(1.0, colour),
-                );
-            }
         }
     }
     ui.label(RichText::new(text).color(colour));
@@ -266,6 +259,9 @@ fn fixed_plot<'a>(id: (&'static str, usize), height: f32, unit: &'static str) ->
         .allow_double_click_reset(false)
         .allow_axis_zoom_drag(false)
         .sense(Sense::hover())
+        // On the panel's colour, not a darker fill of its own: on a CPU renderer the three
+        // plots' backgrounds were two fifths of a frame's filled pixels.
+        .show_background(false)
         // Lines every second, labels every two (or 5 and 10 s on a long window): egui_plot's
         // default labels only every 10 s on a plot this narrow.
         .x_grid_spacer(uniform_grid_spacer(|input| {
@@ -315,10 +311,14 @@ fn bounds(values: impl Iterator<Item = f64>, span: [f64; 2], min_span: f64) -> P
     )
 }
 
-/// About one bucket per pixel column of a plot `width` points wide.
+/// Pixel columns per decimation bucket: a min/max pair every two columns is the envelope at the
+/// measured line's own width (2 px), with half the triangles of a pair per column.
+const PIXELS_PER_BUCKET: f32 = 2.0;
+
+/// One bucket per [`PIXELS_PER_BUCKET`] pixel columns of a plot `width` points wide.
 fn buckets(ui: &Ui, width: f32) -> usize {
     let pixels = width * ui.ctx().pixels_per_point();
-    (pixels.round() as usize).clamp(16, 4096)
+    (pixels / PIXELS_PER_BUCKET).round().clamp(16.0, 4096.0) as usize
 }
 
 #[cfg(test)]

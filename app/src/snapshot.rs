@@ -11,8 +11,10 @@ use delta_core::protocol::{ServerMessage, State};
 use delta_core::robot::RobotDescription;
 use egui_kittest::Harness;
 use egui_kittest::wgpu::WgpuTestRenderer;
+use egui_wgpu::RendererOptions;
 
 use crate::app::DeltaApp;
+use crate::backdrop::Backdrop;
 
 /// The default snapshot size, pixels (at one pixel per point).
 pub const DEFAULT_SIZE: [u32; 2] = [1280, 800];
@@ -46,19 +48,38 @@ pub fn harness(
     states: &[State],
     size: [u32; 2],
 ) -> anyhow::Result<Harness<'static, DeltaApp>> {
-    harness_on(robot, states, size, render_state()?)
+    harness_on(
+        robot,
+        states,
+        size,
+        render_state(RendererOptions::PREDICTABLE)?,
+    )
 }
 
 /// [`harness`], and the wgpu device it renders on, for a caller that draws its frames as a window
-/// does (into one target, with no read-back): the frame-time bench.
+/// does (into one target, with no read-back): the frame-time bench. The device's renderer is set
+/// up as eframe sets up a window's ([`WINDOW_RENDERER`]), and the app leaves the background to
+/// the caller's clear ([`Backdrop::Cleared`]), as in a window.
 pub fn harness_with_gpu(
     robot: &RobotDescription,
     states: &[State],
     size: [u32; 2],
 ) -> anyhow::Result<(Harness<'static, DeltaApp>, egui_wgpu::RenderState)> {
-    let gpu = render_state()?;
-    Ok((harness_on(robot, states, size, gpu.clone())?, gpu))
+    let gpu = render_state(WINDOW_RENDERER)?;
+    let mut harness = harness_on(robot, states, size, gpu.clone())?;
+    harness.state_mut().set_backdrop(Backdrop::Cleared);
+    Ok((harness, gpu))
 }
+
+/// The renderer's options in a window, as eframe's defaults set them (native and web): hardware
+/// texture filtering, dithering on, no multisampling. The golden images use egui_kittest's
+/// [`RendererOptions::PREDICTABLE`] instead, the same on every device.
+pub const WINDOW_RENDERER: RendererOptions = RendererOptions {
+    msaa_samples: 0,
+    depth_stencil_format: None,
+    dithering: true,
+    predictable_texture_filtering: false,
+};
 
 fn harness_on(
     robot: &RobotDescription,
@@ -112,7 +133,7 @@ fn harness_of(
     size: [u32; 2],
     make: impl FnOnce(&eframe::CreationContext<'_>) -> DeltaApp + 'static,
 ) -> anyhow::Result<Harness<'static, DeltaApp>> {
-    harness_of_on(size, render_state()?, make)
+    harness_of_on(size, render_state(RendererOptions::PREDICTABLE)?, make)
 }
 
 /// [`harness_of`] on the device `gpu`.
@@ -133,7 +154,12 @@ fn harness_of_on(
         // check those on the same UI.
         .with_accessibility_check(false)
         .renderer(renderer)
-        .build_eframe(move |cc| make(cc)))
+        .build_eframe(move |cc| {
+            // egui_kittest clears to transparent: the app paints the panels' colour itself.
+            let mut app = make(cc);
+            app.set_backdrop(Backdrop::Painted);
+            app
+        }))
 }
 
 /// Lets the UI settle and renders it, checking the image is `size` pixels.
@@ -168,7 +194,7 @@ fn settle(harness: &mut Harness<'static, DeltaApp>) {
 /// Vulkan is tried alone first: lavapipe is what the golden images are made with, and the GL
 /// backend would probe for a display server (and complain on stderr when there is none). Other
 /// backends are the fallback; `WGPU_BACKEND` overrides both.
-fn render_state() -> anyhow::Result<egui_wgpu::RenderState> {
+fn render_state(options: RendererOptions) -> anyhow::Result<egui_wgpu::RenderState> {
     let all_native = wgpu::Backends::all() - wgpu::Backends::BROWSER_WEBGPU;
     let attempts = match wgpu::Backends::from_env() {
         Some(chosen) => vec![chosen],
@@ -185,7 +211,6 @@ fn render_state() -> anyhow::Result<egui_wgpu::RenderState> {
             wgpu_setup: setup,
             ..Default::default()
         };
-        let options = egui_wgpu::RendererOptions::PREDICTABLE;
         match pollster::block_on(egui_wgpu::RenderState::create(
             &config, &instance, None, options,
         )) {

@@ -51,12 +51,21 @@ fn idle() {
     check("idle", &common::home());
 }
 
-/// Two seconds of a jog from home: the platform off centre, the plots showing the move.
+/// Three seconds of a jog from home, +X then +Y: the platform off centre, its trail an L, seen
+/// from above the platform; the plots showing the move.
 #[test]
 fn jogging_with_trail() {
     let history = common::jogging_history();
-    let image = snapshot::render_history(&common::robot(), &history, snapshot::DEFAULT_SIZE)
-        .expect("render");
+    let mut h =
+        snapshot::harness(&common::robot(), &history, snapshot::DEFAULT_SIZE).expect("harness");
+    // A jog of a few millimetres on a robot a third of a metre tall: framed on the platform, as
+    // a person zooms in to read the path (a snapshot's camera takes no input, so it is set).
+    let [first, last] = [history.first(), history.last()].map(|s| s.expect("a history").ee);
+    let camera = h.state_mut().camera_mut();
+    camera.target = std::array::from_fn(|i| (0.5 * (first[i] + last[i])) as f32);
+    camera.distance = 0.09;
+    camera.pitch = 65f32.to_radians();
+    let image = snapshot::finish(&mut h, snapshot::DEFAULT_SIZE).expect("render");
     compare("jogging_with_trail", &image);
 }
 

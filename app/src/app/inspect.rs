@@ -71,9 +71,20 @@ impl DeltaApp {
         self.draw_3d = draw;
     }
 
+    /// Who colours the background: a window clears to it, an offscreen render has the app paint
+    /// it (see [`crate::backdrop`]).
+    pub fn set_backdrop(&mut self, backdrop: crate::backdrop::Backdrop) {
+        self.backdrop = backdrop;
+    }
+
     /// The 3D view's camera, as the next frame will use it.
     pub fn camera(&self) -> &crate::view3d::camera::OrbitCamera {
         self.view.camera()
+    }
+
+    /// The 3D view's camera, to frame a still image closer than the default.
+    pub fn camera_mut(&mut self) -> &mut crate::view3d::camera::OrbitCamera {
+        self.view.camera_mut()
     }
 
     /// The 3D view: its camera, trail, envelope switch and any drag in progress.

@@ -4,7 +4,7 @@
 
 use delta_core::protocol::State;
 use egui::{Color32, RichText, Stroke, Ui};
-use egui_plot::{FilledArea, Line, LineStyle, PlotPoints, PlotUi, Points};
+use egui_plot::{FilledArea, Line, PlotPoints, PlotUi, Points};
 
 use super::{Swatch, bounds, buckets, fixed_plot, key};
 use crate::decimate::{Decimated, decimate};
@@ -18,8 +18,10 @@ pub(super) const MEASURED: Color32 = Color32::from_rgb(235, 236, 242);
 pub(super) const EXPECTED: Color32 = Color32::from_rgb(150, 152, 162);
 const BAND_EDGE: Color32 = Color32::from_rgb(110, 200, 120);
 
+/// The band is a fill without edge lines: on a CPU renderer its two edges cost more triangles
+/// than the rest of the plot (egui strokes a filled area's outline as a feathered path).
 fn band_fill() -> Color32 {
-    Color32::from_rgba_unmultiplied(110, 200, 120, 40)
+    Color32::from_rgba_unmultiplied(110, 200, 120, 60)
 }
 
 /// The channels of joint `j`, in the order [`decimate`] is asked for them.
@@ -39,7 +41,7 @@ pub fn show(ui: &mut Ui, history: &History, state: Option<&State>, span: [f64; 2
         ui.label(RichText::new("against t (s)").color(Color32::GRAY));
         ui.add_space(8.0);
         key(ui, Swatch::Line, MEASURED, "measured");
-        key(ui, Swatch::Dashed, EXPECTED, "expected");
+        key(ui, Swatch::Thin, EXPECTED, "expected");
         match state.map(|s| s.compliance) {
             Some(c) if c.enabled => {
                 key(
@@ -96,15 +98,11 @@ fn joint_plot(ui: &mut Ui, joint: usize, data: &Decimated, state: Option<&State>
             let high: Vec<f64> = run.iter().map(|p| p[2]).collect();
             let area = FilledArea::new("limit band", &xs, &low, &high)
                 .fill_color(band_fill())
-                .stroke(Stroke::new(1.0, BAND_EDGE));
+                .stroke(Stroke::NONE);
             plot.add(area);
         }
-        let dashed: PlotPoints<'_> = expected.iter().map(|(p, _)| *p).collect();
-        plot.line(
-            Line::new("expected", dashed)
-                .color(EXPECTED)
-                .style(LineStyle::Dashed { length: 6.0 }),
-        );
+        let expected: PlotPoints<'_> = expected.iter().map(|(p, _)| *p).collect();
+        plot.line(Line::new("expected", expected).color(EXPECTED).width(1.0));
         measured_line(plot, &measured);
         now(plot, data, joint);
     });

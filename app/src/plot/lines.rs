@@ -1,10 +1,11 @@
 //! The Angles, End-effector and Forces tabs: three plots of plain lines, per joint (the measured
 //! angle and its target, in degrees) or per axis (the end-effector and its target, in mm; the
-//! external push, and along Z the wall's, in N). Measured lines are solid, targets dashed.
+//! external push, and along Z the wall's, in N). Measured lines are 2 px wide, targets 1 px
+//! and grey (thin rather than dashed: see `Swatch::Thin`).
 
 use delta_core::protocol::State;
 use egui::{Color32, RichText, Ui};
-use egui_plot::{Line, LineStyle, PlotPoints, Points};
+use egui_plot::{Line, PlotPoints, Points};
 
 use super::currents::{EXPECTED, MEASURED};
 use super::{Swatch, Tab, bounds, buckets, fixed_plot, key};
@@ -22,7 +23,8 @@ struct Trace {
     channel: Channel,
     name: &'static str,
     colour: Color32,
-    dashed: bool,
+    /// A reference (a target), drawn thin and grey beside the measured line.
+    reference: bool,
 }
 
 /// What a tab plots: its heading, unit, scale from SI, smallest span, and lines per plot.
@@ -39,16 +41,16 @@ fn solid(channel: Channel, name: &'static str, colour: Color32) -> Trace {
         channel,
         name,
         colour,
-        dashed: false,
+        reference: false,
     }
 }
 
-fn dashed(channel: Channel, name: &'static str) -> Trace {
+fn reference(channel: Channel, name: &'static str) -> Trace {
     Trace {
         channel,
         name,
         colour: EXPECTED,
-        dashed: true,
+        reference: true,
     }
 }
 
@@ -62,7 +64,7 @@ fn layout(tab: Tab) -> Layout {
             plots: std::array::from_fn(|j| {
                 vec![
                     solid(Channel::Angle(j), "angle", MEASURED),
-                    dashed(Channel::AngleTarget(j), "target"),
+                    reference(Channel::AngleTarget(j), "target"),
                 ]
             }),
         },
@@ -74,7 +76,7 @@ fn layout(tab: Tab) -> Layout {
             plots: std::array::from_fn(|a| {
                 vec![
                     solid(Channel::Position(a), "position", MEASURED),
-                    dashed(Channel::Target(a), "target"),
+                    reference(Channel::Target(a), "target"),
                 ]
             }),
         },
@@ -105,8 +107,8 @@ pub fn show(ui: &mut Ui, tab: Tab, history: &History, state: Option<&State>, spa
         for trace in layout.plots.iter().flatten() {
             if !named.contains(&trace.name) {
                 named.push(trace.name);
-                let swatch = if trace.dashed {
-                    Swatch::Dashed
+                let swatch = if trace.reference {
+                    Swatch::Thin
                 } else {
                     Swatch::Line
                 };
@@ -144,12 +146,12 @@ pub fn show(ui: &mut Ui, tab: Tab, history: &History, state: Option<&State>, spa
                     let newest = points.last().copied();
                     let series: PlotPoints<'_> = points.iter().copied().collect();
                     let line = Line::new(trace.name, series).color(trace.colour);
-                    plot.line(if trace.dashed {
-                        line.style(LineStyle::Dashed { length: 6.0 })
+                    plot.line(if trace.reference {
+                        line.width(1.0)
                     } else {
                         line.width(2.0)
                     });
-                    if let Some(p) = newest.filter(|_| !trace.dashed) {
+                    if let Some(p) = newest.filter(|_| !trace.reference) {
                         plot.points(Points::new("now", vec![p]).radius(3.0).color(trace.colour));
                     }
                 }

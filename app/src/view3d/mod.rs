@@ -110,6 +110,12 @@ impl View3d {
         &self.camera
     }
 
+    /// The camera, to set a view: a still frame framed closer than the default (a snapshot's
+    /// camera takes no input).
+    pub fn camera_mut(&mut self) -> &mut OrbitCamera {
+        &mut self.camera
+    }
+
     /// The push by hand in progress, N, if any.
     pub fn hand_force(&self) -> Option<[f64; 3]> {
         match &self.gesture {

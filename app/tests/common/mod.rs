@@ -220,20 +220,31 @@ pub fn replaying() -> State {
     s
 }
 
-/// Two seconds at 60 Hz of a jog from home towards the [`jogged`] pose, oldest first: the
-/// platform moving (with a trail, where the 3D view draws one) and the currents changing with it.
+/// Three seconds of jogging from home: +X 8 mm, then +Y 8 mm (a jog's two legs, eased), with
+/// the currents following; the trail draws the L. The last state has the target a little ahead
+/// of the platform, as a jog in progress does.
 pub fn jogging_history() -> Vec<State> {
-    let mid = robot().geometry.mid_stroke();
-    let end = jogged();
-    (0..=120)
+    let kin = kin();
+    let home = kin.home().expect("home").p;
+    let corner = home + nalgebra::Vector3::new(0.008, 0.0, 0.0);
+    let end = corner + nalgebra::Vector3::new(0.0, 0.008, 0.0);
+    let theta_at = |p: &nalgebra::Vector3<f64>| kin.inverse(p).expect("reachable").theta();
+    let ahead = theta_at(&(end + nalgebra::Vector3::new(0.0, 0.0015, 0.0)));
+    (0..=180)
         .map(|i| {
-            let f = f64::from(i) / 120.0;
-            let ease = f * f * (3.0 - 2.0 * f);
-            let theta: [f64; 3] = std::array::from_fn(|j| mid + ease * (end.joints[j].theta - mid));
-            let target: [f64; 3] = std::array::from_fn(|j| end.joints[j].theta_target);
-            let current = [0.42 - 0.27 * ease, 0.42 + 0.5 * ease, 0.42 + 0.19 * ease];
+            let f = f64::from(i) / 180.0;
+            let (from, to, g) = if f < 0.5 {
+                (home, corner, 2.0 * f)
+            } else {
+                (corner, end, 2.0 * f - 1.0)
+            };
+            let ease = g * g * (3.0 - 2.0 * g);
+            let p = from + (to - from) * ease;
+            let theta = theta_at(&p);
+            let target = if i == 180 { ahead } else { theta };
+            let current = [0.42 - 0.27 * f, 0.42 + 0.5 * f, 0.42 + 0.19 * f];
             let mut s = state(theta, target, current, [JointStatus::Tracking; 3]);
-            s.t = 50.0 + 2.0 * f;
+            s.t = 50.0 + 3.0 * f;
             s.seq = 50_000 + u64::try_from(i).expect("small");
             s
         })
