@@ -18,6 +18,8 @@ mod offline_demo;
 mod operate;
 mod private;
 mod recording;
+mod refusals;
+mod security;
 mod serial;
 mod sides;
 mod websocket;

@@ -44,6 +44,8 @@ fn a_private_server_answers_only_its_page_without_the_token() {
         "--private",
         "--token",
         TOKEN,
+        "--token-lockout-s",
+        "1",
         "--web-dir",
         web.to_str().expect("utf-8"),
     ]);
@@ -55,17 +57,18 @@ fn a_private_server_answers_only_its_page_without_the_token() {
     let bearer = format!("Bearer {TOKEN}");
     let with_token = [("authorization", bearer.as_str())];
     let wrong = [("authorization", "Bearer not-the-token")];
-    // Every door is tried before judging, so a failure lists all the open ones.
+    // Every door is tried before judging, so a failure lists all the open ones. After five wrong
+    // tokens this peer is locked out (security.rs): 429 is a refusal too.
     let mut open = Vec::new();
     for route in &routes {
         let path = concrete(route);
         for (who, headers) in [("no token", &[][..]), ("a wrong token", &wrong[..])] {
             let (status, body) = server.get_with(&path, headers);
-            if status != 401 {
+            if status != 401 && status != 429 {
                 open.push(format!("GET {path} with {who}: {status} {body:.80}"));
             }
             let (status, body) = server.post_with(&path, "", headers);
-            if status != 401 {
+            if status != 401 && status != 429 {
                 open.push(format!("POST {path} with {who}: {status} {body}"));
             }
         }
@@ -74,6 +77,15 @@ fn a_private_server_answers_only_its_page_without_the_token() {
         open.is_empty(),
         "open without the token:\n{}",
         open.join("\n")
+    );
+    // The 1 s lock-out the wrong tokens started ends.
+    crate::common::wait_for(
+        crate::common::TIMEOUT,
+        "the lock-out to end",
+        || match server.get_with("/api/state", &with_token).0 {
+            429 => Err(429),
+            _ => Ok(()),
+        },
     );
     let mut refused = Vec::new();
     for route in &routes {

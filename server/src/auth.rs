@@ -52,13 +52,37 @@ pub fn random_token() -> anyhow::Result<String> {
     Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
 }
 
-/// Equality that takes the same time wherever the strings differ (their lengths are not secret).
-pub(crate) fn constant_time_eq(a: &str, b: &str) -> bool {
-    a.len() == b.len()
-        && a.bytes()
-            .zip(b.bytes())
-            .fold(0u8, |acc, (x, y)| acc | (x ^ y))
-            == 0
+/// Equality whose time depends only on the length of `secret`, never on where or whether `guess`
+/// differs, nor on `guess`'s length: every byte of the secret is compared (against a zero past the
+/// end of a shorter guess) and the differences are folded with OR, without an early exit.
+pub(crate) fn constant_time_eq(guess: &str, secret: &str) -> bool {
+    let (guess, secret) = (guess.as_bytes(), secret.as_bytes());
+    let mut differ = u8::from(guess.len() != secret.len());
+    for (i, s) in secret.iter().enumerate() {
+        differ |= s ^ guess.get(i).copied().unwrap_or(0);
+    }
+    std::hint::black_box(differ) == 0
+}
+
+/// What a request showed of the token.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TokenCheck {
+    /// No token is required here (a local-only server).
+    NotRequired,
+    /// One is required and the request showed none.
+    Missing,
+    /// It showed the right one.
+    Right,
+    /// It showed one or more, none of them right: a failed check, counted per peer
+    /// ([`crate::lockout`]).
+    Wrong,
+}
+
+impl TokenCheck {
+    /// Whether the request may do what the token allows.
+    pub fn passed(self) -> bool {
+        matches!(self, Self::NotRequired | Self::Right)
+    }
 }
 
 impl Access {
@@ -89,8 +113,13 @@ impl Access {
 
     /// Whether the request's headers carry the right token (always true when none is required).
     pub fn authorised(&self, headers: &HeaderMap) -> bool {
+        self.check(headers).passed()
+    }
+
+    /// What the request's headers show of the token.
+    pub fn check(&self, headers: &HeaderMap) -> TokenCheck {
         let Some(token) = &self.token else {
-            return true;
+            return TokenCheck::NotRequired;
         };
         let bearer = headers
             .get_all(AUTHORIZATION)
@@ -110,12 +139,17 @@ impl Access {
             .flat_map(|v| v.split(','))
             .filter_map(|p| p.trim().strip_prefix(SUBPROTOCOL_PREFIX));
         // Check every candidate, so the time taken does not say which one matched.
-        bearer
+        let (shown, right) = bearer
             .chain(cookie)
             .chain(subprotocol)
-            .fold(false, |ok, candidate| {
-                ok | constant_time_eq(candidate.trim(), token)
-            })
+            .fold((false, false), |(_, ok), candidate| {
+                (true, ok | constant_time_eq(candidate.trim(), token))
+            });
+        match (shown, right) {
+            (_, true) => TokenCheck::Right,
+            (true, false) => TokenCheck::Wrong,
+            (false, false) => TokenCheck::Missing,
+        }
     }
 
     /// Whether viewing (state, streams) needs the token too.
@@ -192,6 +226,56 @@ mod tests {
             .expect("access");
         assert!(local.authorised(&headers(&[])), "local-only needs no token");
         assert_eq!(random_token().expect("token").len(), 32);
+    }
+
+    #[test]
+    fn constant_time_equality_is_equality() {
+        let secret = "0123456789abcdef0123456789abcdef";
+        assert!(constant_time_eq(secret, secret));
+        for guess in [
+            "",
+            "0",
+            "0123456789abcdef0123456789abcde",
+            "0123456789abcdef0123456789abcdef0",
+            "1123456789abcdef0123456789abcdef",
+            "0123456789abcdef0123456789abcdee",
+            "0123456789abcdef\u{0}123456789abcdef",
+        ] {
+            assert!(!constant_time_eq(guess, secret), "{guess:?}");
+        }
+        // A guess that is the secret followed by zero bytes is still a different length.
+        assert!(!constant_time_eq("ab\u{0}", "ab"));
+        assert!(constant_time_eq("", ""));
+        assert!(!constant_time_eq("a", ""));
+    }
+
+    #[test]
+    fn a_shown_wrong_token_is_told_from_a_missing_one() {
+        let a = Access::new(
+            &"0.0.0.0:1".parse().expect("addr"),
+            Some("s3cret".into()),
+            false,
+            vec![],
+        )
+        .expect("access");
+        assert_eq!(a.check(&headers(&[])), TokenCheck::Missing);
+        assert_eq!(
+            a.check(&headers(&[("authorization", "Bearer nope")])),
+            TokenCheck::Wrong
+        );
+        assert_eq!(
+            a.check(&headers(&[
+                ("authorization", "Bearer nope"),
+                ("cookie", "delta_token=s3cret")
+            ])),
+            TokenCheck::Right
+        );
+        let local = Access::new(&"127.0.0.1:1".parse().expect("addr"), None, false, vec![])
+            .expect("access");
+        assert_eq!(
+            local.check(&headers(&[("authorization", "Bearer x")])),
+            TokenCheck::NotRequired
+        );
     }
 
     #[test]

@@ -251,9 +251,14 @@ pub struct AccessArgs {
     #[arg(long)]
     pub private: bool,
 
-    /// Another origin (scheme://host:port) whose pages may open the WebSocket.
+    /// Another origin (scheme://host:port) whose pages may open the WebSocket and send commands.
     #[arg(long = "allow-origin")]
     pub allow_origin: Vec<String>,
+
+    /// Seconds a peer (an IP address; IPv6 by its /64) is locked out after 5 wrong tokens within
+    /// 60 s: every request from it is answered 429 with Retry-After meanwhile, right token or not.
+    #[arg(long = "token-lockout-s", default_value_t = 15, value_parser = clap::value_parser!(u32).range(1..=3600))]
+    pub token_lockout_s: u32,
 }
 
 impl std::fmt::Debug for AccessArgs {
@@ -263,6 +268,7 @@ impl std::fmt::Debug for AccessArgs {
             .field("token", &self.token.as_ref().map(|_| "<redacted>"))
             .field("private", &self.private)
             .field("allow_origin", &self.allow_origin)
+            .field("token_lockout_s", &self.token_lockout_s)
             .finish()
     }
 }
@@ -293,6 +299,12 @@ pub struct ListenArgs {
     /// Directory of the built web front end (default: web/dist of this checkout).
     #[arg(long = "web-dir")]
     pub web_dir: Option<PathBuf>,
+
+    /// Connections open at once, WebSockets included; one past the cap is closed at once,
+    /// unanswered. (Each request's headers must also arrive within 10 s, or its connection is
+    /// closed.)
+    #[arg(long = "max-connections", default_value_t = 256, value_parser = clap::value_parser!(u16).range(1..))]
+    pub max_connections: u16,
 }
 
 #[derive(Debug, Clone, Args)]

@@ -14,9 +14,10 @@
 //!
 //! ```text
 //! serve                      start-up and shutdown: loop, recorder, listener, signals
+//! accept                     the accept loop: connection cap, header timeout, peer addresses
 //! calibration                the calibration sweep in the control loop, on any driver
 //! router                     which routes exist; all but the page are behind the guard
-//! http::api http::ws http::metrics http::web http::guard   the handlers, one per surface
+//! http::api http::ws http::metrics http::web http::guard http::token_limit   the handlers, one per surface
 //! caller json_body           extractors: who is calling; a JSON body
 //! commands                   the one command path, REST and WebSocket alike
 //! error                      ApiError: the one refusal, a status and a message
@@ -25,6 +26,7 @@
 //! source                     live loop or replayed recording, behind one interface
 //! clients                    who is connected, who holds control, leases, rate limits
 //! auth                       tokens and origins
+//! lockout                    failed token checks per peer
 //! record                     the MCAP recorder thread
 //! replay                     a recording played back
 //! control_loop               the control loop thread
@@ -39,6 +41,7 @@
 //! cli                        the command line's options
 //! ```
 
+pub mod accept;
 pub mod auth;
 pub mod calibration;
 pub mod caller;
@@ -52,6 +55,7 @@ pub mod emulator;
 pub mod error;
 pub mod http;
 pub mod json_body;
+pub mod lockout;
 pub mod realtime;
 pub mod record;
 pub mod replay;

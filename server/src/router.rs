@@ -3,7 +3,9 @@
 //! Every route in the table below sits behind the private-server guard ([`guard::private`]): with
 //! `--private`, each needs the token, and so will a route added to the table later. Only the page
 //! at `/` and the files of its bundle ([`web`]) are public. [`guarded_paths`] reads the same table
-//! the router is built from, so a test can knock on every door.
+//! the router is built from, so a test can knock on every door. A request that may change something
+//! from another origin's page is refused on all of them ([`guard::command_origin`]); wrong tokens
+//! are counted on them and a peer that showed too many is refused everywhere ([`token_limit`]).
 
 use axum::extract::{DefaultBodyLimit, State as AppState};
 use axum::routing::{MethodRouter, any, get, post};
@@ -14,7 +16,7 @@ use delta_core::protocol::{
 };
 
 use crate::caller::Caller;
-use crate::http::{api, guard, metrics, web, ws};
+use crate::http::{api, guard, metrics, token_limit, web, ws};
 use crate::shared::Shared;
 
 /// Largest accepted request body, bytes. Commands are a few dozen bytes.
@@ -76,6 +78,18 @@ pub fn router(shared: Shared) -> Router {
         .route_layer(middleware::from_fn_with_state(
             shared.access.clone(),
             guard::private,
+        ))
+        .route_layer(middleware::from_fn_with_state(
+            shared.access.clone(),
+            guard::command_token,
+        ))
+        .route_layer(middleware::from_fn_with_state(
+            shared.access.clone(),
+            guard::command_origin,
+        ))
+        .route_layer(middleware::from_fn_with_state(
+            shared.clone(),
+            token_limit::count_failures,
         ));
     let public = Router::new()
         .route("/", get(web::landing))
@@ -83,5 +97,9 @@ pub fn router(shared: Shared) -> Router {
     guarded
         .merge(public)
         .layer(DefaultBodyLimit::max(MAX_BODY))
+        .layer(middleware::from_fn_with_state(
+            shared.clone(),
+            token_limit::refuse_locked,
+        ))
         .with_state(shared)
 }

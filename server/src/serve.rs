@@ -3,25 +3,25 @@
 //! frames to every client, the recording flushed, all within two seconds.
 
 use std::io::Write;
-use std::net::SocketAddr;
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context;
-use axum::serve::ListenerExt;
 use delta_core::driver::{self, Driver};
 use delta_core::protocol::{Hello, PROTOCOL_VERSION};
 use delta_core::sim::SimDriver;
 use delta_core::supervisor::{Command, Supervisor};
 use tokio::sync::watch;
 
+use crate::accept::{self, Limits};
 use crate::auth::Access;
 use crate::cli::{AccessArgs, DriverChoice, ListenArgs, ReplayArgs, ServeArgs};
 use crate::clients::Clients;
 use crate::control_loop::ControlLoop;
 use crate::drivers::serial::{LinkCell, SerialDriver, SerialOptions};
 use crate::http::web;
+use crate::lockout::Lockout;
 use crate::record::Recorder;
 use crate::replay;
 use crate::router::router;
@@ -144,7 +144,7 @@ async fn serve(
     source: Source,
     hello: Hello,
     listen: &ListenArgs,
-    access: &AccessArgs,
+    access_args: &AccessArgs,
     max_hz: f64,
     recorder: Option<Recorder>,
     link: Option<LinkCell>,
@@ -156,9 +156,9 @@ async fn serve(
     let bound = listener.local_addr()?;
     let access = Access::new(
         &bound,
-        access.token.clone(),
-        access.private,
-        access.allow_origin.clone(),
+        access_args.token.clone(),
+        access_args.private,
+        access_args.allow_origin.clone(),
     )?;
     // The first line on stdout, for people and for tests that start on port 0.
     println!("delta-server: listening on http://{bound}");
@@ -174,6 +174,9 @@ async fn serve(
         source,
         clients,
         access: Arc::new(access),
+        lockout: Arc::new(Lockout::new(Duration::from_secs(u64::from(
+            access_args.token_lockout_s,
+        )))),
         hello: Arc::new(hello),
         stream_hz: stream_hz.min(max_hz),
         max_hz,
@@ -183,12 +186,6 @@ async fn serve(
         web_dir: Arc::new(web::locate(web_dir)),
     };
     let app = router(shared.clone());
-    let listener = listener.tap_io(|tcp| {
-        // State frames are small and latency matters more than packet count.
-        if let Err(e) = tcp.set_nodelay(true) {
-            tracing::debug!("cannot set TCP_NODELAY: {e}");
-        }
-    });
     let signalled = {
         let shared = shared.clone();
         async move {
@@ -198,17 +195,17 @@ async fn serve(
             let _ = stop.send(true);
         }
     };
-    let server = axum::serve(
-        listener,
-        app.into_make_service_with_connect_info::<SocketAddr>(),
-    )
-    .with_graceful_shutdown(signalled);
+    let limits = Limits {
+        max_connections: usize::from(listen.max_connections),
+        ..Limits::default()
+    };
+    let server = accept::serve(listener, app, limits, signalled);
     let mut shutdown = shared.shutdown.clone();
-    let server = tokio::spawn(async move { server.await });
+    let server = tokio::spawn(server);
     // Serve until shut down, then give the connections a moment to close before leaving anyway.
     let _ = shutdown.wait_for(|stopped| *stopped).await;
     match tokio::time::timeout(SHUTDOWN_GRACE, server).await {
-        Ok(Ok(result)) => result.context("server failed"),
+        Ok(Ok(())) => Ok(()),
         Ok(Err(e)) => Err(anyhow::anyhow!("server task failed: {e}")),
         Err(_) => {
             tracing::warn!("some connections did not close in time; leaving anyway");

@@ -10,6 +10,7 @@ use tokio::sync::watch;
 use crate::auth::Access;
 use crate::clients::Clients;
 use crate::drivers::serial::LinkCell;
+use crate::lockout::Lockout;
 use crate::record::Recorder;
 use crate::source::Source;
 use crate::streams::Hub;
@@ -21,6 +22,8 @@ pub struct Shared {
     pub hub: Arc<Hub>,
     pub clients: Arc<Clients>,
     pub access: Arc<Access>,
+    /// Failed token checks per peer.
+    pub lockout: Arc<Lockout>,
     pub hello: Arc<Hello>,
     pub stream_hz: f64,
     /// The fastest stream a client may ask for: the loop rate.

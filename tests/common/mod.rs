@@ -6,6 +6,7 @@
 
 pub mod board;
 pub mod machine;
+pub mod raw;
 pub mod side;
 pub mod wait;
 pub mod ws;

@@ -4,5 +4,6 @@
 pub mod api;
 pub mod guard;
 pub mod metrics;
+pub mod token_limit;
 pub mod web;
 pub mod ws;

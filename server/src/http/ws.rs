@@ -1,7 +1,7 @@
 //! `GET /ws[?hz=N]`: one WebSocket per client. The server sends a `hello`, then `state` frames at the
 //! client's rate (default 60 Hz, at most the loop rate) from the shared hub; the client sends the same
 //! commands as the REST API, each answered by an `ack` or an `error` frame. A refused or garbled message
-//! never closes the connection. Commands are read while frames wait on the socket, so a client too
+//! never closes the connection; one over 16 KiB closes that connection only, with 1009. Commands are read while frames wait on the socket, so a client too
 //! slow for its stream is still heard at once. A client too slow for its frames loses the oldest and
 //! is told (`dropped`); one whose socket stays stalled is disconnected. On shutdown every client gets
 //! a close frame.
@@ -137,13 +137,36 @@ async fn serve(
 }
 
 /// What the reading half hands the writing half: the reply to a command, and whether the client
-/// asked to start (true) or stop (false) its traces.
-struct Answer {
-    reply: ServerMessage,
-    traces: Option<bool>,
+/// asked to start (true) or stop (false) its traces; or the close frame that ends a connection
+/// whose client broke the protocol.
+enum Answer {
+    Reply {
+        reply: ServerMessage,
+        traces: Option<bool>,
+    },
+    Close(CloseFrame),
 }
 
-/// The reading half: runs each command as it arrives and queues its reply.
+/// The close frame for a message the socket could not read. Over [`MAX_MESSAGE`] is 1009 (the
+/// WebSocket library says so only in its error's text, "Space limit exceeded: Message too long");
+/// anything else, a broken frame, is 1002.
+fn close_for(error: &axum::Error) -> CloseFrame {
+    let text = error.to_string();
+    if text.contains("Space limit exceeded") || text.contains("too long") {
+        CloseFrame {
+            code: close_code::SIZE,
+            reason: format!("a message may be at most {MAX_MESSAGE} bytes").into(),
+        }
+    } else {
+        CloseFrame {
+            code: close_code::PROTOCOL,
+            reason: "unreadable frame".into(),
+        }
+    }
+}
+
+/// The reading half: runs each command as it arrives and queues its reply. A message it cannot
+/// read (too big, or broken) ends this connection only, with a close frame that says why.
 async fn read_commands(
     mut rx: SplitStream<WebSocket>,
     shared: &Shared,
@@ -152,12 +175,22 @@ async fn read_commands(
     answers: mpsc::Sender<Answer>,
 ) -> Result<(), String> {
     while let Some(incoming) = rx.next().await {
-        let answer = match incoming.map_err(|e| e.to_string())? {
+        let incoming = match incoming {
+            Ok(incoming) => incoming,
+            Err(e) => {
+                // The writer sends the close frame and ends, which drops its receiver.
+                if answers.send(Answer::Close(close_for(&e))).await.is_ok() {
+                    answers.closed().await;
+                }
+                return Err(e.to_string());
+            }
+        };
+        let answer = match incoming {
             Message::Text(body) => {
                 let (reply, traces) = answer(shared, who, authorised, body.as_str()).await;
-                Answer { reply, traces }
+                Answer::Reply { reply, traces }
             }
-            Message::Binary(_) => Answer {
+            Message::Binary(_) => Answer::Reply {
                 reply: error("binary frames are not accepted; send JSON text", None),
                 traces: None,
             },
@@ -226,12 +259,18 @@ async fn write_frames(
                     timed_send(&mut tx, Message::Text(frame(&ServerMessage::Trace(batch)))).await?;
                 }
             }
-            answer = answers.recv() => {
-                let Some(answer) = answer else { return Ok(()) };
-                if let Some(on) = answer.traces {
-                    samples = on.then(|| shared.source.samples());
+            answer = answers.recv() => match answer {
+                None => return Ok(()),
+                Some(Answer::Reply { reply, traces }) => {
+                    if let Some(on) = traces {
+                        samples = on.then(|| shared.source.samples());
+                    }
+                    timed_send(&mut tx, Message::Text(frame(&reply))).await?;
                 }
-                timed_send(&mut tx, Message::Text(frame(&answer.reply))).await?;
+                Some(Answer::Close(close)) => {
+                    let _ = tokio::time::timeout(Duration::from_millis(500), tx.send(Message::Close(Some(close)))).await;
+                    return Ok(());
+                }
             }
         }
     }
