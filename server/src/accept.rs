@@ -108,6 +108,9 @@ pub async fn serve(
     // Every connection's task holds a clone of `alive`; all dropped means all are done.
     let (alive_tx, alive) = watch::channel(());
     let mut shutdown = std::pin::pin!(shutdown);
+    // Connections closed for the cap since the last warning: a flood is told once every 10 s, not
+    // once per connection (stderr is written on the runtime's threads).
+    let (mut refused, mut warned) = (0u64, None::<std::time::Instant>);
     loop {
         let (tcp, addr) = tokio::select! {
             accepted = listener.accept() => match accepted {
@@ -122,11 +125,16 @@ pub async fn serve(
             () = &mut shutdown => break,
         };
         let Ok(slot) = slots.clone().try_acquire_owned() else {
-            tracing::warn!(
-                "{addr}: closed at once: {} connections are open already (--max-connections)",
-                limits.max_connections
-            );
             drop(tcp);
+            refused += 1;
+            if warned.is_none_or(|w| w.elapsed() >= Duration::from_secs(10)) {
+                tracing::warn!(
+                    "{refused} connection(s) closed at once, the last from {addr}: {} are open \
+                     already (--max-connections)",
+                    limits.max_connections
+                );
+                (refused, warned) = (0, Some(std::time::Instant::now()));
+            }
             continue;
         };
         // State frames are small and latency matters more than packet count.
