@@ -43,7 +43,7 @@ fn static_files_never_leave_the_web_directory() {
     // Links out of the directory, and one inside it, which is fine.
     std::os::unix::fs::symlink(&secret, dist.join("leak.txt")).expect("symlink");
     std::os::unix::fs::symlink(&root, dist.join("out")).expect("symlink");
-    std::os::unix::fs::symlink("../secret.txt", dist.join("sub/up.txt")).expect("symlink");
+    std::os::unix::fs::symlink("../../secret.txt", dist.join("sub/up.txt")).expect("symlink");
     std::os::unix::fs::symlink("delta_app.js", dist.join("inside.js")).expect("symlink");
     let server = Server::start_with(&["--web-dir", dist.to_str().expect("utf-8")]);
     let to = addr(&server.base);
