@@ -292,6 +292,11 @@ fn main() {
         h.state_mut().plots_mut().tab = tab;
         let times = frames(&mut h, &window, &mut k, &robot, &kin);
         let median = row(&format!("{}, no 3D", tab.label()), &times);
+        println!(
+            "@figure\tUI frame, {} tab, no 3D (lavapipe, 1280×800, 30 s of 1 kHz traces)\tmedian {median:.2} ms, p95 {:.2} ms\t< 8 ms (issue 13)",
+            tab.label(),
+            percentile(&times.total, 0.95)
+        );
         if tab == Tab::Currents {
             without = median;
         }
@@ -303,5 +308,30 @@ fn main() {
     println!(
         "3D pass (with − without, Currents, medians): {:.2} ms",
         with - without
+    );
+    println!(
+        "@figure\tUI 3D pass (with − without, Currents tab)\t{:.2} ms\treported on its own (issue 13)",
+        with - without
+    );
+    snapshot_time(&robot, &kin);
+}
+
+/// A whole `delta-app --snapshot` image: device, app, settling, rendering and reading back
+/// the 1280×800 frame, as CI renders its pictures (PNG encoding aside).
+fn snapshot_time(robot: &RobotDescription, kin: &DeltaKinematics) {
+    let mut times: Vec<Duration> = (0..5)
+        .map(|_| {
+            let start = Instant::now();
+            let image = snapshot::render(robot, &state(0, robot, kin), snapshot::DEFAULT_SIZE)
+                .expect("snapshot");
+            std::hint::black_box(image);
+            start.elapsed()
+        })
+        .collect();
+    times.sort();
+    let median = percentile(&times, 0.5);
+    println!("snapshot image (device to pixels), median of 5: {median:.0} ms");
+    println!(
+        "@figure\tsnapshot render (1280×800, device to pixels, lavapipe)\t{median:.0} ms\t< 1 s a picture (ours)"
     );
 }

@@ -69,6 +69,10 @@ fn main() {
         1.0,
         &times,
     );
+    println!(
+        "@figure\tsimulator real-time factor (1 kHz loop + physics + sensors, one core)\t{:.0}× real time (median)\t≥ 1000× (issue 12)",
+        1.0 / times[times.len() / 2].as_secs_f64()
+    );
 
     // The physics alone under a fixed PWM, a control period at a time (the steps it picks), and
     // in the fixed 10 kHz steps it took before issue 12.

@@ -112,12 +112,14 @@ fn rss_mb(pid: u32) -> f64 {
 /// phase so each phase has its own.
 fn loop_row(name: &str, m: &serde_json::Value) {
     let l = &m["loop"];
+    let us = |k: &str| l[k].as_f64().unwrap_or(f64::NAN);
+    let [p50, p99, p999, max] = ["p50_us", "p99_us", "p999_us", "max_us"].map(us);
     println!(
-        "| loop period, {name} | {:.0} | {:.0} | {:.0} | {:.0} | overruns {} |",
-        l["p50_us"].as_f64().unwrap_or(f64::NAN),
-        l["p99_us"].as_f64().unwrap_or(f64::NAN),
-        l["p999_us"].as_f64().unwrap_or(f64::NAN),
-        l["max_us"].as_f64().unwrap_or(f64::NAN),
+        "| loop period, {name} | {p50:.0} | {p99:.0} | {p999:.0} | {max:.0} | overruns {} |",
+        l["overruns"]
+    );
+    println!(
+        "@figure\tloop period, {name}\tp50 {p50:.0} / p99 {p99:.0} / p99.9 {p999:.0} / max {max:.0}; {} overruns\t1000 µs; overruns counted, none missed",
         l["overruns"]
     );
 }
@@ -147,6 +149,11 @@ fn main() {
         idle_cpu * 100.0,
         rss_mb(pid)
     );
+    println!(
+        "@figure\tserver CPU and RSS, 0 clients\t{:.1}% of a core, RSS {:.1} MB\tRSS flat over time (the soak checks growth < 5%)",
+        idle_cpu * 100.0,
+        rss_mb(pid)
+    );
     drop(idle);
 
     for (hz, phase) in [(60, seconds), (1000, seconds.min(20))] {
@@ -173,6 +180,20 @@ fn main() {
         );
         println!(
             "| server CPU, {CLIENTS} × {hz} Hz | {:.1}% of a core | | | | RSS {:.1} MB |",
+            cpu * 100.0,
+            rss_mb(pid)
+        );
+        let [p50, p99] = [0.5, 0.99].map(|q| quantile(&ages, q));
+        println!(
+            "@figure\tstate age at the client, {CLIENTS} × {hz} Hz\tp50 {p50:.0} µs, p99 {p99:.0} µs\tp99 < 3000 µs"
+        );
+        let goal = if hz == 60 {
+            "< 5% of a core (issue 15)"
+        } else {
+            "≤ 1.15× the bare-socket floor in the same run (issue 15)"
+        };
+        println!(
+            "@figure\tserver CPU, {CLIENTS} × {hz} Hz\t{:.1}% of a core, RSS {:.1} MB\t{goal}",
             cpu * 100.0,
             rss_mb(pid)
         );
@@ -222,5 +243,10 @@ fn main() {
         quantile(&trips, 0.999),
         trips.last().copied().unwrap_or(f64::NAN),
         trips.len()
+    );
+    println!(
+        "@figure\tjog → state round trip\tp50 {:.0} µs, p99 {:.0} µs\tp99 < 3000 µs (ours: a few loop periods)",
+        quantile(&trips, 0.5),
+        quantile(&trips, 0.99)
     );
 }

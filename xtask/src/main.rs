@@ -6,13 +6,15 @@
 //! - `cargo xtask test`: install what is missing (wasm32 target, Mesa's CPU Vulkan, Chromium and
 //!   ChromeDriver), build the web bundle, then run formatting, lints and every test binary, and
 //!   print a table of the steps and their times.
-//! - `cargo xtask bench`: the benchmarks, each printing its table.
+//! - `cargo xtask bench`: the benchmarks, each printing its table, then one table of their
+//!   figures beside their goals, also written to `target/bench.md`.
 //! - `cargo xtask firmware`: the board's firmware with avr-gcc into `target/firmware/delta.elf`
 //!   and `.hex`, with its flash and RAM use against the budgets.
 //! - `cargo xtask snapshots [--update]`: the app's golden images checked, or rendered anew.
 //! - `cargo xtask hil [ARGS]`: the firmware and the `delta-hil` harness built, then the harness
 //!   run with ARGS (`--workout`: interrupt timing and speed; none: the board on a pty).
 
+mod bench;
 mod cmd;
 mod deps;
 mod disk;
@@ -49,21 +51,7 @@ fn main() -> anyhow::Result<()> {
             if !rest.is_empty() {
                 bail!("{USAGE}");
             }
-            for (package, bench) in [
-                ("delta-core", "sim"),
-                ("delta-server", "serve"),
-                ("delta-server", "link"),
-                ("delta-app", "ui_frame"),
-            ] {
-                cmd::run(cmd::cargo(&root).args([
-                    "bench",
-                    "--package",
-                    package,
-                    "--bench",
-                    bench,
-                ]))?;
-            }
-            Ok(())
+            bench::run(&root)
         }
         Some("firmware") => {
             if !rest.is_empty() {

@@ -95,10 +95,8 @@ pub const GZIP_BUDGET: u64 = 5 * 1024 * 1024 / 2;
 /// Prints the `.wasm`'s size, raw and gzipped at level 9 (what `gzip -9` does, by flate2's
 /// miniz_oxide; within a fraction of a percent of GNU gzip's), and warns past the budget.
 fn report_size(wasm: &Path) -> anyhow::Result<()> {
-    let bytes = std::fs::read(wasm).with_context(|| format!("cannot read {}", wasm.display()))?;
-    let gzipped = gzip9_len(&bytes)?;
+    let (raw, gzipped) = sizes(wasm)?;
     let mib = |n: u64| n as f64 / (1024.0 * 1024.0);
-    let raw = bytes.len() as u64;
     println!(
         "xtask: {}: {raw} bytes ({:.2} MiB) raw, {gzipped} bytes ({:.2} MiB) gzip -9",
         wasm.file_name()
@@ -113,6 +111,12 @@ fn report_size(wasm: &Path) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// The `.wasm` at `wasm`: its length raw and gzipped at level 9, bytes.
+pub fn sizes(wasm: &Path) -> anyhow::Result<(u64, u64)> {
+    let bytes = std::fs::read(wasm).with_context(|| format!("cannot read {}", wasm.display()))?;
+    Ok((bytes.len() as u64, gzip9_len(&bytes)?))
 }
 
 /// The length of `bytes` gzipped at level 9.
