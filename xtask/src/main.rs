@@ -10,6 +10,7 @@
 //! - `cargo xtask firmware`: the board's firmware with avr-gcc into `target/firmware/delta.elf`
 //!   and `.hex`, with its flash and RAM use against the budgets.
 //! - `cargo xtask snapshots [--update]`: the app's golden images checked, or rendered anew.
+//! - `cargo xtask fuzz [--seconds N] [TARGET ...]`: each fuzz target under libFuzzer for N s.
 //! - `cargo xtask hil [ARGS]`: the firmware and the `delta-hil` harness built, then the harness
 //!   run with ARGS (`--workout`: interrupt timing and speed; none: the board on a pty).
 
@@ -17,6 +18,7 @@ mod cmd;
 mod deps;
 mod disk;
 mod firmware;
+mod fuzz;
 mod hil;
 mod snapshots;
 mod steps;
@@ -28,7 +30,7 @@ use std::path::PathBuf;
 use anyhow::{Context, bail};
 
 const USAGE: &str = "usage: cargo xtask <run [SERVER ARGS] | web [--debug] | test | snapshots [--update] | bench \
-     | firmware | hil [ARGS]>";
+     | firmware | hil [ARGS] | fuzz [--seconds N] [TARGET ...]>";
 
 fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
@@ -72,6 +74,7 @@ fn main() -> anyhow::Result<()> {
             firmware::build(&root).map(|_| ())
         }
         Some("hil") => hil::run(&root, &rest),
+        Some("fuzz") => fuzz::run(&root, &rest),
         Some("snapshots") => snapshots::run(&root, &rest),
         Some("test") => {
             if !rest.is_empty() {
