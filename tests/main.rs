@@ -20,4 +20,5 @@ mod private;
 mod recording;
 mod serial;
 mod sides;
+mod soak;
 mod websocket;

@@ -11,6 +11,7 @@
 //!   and `.hex`, with its flash and RAM use against the budgets.
 //! - `cargo xtask snapshots [--update]`: the app's golden images checked, or rendered anew.
 //! - `cargo xtask fuzz [--seconds N] [TARGET ...]`: each fuzz target under libFuzzer for N s.
+//! - `cargo xtask soak [--minutes N] [--seed S]`: the real server under random clients for N min.
 //! - `cargo xtask hil [ARGS]`: the firmware and the `delta-hil` harness built, then the harness
 //!   run with ARGS (`--workout`: interrupt timing and speed; none: the board on a pty).
 
@@ -21,6 +22,7 @@ mod firmware;
 mod fuzz;
 mod hil;
 mod snapshots;
+mod soak;
 mod steps;
 mod test;
 mod web;
@@ -30,7 +32,7 @@ use std::path::PathBuf;
 use anyhow::{Context, bail};
 
 const USAGE: &str = "usage: cargo xtask <run [SERVER ARGS] | web [--debug] | test | snapshots [--update] | bench \
-     | firmware | hil [ARGS] | fuzz [--seconds N] [TARGET ...]>";
+     | firmware | hil [ARGS] | fuzz [--seconds N] [TARGET ...] | soak [--minutes N] [--seed S]>";
 
 fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
@@ -75,6 +77,7 @@ fn main() -> anyhow::Result<()> {
         }
         Some("hil") => hil::run(&root, &rest),
         Some("fuzz") => fuzz::run(&root, &rest),
+        Some("soak") => soak::run(&root, &rest),
         Some("snapshots") => snapshots::run(&root, &rest),
         Some("test") => {
             if !rest.is_empty() {

@@ -107,6 +107,16 @@ fn pipeline(root: &Path, steps: &mut Steps) -> anyhow::Result<()> {
             cmd::run(&mut command)
         })?;
     }
+    // Issue 14's soak: the e2e binary's ignored `soak::soak`, 2 minutes against the real server.
+    let e2e = targets
+        .iter()
+        .find(|t| t.package == "delta-server" && t.kind == "test" && t.name == "e2e")
+        .context("the build produced no e2e test binary for the soak")?;
+    steps.run("soak (2 min, tests/soak.rs)", || {
+        let mut command = e2e.command();
+        crate::soak::Settings::minutes(2.0).apply(&mut command);
+        cmd::run(&mut command)
+    })?;
     Ok(())
 }
 
