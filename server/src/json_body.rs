@@ -43,3 +43,33 @@ pub fn parse<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
         _ => ApiError::new(StatusCode::BAD_REQUEST, format!("malformed JSON: {e}")),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use delta_core::protocol::ClientMessage;
+    use delta_fuzz::command::{Refused, parse as fuzzed_parse};
+
+    use super::*;
+
+    /// The fuzz targets parse with a copy of [`parse`] (delta-fuzz has no axum): over every
+    /// WebSocket message of the fuzz corpus, the two agree on the outcome and the status.
+    #[test]
+    fn the_fuzz_targets_parse_as_the_server_does() {
+        let dir =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz/corpus/ws_command");
+        let mut lines = 0;
+        for entry in std::fs::read_dir(&dir).expect("the ws_command corpus") {
+            let data = std::fs::read(entry.expect("entry").path()).expect("read");
+            for line in data.split(|&b| b == b'\n') {
+                let server = parse::<ClientMessage>(line).map_err(|e| e.status());
+                let fuzzed = fuzzed_parse::<ClientMessage>(line).map_err(|e| match e {
+                    Refused::Malformed(_) => StatusCode::BAD_REQUEST,
+                    Refused::Invalid(_) => StatusCode::UNPROCESSABLE_ENTITY,
+                });
+                assert_eq!(server, fuzzed, "{}", String::from_utf8_lossy(line));
+                lines += 1;
+            }
+        }
+        assert!(lines > 20, "{lines} messages");
+    }
+}
