@@ -147,7 +147,18 @@ fn soak() {
 
     // The watcher: the server alive, RSS at warm-up.
     let mut rss_warm = None;
+    let mut next_report = Duration::from_secs(60);
     while soak.running() {
+        // A line a minute, so a long run shows the trend of its memory, not only two points.
+        if start.elapsed() >= next_report {
+            println!(
+                "soak: {:?}: RSS {} KiB, {} commands",
+                next_report,
+                rss_kib(pid).unwrap_or(0),
+                soak.counts.commands.load(Ordering::Relaxed)
+            );
+            next_report += Duration::from_secs(60);
+        }
         if !alive(pid) {
             soak.fail("the server exited during the soak".into());
             break;
