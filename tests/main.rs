@@ -22,4 +22,5 @@ mod refusals;
 mod security;
 mod serial;
 mod sides;
+mod soak;
 mod websocket;
