@@ -323,8 +323,18 @@ pub trait SimControls {
     /// the robot.
     fn set_external_force(&mut self, force: [f64; 3]);
 
-    /// Acts out a fault.
+    /// Acts out a link fault (the former `/api/sim/fault`): `Stall` injects
+    /// [`InjectedFault::LinkStall`](crate::injection::InjectedFault::LinkStall), `Recover` clears it.
     fn act_out(&mut self, fault: SimFault);
+
+    /// Starts acting out `fault` from the next read (replacing one of the same kind and joint).
+    fn inject(&mut self, fault: crate::injection::InjectedFault);
+
+    /// Stops acting out the faults `filter` matches; returns how many.
+    fn clear(&mut self, filter: &crate::injection::FaultFilter) -> usize;
+
+    /// The faults being acted out.
+    fn injected(&self) -> Vec<crate::injection::InjectedFault>;
 }
 
 /// A robot, real or simulated.

@@ -23,6 +23,7 @@ pub mod calibration;
 pub mod control;
 pub mod driver;
 pub mod host_link;
+pub mod injection;
 pub mod kinematics;
 pub mod limits;
 pub mod link;

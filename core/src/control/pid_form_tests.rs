@@ -22,6 +22,10 @@ fn step(form: PidForm) -> Settled {
     robot.control.pid_form = form;
     assert!(robot.simulation.noise, "the sensors' noise is on");
     let mut rig = Rig::new(&robot, 1000.0).expect("rig");
+    // As printed, the joints swing tens of counts and reverse within a cycle or two: the
+    // plausibility monitor would stop them (a frozen-encoder look), and this test is about the
+    // swing.
+    rig.supervisor = rig.supervisor.without_plausibility();
     rig.run(1.0);
     let target = rig.supervisor.home() + Vector3::new(0.0, 0.0, -5e-3);
     rig.apply(Command::Target(target)).expect("target");

@@ -10,6 +10,7 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::driver::SimFault;
+use crate::injection::{FaultFilter, InjectedFault};
 use crate::limits::{self, Field};
 use crate::supervisor::{
     Command, CommandError, ComplianceRequest, GainsRequest, ModeRequest, TrajectoryRequest,
@@ -173,6 +174,10 @@ pub enum ClientMessage {
     Traces(TracesRequest),
     /// Make the simulator act out a fault.
     SimFault(SimFaultRequest),
+    /// Make the simulator act out a sensor, actuator or link fault (`POST /api/faults`).
+    InjectFault(InjectedFault),
+    /// Stop acting out injected faults (`DELETE /api/faults`).
+    ClearFaults(FaultFilter),
 }
 
 /// The kind of a client message: its `"type"`, as acknowledgements and errors name it.
@@ -213,11 +218,15 @@ pub enum CommandKind {
     Traces,
     /// `sim_fault`.
     SimFault,
+    /// `inject_fault`.
+    InjectFault,
+    /// `clear_faults`.
+    ClearFaults,
 }
 
 impl CommandKind {
     /// Every kind, in [`ClientMessage`]'s order.
-    pub const ALL: [CommandKind; 17] = [
+    pub const ALL: [CommandKind; 19] = [
         CommandKind::Jog,
         CommandKind::Target,
         CommandKind::Home,
@@ -235,6 +244,8 @@ impl CommandKind {
         CommandKind::Replay,
         CommandKind::Traces,
         CommandKind::SimFault,
+        CommandKind::InjectFault,
+        CommandKind::ClearFaults,
     ];
 
     /// The `"type"` string.
@@ -257,6 +268,8 @@ impl CommandKind {
             CommandKind::Replay => "replay",
             CommandKind::Traces => "traces",
             CommandKind::SimFault => "sim_fault",
+            CommandKind::InjectFault => "inject_fault",
+            CommandKind::ClearFaults => "clear_faults",
         }
     }
 }
@@ -288,6 +301,8 @@ impl ClientMessage {
             ClientMessage::Replay(_) => CommandKind::Replay,
             ClientMessage::Traces(_) => CommandKind::Traces,
             ClientMessage::SimFault(_) => CommandKind::SimFault,
+            ClientMessage::InjectFault(_) => CommandKind::InjectFault,
+            ClientMessage::ClearFaults(_) => CommandKind::ClearFaults,
         }
     }
 
@@ -308,6 +323,8 @@ impl ClientMessage {
             ClientMessage::Trajectory(t) => Command::Trajectory(t.clone()),
             ClientMessage::JogVelocity(v) => Command::JogVelocity(Vector3::new(v.vx, v.vy, v.vz)),
             ClientMessage::SimFault(f) => Command::Fault(f.kind),
+            ClientMessage::InjectFault(f) => Command::Inject(*f),
+            ClientMessage::ClearFaults(f) => Command::ClearFaults(*f),
             ClientMessage::Claim(_)
             | ClientMessage::Release
             | ClientMessage::Replay(_)

@@ -161,7 +161,21 @@ fn cases() -> Vec<Case> {
         case("vz", |v| jog_velocity([0.0, 0.0, v]), 0.01, &[1.5, -2.0]),
         case("speed", |v| replay(ReplayControl::Play { speed: Some(v) }), 1.0, &[0.01, 21.0]),
         case("position", |v| replay(ReplayControl::Seek { position: v }), 1.0, &[-1.0, 2e9]),
+        case("amps_per_s", drift, 5.0, &[101.0, -200.0]),
     ]
+}
+
+fn drift(amps_per_s: f64) -> ClientMessage {
+    ClientMessage::InjectFault(InjectedFault::CurrentSensorDrift {
+        joint: 0,
+        amps_per_s,
+    })
+}
+
+use crate::injection::InjectedFault;
+
+fn inject(fault: InjectedFault) -> ClientMessage {
+    ClientMessage::InjectFault(fault)
 }
 
 /// Integer fields, which cannot hold NaN or 1e308 (the JSON parser refuses those) but can be out of
@@ -181,6 +195,25 @@ fn integer_cases() -> Vec<(&'static str, ClientMessage)> {
         ("dead_band", gains(None, Some(u32::MAX))),
         ("points", waypoints(Vec::new(), None)),
         ("points", waypoints(vec![HOME; 1001], None)),
+        ("joint", inject(InjectedFault::CoilOpen { joint: 3 })),
+        (
+            "joint",
+            inject(InjectedFault::EncoderStuck { joint: usize::MAX }),
+        ),
+        (
+            "counts",
+            inject(InjectedFault::EncoderJump {
+                joint: 0,
+                counts: 9000,
+            }),
+        ),
+        (
+            "joint",
+            ClientMessage::ClearFaults(crate::injection::FaultFilter {
+                kind: None,
+                joint: Some(3),
+            }),
+        ),
     ]
 }
 
@@ -292,6 +325,9 @@ fn the_table_covers_every_numeric_field_of_every_message() {
         for name in names {
             assert!(
                 name == "points"
+                    || integer_cases()
+                        .iter()
+                        .any(|(field, m)| *field == name && m.kind() == message.kind())
                     || cases().iter().any(|other| other.field == name
                         && (other.message)(other.good).kind() == message.kind()),
                 "{name} of {:?} has no row",

@@ -213,6 +213,18 @@ impl Dynamics {
         &self.built
     }
 
+    /// Breaks (or mends) leg `leg`'s spring: broken, it pulls no more ([`Spring::NONE`]).
+    pub(super) fn set_spring_broken(&mut self, leg: usize, broken: bool) {
+        let built = AsBuilt::new(&self.robot).springs;
+        if let (Some(s), Some(original)) = (self.built.springs.get_mut(leg), built.get(leg)) {
+            *s = if broken {
+                crate::robot::Spring::NONE
+            } else {
+                *original
+            };
+        }
+    }
+
     /// Its kinematics (as built).
     pub fn kinematics(&self) -> &DeltaKinematics {
         &self.kinematics

@@ -4,6 +4,7 @@
 mod as_built;
 mod coil_step;
 mod dynamics;
+pub mod faults;
 pub mod friction;
 pub mod loads;
 mod plant;
@@ -19,8 +20,10 @@ use nalgebra::Vector3;
 use crate::driver::{
     ActuatorCommand, Driver, DriverError, DriverInfo, Measurement, SimControls, SimFault,
 };
+use crate::injection::{FaultFilter, InjectedFault};
 use crate::rng::Rng;
 use crate::robot::RobotDescription;
+use faults::Injections;
 use sensors::{CurrentSensor, Encoder};
 
 /// A [`Driver`] whose robot is a [`Plant`], read through simulated encoders and current sensors.
@@ -30,9 +33,14 @@ pub struct SimDriver {
     encoders: [Encoder; 3],
     current_sensors: [CurrentSensor; 3],
     rng: Rng,
-    /// Acting out a silent link: reads time out (the physics goes on, unpowered once the supervisor
-    /// has written zero).
-    stalled: bool,
+    /// The faults being acted out (a stalled link among them: reads time out, the physics goes
+    /// on, unpowered once the supervisor has written zero).
+    injections: Injections,
+    /// What the sensors last reported: where a stuck one stays.
+    last_counts: [i32; 3],
+    last_current_counts: [u16; 3],
+    /// The duty last commanded (before a saturated bridge).
+    commanded: [i16; 3],
 }
 
 /// How long a simulated silent link makes a read wait before timing out, ms (reported, not slept:
@@ -58,7 +66,10 @@ impl SimDriver {
             current_sensors: [0, 1, 2].map(|i| CurrentSensor::new(&robot, i, noise, &mut rng)),
             plant,
             rng,
-            stalled: false,
+            injections: Injections::default(),
+            last_counts: [0; 3],
+            last_current_counts: [0; 3],
+            commanded: [0; 3],
         }
     }
 
@@ -80,7 +91,7 @@ impl Driver for SimDriver {
 
     fn read(&mut self, period: f64) -> Result<Measurement, DriverError> {
         self.plant.advance(period);
-        if self.stalled {
+        if self.injections.link_stalled() {
             return Err(DriverError::Timeout {
                 after_ms: READ_TIMEOUT_MS,
             });
@@ -89,18 +100,31 @@ impl Driver for SimDriver {
         let sensed = self.plant.sensed_current();
         // Written out per joint: `[_; 3].map` with a closure does not always inline, and this runs
         // every control cycle.
-        let encoder_counts = [
+        let mut encoder_counts = [
             self.encoders[0].count(theta[0]),
             self.encoders[1].count(theta[1]),
             self.encoders[2].count(theta[2]),
         ];
         let (pwm, t) = (self.plant.pwm(), self.plant.time());
         let rng = &mut self.rng;
-        let current_counts = [
-            self.current_sensors[0].sample_driven(sensed[0], pwm[0], t, rng),
-            self.current_sensors[1].sample_driven(sensed[1], pwm[1], t, rng),
-            self.current_sensors[2].sample_driven(sensed[2], pwm[2], t, rng),
-        ];
+        let mut current_counts = if self.injections.is_empty() {
+            [
+                self.current_sensors[0].sample_driven(sensed[0], pwm[0], t, rng),
+                self.current_sensors[1].sample_driven(sensed[1], pwm[1], t, rng),
+                self.current_sensors[2].sample_driven(sensed[2], pwm[2], t, rng),
+            ]
+        } else {
+            let offsets = self.injections.current_offsets(t);
+            [0, 1, 2].map(|i| {
+                self.current_sensors[i].sample_driven(sensed[i] + offsets[i], pwm[i], t, rng)
+            })
+        };
+        if !self.injections.is_empty() {
+            self.injections.encoders(&mut encoder_counts);
+            self.injections.current_sensors(&mut current_counts);
+        }
+        self.last_counts = encoder_counts;
+        self.last_current_counts = current_counts;
         let sigma = if self.plant.robot().simulation.noise {
             self.plant.robot().force_sensor.noise
         } else {
@@ -129,7 +153,13 @@ impl Driver for SimDriver {
     }
 
     fn write(&mut self, command: &ActuatorCommand) -> Result<(), DriverError> {
-        self.plant.set_pwm(command.pwm);
+        self.commanded = command.pwm;
+        if self.injections.is_empty() {
+            self.plant.set_pwm(command.pwm);
+        } else {
+            let max = i16::try_from(self.plant.robot().electronics.pwm_max).unwrap_or(i16::MAX);
+            self.plant.set_pwm(self.injections.bridge(command.pwm, max));
+        }
         Ok(())
     }
 
@@ -144,7 +174,53 @@ impl SimControls for SimDriver {
     }
 
     fn act_out(&mut self, fault: SimFault) {
-        self.stalled = fault == SimFault::Stall;
+        match fault {
+            SimFault::Stall => self.inject(InjectedFault::LinkStall),
+            SimFault::Recover => {
+                self.clear(&FaultFilter {
+                    kind: Some(crate::injection::InjectedKind::LinkStall),
+                    joint: None,
+                });
+            }
+        }
+    }
+
+    fn inject(&mut self, fault: InjectedFault) {
+        self.injections.inject(
+            fault,
+            self.plant.time(),
+            &self.last_counts,
+            &self.last_current_counts,
+        );
+        self.apply_plant_faults();
+    }
+
+    fn clear(&mut self, filter: &FaultFilter) -> usize {
+        let n = self.injections.clear(filter);
+        self.apply_plant_faults();
+        n
+    }
+
+    fn injected(&self) -> Vec<InjectedFault> {
+        self.injections.list()
+    }
+}
+
+impl SimDriver {
+    /// Hands the plant its share of the faults: springs, coils, and the bridges' duty now.
+    fn apply_plant_faults(&mut self) {
+        let (springs, coils) = (
+            self.injections.springs_broken(),
+            self.injections.coils_open(),
+        );
+        for i in 0..3 {
+            self.plant.set_spring_broken(i, springs[i]);
+            self.plant.set_coil_open(i, coils[i]);
+        }
+        let command = ActuatorCommand {
+            pwm: self.commanded,
+        };
+        let _ = self.write(&command);
     }
 }
 

@@ -64,6 +64,8 @@ pub struct Plant {
     sensor: Option<ForceSensorState>,
     /// Coils disconnected: no current flows whatever the PWM.
     coils_open: bool,
+    /// One coil open circuit (an injected fault): no current flows in it.
+    coil_open: [bool; 3],
     /// The equations of motion at the present angles (the first kick of the next step).
     last: Evaluation,
     /// Time simulated so far, s.
@@ -128,6 +130,7 @@ impl Plant {
             external_force: Vector3::zeros(),
             sensor: None,
             coils_open: false,
+            coil_open: [false; 3],
             last: Evaluation::NONE,
             time: 0.0,
             steps: 0,
@@ -237,6 +240,23 @@ impl Plant {
         if open {
             self.current = [0.0; 3];
         }
+    }
+
+    /// Opens (or closes) one coil's circuit: an open coil carries no current, so gives no torque.
+    pub fn set_coil_open(&mut self, leg: usize, open: bool) {
+        if let Some(o) = self.coil_open.get_mut(leg) {
+            *o = open;
+            if open {
+                self.current[leg] = 0.0;
+            }
+        }
+    }
+
+    /// Breaks (or mends) one leg's spring: broken, it pulls no more.
+    pub fn set_spring_broken(&mut self, leg: usize, broken: bool) {
+        self.dynamics.set_spring_broken(leg, broken);
+        let omega = self.omega;
+        self.last = self.evaluate(&omega);
     }
 
     /// Sets the joint velocities, rad/s (for tests that start a free motion).
@@ -427,6 +447,10 @@ impl Plant {
             // Zero duty disables the bridge: the coil is disconnected, its current dies away
             // through the freewheel path, and a back-driven coil cannot brake. This is the e-stop's
             // "zero current".
+            if self.coil_open[i] {
+                step.exponential[i] = None;
+                continue;
+            }
             let steady = if self.pwm[i] == 0 {
                 0.0
             } else {

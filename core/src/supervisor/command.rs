@@ -13,6 +13,7 @@ use super::{
     ComplianceRequest, Fault, GainsRequest, Mode, ModeRequest, TrajectoryRequest, WallRequest,
 };
 use crate::driver::SimFault;
+use crate::injection::{FaultFilter, InjectedFault};
 use crate::kinematics::KinematicsError;
 use crate::limits::{self, Field, Limit, MAX_PUSH_FORCE};
 
@@ -45,8 +46,12 @@ pub enum Command {
     JogVelocity(Vector3<f64>),
     /// Stop moving and hold where the robot is, in position mode (the operator went away).
     Hold,
-    /// Act out a driver fault (simulator only).
+    /// Act out a driver fault (simulator only; the former `/api/sim/fault`).
     Fault(SimFault),
+    /// Act out a fault at a sensor, actuator or the link (simulator only).
+    Inject(InjectedFault),
+    /// Stop acting out injected faults (simulator only).
+    ClearFaults(FaultFilter),
 }
 
 fn vector(names: [&'static str; 3], v: &Vector3<f64>, limit: Limit) -> Vec<Field> {
@@ -70,6 +75,8 @@ impl Command {
             Command::Gains(g) => g.numeric_fields(),
             Command::Wall(w) => w.numeric_fields(),
             Command::Trajectory(t) => t.numeric_fields(),
+            Command::Inject(f) => f.numeric_fields(),
+            Command::ClearFaults(f) => f.numeric_fields(),
             Command::Home | Command::Estop | Command::Reset | Command::Hold | Command::Fault(_) => {
                 Vec::new()
             }
@@ -187,6 +194,15 @@ pub enum CommandError {
     StartingUp {
         /// The step it is in.
         step: crate::driver::Startup,
+    },
+    /// Reset while the simulator still acts out an injected fault, or the plausibility monitor
+    /// still sees one.
+    #[error(
+        "the fault is still present ({what}): remove it first (DELETE /api/faults), then reset"
+    )]
+    FaultPresent {
+        /// What is still there.
+        what: String,
     },
     /// The command does not apply in the current mode.
     #[error("{command} needs {needs} mode; the robot is in {mode} mode")]

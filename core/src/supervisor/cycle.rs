@@ -80,6 +80,7 @@ impl Supervisor {
         // The static model at the measured pose: what holding it should cost (VCA paper eq. 10).
         let expected = self.measured.expected;
         self.expected = expected;
+        self.check_plausibility(fresh && ready, dt);
 
         if self.mode != Mode::Impedance {
             self.force_command = None;
@@ -117,6 +118,34 @@ impl Supervisor {
             }
         }
         self.snapshot()
+    }
+
+    /// Runs the plausibility monitor on this cycle's measurement and the PWM the coils had over the
+    /// cycle just ended, and latches what it finds. Only with the joint loop here: a board's own
+    /// loop changes its duty within the cycle, and checks its sensors itself.
+    fn check_plausibility(&mut self, run: bool, dt: f64) {
+        if !run || !self.plausibility_on || self.loop_on_board() {
+            self.plausibility.restart();
+            return;
+        }
+        let inputs = super::plausibility::Inputs {
+            measurement: &self.last,
+            pwm: self.command.pwm,
+            expected: self.expected,
+            spring_current: self.measured.spring_current,
+            theta_target: self.theta_target,
+            rate: self.joint_rate,
+            paused: self.loops.paused(),
+            tracking: self.mode == Mode::Position,
+            dt,
+        };
+        if let Some(found) = self.plausibility.update(&inputs) {
+            self.latch_fault(Fault {
+                kind: found.kind,
+                joint: Some(found.joint),
+                message: found.message,
+            });
+        }
     }
 
     /// The PWM the coils get this cycle: what this supervisor commands, or, with the loop on the

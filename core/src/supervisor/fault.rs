@@ -47,11 +47,20 @@ pub enum FaultKind {
     Calibration,
     /// Homing failed.
     Homing,
+    /// The plausibility monitor: an encoder's count moved as no torque can move the joint, or
+    /// stood still while the joint was driven.
+    PlausibilityEncoder,
+    /// The plausibility monitor: a measured current the coil electrics cannot give for the duty
+    /// (coil open, bridge saturated, current sensor stuck or drifting).
+    PlausibilityCurrent,
+    /// The plausibility monitor: at rest, one joint's current off the static model alone (a
+    /// broken spring).
+    PlausibilitySpring,
 }
 
 impl FaultKind {
     /// Every kind.
-    pub const ALL: [FaultKind; 18] = [
+    pub const ALL: [FaultKind; 21] = [
         FaultKind::DriverTimeout,
         FaultKind::DriverLink,
         FaultKind::DriverProtocol,
@@ -70,6 +79,9 @@ impl FaultKind {
         FaultKind::BoardReset,
         FaultKind::Calibration,
         FaultKind::Homing,
+        FaultKind::PlausibilityEncoder,
+        FaultKind::PlausibilityCurrent,
+        FaultKind::PlausibilitySpring,
     ];
 
     /// The kind's name in the API.
@@ -93,6 +105,9 @@ impl FaultKind {
             FaultKind::BoardReset => "board_reset",
             FaultKind::Calibration => "calibration",
             FaultKind::Homing => "homing",
+            FaultKind::PlausibilityEncoder => "plausibility_encoder",
+            FaultKind::PlausibilityCurrent => "plausibility_current",
+            FaultKind::PlausibilitySpring => "plausibility_spring",
         }
     }
 }

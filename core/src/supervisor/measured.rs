@@ -19,6 +19,8 @@ pub(super) struct Measured {
     pub expected: [f64; 3],
     /// Each spring's tension, N.
     pub spring_force: [f64; 3],
+    /// The share of `expected` that holds each spring, A (eqs. 5-7 over M).
+    pub spring_current: [f64; 3],
 }
 
 impl Measured {
@@ -28,6 +30,7 @@ impl Measured {
         pose: None,
         expected: [0.0; 3],
         spring_force: [0.0; 3],
+        spring_current: [0.0; 3],
     };
 
     /// Whether these are the figures for `theta`.
@@ -44,15 +47,17 @@ impl Supervisor {
             return;
         }
         let pose = self.kinematics.assemble(&theta).ok();
-        let expected = pose
-            .as_ref()
-            .and_then(|p| self.statics.at_pose(p).ok())
-            .map_or([0.0; 3], |s| s.map(|j| j.current));
+        let statics = pose.as_ref().and_then(|p| self.statics.at_pose(p).ok());
+        let expected = statics.map_or([0.0; 3], |s| s.map(|j| j.current));
+        let spring_current = statics.map_or([0.0; 3], |s| {
+            [0, 1, 2].map(|i| s[i].spring / self.robot.torque_constant(i))
+        });
         self.measured = Measured {
             theta,
             pose,
             expected,
             spring_force: self.spring_forces(&theta),
+            spring_current,
         };
     }
 

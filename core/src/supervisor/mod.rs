@@ -16,6 +16,7 @@ mod cycle;
 mod fault;
 mod measured;
 mod mode;
+pub mod plausibility;
 mod settings;
 mod snapshot;
 mod trajectory;
@@ -107,6 +108,9 @@ pub struct Supervisor {
     startup: Startup,
     /// The driver's link quality, as of the last cycle.
     link: Option<LinkQuality>,
+    /// The plausibility monitor (run with the joint loop here, not on a board).
+    plausibility: plausibility::Plausibility,
+    plausibility_on: bool,
 }
 
 impl Supervisor {
@@ -165,6 +169,8 @@ impl Supervisor {
             driver: None,
             startup: Startup::Ready,
             link: None,
+            plausibility: plausibility::Plausibility::new(robot, DEFAULT_PERIOD),
+            plausibility_on: true,
             kinematics,
         })
     }
@@ -173,7 +179,16 @@ impl Supervisor {
     pub fn with_period(mut self, period: f64) -> Self {
         if period.is_finite() && period > 0.0 {
             self.period = period;
+            self.plausibility = plausibility::Plausibility::new(&self.robot, period);
         }
+        self
+    }
+
+    /// Turns the plausibility monitor off (on by default): for runs that drive the robot as no
+    /// healthy robot moves, such as eq. 11 as printed, whose oscillation reverses the joints
+    /// within a cycle or two.
+    pub fn without_plausibility(mut self) -> Self {
+        self.plausibility_on = false;
         self
     }
 
@@ -232,7 +247,10 @@ impl Supervisor {
                 // down, the zero demands that follow and the board's own watchdog still stop it.
                 let _ = driver.estop();
             }
-            Command::Reset => self.reset()?,
+            Command::Reset => {
+                self.require_fault_gone(driver)?;
+                self.reset()?;
+            }
             Command::Push(force) => {
                 self.sim_controls(driver, "push the platform")?
                     .set_external_force(force.into());
@@ -270,6 +288,10 @@ impl Supervisor {
             }
             Command::Hold => self.hold(),
             Command::Fault(fault) => self.sim_controls(driver, "act out faults")?.act_out(fault),
+            Command::Inject(fault) => self.sim_controls(driver, "act out faults")?.inject(fault),
+            Command::ClearFaults(filter) => {
+                self.sim_controls(driver, "act out faults")?.clear(&filter);
+            }
             Command::Mode(request) => self.set_mode(&request)?,
             Command::Compliance(request) => self.set_compliance(&request, driver)?,
             Command::Gains(request) => self.set_gains(&request, driver)?,
@@ -375,6 +397,32 @@ impl Supervisor {
         Ok(())
     }
 
+    /// A latched fault may be reset only once it is gone: the simulator acts out no injected
+    /// fault, and the plausibility monitor has not seen one for 50 ms.
+    fn require_fault_gone(&self, driver: &mut dyn Driver) -> Result<(), CommandError> {
+        if self.fault.is_none() {
+            return Ok(());
+        }
+        if let Some(sim) = driver.sim() {
+            let injected = sim.injected();
+            if let Some(f) = injected.first() {
+                return Err(CommandError::FaultPresent {
+                    what: format!(
+                        "the simulator still acts out {} injected fault(s), {:?} first",
+                        injected.len(),
+                        f.kind()
+                    ),
+                });
+            }
+        }
+        if self.plausibility.still_seen() {
+            return Err(CommandError::FaultPresent {
+                what: "the plausibility monitor still sees it".into(),
+            });
+        }
+        Ok(())
+    }
+
     /// Clears the latches and holds where the robot is, in position mode.
     fn reset(&mut self) -> Result<(), CommandError> {
         if self.estop || self.fault.is_some() {
@@ -385,6 +433,7 @@ impl Supervisor {
             self.estop = false;
             self.fault = None;
             self.loops.reset();
+            self.plausibility.restart();
             self.mode = Mode::Position;
             self.target = hold.p;
             self.shaper.hold_at(hold.p);
@@ -469,3 +518,6 @@ mod tests;
 
 #[cfg(test)]
 mod board_loop_tests;
+
+#[cfg(test)]
+mod plausibility_tests;

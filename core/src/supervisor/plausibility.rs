@@ -1,0 +1,429 @@
+//! The plausibility monitor: every cycle, does what the sensors say agree with what the models say
+//! the robot can do? Pure: the measurement, the PWM the coils were driven with over the cycle just
+//! ended, the static model's current and the joint targets in, a [`Finding`] (or none) out. The
+//! supervisor latches a finding as a fault (zero current). docs/FAULTS.md derives each threshold.
+//!
+//! - **Encoder step** (impossible motion): a count's change from one cycle to the next may differ
+//!   from the previous change by no more than the acceleration the driver's current clamp can give
+//!   the lightest joint allows, plus margin ([`Thresholds::jump_counts`]).
+//! - **Encoder frozen while driven**: the joint's target has moved [`Thresholds::stuck_counts`]
+//!   counts since the count last changed, and the joint is not on an end stop.
+//! - **Coil electrics** (VCA paper's actuator, force-feedback paper eq. 2: V = R i + L di/dt + K_b ω):
+//!   over one cycle of constant duty d the current goes exactly to
+//!   i = i_ss + (i₀ − i_ss) e^(−R dt/L), i_ss = (d·V_s − K_b ω)/R (zero duty disables the bridge:
+//!   i_ss = 0), clamped at the driver's limit. A measured current more than
+//!   [`Thresholds::current_abs`] + [`Thresholds::current_rel`]·|i_ss| off for
+//!   [`Thresholds::confirm`] cycles is a fault (coil open, bridge saturated, sensor stuck); the
+//!   residual's mean over [`Thresholds::mean_window`] beyond [`Thresholds::current_mean`] (a
+//!   drift or a stuck reading the motion moves away from).
+//! - **Static balance** (VCA paper eqs. 4-10, i = τ/M): at rest, one joint's measured current off
+//!   the static model's by more than [`Thresholds::spring_amps`] for [`Thresholds::spring_time`]
+//!   while the other two agree with it: a torque along that joint alone, which is what a broken
+//!   spring looks like (and a push along J⁻ᵀ e_j, which it cannot be told from).
+
+use crate::driver::Measurement;
+use crate::robot::RobotDescription;
+
+use super::FaultKind;
+
+/// The monitor's thresholds (docs/FAULTS.md).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Thresholds {
+    /// Largest plausible change of a count's per-cycle change, counts.
+    pub jump_counts: i32,
+    /// Target travel with the count standing still that marks the encoder frozen, counts.
+    pub stuck_counts: f64,
+    /// Counts from an end stop within which a still count is no sign of a frozen encoder.
+    pub stop_counts: f64,
+    /// A joint counting at least once in this long is moving, s.
+    pub moving_interval: f64,
+    /// Current residual allowed whatever the current, A.
+    pub current_abs: f64,
+    /// ... plus this fraction of the steady current (R and K_b tolerances, ripple).
+    pub current_rel: f64,
+    /// Cycles in a row a residual must exceed its bound.
+    pub confirm: u32,
+    /// The residual's running mean may not exceed this, A.
+    pub current_mean: f64,
+    /// Time constant of that mean, s.
+    pub mean_window: f64,
+    /// Time constant of the residual's slow mean (the model's own error), s.
+    pub bias_window: f64,
+    /// A current sensor reading the same count this many cycles in a row...
+    pub frozen_cycles: u32,
+    /// ... while the electrics put the current this far from it on average (its slow mean taken
+    /// out) is stuck, A.
+    pub frozen_amps: f64,
+    /// One joint's steady static-model mismatch that marks its spring broken, A.
+    pub spring_amps: f64,
+    /// How long it must last at rest, s.
+    pub spring_time: f64,
+}
+
+impl Thresholds {
+    /// The thresholds for `robot` at control period `dt`.
+    pub fn for_robot(robot: &RobotDescription, dt: f64) -> Self {
+        let a = &robot.actuator;
+        let cpr = robot.sensors.counts_per_radian();
+        // The lightest a joint can be: its rotor (through the gear) and its upper link.
+        let n2 = a.gear_ratio * a.gear_ratio;
+        let l1 = robot.geometry.l1;
+        let inertia = a.rotor_inertia * n2 + robot.masses.upper_link * l1 * l1 / 3.0;
+        let accel = a.joint_torque_constant() * robot.electronics.current_clamp / inertia.max(1e-9);
+        let step = (accel * dt * dt * cpr).ceil();
+        let jump_counts = if step.is_finite() {
+            (step as i32).clamp(4, 10_000) + 8
+        } else {
+            10_000
+        };
+        Self {
+            jump_counts,
+            stuck_counts: 3.0,
+            stop_counts: 12.0,
+            moving_interval: 0.004,
+            current_abs: 0.3,
+            current_rel: 0.15,
+            confirm: 2,
+            current_mean: 0.15,
+            mean_window: 0.01,
+            bias_window: 0.3,
+            frozen_cycles: 20,
+            frozen_amps: 0.08,
+            spring_amps: 0.2,
+            spring_time: 0.15,
+        }
+    }
+}
+
+/// What the monitor found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Finding {
+    /// Which check.
+    pub kind: FaultKind,
+    /// The joint.
+    pub joint: usize,
+    /// For people.
+    pub message: String,
+}
+
+/// What one cycle hands the monitor.
+#[derive(Debug, Clone, Copy)]
+pub struct Inputs<'a> {
+    /// This cycle's measurement.
+    pub measurement: &'a Measurement,
+    /// The signed duty the bridges were given over the cycle just ended.
+    pub pwm: [i16; 3],
+    /// The static model's current at the measured pose, A.
+    pub expected: [f64; 3],
+    /// The share of `expected` that holds each leg's spring, A.
+    pub spring_current: [f64; 3],
+    /// The joint targets, rad.
+    pub theta_target: [f64; 3],
+    /// The joint rate estimate, rad/s.
+    pub rate: [f64; 3],
+    /// The joints whose PID the current limit paused last cycle (held by a hand: a still count
+    /// is no sign of a frozen encoder).
+    pub paused: [bool; 3],
+    /// The joints follow their targets (position mode): in the haptic modes the hand moves the
+    /// platform and may hold it, so a still count says nothing of the encoder.
+    pub tracking: bool,
+    /// The cycle's length, s.
+    pub dt: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Joint {
+    count: Option<i32>,
+    step: i32,
+    /// The target when the count last changed, rad.
+    target_at_change: f64,
+    /// The target last cycle, rad.
+    target: f64,
+    /// When the count last changed, s.
+    changed_at: f64,
+    /// The time between its last two changes, s: how fast it was moving.
+    interval: f64,
+    /// The sign of its last change.
+    direction: i32,
+    current: f64,
+    /// The joint's mean rate over the last cycle, rad/s (from the counts).
+    rate: f64,
+    /// The residual's slow mean, A: the model's own error at this pose (R, K_b as built).
+    bias: f64,
+    /// Cycles the current sensor's ADC count has read the same.
+    frozen: u32,
+    raw: u16,
+    /// The residual's mean over the frozen run, A.
+    frozen_mean: f64,
+    over: u32,
+    mean: f64,
+    rest_mismatch_since: Option<f64>,
+}
+
+/// The monitor's memory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plausibility {
+    thresholds: Thresholds,
+    supply: f64,
+    pwm_max: f64,
+    resistance: f64,
+    inductance: f64,
+    back_emf: f64,
+    clamp: f64,
+    cpr: f64,
+    range: [f64; 2],
+    joints: [Joint; 3],
+    t: f64,
+    /// Simulated time of the last finding, s (what Reset asks).
+    last_seen: Option<f64>,
+}
+
+/// How long after its last finding the monitor still counts a fault as present, s.
+const STILL_SEEN: f64 = 0.05;
+
+impl Plausibility {
+    /// A monitor for `robot` at control period `dt`.
+    pub fn new(robot: &RobotDescription, dt: f64) -> Self {
+        let a = &robot.actuator;
+        Self {
+            thresholds: Thresholds::for_robot(robot, dt),
+            supply: robot.electronics.supply_voltage,
+            pwm_max: f64::from(robot.electronics.pwm_max),
+            resistance: a.resistance,
+            inductance: a.inductance,
+            back_emf: a.joint_torque_constant(),
+            clamp: robot.electronics.current_clamp,
+            cpr: robot.sensors.counts_per_radian(),
+            range: robot.geometry.joint_range,
+            joints: [Joint::default(); 3],
+            t: 0.0,
+            last_seen: None,
+        }
+    }
+
+    /// Its thresholds.
+    pub fn thresholds(&self) -> &Thresholds {
+        &self.thresholds
+    }
+
+    /// Forgets the history (after a gap in the measurements: a start-up, a fault).
+    pub fn restart(&mut self) {
+        self.joints = [Joint::default(); 3];
+    }
+
+    /// Whether a finding was made within the last 50 ms.
+    pub fn still_seen(&self) -> bool {
+        self.last_seen.is_some_and(|t| self.t - t <= STILL_SEEN)
+    }
+
+    /// The current the coil electrics predict at the end of a cycle, A.
+    fn predicted(&self, pwm: i16, start: f64, rate: f64, dt: f64) -> (f64, f64) {
+        let steady = if pwm == 0 {
+            0.0
+        } else {
+            (self.supply * f64::from(pwm) / self.pwm_max - self.back_emf * rate) / self.resistance
+        };
+        let decay = (-dt * self.resistance / self.inductance).exp();
+        let end = steady + (start - steady) * decay;
+        (end.clamp(-self.clamp, self.clamp), steady)
+    }
+
+    /// One cycle: the first implausibility found, if any.
+    pub fn update(&mut self, inputs: &Inputs<'_>) -> Option<Finding> {
+        let dt = inputs.dt;
+        self.t += dt;
+        let m = inputs.measurement;
+        let th = self.thresholds;
+        // At rest: no target moving, no count moving by more than the dead band's dither.
+        let at_rest = (0..3).all(|i| {
+            let j = &self.joints[i];
+            j.count
+                .is_some_and(|c| m.encoder_counts[i].wrapping_sub(c).abs() <= 1)
+                && (inputs.theta_target[i] - j.target).abs() * self.cpr < 0.05
+        });
+        let mismatch: [f64; 3] = [0, 1, 2].map(|i| m.current[i] - inputs.expected[i]);
+        let mut found = None;
+        for i in 0..3 {
+            let count = m.encoder_counts[i];
+            let target = inputs.theta_target[i];
+            let rate = self.joints[i]
+                .count
+                .map_or(0.0, |c| f64::from(count.wrapping_sub(c)) / self.cpr / dt);
+            let (predicted, steady) =
+                self.predicted(inputs.pwm[i], self.joints[i].current, rate, dt);
+            let back_emf = self.back_emf / self.resistance;
+            let j = &mut self.joints[i];
+            let Some(previous) = j.count else {
+                *j = Joint {
+                    count: Some(count),
+                    step: 0,
+                    target_at_change: target,
+                    target,
+                    changed_at: self.t,
+                    interval: f64::INFINITY,
+                    direction: 0,
+                    current: m.current[i],
+                    rate: 0.0,
+                    bias: 0.0,
+                    frozen: 0,
+                    raw: m.current_counts[i],
+                    frozen_mean: 0.0,
+                    over: 0,
+                    mean: 0.0,
+                    rest_mismatch_since: None,
+                };
+                continue;
+            };
+            let step = count.wrapping_sub(previous);
+            let before = j.step;
+            let jerk = step.wrapping_sub(before).saturating_abs();
+            j.step = step;
+            j.count = Some(count);
+            j.target = target;
+            if step != 0 {
+                j.direction = step.signum();
+                j.interval = self.t - j.changed_at;
+                j.changed_at = self.t;
+            }
+            if step != 0 || inputs.paused[i] {
+                j.target_at_change = target;
+            }
+            // A joint that was moving (a count every few cycles) and now stands still for three
+            // times as long: stopped dead, not slowing (a slowing joint's counts come ever later).
+            let stopped_dead =
+                j.interval <= th.moving_interval && self.t - j.changed_at >= 3.0 * j.interval;
+            let residual = m.current[i] - predicted;
+            j.current = m.current[i];
+            // The back-EMF is known only to the change of the rate over the cycle (an end stop
+            // stops a joint within a cycle).
+            let bound =
+                th.current_abs + th.current_rel * steady.abs() + back_emf * (rate - j.rate).abs();
+            j.rate = rate;
+            let raw = m.current_counts[i];
+            if raw == j.raw {
+                j.frozen += 1;
+                j.frozen_mean += (residual - j.bias - j.frozen_mean) / f64::from(j.frozen);
+            } else {
+                j.frozen = 0;
+                j.frozen_mean = 0.0;
+                j.raw = raw;
+            }
+            j.bias += dt / (dt + th.bias_window) * (residual - j.bias);
+            j.over = if residual.abs() > bound {
+                j.over + 1
+            } else {
+                0
+            };
+            let alpha = dt / (dt + th.mean_window);
+            j.mean += alpha * (residual - j.mean);
+            let others_agree = (0..3)
+                .filter(|&k| k != i)
+                .all(|k| mismatch[k].abs() < 0.4 * mismatch[i].abs());
+            // What losing the spring would change: the spring's share of the current, gone.
+            let spring = inputs.spring_current[i];
+            let like_no_spring =
+                spring.abs() > th.spring_amps && (mismatch[i] + spring).abs() < 0.5 * spring.abs();
+            if at_rest && like_no_spring && others_agree {
+                j.rest_mismatch_since.get_or_insert(self.t);
+            } else {
+                j.rest_mismatch_since = None;
+            }
+            if found.is_some() {
+                continue;
+            }
+            let angle = m.theta[i];
+            let off_stops = (angle - self.range[0]) * self.cpr > th.stop_counts
+                && (self.range[1] - angle) * self.cpr > th.stop_counts;
+            let travelled = (target - j.target_at_change) * self.cpr;
+            // Stopped short of a target still running ahead of it, the way it was going (a joint
+            // turning round past its target, as an oscillation does, is not).
+            let dir = f64::from(j.direction);
+            let left_behind = travelled * dir > 0.0 && (target - m.theta[i]) * dir > 0.0;
+            found = if jerk > th.jump_counts {
+                Some(Finding {
+                    kind: FaultKind::PlausibilityEncoder,
+                    joint: i,
+                    message: format!(
+                        "joint {i}'s encoder stepped {step} counts after {before} the cycle \
+                         before: no torque the driver can give changes its motion so (more than \
+                         {} counts)",
+                        th.jump_counts
+                    ),
+                })
+            } else if step == 0
+                && inputs.tracking
+                && stopped_dead
+                && left_behind
+                && off_stops
+                && travelled.abs() >= th.stuck_counts
+            {
+                Some(Finding {
+                    kind: FaultKind::PlausibilityEncoder,
+                    joint: i,
+                    message: format!(
+                        "joint {i}'s encoder stands still while its target moved {travelled:.1} \
+                         counts: the encoder is stuck (or the joint is held)"
+                    ),
+                })
+            } else if j.over >= th.confirm {
+                let what = if m.current[i].abs() < th.current_abs && steady.abs() > bound {
+                    "no current flows: the coil or its wiring is open"
+                } else if m.current[i].abs() > predicted.abs() {
+                    "more current than the duty drives: the bridge is saturated, or the sensor is off"
+                } else {
+                    "the current sensor does not follow the coil"
+                };
+                Some(Finding {
+                    kind: FaultKind::PlausibilityCurrent,
+                    joint: i,
+                    message: format!(
+                        "joint {i} measured {:.2} A where the coil electrics give {predicted:.2} A \
+                         at duty {}: {what}",
+                        m.current[i], inputs.pwm[i]
+                    ),
+                })
+            } else if j.frozen >= th.frozen_cycles && j.frozen_mean.abs() > th.frozen_amps {
+                Some(Finding {
+                    kind: FaultKind::PlausibilityCurrent,
+                    joint: i,
+                    message: format!(
+                        "joint {i}'s current sensor has read the same ADC count for {} cycles \
+                         while the coil electrics put the current {:.3} A away from it: the \
+                         sensor is stuck",
+                        j.frozen, j.frozen_mean
+                    ),
+                })
+            } else if j.mean.abs() > th.current_mean {
+                Some(Finding {
+                    kind: FaultKind::PlausibilityCurrent,
+                    joint: i,
+                    message: format!(
+                        "joint {i}'s current reads {:.2} A off the coil electrics on average (more \
+                         than {:.2} A): the current sensor drifts or is stuck",
+                        j.mean, th.current_mean
+                    ),
+                })
+            } else if j
+                .rest_mismatch_since
+                .is_some_and(|since| self.t - since >= th.spring_time)
+            {
+                Some(Finding {
+                    kind: FaultKind::PlausibilitySpring,
+                    joint: i,
+                    message: format!(
+                        "at rest, joint {i} is {:+.2} A off the static model, about its spring's \
+                         share ({spring:.2} A), while the other joints agree with it: the spring \
+                         is broken (or a hand pushes along that joint alone)",
+                        mismatch[i]
+                    ),
+                })
+            } else {
+                None
+            };
+        }
+        if found.is_some() {
+            self.last_seen = Some(self.t);
+        }
+        found
+    }
+}
