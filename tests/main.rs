@@ -12,6 +12,7 @@ mod calibrate;
 mod cli;
 mod control;
 mod emulator;
+mod faults;
 mod haptic_robot;
 mod load;
 mod offline_demo;

@@ -45,6 +45,13 @@ fn a_board_on_a_pty_is_handshaken_calibrated_homed_and_its_link_measured() {
         body.to_string().contains("serial driver cannot push"),
         "{body}"
     );
+    // So are injected faults: the board's emulator acts out link faults on its stdin.
+    let (status, body) = server.post("/api/faults", r#"{"kind": "coil_open", "joint": 0}"#);
+    assert_eq!(status, 409, "{body}");
+    assert!(
+        body.to_string().contains("only the simulator can"),
+        "{body}"
+    );
     let link = wait_for(TIMEOUT, "link metrics with telemetry", || {
         let m = server.metrics();
         if m["link"]["telemetry_hz"].as_f64().unwrap_or(0.0) > 0.0 {

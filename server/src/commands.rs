@@ -19,6 +19,8 @@ pub enum Reply {
     Moved(Outcome),
     /// Control taken; an HTTP client's lease.
     Claimed(Option<Lease>),
+    /// A fault injected: the `t_ns` of the cycle it began acting in.
+    Injected(Outcome, u64),
     /// Done, nothing to report.
     Done,
 }
@@ -69,7 +71,7 @@ pub async fn handle(
         return Ok(Reply::Done);
     }
     let command = Command::try_from(message)?;
-    let outcome = shared.source.submit(command).await?;
+    let (outcome, t_ns) = shared.source.submit_stamped(command).await?;
     if let Some(recorder) = &shared.recorder {
         recorder.command(CommandRecord {
             t_ns: now_ns(),
@@ -77,5 +79,8 @@ pub async fn handle(
             command: message.clone(),
         });
     }
-    Ok(Reply::Moved(outcome))
+    Ok(match message {
+        ClientMessage::InjectFault(_) => Reply::Injected(outcome, t_ns),
+        _ => Reply::Moved(outcome),
+    })
 }

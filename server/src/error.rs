@@ -57,6 +57,7 @@ impl From<CommandError> for ApiError {
         let status = match e {
             CommandError::EstopLatched
             | CommandError::Faulted { .. }
+            | CommandError::FaultPresent { .. }
             | CommandError::Unsupported(_)
             | CommandError::StartingUp { .. }
             | CommandError::WrongMode { .. } => StatusCode::CONFLICT,

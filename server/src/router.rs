@@ -13,6 +13,8 @@ use delta_core::protocol::{
     ReplayControl, SimFaultRequest, Target, TrajectoryRequest, WallRequest,
 };
 
+use delta_core::injection::InjectedFault;
+
 use crate::caller::Caller;
 use crate::http::{api, guard, metrics, web, ws};
 use crate::shared::Shared;
@@ -52,6 +54,12 @@ fn guarded() -> Vec<(&'static str, MethodRouter<Shared>)> {
         ("/api/claim", post(api::claim)),
         ("/api/record", post(api::record)),
         ("/api/sim/fault", post(api::command::<SimFaultRequest>)),
+        (
+            "/api/faults",
+            get(api::faults)
+                .post(api::command::<InjectedFault>)
+                .delete(api::clear_faults),
+        ),
         // Unknown API paths answer a JSON 404, behind the guard like the rest of the API.
         ("/api", any(api::not_found)),
         ("/api/{*rest}", any(api::not_found)),

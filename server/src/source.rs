@@ -47,6 +47,22 @@ impl Source {
         }
     }
 
+    /// Runs a command on the robot; also returns the `t_ns` of the first cycle it acted in.
+    pub async fn submit_stamped(&self, command: Command) -> Result<(Outcome, u64), SubmitError> {
+        match self {
+            Source::Live(l) => l.submit_stamped(command).await,
+            Source::Replay(_) => self.submit(command).await.map(|o| (o, 0)),
+        }
+    }
+
+    /// The faults the simulator acts out (none in a replay).
+    pub fn injected(&self) -> Arc<Vec<delta_core::injection::InjectedFault>> {
+        match self {
+            Source::Live(l) => l.injected(),
+            Source::Replay(_) => Arc::new(Vec::new()),
+        }
+    }
+
     /// The loop's timing, when live.
     pub fn stats(&self) -> Option<LoopStats> {
         match self {

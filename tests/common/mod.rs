@@ -222,6 +222,20 @@ impl Server {
         (status, json)
     }
 
+    /// DELETE a path (no body); returns status and body parsed as JSON.
+    pub fn delete(&self, path: &str) -> (u16, Value) {
+        let mut r = self
+            .agent
+            .delete(format!("{}{path}", self.base))
+            .call()
+            .expect("DELETE");
+        let status = r.status().as_u16();
+        let text = r.body_mut().read_to_string().expect("body");
+        let json = serde_json::from_str(&text)
+            .unwrap_or_else(|_| panic!("non-JSON reply {status}: {text}"));
+        (status, json)
+    }
+
     /// The current `/api/state`.
     pub fn state(&self) -> Value {
         let (status, body) = self.get("/api/state");

@@ -313,7 +313,8 @@ impl Supervisor {
         driver.sim().ok_or_else(|| {
             CommandError::Unsupported(format!(
                 "the {} driver cannot {what}: only the simulator can (a real robot is pushed by \
-                 hand; on the board emulator, type `push FX FY FZ` into it)",
+                 hand and fails by itself; on the board emulator, type `push FX FY FZ`, or \
+                 `stall MS`, `unplug`, `corrupt P` for link faults, into its stdin)",
                 kind.name()
             ))
         })
@@ -482,6 +483,8 @@ impl Supervisor {
         if self.fault.is_none() {
             self.fault = Some(fault);
             self.loops.reset();
+            // What it learnt of the driven robot does not hold for the unpowered one.
+            self.plausibility.restart();
         }
     }
 }

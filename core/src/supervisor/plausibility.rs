@@ -302,7 +302,9 @@ impl Plausibility {
             let raw = m.current_counts[i];
             if raw == j.raw {
                 j.frozen += 1;
-                j.frozen_mean += (residual - j.bias - j.frozen_mean) / f64::from(j.frozen);
+                // The model's own error is learnt while driven; an unpowered coil has none.
+                let bias = if inputs.pwm[i] == 0 { 0.0 } else { j.bias };
+                j.frozen_mean += (residual - bias - j.frozen_mean) / f64::from(j.frozen);
             } else {
                 j.frozen = 0;
                 j.frozen_mean = 0.0;

@@ -13,6 +13,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use delta_core::driver::{ActuatorCommand, Driver};
+use delta_core::injection::InjectedFault;
 use delta_core::protocol::State;
 use delta_core::supervisor::{Command, CommandError, Outcome, Supervisor};
 use tokio::sync::{broadcast, oneshot, watch};
@@ -29,8 +30,8 @@ const SAMPLE_BUFFER: usize = 4096;
 /// Cycles run with the coils off after a stop, so the currents are seen (and recorded) at zero.
 const STOP_CYCLES: u32 = 20;
 
-/// Where a command's outcome goes.
-type Reply = oneshot::Sender<Result<Outcome, CommandError>>;
+/// Where a command's outcome goes, with the wall-clock time of the first cycle it acted in.
+type Reply = oneshot::Sender<Result<(Outcome, u64), CommandError>>;
 
 /// A command and where to send its outcome.
 struct Request {
@@ -59,11 +60,18 @@ pub struct LoopHandle {
     state: watch::Receiver<Arc<State>>,
     samples: broadcast::Sender<Arc<State>>,
     stats: watch::Receiver<LoopStats>,
+    injected: watch::Receiver<Arc<Vec<InjectedFault>>>,
 }
 
 impl LoopHandle {
     /// Sends a command and waits for the loop to apply it (at most a cycle or two).
     pub async fn submit(&self, command: Command) -> Result<Outcome, SubmitError> {
+        self.submit_stamped(command).await.map(|(o, _)| o)
+    }
+
+    /// Sends a command and waits for the loop to apply it; also returns the `t_ns` (the state
+    /// frames' clock) of the first cycle it acted in.
+    pub async fn submit_stamped(&self, command: Command) -> Result<(Outcome, u64), SubmitError> {
         let (reply, outcome) = oneshot::channel();
         self.commands
             .try_send(Request { command, reply })
@@ -88,6 +96,11 @@ impl LoopHandle {
     pub fn stats(&self) -> LoopStats {
         *self.stats.borrow()
     }
+
+    /// The faults the simulator acts out, as of the last command.
+    pub fn injected(&self) -> Arc<Vec<InjectedFault>> {
+        self.injected.borrow().clone()
+    }
 }
 
 /// The running loop thread.
@@ -110,6 +123,8 @@ struct Owned {
     overruns: AtomicU64,
     /// This cycle's outcomes, held until its state is published (capacity reused every cycle).
     outcomes: Vec<(Reply, Result<Outcome, CommandError>)>,
+    /// The faults the simulator acts out, republished after commands.
+    injected: watch::Sender<Arc<Vec<InjectedFault>>>,
 }
 
 impl ControlLoop {
@@ -127,7 +142,9 @@ impl ControlLoop {
         let (samples, _) = broadcast::channel(SAMPLE_BUFFER);
         let (stats_tx, stats) = watch::channel(LoopStats::default());
         let stop = Arc::new(AtomicBool::new(false));
+        let (injected_tx, injected) = watch::channel(Arc::new(Vec::new()));
         let mut owned = Owned {
+            injected: injected_tx,
             supervisor,
             driver,
             inbox,
@@ -152,6 +169,7 @@ impl ControlLoop {
                 state,
                 samples,
                 stats,
+                injected,
             },
             stop,
             thread: Some(thread),
@@ -193,6 +211,18 @@ impl Owned {
             let outcome = self.supervisor.apply(request.command, self.driver.as_mut());
             self.outcomes.push((request.reply, outcome));
         }
+        if !self.outcomes.is_empty()
+            && let Some(sim) = self.driver.sim()
+        {
+            let list = sim.injected();
+            self.injected.send_if_modified(|old| {
+                let changed = **old != list;
+                if changed {
+                    *old = Arc::new(list);
+                }
+                changed
+            });
+        }
         let t_ns = now_ns();
         let snapshot = self.supervisor.cycle(self.driver.as_mut(), dt);
         let state = Arc::new(State::stamped(snapshot, t_ns));
@@ -201,7 +231,7 @@ impl Owned {
         self.publish.send_replace(state);
         for (reply, outcome) in self.outcomes.drain(..) {
             // The requester may have given up waiting; the command still took effect.
-            let _ = reply.send(outcome);
+            let _ = reply.send(outcome.map(|o| (o, t_ns)));
         }
     }
 

@@ -6,6 +6,7 @@ use axum::Json;
 use axum::extract::State as AppState;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
+use delta_core::injection::{FaultFilter, InjectedFault};
 use delta_core::protocol::{
     Claim, ClientMessage, ComplianceRequest, GainsRequest, Jog, JogVelocity, ModeRequest, Push,
     ReplayControl, SimFaultRequest, State, Target, TrajectoryRequest, WallRequest,
@@ -27,6 +28,7 @@ fn reply(reply: Reply) -> Json<serde_json::Value> {
             "clamped": outcome.clamped,
             "target": [outcome.target.x, outcome.target.y, outcome.target.z],
         }),
+        Reply::Injected(_, t_ns) => json!({ "ok": true, "t_ns": t_ns }),
         Reply::Claimed(lease) => json!({ "ok": true, "lease": lease.as_ref().map(|l| l.reveal()) }),
         Reply::Done => json!({ "ok": true }),
     })
@@ -77,6 +79,35 @@ into_message! {
     JogVelocity => JogVelocity,
     ReplayControl => Replay,
     SimFaultRequest => SimFault,
+    InjectedFault => InjectFault,
+}
+
+/// `GET /api/faults`: the faults the simulator acts out.
+pub async fn faults(AppState(shared): AppState<Shared>) -> Response {
+    Json(json!({ "faults": *shared.source.injected() })).into_response()
+}
+
+/// `DELETE /api/faults {"kind"?, "joint"?}` (the body may be empty: all of them).
+pub async fn clear_faults(
+    AppState(shared): AppState<Shared>,
+    caller: Caller,
+    body: axum::body::Bytes,
+) -> Result<impl IntoResponse, ApiError> {
+    let filter: FaultFilter = if body.iter().all(u8::is_ascii_whitespace) {
+        FaultFilter::ALL
+    } else {
+        crate::json_body::parse(&body)?
+    };
+    commands::handle(
+        &shared,
+        &caller.who,
+        caller.authorised,
+        &ClientMessage::ClearFaults(filter),
+    )
+    .await?;
+    Ok(Json(
+        json!({ "ok": true, "faults": *shared.source.injected() }),
+    ))
 }
 
 /// `POST /api/jog`, `/api/target`, `/api/push`, `/api/mode`, `/api/compliance`, `/api/gains`,
