@@ -3,6 +3,7 @@
 //! papers report.
 
 pub mod calibrate;
+pub mod faults;
 pub mod fig7;
 pub mod fig8;
 pub mod fig9;

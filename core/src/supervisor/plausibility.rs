@@ -90,7 +90,7 @@ impl Thresholds {
             frozen_cycles: 20,
             frozen_amps: 0.08,
             spring_amps: 0.2,
-            spring_time: 0.15,
+            spring_time: 0.1,
         }
     }
 }
@@ -320,11 +320,11 @@ impl Plausibility {
             j.mean += alpha * (residual - j.mean);
             let others_agree = (0..3)
                 .filter(|&k| k != i)
-                .all(|k| mismatch[k].abs() < 0.4 * mismatch[i].abs());
+                .all(|k| mismatch[k].abs() < 0.5 * mismatch[i].abs());
             // What losing the spring would change: the spring's share of the current, gone.
             let spring = inputs.spring_current[i];
             let like_no_spring =
-                spring.abs() > th.spring_amps && (mismatch[i] + spring).abs() < 0.5 * spring.abs();
+                spring.abs() > th.spring_amps && (mismatch[i] + spring).abs() < 0.7 * spring.abs();
             if at_rest && like_no_spring && others_agree {
                 j.rest_mismatch_since.get_or_insert(self.t);
             } else {
