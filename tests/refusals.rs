@@ -33,7 +33,11 @@ const BODIES: &[(&str, &str)] = &[
     ("/api/claim", ""),
     ("/api/record", r#"{"action": "stop"}"#),
     ("/api/sim/fault", r#"{"kind": "recover"}"#),
+    ("/api/faults", r#"{"kind": "link_stall"}"#),
 ];
+
+/// Command routes taken with DELETE, and their WebSocket message.
+const DELETES: &[(&str, &str)] = &[("/api/faults", "clear_faults")];
 
 /// Command routes with no WebSocket message: recording is steered over HTTP only.
 const REST_ONLY: &[&str] = &["/api/record"];
@@ -80,9 +84,18 @@ fn message_types() -> BTreeSet<String> {
     out
 }
 
+/// The WebSocket message type of a POST command route: `/api/sim/fault` is `sim_fault`; injecting
+/// a fault is `inject_fault` (its route's DELETE is `clear_faults`).
+fn message_type(route: &str) -> String {
+    match route {
+        "/api/faults" => "inject_fault".to_owned(),
+        _ => route.trim_start_matches("/api/").replace('/', "_"),
+    }
+}
+
 /// The WebSocket message of a command route: `/api/sim/fault` is `{"type": "sim_fault", ...}`.
 fn message(route: &str, body: &str) -> String {
-    let kind = route.trim_start_matches("/api/").replace('/', "_");
+    let kind = message_type(route);
     let mut value: Value = if body.is_empty() {
         serde_json::json!({})
     } else {
@@ -109,7 +122,8 @@ fn every_command_route_and_message_is_refused_without_the_right() {
     assert_eq!(found, listed, "command routes vs the bodies of this test");
     let types = message_types();
     let expected: BTreeSet<String> = messages()
-        .map(|(route, _)| route.trim_start_matches("/api/").replace('/', "_"))
+        .map(|(route, _)| message_type(route))
+        .chain(DELETES.iter().map(|(_, t)| (*t).to_owned()))
         .chain(NOT_COMMANDS.iter().map(|t| (*t).to_owned()))
         .collect();
     assert_eq!(types, expected, "message types vs command routes");
@@ -132,17 +146,39 @@ fn every_command_route_and_message_is_refused_without_the_right() {
             ));
         }
     }
+    for (route, _) in DELETES {
+        let (status, reply) = server.delete_with(route, &[]);
+        if status != 401 {
+            open.push(format!(
+                "DELETE {route} without the token: {status} {reply}"
+            ));
+        }
+        let evil = [
+            ("authorization", bearer.as_str()),
+            ("origin", "http://evil.example"),
+        ];
+        let (status, reply) = server.delete_with(route, &evil);
+        if status != 403 {
+            open.push(format!(
+                "DELETE {route} from another origin: {status} {reply}"
+            ));
+        }
+    }
     // Over a WebSocket without the token (viewing needs none here), each message's error frame.
     let mut viewer = connect_with(&server.ws_url(), &[]).expect("a viewer's stream");
-    for (route, body) in messages() {
-        send(&mut viewer, &message(route, body));
+    let texts: Vec<String> = messages()
+        .map(|(route, body)| message(route, body))
+        .chain(DELETES.iter().map(|(_, t)| format!(r#"{{"type": "{t}"}}"#)))
+        .collect();
+    for text in &texts {
+        send(&mut viewer, text);
         let reply = next_of(&mut viewer, "error");
-        let text = reply["message"].as_str().unwrap_or_default();
-        if !text.contains("token") {
-            open.push(format!(
-                "{} without the token: {reply}",
-                message(route, body)
-            ));
+        if !reply["message"]
+            .as_str()
+            .unwrap_or_default()
+            .contains("token")
+        {
+            open.push(format!("{text} without the token: {reply}"));
         }
     }
     // A stream from another origin's page is not opened at all.
@@ -177,6 +213,20 @@ fn every_command_route_and_message_is_refused_without_the_right() {
                 .is_some_and(|m| m.contains("operator") || m.contains("control"))
         {
             open.push(format!("{} by a viewer: {reply}", message(route, body)));
+        }
+    }
+    for (route, kind) in DELETES {
+        let (status, reply) = server.delete_with(route, &with_token);
+        if status != 403 {
+            open.push(format!("DELETE {route} by a viewer: {status} {reply}"));
+        }
+        send(&mut bystander, &format!(r#"{{"type": "{kind}"}}"#));
+        let reply = next_of(&mut bystander, "error");
+        if !reply["message"]
+            .as_str()
+            .is_some_and(|m| m.contains("operator") || m.contains("control"))
+        {
+            open.push(format!("{kind} by a viewer: {reply}"));
         }
     }
     assert!(open.is_empty(), "not refused:\n{}", open.join("\n"));

@@ -177,6 +177,21 @@ impl Server {
         )
     }
 
+    /// DELETE (no body) with extra headers; returns status and body parsed as JSON.
+    pub fn delete_with(&self, path: &str, headers: &[(&str, &str)]) -> (u16, Value) {
+        let mut request = self.agent.delete(format!("{}{path}", self.base));
+        for (k, v) in headers {
+            request = request.header(*k, *v);
+        }
+        let mut r = request.call().expect("DELETE");
+        let status = r.status().as_u16();
+        let text = r.body_mut().read_to_string().expect("body");
+        (
+            status,
+            serde_json::from_str(&text).unwrap_or(Value::String(text)),
+        )
+    }
+
     /// GET with extra headers; returns status and body.
     pub fn get_with(&self, path: &str, headers: &[(&str, &str)]) -> (u16, String) {
         let mut request = self.agent.get(format!("{}{path}", self.base));

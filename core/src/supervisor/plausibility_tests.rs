@@ -296,4 +296,3 @@ fn no_trip_in_the_circle_jog_push_and_wall_runs() {
     }
     assert_eq!(trips, 0, "faulted cycles");
 }
-
