@@ -13,11 +13,12 @@ use anyhow::{Context as _, bail};
 use crate::{cmd, web};
 
 /// The benchmarks, in the order they run: package and bench target.
-const BENCHES: [(&str, &str); 5] = [
+const BENCHES: [(&str, &str); 6] = [
     ("delta-core", "kinematics"),
     ("delta-core", "sim"),
     ("delta-server", "serve"),
     ("delta-server", "link"),
+    ("delta-server", "faults"),
     ("delta-app", "ui_frame"),
 ];
 
