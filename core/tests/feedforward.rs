@@ -72,6 +72,9 @@ fn largest_step(pwm: &[[i16; 3]]) -> i32 {
 fn no_output_step_across_estop_and_reset() {
     let robot = with_feedforward(true);
     let mut rig = Rig::new(&robot, 1000.0).expect("rig");
+    // The controllers' own output: the monitor's test signal (a known ±9-step square wave on top,
+    // `supervisor/test_signal.rs`) would be a step every cycle by design.
+    rig.supervisor = rig.supervisor.without_test_signal();
     rig.run(1.5);
     // Up 3 mm: the springs stretch, and holding there takes a larger feedforward than home.
     rig.apply(Command::Jog(Vector3::new(0.0, 0.0, 3e-3)))

@@ -156,6 +156,9 @@ fn a_held_push_costs_the_current_that_j_transpose_says() {
 /// Standard deviation of each joint's measured current over `seconds` of a hold, A.
 fn current_spread(robot: &RobotDescription, seconds: f64) -> [f64; 3] {
     let mut rig = Rig::new(robot, 1000.0).expect("rig");
+    // The sensor's noise as the loop sees it: without the monitor's test signal, a known square
+    // wave of ±80 mA (`supervisor/test_signal.rs`) that is not noise.
+    rig.supervisor = rig.supervisor.without_test_signal();
     rig.run(1.5);
     let mut samples: [Vec<f64>; 3] = Default::default();
     rig.run_with(seconds, |s| {

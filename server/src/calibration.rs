@@ -118,7 +118,8 @@ fn attempt(
     let fail = |reason: String| Attempt::Failed(CalibrationError::Sweep { reason });
     let supervisor = Supervisor::new(robot)
         .map_err(|e| fail(e.to_string()))?
-        .with_period(1.0 / rate_hz);
+        .with_period(1.0 / rate_hz)
+        .without_test_signal();
     let control = ControlLoop::spawn(supervisor, driver, rate_hz)
         .map_err(|e| fail(format!("cannot start the control loop: {e}")))?;
     let runtime = tokio::runtime::Builder::new_current_thread()

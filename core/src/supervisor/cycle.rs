@@ -108,6 +108,16 @@ impl Supervisor {
             }
         };
         let on_board = self.loop_on_board();
+        let actuation = match actuation {
+            Actuation::Pwm(command) if !on_board => Actuation::Pwm(
+                self.test_signal
+                    .apply(command, self.robot.electronics.pwm_max),
+            ),
+            other => {
+                self.test_signal.idle();
+                other
+            }
+        };
         self.command = self.applied(&actuation, on_board && fresh);
         if let Err(e) = driver.actuate(&actuation) {
             self.latch_fault(Fault::from(&e));

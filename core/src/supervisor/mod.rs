@@ -19,6 +19,7 @@ mod mode;
 pub mod plausibility;
 mod settings;
 mod snapshot;
+pub mod test_signal;
 mod trajectory;
 
 use nalgebra::{Matrix3, Vector3};
@@ -111,6 +112,9 @@ pub struct Supervisor {
     /// The plausibility monitor (run with the joint loop here, not on a board).
     plausibility: plausibility::Plausibility,
     plausibility_on: bool,
+    /// The square wave on the coils that makes a stuck current sensor show (with the monitor).
+    test_signal: test_signal::TestSignal,
+    test_signal_on: bool,
 }
 
 impl Supervisor {
@@ -171,6 +175,8 @@ impl Supervisor {
             link: None,
             plausibility: plausibility::Plausibility::new(robot, DEFAULT_PERIOD),
             plausibility_on: true,
+            test_signal: test_signal::TestSignal::for_robot(robot, DEFAULT_PERIOD),
+            test_signal_on: true,
             kinematics,
         })
     }
@@ -180,6 +186,9 @@ impl Supervisor {
         if period.is_finite() && period > 0.0 {
             self.period = period;
             self.plausibility = plausibility::Plausibility::new(&self.robot, period);
+            if self.plausibility_on && self.test_signal_on {
+                self.test_signal = test_signal::TestSignal::for_robot(&self.robot, period);
+            }
         }
         self
     }
@@ -189,6 +198,17 @@ impl Supervisor {
     /// within a cycle or two.
     pub fn without_plausibility(mut self) -> Self {
         self.plausibility_on = false;
+        self.test_signal_on = false;
+        self.test_signal = test_signal::TestSignal::NONE;
+        self
+    }
+
+    /// No test signal on the coils (on by default with the monitor, `test_signal.rs`): for the
+    /// calibration sweep, whose friction fit the signal's dither would bias (a dither is what
+    /// breaks stiction). The monitor's slower stuck-sensor checks stay.
+    pub fn without_test_signal(mut self) -> Self {
+        self.test_signal_on = false;
+        self.test_signal = test_signal::TestSignal::NONE;
         self
     }
 
@@ -454,7 +474,7 @@ impl Supervisor {
             self.target = here;
             self.shaper.hold_at(here);
             self.loops.adopt(
-                self.command.pwm,
+                self.test_signal.without(self.command.pwm),
                 self.statics
                     .at_position(&here)
                     .map_or([0.0; 3], |s| s.map(|j| j.current)),

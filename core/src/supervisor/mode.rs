@@ -100,7 +100,10 @@ impl Supervisor {
                     self.target = here;
                     self.shaper.hold_at(here);
                     self.motion = Motion::ToTarget;
-                    self.loops.adopt(self.command.pwm, self.expected_at(&here));
+                    self.loops.adopt(
+                        self.test_signal.without(self.command.pwm),
+                        self.expected_at(&here),
+                    );
                 }
             }
             Mode::Admittance => {
@@ -131,7 +134,10 @@ impl Supervisor {
                         .theta();
                     self.admittance = Admittance::new(mass, damping, theta, here);
                     self.shaper.hold_at(here);
-                    self.loops.adopt(self.command.pwm, self.expected_at(&here));
+                    self.loops.adopt(
+                        self.test_signal.without(self.command.pwm),
+                        self.expected_at(&here),
+                    );
                 } else {
                     self.admittance.mass = mass;
                     self.admittance.damping = damping;

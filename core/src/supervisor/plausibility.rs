@@ -54,10 +54,18 @@ pub struct Thresholds {
     /// ... while the electrics put the current this far from it on average (its slow mean taken
     /// out) is stuck, A.
     pub frozen_amps: f64,
+    /// A cycle in which the coil electrics move the current by at least this much (the test
+    /// signal's swing, half of it) must move the sensor's count, A.
+    pub swing_amps: f64,
+    /// Cycles of such a swing with the count standing still that mark the sensor stuck.
+    pub swing_cycles: u32,
     /// One joint's steady static-model mismatch that marks its spring broken, A.
     pub spring_amps: f64,
-    /// How long it must last at rest, s.
+    /// How long it must last with the targets held still, s.
     pub spring_time: f64,
+    /// Time constant of the means the spring check compares (a joint that lost its spring hunts
+    /// about its target for a while: the means see through it), s.
+    pub spring_window: f64,
 }
 
 impl Thresholds {
@@ -89,8 +97,11 @@ impl Thresholds {
             bias_window: 0.3,
             frozen_cycles: 20,
             frozen_amps: 0.08,
+            swing_amps: 0.5 * super::test_signal::SWING_COUNTS * robot.sensors.amps_per_count(),
+            swing_cycles: 3,
             spring_amps: 0.2,
             spring_time: 0.1,
+            spring_window: 0.05,
         }
     }
 }
@@ -155,6 +166,8 @@ struct Joint {
     raw: u16,
     /// The residual's mean over the frozen run, A.
     frozen_mean: f64,
+    /// Cycles of the frozen run in which the electrics moved the current by `swing_amps`.
+    frozen_swings: u32,
     over: u32,
     mean: f64,
     rest_mismatch_since: Option<f64>,
@@ -173,6 +186,10 @@ pub struct Plausibility {
     cpr: f64,
     range: [f64; 2],
     joints: [Joint; 3],
+    /// The static model's mismatch per joint and the springs' share of the current, each through
+    /// a first-order mean of `spring_window`, A.
+    held_mismatch: [f64; 3],
+    held_spring: [f64; 3],
     t: f64,
     /// Simulated time of the last finding, s (what Reset asks).
     last_seen: Option<f64>,
@@ -196,6 +213,8 @@ impl Plausibility {
             cpr: robot.sensors.counts_per_radian(),
             range: robot.geometry.joint_range,
             joints: [Joint::default(); 3],
+            held_mismatch: [0.0; 3],
+            held_spring: [0.0; 3],
             t: 0.0,
             last_seen: None,
         }
@@ -209,6 +228,8 @@ impl Plausibility {
     /// Forgets the history (after a gap in the measurements: a start-up, a fault).
     pub fn restart(&mut self) {
         self.joints = [Joint::default(); 3];
+        self.held_mismatch = [0.0; 3];
+        self.held_spring = [0.0; 3];
     }
 
     /// Whether a finding was made within the last 50 ms.
@@ -234,14 +255,18 @@ impl Plausibility {
         self.t += dt;
         let m = inputs.measurement;
         let th = self.thresholds;
-        // At rest: no target moving, no count moving by more than the dead band's dither.
-        let at_rest = (0..3).all(|i| {
+        // Held: every joint known and no target moving (the joints may still hunt about them).
+        let held = (0..3).all(|i| {
             let j = &self.joints[i];
-            j.count
-                .is_some_and(|c| m.encoder_counts[i].wrapping_sub(c).abs() <= 1)
-                && (inputs.theta_target[i] - j.target).abs() * self.cpr < 0.05
+            j.count.is_some() && (inputs.theta_target[i] - j.target).abs() * self.cpr < 0.05
         });
         let mismatch: [f64; 3] = [0, 1, 2].map(|i| m.current[i] - inputs.expected[i]);
+        let beta = dt / (dt + th.spring_window);
+        for i in 0..3 {
+            self.held_mismatch[i] += beta * (mismatch[i] - self.held_mismatch[i]);
+            self.held_spring[i] += beta * (inputs.spring_current[i] - self.held_spring[i]);
+        }
+        let (held_mismatch, held_spring) = (self.held_mismatch, self.held_spring);
         let mut found = None;
         for i in 0..3 {
             let count = m.encoder_counts[i];
@@ -268,6 +293,7 @@ impl Plausibility {
                     frozen: 0,
                     raw: m.current_counts[i],
                     frozen_mean: 0.0,
+                    frozen_swings: 0,
                     over: 0,
                     mean: 0.0,
                     rest_mismatch_since: None,
@@ -281,8 +307,14 @@ impl Plausibility {
             j.count = Some(count);
             j.target = target;
             if step != 0 {
+                // Only a count going on the way it went is motion: one that comes back flickers on
+                // a count's edge (the test signal's ripple, a joint held against friction).
+                j.interval = if step.signum() == j.direction {
+                    self.t - j.changed_at
+                } else {
+                    f64::INFINITY
+                };
                 j.direction = step.signum();
-                j.interval = self.t - j.changed_at;
                 j.changed_at = self.t;
             }
             if step != 0 || inputs.paused[i] {
@@ -293,6 +325,9 @@ impl Plausibility {
             let stopped_dead =
                 j.interval <= th.moving_interval && self.t - j.changed_at >= 3.0 * j.interval;
             let residual = m.current[i] - predicted;
+            // How far the electrics (their slow error at this pose taken out) move the current
+            // from the last reading: the test signal's swing, mostly.
+            let swing = predicted + j.bias - j.current;
             j.current = m.current[i];
             // The back-EMF is known only to the change of the rate over the cycle (an end stop
             // stops a joint within a cycle).
@@ -305,9 +340,13 @@ impl Plausibility {
                 // The model's own error is learnt while driven; an unpowered coil has none.
                 let bias = if inputs.pwm[i] == 0 { 0.0 } else { j.bias };
                 j.frozen_mean += (residual - bias - j.frozen_mean) / f64::from(j.frozen);
+                if inputs.pwm[i] != 0 && swing.abs() >= th.swing_amps {
+                    j.frozen_swings += 1;
+                }
             } else {
                 j.frozen = 0;
                 j.frozen_mean = 0.0;
+                j.frozen_swings = 0;
                 j.raw = raw;
             }
             j.bias += dt / (dt + th.bias_window) * (residual - j.bias);
@@ -320,12 +359,12 @@ impl Plausibility {
             j.mean += alpha * (residual - j.mean);
             let others_agree = (0..3)
                 .filter(|&k| k != i)
-                .all(|k| mismatch[k].abs() < 0.5 * mismatch[i].abs());
+                .all(|k| held_mismatch[k].abs() < 0.5 * held_mismatch[i].abs());
             // What losing the spring would change: the spring's share of the current, gone.
-            let spring = inputs.spring_current[i];
-            let like_no_spring =
-                spring.abs() > th.spring_amps && (mismatch[i] + spring).abs() < 0.7 * spring.abs();
-            if at_rest && like_no_spring && others_agree {
+            let spring = held_spring[i];
+            let like_no_spring = spring.abs() > th.spring_amps
+                && (held_mismatch[i] + spring).abs() < 0.5 * spring.abs();
+            if held && like_no_spring && others_agree {
                 j.rest_mismatch_since.get_or_insert(self.t);
             } else {
                 j.rest_mismatch_since = None;
@@ -384,6 +423,17 @@ impl Plausibility {
                         m.current[i], inputs.pwm[i]
                     ),
                 })
+            } else if j.frozen_swings >= th.swing_cycles {
+                Some(Finding {
+                    kind: FaultKind::PlausibilityCurrent,
+                    joint: i,
+                    message: format!(
+                        "joint {i}'s current sensor has read the same ADC count for {} cycles \
+                         through {} swings of the test signal the coil electrics say it carries \
+                         (each at least {:.3} A): the sensor is stuck",
+                        j.frozen, j.frozen_swings, th.swing_amps
+                    ),
+                })
             } else if j.frozen >= th.frozen_cycles && j.frozen_mean.abs() > th.frozen_amps {
                 Some(Finding {
                     kind: FaultKind::PlausibilityCurrent,
@@ -413,10 +463,10 @@ impl Plausibility {
                     kind: FaultKind::PlausibilitySpring,
                     joint: i,
                     message: format!(
-                        "at rest, joint {i} is {:+.2} A off the static model, about its spring's \
-                         share ({spring:.2} A), while the other joints agree with it: the spring \
-                         is broken (or a hand pushes along that joint alone)",
-                        mismatch[i]
+                        "held still, joint {i} is {:+.2} A off the static model on average, about \
+                         its spring's share ({spring:.2} A), while the other joints agree with it: \
+                         the spring is broken (or a hand pushes along that joint alone)",
+                        held_mismatch[i]
                     ),
                 })
             } else {

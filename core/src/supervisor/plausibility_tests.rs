@@ -149,14 +149,12 @@ fn a_saturated_driver_is_caught_within_10_cycles() {
     assert!(worst <= 10, "{worst} cycles");
 }
 
-/// Not within 10 cycles: on the circle the current changes by about 1 A/s, so a frozen reading
-/// parts from the coil electrics by the 50 mA the check needs only after some 40-200 cycles
-/// (docs/FAULTS.md, "What is not met").
+/// Through the test signal (`test_signal.rs`): the count stands still through three of its swings.
 #[test]
-fn a_stuck_current_sensor_is_caught_once_the_current_moves() {
+fn a_stuck_current_sensor_is_caught_within_10_cycles() {
     let fault = InjectedFault::CurrentSensorStuck { joint: 0 };
     let worst = on_the_circle(fault, FaultKind::PlausibilityCurrent, false);
-    assert!(worst <= 250, "{worst} cycles");
+    assert!(worst <= 10, "{worst} cycles");
 }
 
 #[test]
