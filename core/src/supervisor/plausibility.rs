@@ -29,8 +29,11 @@ use super::FaultKind;
 /// The monitor's thresholds (docs/FAULTS.md).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Thresholds {
-    /// Largest plausible change of a count's per-cycle change, counts.
+    /// Largest plausible change of a count's per-cycle change at the nominal period, counts
+    /// ([`Thresholds::jump_bound`] for any other).
     pub jump_counts: i32,
+    /// The fastest the driver's current clamp can accelerate the lightest joint, counts/s².
+    pub accel_counts: f64,
     /// Target travel with the count standing still that marks the encoder frozen, counts.
     pub stuck_counts: f64,
     /// Counts from an end stop within which a still count is no sign of a frozen encoder.
@@ -78,14 +81,10 @@ impl Thresholds {
         let l1 = robot.geometry.l1;
         let inertia = a.rotor_inertia * n2 + robot.masses.upper_link * l1 * l1 / 3.0;
         let accel = a.joint_torque_constant() * robot.electronics.current_clamp / inertia.max(1e-9);
-        let step = (accel * dt * dt * cpr).ceil();
-        let jump_counts = if step.is_finite() {
-            (step as i32).clamp(4, 10_000) + 8
-        } else {
-            10_000
-        };
+        let accel_counts = accel * cpr;
         Self {
-            jump_counts,
+            jump_counts: jump_bound(accel_counts, dt, dt),
+            accel_counts,
             stuck_counts: 3.0,
             stop_counts: 12.0,
             moving_interval: 0.004,
@@ -103,6 +102,19 @@ impl Thresholds {
             spring_time: 0.1,
             spring_window: 0.05,
         }
+    }
+}
+
+/// The largest plausible change of a count's per-cycle change, counts, from a cycle of `before`
+/// seconds to one of `dt` (a late cycle, after an overrun, is longer): what the acceleration
+/// `accel_counts` moves a count over the two half-cycles between their midpoints, rounded up,
+/// at least 4, plus 8 counts for end-stop impacts.
+fn jump_bound(accel_counts: f64, dt: f64, before: f64) -> i32 {
+    let step = (accel_counts * dt * 0.5 * (dt + before)).ceil();
+    if step.is_finite() {
+        (step.min(1e4) as i32).max(4) + 8
+    } else {
+        10_000
     }
 }
 
@@ -146,6 +158,8 @@ pub struct Inputs<'a> {
 struct Joint {
     count: Option<i32>,
     step: i32,
+    /// The length of the cycle that `step` was counted over, s.
+    step_dt: f64,
     /// The target when the count last changed, rad.
     target_at_change: f64,
     /// The target last cycle, rad.
@@ -186,6 +200,10 @@ pub struct Plausibility {
     cpr: f64,
     range: [f64; 2],
     joints: [Joint; 3],
+    /// The loop's nominal period, s.
+    period: f64,
+    /// After a late cycle, findings wait until this time, s.
+    settle_until: f64,
     /// The static model's mismatch per joint and the springs' share of the current, each through
     /// a first-order mean of `spring_window`, A.
     held_mismatch: [f64; 3],
@@ -194,6 +212,11 @@ pub struct Plausibility {
     /// Simulated time of the last finding, s (what Reset asks).
     last_seen: Option<f64>,
 }
+
+/// A cycle longer than this many nominal periods restarts the monitor...
+const LATE: f64 = 2.0;
+/// ... which then holds its findings this long, s.
+const LATE_SETTLE: f64 = 0.1;
 
 /// How long after its last finding the monitor still counts a fault as present, s.
 const STILL_SEEN: f64 = 0.05;
@@ -213,6 +236,8 @@ impl Plausibility {
             cpr: robot.sensors.counts_per_radian(),
             range: robot.geometry.joint_range,
             joints: [Joint::default(); 3],
+            period: dt,
+            settle_until: 0.0,
             held_mismatch: [0.0; 3],
             held_spring: [0.0; 3],
             t: 0.0,
@@ -253,6 +278,16 @@ impl Plausibility {
     pub fn update(&mut self, inputs: &Inputs<'_>) -> Option<Finding> {
         let dt = inputs.dt;
         self.t += dt;
+        // A late cycle (the loop overran and this one covers the time that passed) is a gap in the
+        // measurements: what the monitor knew of rates and runs no longer holds. It starts over, as
+        // after a start-up, and lets the joints catch up with what their targets did meanwhile (a
+        // 50 ms stall on the circle leaves a joint 30 mrad behind; it overshoots and turns) before
+        // it judges again. The loop counts the overrun.
+        if dt > LATE * self.period {
+            self.restart();
+            self.settle_until = self.t + LATE_SETTLE;
+            return None;
+        }
         let m = inputs.measurement;
         let th = self.thresholds;
         // Held: every joint known and no target moving (the joints may still hunt about them).
@@ -282,6 +317,7 @@ impl Plausibility {
                 *j = Joint {
                     count: Some(count),
                     step: 0,
+                    step_dt: dt,
                     target_at_change: target,
                     target,
                     changed_at: self.t,
@@ -302,8 +338,13 @@ impl Plausibility {
             };
             let step = count.wrapping_sub(previous);
             let before = j.step;
-            let jerk = step.wrapping_sub(before).saturating_abs();
+            // The step the last one's rate gives over this cycle's length (a late cycle, after an
+            // overrun, counts further at the same speed).
+            let carried = f64::from(before) * dt / j.step_dt.max(1e-6);
+            let jerk = (f64::from(step) - carried).abs();
+            let jump_counts = jump_bound(th.accel_counts, dt, j.step_dt);
             j.step = step;
+            j.step_dt = dt;
             j.count = Some(count);
             j.target = target;
             if step != 0 {
@@ -380,15 +421,15 @@ impl Plausibility {
             // turning round past its target, as an oscillation does, is not).
             let dir = f64::from(j.direction);
             let left_behind = travelled * dir > 0.0 && (target - m.theta[i]) * dir > 0.0;
-            found = if jerk > th.jump_counts {
+            found = if jerk > f64::from(jump_counts) {
                 Some(Finding {
                     kind: FaultKind::PlausibilityEncoder,
                     joint: i,
                     message: format!(
                         "joint {i}'s encoder stepped {step} counts after {before} the cycle \
                          before: no torque the driver can give changes its motion so (more than \
-                         {} counts)",
-                        th.jump_counts
+                         {jump_counts} counts in a {:.1} ms cycle)",
+                        dt * 1e3
                     ),
                 })
             } else if step == 0
@@ -472,6 +513,9 @@ impl Plausibility {
             } else {
                 None
             };
+        }
+        if self.t < self.settle_until {
+            return None;
         }
         if found.is_some() {
             self.last_seen = Some(self.t);

@@ -294,3 +294,18 @@ fn no_trip_in_the_circle_jog_push_and_wall_runs() {
     }
     assert_eq!(trips, 0, "faulted cycles");
 }
+
+/// A late cycle (the loop overran: the next cycle's dt covers the time that passed, and the plant
+/// moved on for all of it) is no encoder jump: the monitor scales what it expects by the cycle's
+/// length.
+#[test]
+fn late_cycles_on_the_circle_are_no_jump() {
+    let mut b = Bench::vca();
+    b.circle();
+    b.run(0.6);
+    for late in [0.005, 0.02, 0.05] {
+        let s = b.sup.cycle(&mut b.sim as &mut dyn Driver, late);
+        assert!(s.fault.is_none(), "a {late} s cycle: {:?}", s.fault);
+        assert_eq!(b.run(0.2), 0, "after a {late} s cycle");
+    }
+}
