@@ -18,6 +18,7 @@ mod load;
 mod offline_demo;
 mod operate;
 mod private;
+mod python_client;
 mod recording;
 mod refusals;
 mod security;

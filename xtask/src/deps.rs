@@ -7,13 +7,16 @@ use anyhow::bail;
 use crate::cmd;
 
 /// Debian packages the tests need: Mesa's CPU Vulkan (lavapipe) for offscreen wgpu rendering,
-/// Chromium with its matching ChromeDriver for the browser test, and the AVR toolchain and
-/// simavr for the firmware and the hardware-in-the-loop harness ([`AVR_PACKAGES`]).
+/// Chromium with its matching ChromeDriver for the browser test, Python with `venv` for the
+/// Python example client's test (`tests/python_client.rs`), and the AVR toolchain and simavr for
+/// the firmware and the hardware-in-the-loop harness ([`AVR_PACKAGES`]).
 const PACKAGES: &[&str] = &[
     "mesa-vulkan-drivers",
     "libvulkan1",
     "chromium",
     "chromium-driver",
+    "python3",
+    "python3-venv",
     "gcc-avr",
     "avr-libc",
     "binutils-avr",
