@@ -111,7 +111,7 @@ fn the_python_client_claims_jogs_streams_and_releases() {
         eprintln!("DELTA_SKIP_PYTHON is set: skipping the Python client's test");
         return;
     }
-    let python = python();
+    let interpreter = python();
     let server = Server::spawn(&[
         "serve",
         "--addr",
@@ -123,7 +123,7 @@ fn the_python_client_claims_jogs_streams_and_releases() {
     assert_eq!(server.token.as_deref(), Some(TOKEN));
     let csv = Path::new(env!("CARGO_TARGET_TMPDIR")).join("python-client-state.csv");
     let output = run(
-        Command::new(&python)
+        Command::new(interpreter)
             .arg(examples().join("test_client.py"))
             .args([
                 "--url",
@@ -142,7 +142,8 @@ fn the_python_client_claims_jogs_streams_and_releases() {
     let stdout = String::from_utf8_lossy(&output.stdout);
     assert!(
         output.status.success() && stdout.contains("every check passed"),
-        "examples/python/test_client.py failed: {}",
+        "examples/python/test_client.py failed (its CSV: {}): {}",
+        csv.display(),
         show(&output)
     );
     println!("{stdout}");
