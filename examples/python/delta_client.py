@@ -415,7 +415,9 @@ class DeltaClient:
         rows = 0
         async with self.subscribe() as states:
             first = await states.next(COMMAND_TIMEOUT)
-            end = first["t"] + seconds
+            # Less a microsecond, far below a loop period: `t` is a running sum, and a frame due
+            # exactly `seconds` after the first may read a hair early and make one row too many.
+            end = first["t"] + seconds - 1e-6
             state = first
             while state["t"] < end:
                 writer.writerow(csv_row(state))

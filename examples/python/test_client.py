@@ -45,6 +45,14 @@ def check(condition: bool, what: str) -> None:
         raise AssertionError(what)
 
 
+def unfaulted(state: dict) -> dict:
+    """The state, after checking that no fault is latched: a latched fault (the coils unpowered)
+    fails the check at once, with the server's reason, rather than after a wait's timeout."""
+    check(state.get("fault") is None, f"a fault is latched: {json.dumps(state.get('fault'))}")
+    check(not state.get("estop"), "the e-stop is latched")
+    return state
+
+
 def check_private(url: str) -> None:
     """Without the token, a private server refuses the state (401), over REST and WebSocket."""
     try:
@@ -87,6 +95,7 @@ def check_csv(path: str, hz: float, seconds: float) -> int:
                 continue
             value = float(row[i])
             check(math.isfinite(value), f"{name} = {row[i]}")
+        check(row[index["estop"]] == "False", f"the e-stop latched: {row}")
         for j in range(3):
             check(row[index[f"joint{j}_status"]] in STATUSES, f"status {row}")
         t_ns, seq, t = int(row[index["t_ns"]]), int(row[index["seq"]]), float(row[index["t"]])
@@ -110,7 +119,7 @@ async def session(url: str, token: str | None, csv_path: str) -> None:
         step(f"hello: server {hello['server']}, protocol {hello['protocol']}, driver {hello['driver']}")
 
         home = await client.wait_state(
-            lambda s: s["startup"] == "ready" and dc.settled(s, HOME_TOLERANCE),
+            lambda s: unfaulted(s)["startup"] == "ready" and dc.settled(s, HOME_TOLERANCE),
             30.0,
             f"the robot ready and settled within {HOME_TOLERANCE} m of home",
         )
@@ -138,7 +147,7 @@ async def session(url: str, token: str | None, csv_path: str) -> None:
         check(abs(goal[0] - before["target"][0] - JOG) < 1e-12, f"target {goal} after {before['target']}")
         check(goal[1:] == before["target"][1:], f"y, z unchanged: {goal}")
         after = await client.wait_state(
-            lambda s: s["target"] == goal and dc.settled(s, JOG_TOLERANCE),
+            lambda s: unfaulted(s)["target"] == goal and dc.settled(s, JOG_TOLERANCE),
             30.0,
             f"the end-effector within {JOG_TOLERANCE} m of {goal}",
         )
@@ -164,7 +173,7 @@ async def session(url: str, token: str | None, csv_path: str) -> None:
             else:
                 raise AssertionError(f"{bad} was accepted")
         state = await client.next_state()
-        check(state["target"] == goal, f"the refusals changed the target: {state['target']}")
+        check(unfaulted(state)["target"] == goal, f"the refusals changed the target: {state['target']}")
 
         ack = await client.release()
         check(ack["command"] == "release", f"release ack {ack}")
