@@ -109,7 +109,9 @@ impl Supervisor {
         };
         let on_board = self.loop_on_board();
         let actuation = match actuation {
-            Actuation::Pwm(command) if !on_board => Actuation::Pwm(
+            // Not in impedance mode: there the coils' current is the force the hand feels, and a
+            // 500 Hz buzz is what a hand feels best.
+            Actuation::Pwm(command) if !on_board && self.mode != Mode::Impedance => Actuation::Pwm(
                 self.test_signal
                     .apply(command, self.robot.electronics.pwm_max),
             ),

@@ -85,7 +85,9 @@ impl Thresholds {
         Self {
             jump_counts: jump_bound(accel_counts, dt, dt),
             accel_counts,
-            stuck_counts: 3.0,
+            // A healthy joint runs further behind its target the longer the loop's period (its PID
+            // acts once a period): 3 counts at 1 kHz, in proportion at slower rates.
+            stuck_counts: 3.0 * (dt / 1e-3).max(1.0),
             stop_counts: 12.0,
             moving_interval: 0.004,
             current_abs: 0.3,
