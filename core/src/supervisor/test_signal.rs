@@ -22,11 +22,14 @@
 //!
 //! **What it costs.** For the VCA robot, 9 PWM steps (3.5 % duty, ±0.11 A of steady current,
 //! ±80 mA at the sensor). Its torque averages out over two cycles, far faster than the joints
-//! move; the current limit's 3 ms filter
-//! passes a tenth of it (8 mA against a 0.3 A margin); the coil's heating grows by
-//! R·(80 mA)² ≈ 26 mW. The board's own loop (`--inner-loop board`) does not add it: there the
-//! board checks its own sensors. A robot whose coil cannot carry the swing within a cycle, or for
-//! which it would take more than a tenth of the PWM range, gets none (amplitude 0), and its stuck
+//! move; the current limit's 3 ms filter passes about a seventh of it (for a first-order mean
+//! updated once a 1 ms cycle, ±80 mA · 0.25/1.75 ≈ ±11 mA, against a 0.3 A margin); the coil's
+//! heating grows by R·(80 mA)² ≈ 26 mW. The board's own loop (`--inner-loop board`) does not add it: there the
+//! board checks its own sensors. Nor does impedance mode, where the coils' current is the force the
+//! hand feels (a 500 Hz buzz is what a hand feels best), nor the calibration sweep
+//! ([`Supervisor::without_test_signal`](super::Supervisor::without_test_signal)). A robot whose
+//! coil cannot carry the swing within a cycle, or for which it would take more than a tenth of the
+//! PWM range, gets none (amplitude 0), and its stuck
 //! sensor is left to the monitor's slower checks.
 
 use crate::driver::ActuatorCommand;
