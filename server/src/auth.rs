@@ -205,15 +205,20 @@ mod tests {
         assert!(!is_local_only(&"0.0.0.0:8080".parse().expect("addr")));
     }
 
-    #[test]
-    fn tokens_from_header_cookie_or_subprotocol() {
-        let a = Access::new(
+    /// Bound to every address, with the token `s3cret`.
+    fn shared_with_token() -> Access {
+        Access::new(
             &"0.0.0.0:1".parse().expect("addr"),
             Some("s3cret".into()),
             false,
             vec![],
         )
-        .expect("access");
+        .expect("access")
+    }
+
+    #[test]
+    fn tokens_from_header_cookie_or_subprotocol() {
+        let a = shared_with_token();
         assert!(!a.authorised(&headers(&[])));
         assert!(a.authorised(&headers(&[("authorization", "Bearer s3cret")])));
         assert!(!a.authorised(&headers(&[("authorization", "Bearer s3cre")])));
@@ -251,13 +256,7 @@ mod tests {
 
     #[test]
     fn a_shown_wrong_token_is_told_from_a_missing_one() {
-        let a = Access::new(
-            &"0.0.0.0:1".parse().expect("addr"),
-            Some("s3cret".into()),
-            false,
-            vec![],
-        )
-        .expect("access");
+        let a = shared_with_token();
         assert_eq!(a.check(&headers(&[])), TokenCheck::Missing);
         assert_eq!(
             a.check(&headers(&[("authorization", "Bearer nope")])),

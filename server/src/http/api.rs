@@ -93,11 +93,8 @@ pub async fn clear_faults(
     caller: Caller,
     body: axum::body::Bytes,
 ) -> Result<impl IntoResponse, ApiError> {
-    let filter: FaultFilter = if body.iter().all(u8::is_ascii_whitespace) {
-        FaultFilter::ALL
-    } else {
-        crate::json_body::parse(&body)?
-    };
+    // An empty body is the default filter: every fault.
+    let filter: FaultFilter = crate::json_body::parse_or_default(&body)?;
     commands::handle(
         &shared,
         &caller.who,
@@ -145,11 +142,7 @@ pub async fn claim(
     caller: Caller,
     body: axum::body::Bytes,
 ) -> Result<impl IntoResponse, ApiError> {
-    let claim: Claim = if body.iter().all(u8::is_ascii_whitespace) {
-        Claim::default()
-    } else {
-        crate::json_body::parse(&body)?
-    };
+    let claim: Claim = crate::json_body::parse_or_default(&body)?;
     commands::handle(
         &shared,
         &caller.who,
