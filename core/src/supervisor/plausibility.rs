@@ -213,6 +213,10 @@ pub struct Plausibility {
     t: f64,
     /// Simulated time of the last finding, s (what Reset asks).
     last_seen: Option<f64>,
+    /// The board's clock at the last telemetry judged, µs (a board driver's measurements only).
+    board_time_us: Option<u32>,
+    /// Time since the last measurement judged, over cycles that brought none new, s.
+    unjudged: f64,
 }
 
 /// A cycle longer than this many nominal periods restarts the monitor...
@@ -244,6 +248,8 @@ impl Plausibility {
             held_spring: [0.0; 3],
             t: 0.0,
             last_seen: None,
+            board_time_us: None,
+            unjudged: 0.0,
         }
     }
 
@@ -254,6 +260,8 @@ impl Plausibility {
 
     /// Forgets the history (after a gap in the measurements: a start-up, a fault).
     pub fn restart(&mut self) {
+        self.board_time_us = None;
+        self.unjudged = 0.0;
         self.joints = [Joint::default(); 3];
         self.held_mismatch = [0.0; 3];
         self.held_spring = [0.0; 3];
@@ -278,8 +286,18 @@ impl Plausibility {
 
     /// One cycle: the first implausibility found, if any.
     pub fn update(&mut self, inputs: &Inputs<'_>) -> Option<Finding> {
-        let dt = inputs.dt;
-        self.t += dt;
+        self.t += inputs.dt;
+        // A board's telemetry that has not moved on since last cycle (a link that brought no frame
+        // in time: a loaded PC, a pty's buffering) is the same reading again, not a sensor that
+        // stands still: it is not judged, and the next new one covers the time since the last one
+        // judged (a late cycle, if that is long).
+        let board_time = inputs.measurement.board_loop.map(|b| b.board_time_us);
+        if board_time.is_some() && board_time == self.board_time_us {
+            self.unjudged += inputs.dt;
+            return None;
+        }
+        self.board_time_us = board_time;
+        let dt = inputs.dt + std::mem::take(&mut self.unjudged);
         // A late cycle (the loop overran and this one covers the time that passed) is a gap in the
         // measurements: what the monitor knew of rates and runs no longer holds. It starts over, as
         // after a start-up, and lets the joints catch up with what their targets did meanwhile (a
@@ -287,6 +305,7 @@ impl Plausibility {
         // it judges again. The loop counts the overrun.
         if dt > LATE * self.period {
             self.restart();
+            self.board_time_us = board_time;
             self.settle_until = self.t + LATE_SETTLE;
             return None;
         }

@@ -309,3 +309,90 @@ fn late_cycles_on_the_circle_are_no_jump() {
         assert_eq!(b.run(0.2), 0, "after a {late} s cycle");
     }
 }
+
+/// The simulator behind a link whose telemetry sometimes does not arrive in time: every
+/// `every` cycles, `late` cycles in a row get the last frame again (its board clock unchanged)
+/// while the plant moves on, as the serial driver does on a loaded PC.
+struct LateLink {
+    sim: SimDriver,
+    last: Option<crate::driver::Measurement>,
+    cycle: u32,
+    every: u32,
+    late: u32,
+}
+
+impl Driver for LateLink {
+    fn info(&self) -> crate::driver::DriverInfo {
+        self.sim.info()
+    }
+
+    fn read(
+        &mut self,
+        period: f64,
+    ) -> Result<crate::driver::Measurement, crate::driver::DriverError> {
+        let mut m = self.sim.read(period)?;
+        self.cycle += 1;
+        if let Some(last) = self.last.filter(|_| self.cycle % self.every < self.late) {
+            return Ok(last);
+        }
+        m.board_loop = Some(crate::driver::BoardLoop {
+            board_time_us: self.cycle * 1000,
+            ..Default::default()
+        });
+        self.last = Some(m);
+        Ok(m)
+    }
+
+    fn write(
+        &mut self,
+        command: &crate::driver::ActuatorCommand,
+    ) -> Result<(), crate::driver::DriverError> {
+        self.sim.write(command)
+    }
+
+    fn sim(&mut self) -> Option<&mut dyn SimControls> {
+        self.sim.sim()
+    }
+}
+
+/// A frame that comes again (no new telemetry this cycle) is no stuck sensor, though its ADC
+/// count stands still through the test signal's swings; a stuck sensor still is, between them.
+#[test]
+fn telemetry_that_comes_late_is_not_judged_again_but_a_stuck_sensor_still_is() {
+    let robot = RobotDescription::vca_delta();
+    let mut sup = Supervisor::new(&robot).expect("supervisor");
+    let mut link = LateLink {
+        sim: SimDriver::new(&robot),
+        last: None,
+        cycle: 0,
+        every: 200,
+        late: 6,
+    };
+    let cycle = |sup: &mut Supervisor, link: &mut LateLink| {
+        let s = sup.cycle(link as &mut dyn Driver, DT);
+        s.fault.map(|f| f.message)
+    };
+    for _ in 0..1500 {
+        assert_eq!(cycle(&mut sup, &mut link), None, "power-on");
+    }
+    sup.apply(
+        Command::Trajectory(TrajectoryRequest::Circle {
+            center: None,
+            radius: 0.004,
+            period: 0.5,
+            revolutions: None,
+        }),
+        &mut link,
+    )
+    .expect("accepted");
+    for n in 0..3000 {
+        assert_eq!(cycle(&mut sup, &mut link), None, "cycle {n} of the circle");
+    }
+    sup.apply(
+        Command::Inject(InjectedFault::CurrentSensorStuck { joint: 0 }),
+        &mut link,
+    )
+    .expect("accepted");
+    let caught = (1..=400).find(|_| cycle(&mut sup, &mut link).is_some());
+    assert!(caught.is_some(), "the stuck sensor was not caught");
+}
