@@ -212,3 +212,62 @@ fn a_client_that_does_not_read_is_still_heard() {
     );
     drop(socket);
 }
+
+/// `?encoding=msgpack`: every frame the server sends is binary MessagePack with the JSON's fields,
+/// and JSON commands are answered in it.
+#[test]
+fn msgpack_frames_carry_the_json_fields_and_commands_are_answered_in_it() {
+    use delta_core::protocol::{Encoding, ServerMessage};
+
+    let server = Server::start();
+    let mut packed = crate::common::ws::connect(&format!("{}?encoding=msgpack", server.ws_url()));
+    let binary = |socket: &mut Socket| loop {
+        match socket.read().expect("read") {
+            Message::Binary(bytes) => return Encoding::Msgpack.decode(&bytes).expect("decodes"),
+            Message::Ping(_) | Message::Pong(_) => continue,
+            other => panic!("not a binary frame: {other:?}"),
+        }
+    };
+    let ServerMessage::Hello(hello) = binary(&mut packed) else {
+        panic!("no hello first");
+    };
+    assert_eq!(hello.robot.name, "vca-delta");
+    let state = loop {
+        if let ServerMessage::State(state) = binary(&mut packed) {
+            break state;
+        }
+    };
+    assert!(state.joints.iter().all(|j| j.theta.is_finite()));
+
+    // The same fields as a JSON client's state frame.
+    let mut text = connect(&server);
+    let json = next_of(&mut text, "state");
+    let generic = next_of(&mut packed, "state");
+    let keys = |v: &serde_json::Value| {
+        let mut k: Vec<String> = v.as_object().expect("object").keys().cloned().collect();
+        k.sort();
+        k
+    };
+    assert_eq!(keys(&generic), keys(&json));
+    assert_eq!(keys(&generic["joints"][0]), keys(&json["joints"][0]));
+
+    send(&mut packed, r#"{"type": "jog", "dz": 0.001}"#);
+    let ack = next_of(&mut packed, "ack");
+    assert_eq!(ack["command"], "jog", "{ack}");
+    send(&mut packed, "not json");
+    let error = next_of(&mut packed, "error");
+    assert!(error["message"].as_str().is_some_and(|m| !m.is_empty()));
+}
+
+#[test]
+fn an_unknown_encoding_is_refused_naming_the_ones_there_are() {
+    let server = Server::start();
+    let refused =
+        crate::common::ws::connect_with(&format!("{}?encoding=xml", server.ws_url()), &[]);
+    let Err(tungstenite::Error::Http(response)) = refused else {
+        panic!("connected: {refused:?}");
+    };
+    assert_eq!(response.status().as_u16(), 400);
+    let body = String::from_utf8_lossy(response.body().as_deref().unwrap_or_default()).to_string();
+    assert!(body.contains("json") && body.contains("msgpack"), "{body}");
+}

@@ -12,7 +12,7 @@
 //! `disconnected` and redials, so a robot that went away is never silently replaced by a
 //! simulated one.
 
-use delta_core::protocol::{ClientMessage, ServerMessage};
+use delta_core::protocol::{ClientMessage, Encoding, ServerMessage};
 use ewebsock::{WsEvent, WsMessage, WsReceiver, WsSender};
 
 pub use crate::offline_demo::FALLBACK_AFTER_S;
@@ -316,7 +316,10 @@ impl Live {
                     self.set_status(LinkStatus::Connected, &mut incoming);
                 }
                 WsEvent::Message(WsMessage::Text(text)) => incoming.push(parse_frame(&text)),
-                WsEvent::Message(other) => log::debug!("ignoring a non-text frame: {other:?}"),
+                WsEvent::Message(WsMessage::Binary(bytes)) => {
+                    incoming.push(parse_binary_frame(&bytes));
+                }
+                WsEvent::Message(other) => log::debug!("ignoring a control frame: {other:?}"),
                 WsEvent::Error(e) => {
                     log::warn!("connection to {}: {e}", self.url);
                     self.last_error = Some(e);
@@ -426,6 +429,21 @@ pub fn parse_frame(text: &str) -> Incoming {
             }
             Incoming::Unreadable {
                 kind,
+                error: e.to_string(),
+            }
+        }
+    }
+}
+
+/// Parses one server binary frame (`?encoding=msgpack`: MessagePack with the JSON's fields), as
+/// [`parse_frame`] does a text one.
+pub fn parse_binary_frame(bytes: &[u8]) -> Incoming {
+    match Encoding::Msgpack.decode(bytes) {
+        Ok(message) => Incoming::Message(Box::new(message)),
+        Err(e) => {
+            log::warn!("ignoring a binary frame: {e}");
+            Incoming::Unreadable {
+                kind: None,
                 error: e.to_string(),
             }
         }

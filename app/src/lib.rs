@@ -54,4 +54,4 @@ pub use connection::{Connection, LinkStatus};
 pub use web::start;
 
 /// Where the native app looks for the server unless told otherwise.
-pub const DEFAULT_SERVER: &str = "ws://127.0.0.1:8080/ws";
+pub const DEFAULT_SERVER: &str = "ws://127.0.0.1:8080/ws?encoding=msgpack";

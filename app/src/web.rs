@@ -67,7 +67,8 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
         .await
 }
 
-/// `ws(s)://<this page's host>/ws`.
+/// `ws(s)://<this page's host>/ws?encoding=msgpack`: binary frames, which the page decodes without
+/// parsing decimal numbers (a third fewer bytes too).
 fn server_url() -> Result<String, JsValue> {
     let location = web_sys::window().ok_or("no window")?.location();
     let scheme = if location.protocol()? == "https:" {
@@ -75,7 +76,10 @@ fn server_url() -> Result<String, JsValue> {
     } else {
         "ws:"
     };
-    Ok(format!("{scheme}//{}/ws", location.host()?))
+    Ok(format!(
+        "{scheme}//{}/ws?encoding=msgpack",
+        location.host()?
+    ))
 }
 
 /// True when the page's query names `demo` (`?demo`, `?demo=1`, `?x=y&demo`).

@@ -7,7 +7,8 @@ Two ways in, as the server offers them (docs/SERVER.md):
   ``state`` frames at the asked-for rate; every command sent is answered, in order, by an ``ack``
   or an ``error`` frame. :meth:`DeltaClient.command` waits for that answer and raises
   :class:`CommandRefused` on an ``error``. ``claim``, ``jog``, ``target``, ``home``, ``estop``,
-  ``reset`` and ``release`` are thin wrappers of it.
+  ``reset`` and ``release`` are thin wrappers of it. ``connect(..., encoding="msgpack")`` asks for
+  MessagePack binary frames (needs ``msgpack``) with the same fields, decoded to the same dicts.
 * :class:`RestClient`, over HTTP with the standard library only (``urllib``): ``GET /api/state``
   and the other routes, ``POST`` commands; a refusal raises :class:`HttpError`.
 
@@ -26,6 +27,7 @@ Command line (``python delta_client.py --help``)::
     python delta_client.py state                       # GET /api/state, printed as JSON
     python delta_client.py jog 0.002 0 0 --claim me    # claim, jog +2 mm in x, wait, release
     python delta_client.py stream --seconds 2 --out state.csv
+    python delta_client.py stream --seconds 2 --encoding msgpack --out state.csv
 """
 
 from __future__ import annotations
@@ -108,11 +110,19 @@ class ConnectionLost(DeltaError):
 # --- helpers --------------------------------------------------------------------------------------
 
 
-def ws_url(base: str, hz: float | None = None, traces: bool = False) -> str:
+ENCODINGS = ("json", "msgpack")
+
+
+def ws_url(
+    base: str, hz: float | None = None, traces: bool = False, encoding: str = "json"
+) -> str:
     """The WebSocket URL for a server at ``base`` (``http://HOST:PORT``, or already ``ws://...``).
 
-    ``hz`` asks for that state rate (1 to the loop rate; the server's default is 60).
+    ``hz`` asks for that state rate (1 to the loop rate; the server's default is 60); ``encoding``
+    ``"msgpack"`` for MessagePack binary frames with the same fields (needs ``msgpack``).
     """
+    if encoding not in ENCODINGS:
+        raise ValueError(f"encoding must be one of {ENCODINGS}, not {encoding!r}")
     parts = urllib.parse.urlsplit(base)
     scheme = {"http": "ws", "https": "wss"}.get(parts.scheme, parts.scheme)
     path = parts.path.rstrip("/")
@@ -123,6 +133,8 @@ def ws_url(base: str, hz: float | None = None, traces: bool = False) -> str:
         query["hz"] = f"{hz:g}"
     if traces:
         query["traces"] = "true"
+    if encoding != "json":
+        query["encoding"] = encoding
     return urllib.parse.urlunsplit(
         (scheme, parts.netloc, path, urllib.parse.urlencode(query), "")
     )
@@ -254,9 +266,7 @@ class DeltaClient:
 
         try:
             async for raw in self._socket:
-                if isinstance(raw, bytes):
-                    continue
-                self._dispatch(json.loads(raw))
+                self._dispatch(decode_frame(raw))
             self.closed_reason = _close_reason(self._socket)
         except ConnectionClosed as e:
             self.closed_reason = f"the connection closed ({e})"
@@ -442,6 +452,16 @@ class DeltaClient:
         await self.close()
 
 
+def decode_frame(raw: str | bytes) -> dict[str, Any]:
+    """One server frame as a dict: a text frame is JSON, a binary one MessagePack (the server
+    sends binary only to a client that asked for ``encoding="msgpack"``)."""
+    if isinstance(raw, bytes):
+        import msgpack
+
+        return msgpack.unpackb(raw, raw=False)
+    return json.loads(raw)
+
+
 def _close_reason(socket: Any) -> str:
     code = getattr(socket, "close_code", None)
     reason = getattr(socket, "close_reason", None)
@@ -453,13 +473,15 @@ async def connect(
     token: str | None = None,
     hz: float | None = None,
     open_timeout: float = 10.0,
+    encoding: str = "json",
 ) -> DeltaClient:
     """Connects to the server at ``url`` (``http://HOST:PORT`` or a ``ws://.../ws`` URL), with the
-    ``token`` where one is needed and the state rate ``hz`` (default: the server's, 60 Hz), and
+    ``token`` where one is needed, the state rate ``hz`` (default: the server's, 60 Hz) and the
+    frames' ``encoding`` (``"json"``, or ``"msgpack"``: the same fields, a third fewer bytes), and
     waits for its ``hello``.
 
     Raises :class:`HttpError` when the upgrade is refused (401 without the right token, 403 from a
-    refused origin, 422 for a bad ``hz``, 429 locked out).
+    refused origin, 422 for a bad ``hz``, 400 for an unknown encoding, 429 locked out).
     """
     from websockets.asyncio.client import connect as ws_connect
     from websockets.exceptions import InvalidStatus
@@ -467,7 +489,7 @@ async def connect(
     protocols = [f"{SUBPROTOCOL_PREFIX}{token}"] if token else None
     try:
         socket = await ws_connect(
-            ws_url(url, hz),
+            ws_url(url, hz, encoding=encoding),
             subprotocols=protocols,
             open_timeout=open_timeout,
             max_size=4 * 1024 * 1024,  # the hello carries the whole robot description
@@ -478,7 +500,7 @@ async def connect(
         body = e.response.body.decode("utf-8", "replace") if e.response.body else ""
         raise HttpError(e.response.status_code, _error_text(body)) from None
     try:
-        hello = json.loads(await asyncio.wait_for(socket.recv(), open_timeout))
+        hello = decode_frame(await asyncio.wait_for(socket.recv(), open_timeout))
     except BaseException:
         await socket.close()
         raise
@@ -587,6 +609,10 @@ def _parser() -> argparse.ArgumentParser:
     stream.add_argument("--seconds", type=float, default=1.0, help="loop time to record, s (default 1)")
     stream.add_argument("--hz", type=float, help="state rate, Hz (default: the server's, 60)")
     stream.add_argument("--out", default="-", help="the CSV file (default: standard output)")
+    stream.add_argument(
+        "--encoding", choices=ENCODINGS, default="json",
+        help="the frames' encoding on the WebSocket (default json; msgpack needs the msgpack package)",
+    )
     return parser
 
 
@@ -617,7 +643,7 @@ async def _jog(args: argparse.Namespace) -> None:
 
 
 async def _stream(args: argparse.Namespace) -> None:
-    async with await connect(args.url, args.token, hz=args.hz) as client:
+    async with await connect(args.url, args.token, hz=args.hz, encoding=args.encoding) as client:
         if args.out == "-":
             rows = await client.stream_csv(sys.stdout, args.seconds)
         else:

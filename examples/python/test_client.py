@@ -130,6 +130,23 @@ async def session(url: str, token: str | None, csv_path: str) -> None:
         await client.wait_state(lambda s: s.get("operator") == NAME, 10.0, f"operator {NAME}")
         step(f"claimed as {NAME}")
 
+        # The same frames in MessagePack: the same fields, and its commands answered in it.
+        async with await dc.connect(url, token, hz=hz, encoding="msgpack") as packed:
+            check(packed.hello["robot"] == hello["robot"], "the MessagePack hello's robot")
+            frame = await packed.next_state()
+            check(sorted(frame) == sorted(client.state), f"MessagePack state fields {sorted(frame)}")
+            check(
+                sorted(frame["joints"][0]) == sorted(client.state["joints"][0]),
+                "MessagePack joint fields",
+            )
+            try:
+                await packed.command({"type": "fly"})
+            except dc.CommandRefused as e:
+                check("fly" in e.message, f"MessagePack error frame {e}")
+            else:
+                raise AssertionError("an unknown command was accepted over MessagePack")
+            step(f"MessagePack frames: {len(frame)} fields like JSON's, errors answered in it")
+
         # Anyone else is refused while this client holds control.
         async with await dc.connect(url, token) as other:
             try:
@@ -202,6 +219,12 @@ def command_line(url: str, token: str | None, directory: str) -> None:
         rows = list(csv.reader(f))
     check(rows[0] == dc.CSV_COLUMNS and 5 <= len(rows) - 1 <= 12, f"{len(rows) - 1} rows at 20 Hz")
     step(f"the command line: state, and stream 0.5 s at 20 Hz: {len(rows) - 1} rows")
+    done = run("stream", "--seconds", "0.5", "--hz", "20", "--encoding", "msgpack", "--out", out)
+    check(done.returncode == 0, f"stream --encoding msgpack: {done.stderr}")
+    with open(out, newline="", encoding="utf-8") as f:
+        packed = list(csv.reader(f))
+    check(packed[0] == dc.CSV_COLUMNS and 5 <= len(packed) - 1 <= 12, f"{len(packed) - 1} rows")
+    step(f"stream --encoding msgpack 0.5 s at 20 Hz: {len(packed) - 1} rows")
 
 
 def main() -> int:

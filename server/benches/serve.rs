@@ -1,8 +1,14 @@
 //! How the server holds up with people watching: the loop's period with 0 and 50 clients, how old a
 //! state is when a client gets it, the jog-to-state round trip, and the server's CPU and memory.
 //!
+//! At 50 clients × 1 kHz it measures both encodings of the stream (`?encoding=json` and `msgpack`)
+//! and, where the peers' scripts are beside the checkout (`../shared/anchors/floor/run.py`, or
+//! `DELTA_ANCHORS` naming that folder), the bare-socket floor in the same run: 50 loopback clients fed
+//! one plain `send()` of 600 B each per millisecond, no framing, no encoding; each encoding's CPU is
+//! printed as a multiple of it (issue 15's goal: ≤ 1.15×).
+//!
 //! `cargo bench -p delta-server --bench serve` (or `cargo xtask bench`) starts the release server on
-//! loopback and prints a table. It takes about three minutes.
+//! loopback and prints a table. It takes about four minutes.
 
 use std::net::TcpStream;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -30,6 +36,35 @@ fn number(text: &str, key: &str) -> Option<u64> {
     digits.parse().ok()
 }
 
+/// `t_ns` out of a MessagePack state frame without decoding the rest: the key's fixstr, then its
+/// unsigned integer.
+fn packed_t_ns(bytes: &[u8]) -> Option<u64> {
+    const KEY: &[u8] = b"\xa4t_ns";
+    let at = bytes.windows(KEY.len()).position(|w| w == KEY)? + KEY.len();
+    let rest = bytes.get(at..)?;
+    let be = |n: usize| {
+        rest.get(1..=n)
+            .map(|b| b.iter().fold(0u64, |v, &x| v << 8 | u64::from(x)))
+    };
+    match *rest.first()? {
+        m @ 0..=0x7f => Some(u64::from(m)),
+        0xcc => be(1),
+        0xcd => be(2),
+        0xce => be(4),
+        0xcf => be(8),
+        _ => None,
+    }
+}
+
+/// A frame's `t_ns`, in either encoding.
+fn frame_t_ns(message: &Message) -> Option<u64> {
+    match message {
+        Message::Text(text) => number(text, "\"t_ns\""),
+        Message::Binary(bytes) => packed_t_ns(bytes),
+        _ => None,
+    }
+}
+
 type Socket = WebSocket<MaybeTlsStream<TcpStream>>;
 
 fn connect(url: &str) -> Socket {
@@ -37,9 +72,9 @@ fn connect(url: &str) -> Socket {
     socket
 }
 
-/// `CLIENTS` viewers at `hz` for `seconds`; returns every state's age at arrival, µs.
-fn viewers(server: &Server, hz: u32, seconds: u64) -> Vec<f64> {
-    let url = server.ws(&format!("/ws?hz={hz}"));
+/// `CLIENTS` viewers at `hz` in `encoding` for `seconds`; returns every state's age at arrival, µs.
+fn viewers(server: &Server, hz: u32, encoding: &str, seconds: u64) -> Vec<f64> {
+    let url = server.ws(&format!("/ws?hz={hz}&encoding={encoding}"));
     let ages = Arc::new(Mutex::new(Vec::new()));
     let done = Arc::new(AtomicBool::new(false));
     let threads: Vec<_> = (0..CLIENTS)
@@ -51,8 +86,8 @@ fn viewers(server: &Server, hz: u32, seconds: u64) -> Vec<f64> {
                     let mut socket = connect(&url);
                     let mut mine = Vec::new();
                     while !done.load(Ordering::Relaxed) {
-                        if let Ok(Message::Text(text)) = socket.read()
-                            && let Some(t) = number(&text, "\"t_ns\"")
+                        if let Ok(message) = socket.read()
+                            && let Some(t) = frame_t_ns(&message)
                         {
                             mine.push(now_ns().saturating_sub(t) as f64 / 1e3);
                         }
@@ -127,6 +162,14 @@ fn loop_row(name: &str, m: &serde_json::Value) {
 fn main() {
     // `cargo test --all-targets` runs bench binaries too, without `--bench`: measure only when asked.
     if !std::env::args().any(|a| a == "--bench") {
+        // What it can check without measuring: the client's cheap `t_ns` reader, on a real frame.
+        let state = delta_core::protocol::State {
+            t_ns: 1_766_000_000_123_456_789,
+            ..Default::default()
+        };
+        let message = delta_core::protocol::ServerMessage::State(state);
+        let packed = delta_core::protocol::Encoding::Msgpack.encode(&message);
+        assert_eq!(packed_t_ns(&packed), Some(1_766_000_000_123_456_789));
         println!("benchmark: run it with `cargo bench` (or `cargo xtask bench`)");
         return;
     }
@@ -156,13 +199,22 @@ fn main() {
     );
     drop(idle);
 
-    for (hz, phase) in [(60, seconds), (1000, seconds.min(20))] {
+    let fast = seconds.min(20);
+    let mut at_1khz = Vec::new();
+    for (hz, encoding, phase) in [
+        (60, "json", seconds),
+        (1000, "json", fast),
+        (1000, "msgpack", fast),
+    ] {
         let server = Server::start(&[]);
         let pid = server.child.id();
         std::thread::sleep(Duration::from_secs(1));
         let cpu0 = cpu_seconds(pid);
-        let mut ages = viewers(&server, hz, phase);
+        let mut ages = viewers(&server, hz, encoding, phase);
         let cpu = (cpu_seconds(pid) - cpu0) / phase as f64;
+        if hz == 1000 {
+            at_1khz.push((encoding, cpu));
+        }
         if hz == 60 {
             loop_row(
                 &format!("1 kHz, {CLIENTS} clients at 60 Hz (µs)"),
@@ -171,7 +223,7 @@ fn main() {
         }
         ages.sort_by(f64::total_cmp);
         println!(
-            "| state age at the client, {CLIENTS} × {hz} Hz (µs) | {:.0} | {:.0} | {:.0} | {:.0} | {} frames |",
+            "| state age at the client, {CLIENTS} × {hz} Hz {encoding} (µs) | {:.0} | {:.0} | {:.0} | {:.0} | {} frames |",
             quantile(&ages, 0.5),
             quantile(&ages, 0.99),
             quantile(&ages, 0.999),
@@ -179,13 +231,13 @@ fn main() {
             ages.len()
         );
         println!(
-            "| server CPU, {CLIENTS} × {hz} Hz | {:.1}% of a core | | | | RSS {:.1} MB |",
+            "| server CPU, {CLIENTS} × {hz} Hz {encoding} | {:.1}% of a core | | | | RSS {:.1} MB |",
             cpu * 100.0,
             rss_mb(pid)
         );
         let [p50, p99] = [0.5, 0.99].map(|q| quantile(&ages, q));
         println!(
-            "@figure\tstate age at the client, {CLIENTS} × {hz} Hz\tp50 {p50:.0} µs, p99 {p99:.0} µs\tp99 < 3000 µs"
+            "@figure\tstate age at the client, {CLIENTS} × {hz} Hz {encoding}\tp50 {p50:.0} µs, p99 {p99:.0} µs\tp99 < 3000 µs"
         );
         let goal = if hz == 60 {
             "< 5% of a core (issue 15)"
@@ -193,11 +245,13 @@ fn main() {
             "≤ 1.15× the bare-socket floor in the same run (issue 15)"
         };
         println!(
-            "@figure\tserver CPU, {CLIENTS} × {hz} Hz\t{:.1}% of a core, RSS {:.1} MB\t{goal}",
+            "@figure\tserver CPU, {CLIENTS} × {hz} Hz {encoding}\t{:.1}% of a core, RSS {:.1} MB\t{goal}",
             cpu * 100.0,
             rss_mb(pid)
         );
     }
+
+    floor_row(fast, &at_1khz);
 
     // Jog to state: a jog over the WebSocket, until a state frame shows the new target.
     let server = Server::start(&[]);
@@ -249,4 +303,50 @@ fn main() {
         quantile(&trips, 0.5),
         quantile(&trips, 0.99)
     );
+}
+
+/// The bare-socket floor at 50 clients × 1 kHz, run now (so on the same machine in the same state),
+/// and each encoding's CPU at that load as a multiple of it; a note where the script is not here.
+fn floor_row(seconds: u64, at_1khz: &[(&str, f64)]) {
+    let anchors = std::env::var_os("DELTA_ANCHORS").map_or_else(
+        || std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/anchors"),
+        std::path::PathBuf::from,
+    );
+    let script = anchors.join("floor/run.py");
+    if !script.is_file() {
+        println!(
+            "| bare-socket floor, {CLIENTS} × 1 kHz | not measured: no {} | | | | |",
+            script.display()
+        );
+        return;
+    }
+    let output = std::process::Command::new("python3")
+        .arg(&script)
+        .args(["--n", &CLIENTS.to_string(), "--rate", "1000", "--seconds"])
+        .arg(seconds.to_string())
+        .output();
+    let floor = output
+        .ok()
+        .and_then(|o| serde_json::from_slice::<serde_json::Value>(&o.stdout).ok())
+        .and_then(|v| v["sender_cpu_pct"].as_f64());
+    let Some(floor) = floor else {
+        println!(
+            "| bare-socket floor, {CLIENTS} × 1 kHz | {} failed | | | | |",
+            script.display()
+        );
+        return;
+    };
+    println!(
+        "| bare-socket floor, {CLIENTS} × 1 kHz | {floor:.1}% of a core | | | | 600 B per send(), no framing |"
+    );
+    for (encoding, cpu) in at_1khz {
+        let ratio = cpu * 100.0 / floor;
+        println!(
+            "| server CPU / floor, {CLIENTS} × 1 kHz {encoding} | {ratio:.2}× | | | | goal ≤ 1.15× |"
+        );
+        println!(
+            "@figure\tserver CPU / bare-socket floor, {CLIENTS} × 1 kHz {encoding}\t{ratio:.2}× ({:.1}% / {floor:.1}%)\t≤ 1.15× (issue 15)",
+            cpu * 100.0
+        );
+    }
 }

@@ -1,5 +1,5 @@
-//! State streams: one task per requested rate serialises each state due at that rate once and
-//! broadcasts the frame to every client at that rate. Live, the states due are loop samples picked in
+//! State streams: one task per requested rate and encoding serialises each state due at that rate
+//! once and broadcasts the frame to every client at that rate in that encoding. Live, the states due are loop samples picked in
 //! loop time; in a replay, the replay's present state on a clock. A client too slow to take its
 //! frames falls behind in the broadcast and loses the oldest ones (it is told how many); nobody else,
 //! and never the control loop, waits for it.
@@ -8,8 +8,8 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use axum::extract::ws::Utf8Bytes;
-use delta_core::protocol::{ServerMessage, State};
+use axum::extract::ws::{Message, Utf8Bytes};
+use delta_core::protocol::{Encoding, ServerMessage, State};
 use tokio::sync::broadcast;
 use tokio::sync::broadcast::error::RecvError;
 use tokio::time::MissedTickBehavior;
@@ -20,19 +20,28 @@ use crate::source::Source;
 /// Frames buffered per client before the oldest are dropped for it.
 const FRAMES_BUFFERED: usize = 16;
 
-/// A serialised server message.
-pub type Frame = Utf8Bytes;
+/// A serialised server message: a text frame in JSON, a binary one in MessagePack (cheap to clone:
+/// every client at a rate shares one buffer).
+pub type Frame = Message;
 
-/// Serialises a server message (our own types always serialise).
-pub fn frame(message: &ServerMessage) -> Frame {
-    Utf8Bytes::from(serde_json::to_string(message).unwrap_or_default())
+/// Serialises a server message in `encoding` (our own types always serialise).
+pub fn frame(message: &ServerMessage, encoding: Encoding) -> Frame {
+    match encoding {
+        Encoding::Json => Message::Text(Utf8Bytes::from(
+            serde_json::to_string(message).unwrap_or_default(),
+        )),
+        Encoding::Msgpack => Message::Binary(encoding.encode(message).into()),
+    }
 }
+
+/// A broadcaster's key: the rate in mHz, and the encoding.
+type Key = (u64, Encoding);
 
 /// The per-rate broadcasters.
 pub struct Hub {
     source: Source,
     clients: Arc<Clients>,
-    rates: Mutex<HashMap<u64, broadcast::Sender<Frame>>>,
+    rates: Mutex<HashMap<Key, broadcast::Sender<Frame>>>,
 }
 
 impl Hub {
@@ -45,9 +54,10 @@ impl Hub {
         })
     }
 
-    /// State frames at `hz`, from a broadcaster shared with every other client at that rate.
-    pub fn subscribe(self: &Arc<Self>, hz: f64) -> broadcast::Receiver<Frame> {
-        let key = (hz * 1000.0).round() as u64;
+    /// State frames at `hz` in `encoding`, from a broadcaster shared with every other client at
+    /// that rate and encoding.
+    pub fn subscribe(self: &Arc<Self>, hz: f64, encoding: Encoding) -> broadcast::Receiver<Frame> {
+        let key = ((hz * 1000.0).round() as u64, encoding);
         let mut rates = self
             .rates
             .lock()
@@ -62,7 +72,7 @@ impl Hub {
         rx
     }
 
-    async fn broadcast(self: Arc<Self>, key: u64, hz: f64, tx: broadcast::Sender<Frame>) {
+    async fn broadcast(self: Arc<Self>, key: Key, hz: f64, tx: broadcast::Sender<Frame>) {
         match &self.source {
             Source::Live(_) => self.clone().from_loop(key, hz, tx).await,
             Source::Replay(_) => self.clone().from_replay(key, hz, tx).await,
@@ -73,7 +83,7 @@ impl Hub {
     /// loop time. So a stream at the loop's rate carries every sample and a slower one evenly spaced
     /// samples, whatever the jitter in when the loop publishes (a timer of the stream's own, out of
     /// phase with the loop, would skip some samples and find others twice).
-    async fn from_loop(self: Arc<Self>, key: u64, hz: f64, tx: broadcast::Sender<Frame>) {
+    async fn from_loop(self: Arc<Self>, key: Key, hz: f64, tx: broadcast::Sender<Frame>) {
         let mut samples = self.source.samples();
         let mut pace = Pace::new(1.0 / hz);
         loop {
@@ -89,13 +99,13 @@ impl Hub {
             if self.retire_if_unwatched(key, &tx) {
                 return;
             }
-            self.send(&tx, &state);
+            self.send(key, &tx, &state);
         }
     }
 
     /// Replay: the replay moves at its own speed and may pause, so the stream ticks at its rate
     /// on the clock and sends the replay's present state whenever it has moved.
-    async fn from_replay(self: Arc<Self>, key: u64, hz: f64, tx: broadcast::Sender<Frame>) {
+    async fn from_replay(self: Arc<Self>, key: Key, hz: f64, tx: broadcast::Sender<Frame>) {
         let mut ticker = tokio::time::interval(Duration::from_secs_f64(1.0 / hz));
         ticker.set_missed_tick_behavior(MissedTickBehavior::Skip);
         let mut last_seq = None;
@@ -109,12 +119,12 @@ impl Hub {
                 continue;
             }
             last_seq = Some(state.seq);
-            self.send(&tx, &state);
+            self.send(key, &tx, &state);
         }
     }
 
     /// Removes the broadcaster for `key` once no client listens; says whether it did.
-    fn retire_if_unwatched(&self, key: u64, tx: &broadcast::Sender<Frame>) -> bool {
+    fn retire_if_unwatched(&self, key: Key, tx: &broadcast::Sender<Frame>) -> bool {
         if tx.receiver_count() > 0 {
             return false;
         }
@@ -130,11 +140,12 @@ impl Hub {
         true
     }
 
-    /// Serialises `state`, with who holds control now, once for every client at this rate.
-    fn send(&self, tx: &broadcast::Sender<Frame>, state: &State) {
+    /// Serialises `state`, with who holds control now, once for every client at this rate and
+    /// encoding.
+    fn send(&self, key: Key, tx: &broadcast::Sender<Frame>, state: &State) {
         let mut state = state.clone();
         state.operator = self.clients.operator();
-        let _ = tx.send(frame(&ServerMessage::State(state)));
+        let _ = tx.send(frame(&ServerMessage::State(state), key.1));
     }
 }
 

@@ -40,11 +40,13 @@ pub fn connect(url: &str) -> Socket {
     connect_with(url, &[]).expect("connect")
 }
 
-/// The next text frame, parsed.
+/// The next frame, parsed: a text frame as JSON, a binary one (`?encoding=msgpack`) as MessagePack,
+/// into the same value.
 pub fn next(socket: &mut Socket) -> Value {
     loop {
         match socket.read().expect("read") {
             Message::Text(text) => return serde_json::from_str(&text).expect("JSON frame"),
+            Message::Binary(bytes) => return rmp_serde::from_slice(&bytes).expect("MessagePack"),
             Message::Ping(_) | Message::Pong(_) => continue,
             other => panic!("unexpected frame {other:?}"),
         }

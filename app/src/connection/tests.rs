@@ -138,3 +138,25 @@ fn a_refused_dial_schedules_a_retry() {
         "nothing goes out while disconnected"
     );
 }
+
+/// `?encoding=msgpack` (the app's default URLs): a binary frame is read as its JSON twin is, and
+/// one that is not MessagePack is dropped like an unreadable text frame.
+#[test]
+fn binary_frames_are_messagepack() {
+    let ack = ServerMessage::Ack(delta_core::protocol::Ack {
+        command: delta_core::protocol::CommandKind::Jog,
+        target: [0.0, 0.0, 0.16],
+        clamped: false,
+    });
+    let Incoming::Message(message) = parse_binary_frame(&Encoding::Msgpack.encode(&ack)) else {
+        panic!("refused")
+    };
+    assert_eq!(*message, ack);
+    for bad in [&b""[..], &[0xc1], b"{\"type\":\"ack\"}"] {
+        assert!(
+            matches!(parse_binary_frame(bad), Incoming::Unreadable { .. }),
+            "{bad:?}"
+        );
+    }
+    assert!(crate::DEFAULT_SERVER.ends_with("?encoding=msgpack"));
+}

@@ -16,6 +16,7 @@
 //! - [`stream`]: what the server sends on a WebSocket.
 
 pub mod command;
+pub mod encoding;
 pub mod state;
 pub mod stream;
 
@@ -23,6 +24,7 @@ pub use command::{
     Ack, Claim, ClientMessage, CommandKind, ErrorFrame, Jog, JogVelocity, Push, ReplayControl,
     SimFaultRequest, Target, TracesRequest,
 };
+pub use encoding::{DecodeError, Encoding};
 pub use state::{JointState, ReplayStatus, State};
 pub use stream::{Dropped, Hello, ServerMessage, TraceBatch, TraceSample};
 

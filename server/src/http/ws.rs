@@ -1,6 +1,8 @@
-//! `GET /ws[?hz=N]`: one WebSocket per client. The server sends a `hello`, then `state` frames at the
-//! client's rate (default 60 Hz, at most the loop rate) from the shared hub; the client sends the same
-//! commands as the REST API, each answered by an `ack` or an `error` frame. A refused or garbled message
+//! `GET /ws[?hz=N][&encoding=json|msgpack]`: one WebSocket per client. The server sends a `hello`,
+//! then `state` frames at the client's rate (default 60 Hz, at most the loop rate) from the shared
+//! hub; the client sends the same commands as the REST API, each answered by an `ack` or an `error`
+//! frame. Every server frame is JSON text, or with `encoding=msgpack` MessagePack binary with the
+//! same fields (`delta_core::protocol::Encoding`); commands are JSON text either way. A refused or garbled message
 //! never closes the connection; one over 16 KiB closes that connection only, with 1009. Commands are read while frames wait on the socket, so a client too
 //! slow for its stream is still heard at once. A client too slow for its frames loses the oldest and
 //! is told (`dropped`); one whose socket stays stalled is disconnected. On shutdown every client gets
@@ -14,8 +16,8 @@ use axum::extract::{ConnectInfo, Query, State as AppState};
 use axum::http::{HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
 use delta_core::protocol::{
-    Ack, ClientMessage, CommandKind, Dropped, ErrorFrame, Hello, ServerMessage, TraceBatch,
-    TraceSample,
+    Ack, ClientMessage, CommandKind, Dropped, Encoding, ErrorFrame, Hello, ServerMessage,
+    TraceBatch, TraceSample,
 };
 use futures_util::stream::{SplitSink, SplitStream};
 use futures_util::{SinkExt, StreamExt};
@@ -48,12 +50,22 @@ const ANSWERS_QUEUED: usize = 1024;
 const _: () =
     assert!(ANSWERS_QUEUED as f64 >= COMMAND_BURST + COMMAND_RATE * STALL_TIMEOUT.as_secs() as f64);
 
-/// `?hz=` and `?traces=`.
+/// `?hz=`, `?traces=` and `?encoding=` (an unknown encoding is a 400 naming the ones there are).
 #[derive(Debug, Deserialize)]
 pub struct StreamQuery {
     hz: Option<f64>,
     #[serde(default)]
     traces: bool,
+    #[serde(default)]
+    encoding: Encoding,
+}
+
+/// How one connection's frames go out.
+#[derive(Debug, Clone, Copy)]
+struct Stream {
+    hz: f64,
+    traces: bool,
+    encoding: Encoding,
 }
 
 /// The upgrade handler: checks the origin (on a private server the router's guard has checked the
@@ -97,7 +109,12 @@ pub async fn upgrade(
         .on_upgrade(move |socket| async move {
             let id = shared.clients.connect(addr, hz);
             let who = Who::Socket { id, addr };
-            let outcome = serve(socket, &shared, &who, authorised, hz, query.traces).await;
+            let stream = Stream {
+                hz,
+                traces: query.traces,
+                encoding: query.encoding,
+            };
+            let outcome = serve(socket, &shared, &who, authorised, stream).await;
             if shared.clients.disconnect(id) {
                 // The operator went away: stop any motion and hold.
                 tracing::info!("operator {addr} disconnected: holding position");
@@ -117,8 +134,7 @@ async fn serve(
     shared: &Shared,
     who: &Who,
     authorised: bool,
-    hz: f64,
-    traces: bool,
+    stream: Stream,
 ) -> Result<(), String> {
     let Who::Socket { id, .. } = *who else {
         return Ok(());
@@ -132,7 +148,7 @@ async fn serve(
     // as stalled with the command still in it. Whichever half ends first ends both.
     tokio::select! {
         read = read_commands(rx, shared, who, authorised, answers_tx) => read,
-        written = write_frames(tx, shared, id, hz, traces, answers_rx) => written,
+        written = write_frames(tx, shared, id, stream, answers_rx) => written,
     }
 }
 
@@ -211,18 +227,18 @@ async fn write_frames(
     mut tx: SplitSink<WebSocket, Message>,
     shared: &Shared,
     id: ClientId,
-    hz: f64,
-    traces: bool,
+    stream: Stream,
     mut answers: mpsc::Receiver<Answer>,
 ) -> Result<(), String> {
-    let mut frames = shared.hub.subscribe(hz);
-    let mut samples = traces.then(|| shared.source.samples());
+    let encoding = stream.encoding;
+    let mut frames = shared.hub.subscribe(stream.hz, encoding);
+    let mut samples = stream.traces.then(|| shared.source.samples());
     let mut trace_ticker = tokio::time::interval(TRACE_EVERY);
     let mut shutdown = shared.shutdown.clone();
     let mut dropped_total = 0u64;
 
-    let hello = frame(&ServerMessage::Hello(Hello::clone(&shared.hello)));
-    timed_send(&mut tx, Message::Text(hello)).await?;
+    let hello = frame(&ServerMessage::Hello(Hello::clone(&shared.hello)), encoding);
+    timed_send(&mut tx, hello).await?;
     loop {
         tokio::select! {
             _ = shutdown.changed() => {
@@ -237,12 +253,12 @@ async fn write_frames(
                 let mut next = received.map_err(Missed::from);
                 loop {
                     match next {
-                        Ok(f) => burst.push(Message::Text(f)),
+                        Ok(f) => burst.push(f),
                         Err(Missed::Lagged(n)) => {
                             dropped_total += n;
                             shared.clients.dropped(id, n);
-                            let notice = frame(&ServerMessage::Dropped(Dropped { frames: n, total: dropped_total }));
-                            burst.push(Message::Text(notice));
+                            let notice = frame(&ServerMessage::Dropped(Dropped { frames: n, total: dropped_total }), encoding);
+                            burst.push(notice);
                         }
                         Err(Missed::Empty) => break,
                         Err(Missed::Closed) => {
@@ -256,7 +272,7 @@ async fn write_frames(
             },
             _ = trace_ticker.tick(), if samples.is_some() => {
                 if let Some(batch) = samples.as_mut().map(drain) {
-                    timed_send(&mut tx, Message::Text(frame(&ServerMessage::Trace(batch)))).await?;
+                    timed_send(&mut tx, frame(&ServerMessage::Trace(batch), encoding)).await?;
                 }
             }
             answer = answers.recv() => match answer {
@@ -265,7 +281,7 @@ async fn write_frames(
                     if let Some(on) = traces {
                         samples = on.then(|| shared.source.samples());
                     }
-                    timed_send(&mut tx, Message::Text(frame(&reply))).await?;
+                    timed_send(&mut tx, frame(&reply, encoding)).await?;
                 }
                 Some(Answer::Close(close)) => {
                     let _ = tokio::time::timeout(Duration::from_millis(500), tx.send(Message::Close(Some(close)))).await;
