@@ -43,6 +43,32 @@ fn read_so_far(path: &Path) -> Result<(Vec<Value>, Vec<Value>), String> {
     Ok((states, commands))
 }
 
+/// The robot description a recording carries: the attachment's TOML (with its media type) and the
+/// metadata record's, each where found among the top-level records.
+fn robot_in(path: &Path) -> (Option<(String, String)>, Option<String>) {
+    use mcap::records::Record;
+    let bytes = std::fs::read(path).expect("read");
+    let records = mcap::read::LinearReader::new_with_options(
+        &bytes,
+        mcap::read::Options::IgnoreEndMagic.into(),
+    )
+    .expect("an MCAP file");
+    let (mut attachment, mut metadata) = (None, None);
+    for record in records.map_while(Result::ok) {
+        match record {
+            Record::Attachment { header, data, .. } if header.name == "robot.toml" => {
+                let text = String::from_utf8(data.into_owned()).expect("utf-8");
+                attachment = Some((header.media_type, text));
+            }
+            Record::Metadata(m) if m.name == "delta.robot" => {
+                metadata = m.metadata.get("toml").cloned();
+            }
+            _ => {}
+        }
+    }
+    (attachment, metadata)
+}
+
 /// The loop's period, s.
 const PERIOD: f64 = 1e-3;
 
@@ -109,6 +135,53 @@ fn a_killed_server_leaves_a_recording_that_reads_back() {
         commands.iter().any(|c| c["command"]["type"] == "jog"),
         "the jog is recorded: {commands:?}"
     );
+    // Written before any message, the robot is in a file cut short too.
+    let (attachment, metadata) = robot_in(&path);
+    let (media_type, toml) = attachment.expect("the robot.toml attachment");
+    assert_eq!(media_type, "application/toml");
+    assert!(toml.contains("name = \"vca-delta\""), "{toml}");
+    assert_eq!(metadata.as_deref(), Some(toml.as_str()));
+}
+
+/// A recording of the haptic robot replays as that robot: the replay's hello carries the
+/// description that was recorded, not the default one.
+#[test]
+fn a_recording_replays_the_robot_it_was_made_with() {
+    let path = temp("haptic.mcap");
+    let server = Server::start_with(&[
+        "--robot",
+        "haptic-delta",
+        "--record",
+        path.to_str().expect("utf-8"),
+    ]);
+    let recorded = server.get("/api/robot");
+    // States on disk (the recorder flushes every 500 ms), then the server goes.
+    wait_for(TIMEOUT, "states recorded on disk", || {
+        let (states, _) = read_so_far(&path)?;
+        if states.is_empty() {
+            Err(String::from("no states yet"))
+        } else {
+            Ok(())
+        }
+    });
+    drop(server);
+    let (attachment, _) = robot_in(&path);
+    let (_, toml) = attachment.expect("the robot.toml attachment");
+    assert!(toml.contains("name = \"haptic-delta\""), "{toml}");
+
+    let replay = Server::spawn(&[
+        "replay",
+        path.to_str().expect("utf-8"),
+        "--addr",
+        "127.0.0.1:0",
+    ]);
+    let mut client = connect(&replay.ws_url());
+    let hello = next(&mut client);
+    assert_eq!(hello["driver"], "replay");
+    assert_eq!(hello["robot"]["name"], "haptic-delta", "{}", hello["robot"]);
+    let (status, body) = replay.get("/api/robot");
+    assert_eq!(status, 200);
+    assert_eq!(body, recorded.1, "the replay's robot is the recorded one");
 }
 
 #[test]

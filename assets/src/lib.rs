@@ -96,11 +96,17 @@ pub fn shipped(name: &str) -> Option<Result<RobotDescription, AssetError>> {
 /// file. Otherwise a shipped robot's name wins; failing that, an existing file of that name is read.
 /// Anything else is [`AssetError::Unknown`], which lists the shipped names.
 pub fn resolve(name_or_path: &str) -> Result<RobotDescription, AssetError> {
+    resolve_with_text(name_or_path).map(|(robot, _)| robot)
+}
+
+/// [`resolve`], with the TOML text it was read from (its comments and layout kept): what a
+/// recording carries so that it replays the robot it was made with.
+pub fn resolve_with_text(name_or_path: &str) -> Result<(RobotDescription, String), AssetError> {
     if looks_like_path(name_or_path) {
         return read(Path::new(name_or_path));
     }
-    if let Some(robot) = shipped(name_or_path) {
-        return robot;
+    if let Some((name, text)) = SHIPPED.iter().find(|(n, _)| *n == name_or_path) {
+        return parse(text, name).map(|robot| (robot, (*text).to_owned()));
     }
     let path = Path::new(name_or_path);
     if path.is_file() {
@@ -146,12 +152,12 @@ fn looks_like_path(spec: &str) -> bool {
     spec.ends_with(".toml") || spec.contains('/') || spec.contains(std::path::MAIN_SEPARATOR)
 }
 
-fn read(path: &Path) -> Result<RobotDescription, AssetError> {
+fn read(path: &Path) -> Result<(RobotDescription, String), AssetError> {
     let text = std::fs::read_to_string(path).map_err(|source| AssetError::Read {
         path: path.to_owned(),
         source,
     })?;
-    parse(&text, &path.display().to_string())
+    parse(&text, &path.display().to_string()).map(|robot| (robot, text))
 }
 
 fn parse(text: &str, origin: &str) -> Result<RobotDescription, AssetError> {
@@ -178,6 +184,12 @@ mod tests {
             assert_eq!(robot.name, name);
             let file = source_file(name).expect("source file in this checkout");
             assert_eq!(resolve(file.to_str().expect("utf-8")).expect("file"), robot);
+            let (again, text) = resolve_with_text(name).expect("with its text");
+            assert_eq!(again, robot);
+            assert_eq!(
+                RobotDescription::from_toml(&text).expect("the text loads"),
+                robot
+            );
         }
         assert_eq!(shipped_names().collect::<Vec<_>>(), [DEFAULT, HAPTIC]);
         assert_eq!(

@@ -1,5 +1,9 @@
 //! Recording to MCAP: every loop sample (at the loop rate) on `/delta/state` and every accepted command
-//! on `/delta/command`, JSON with JSON schemas, so Foxglove and the `mcap` tools open the file.
+//! on `/delta/command`, JSON with JSON schemas, so Foxglove and the `mcap` tools open the file. The
+//! robot description the server runs (its TOML text, as read) goes in at the start, before any
+//! message, twice over: as the attachment [`ROBOT_ATTACHMENT`] (Foxglove lists and downloads it)
+//! and in the metadata record [`ROBOT_METADATA`] (key `toml`). `delta-server replay` reads it back
+//! and draws that robot; written first, it survives a crash that cuts the file short.
 //!
 //! A recorder thread (never the control loop) drains the loop's sample broadcast every few
 //! milliseconds and writes zstd-compressed chunks, closing the chunk and flushing the file at least
@@ -23,6 +27,20 @@ use tokio::sync::broadcast::{self, error::TryRecvError};
 const POLL: Duration = Duration::from_millis(5);
 /// How often the current chunk is closed and the file flushed.
 const FLUSH_EVERY: Duration = Duration::from_millis(500);
+
+/// The attachment holding the robot description's TOML (media type `application/toml`).
+pub const ROBOT_ATTACHMENT: &str = "robot.toml";
+/// The metadata record holding it too: keys `name` (the robot's) and `toml`.
+pub const ROBOT_METADATA: &str = "delta.robot";
+
+/// The robot a recording was made with, as the recorder writes it.
+#[derive(Debug, Clone)]
+pub struct RecordedRobot {
+    /// Its name.
+    pub name: String,
+    /// Its description's TOML text.
+    pub toml: String,
+}
 
 /// An accepted command, as recorded.
 #[derive(Debug, Clone, Serialize, JsonSchema)]
@@ -52,15 +70,18 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// A recorder fed by `samples` (nothing is written until [`start`](Self::start)).
-    pub fn spawn(samples: broadcast::Receiver<Arc<State>>) -> std::io::Result<Self> {
+    /// A recorder fed by `samples` of `robot` (nothing is written until [`start`](Self::start)).
+    pub fn spawn(
+        samples: broadcast::Receiver<Arc<State>>,
+        robot: RecordedRobot,
+    ) -> std::io::Result<Self> {
         let (tx, rx) = mpsc::sync_channel(1024);
         let active = Arc::new(Mutex::new(None));
         let thread = std::thread::Builder::new()
             .name("delta-recorder".into())
             .spawn({
                 let active = active.clone();
-                move || run(samples, &rx, &active)
+                move || run(samples, &rx, &active, &robot)
             })?;
         Ok(Self {
             tx,
@@ -127,7 +148,7 @@ struct Recording {
     last_flush: Instant,
 }
 
-fn open(path: &Path) -> anyhow::Result<Recording> {
+fn open(path: &Path, robot: &RecordedRobot) -> anyhow::Result<Recording> {
     if path.extension().and_then(|e| e.to_str()) != Some("mcap") {
         bail!(
             "a recording's file name must end in .mcap, got {}",
@@ -159,6 +180,23 @@ fn open(path: &Path) -> anyhow::Result<Recording> {
         writer.add_channel(state_schema, "/delta/state", "json", &BTreeMap::new())?;
     let command_channel =
         writer.add_channel(command_schema, "/delta/command", "json", &BTreeMap::new())?;
+    let now = crate::clock::now_ns();
+    writer.attach(&mcap::Attachment {
+        log_time: now,
+        create_time: now,
+        name: ROBOT_ATTACHMENT.into(),
+        media_type: "application/toml".into(),
+        data: std::borrow::Cow::Borrowed(robot.toml.as_bytes()),
+    })?;
+    writer.write_metadata(&mcap::records::Metadata {
+        name: ROBOT_METADATA.into(),
+        metadata: BTreeMap::from([
+            ("name".to_owned(), robot.name.clone()),
+            ("toml".to_owned(), robot.toml.clone()),
+        ]),
+    })?;
+    // On disk now, with the header and schemas: a file cut short after this still names its robot.
+    writer.flush()?;
     Ok(Recording {
         path: path.to_owned(),
         writer,
@@ -187,6 +225,7 @@ fn run(
     mut samples: broadcast::Receiver<Arc<State>>,
     control: &Receiver<Control>,
     active: &Mutex<Option<PathBuf>>,
+    robot: &RecordedRobot,
 ) {
     let mut file: Option<Recording> = None;
     let mut lost = 0u64;
@@ -233,7 +272,7 @@ fn run(
                     let result = if file.is_some() {
                         Err(anyhow::anyhow!("already recording; stop first"))
                     } else {
-                        open(&path).map(|f| {
+                        open(&path, robot).map(|f| {
                             tracing::info!("recording to {}", path.display());
                             set_active(Some(path.clone()));
                             lost = 0;

@@ -33,9 +33,21 @@ pub enum ReplayError {
     Stopped,
 }
 
-/// Reads every state of a recording (a file cut short by a crash reads up to where it ends).
-pub fn load(path: &Path) -> anyhow::Result<Vec<State>> {
+/// What a recording holds for a replay.
+#[derive(Debug)]
+pub struct Recording {
+    /// Every state, in order.
+    pub states: Vec<State>,
+    /// The TOML of the robot it was recorded with ([`crate::record::ROBOT_ATTACHMENT`]); `None`
+    /// in a recording made before recordings carried it.
+    pub robot_toml: Option<String>,
+}
+
+/// Reads every state of a recording, and its robot (a file cut short by a crash reads up to where
+/// it ends).
+pub fn load(path: &Path) -> anyhow::Result<Recording> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let robot_toml = robot_toml(&bytes);
     let stream =
         mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into())
             .with_context(|| format!("{} is not an MCAP file", path.display()))?;
@@ -58,7 +70,34 @@ pub fn load(path: &Path) -> anyhow::Result<Vec<State>> {
     if states.is_empty() {
         bail!("{} holds no /delta/state messages", path.display());
     }
-    Ok(states)
+    Ok(Recording { states, robot_toml })
+}
+
+/// The robot description's TOML in a recording's top-level records: the attachment, or failing
+/// that the metadata record (a tool that rewrote the file may keep only one of them).
+fn robot_toml(bytes: &[u8]) -> Option<String> {
+    use crate::record::{ROBOT_ATTACHMENT, ROBOT_METADATA};
+    use mcap::records::Record;
+    let records = mcap::read::LinearReader::new_with_options(
+        bytes,
+        mcap::read::Options::IgnoreEndMagic.into(),
+    )
+    .ok()?;
+    let mut from_metadata = None;
+    // A truncated record ends the walk; the robot is written before any message, so it is found
+    // in any file that holds a state.
+    for record in records.map_while(Result::ok) {
+        match record {
+            Record::Attachment { header, data, .. } if header.name == ROBOT_ATTACHMENT => {
+                return String::from_utf8(data.into_owned()).ok();
+            }
+            Record::Metadata(m) if m.name == ROBOT_METADATA && from_metadata.is_none() => {
+                from_metadata = m.metadata.get("toml").cloned();
+            }
+            _ => {}
+        }
+    }
+    from_metadata
 }
 
 /// The running replay's handle.

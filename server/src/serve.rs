@@ -10,6 +10,7 @@ use std::time::Duration;
 use anyhow::Context;
 use delta_core::driver::{self, Driver};
 use delta_core::protocol::{Hello, PROTOCOL_VERSION};
+use delta_core::robot::RobotDescription;
 use delta_core::sim::SimDriver;
 use delta_core::supervisor::{Command, Supervisor};
 use tokio::sync::watch;
@@ -22,7 +23,7 @@ use crate::control_loop::ControlLoop;
 use crate::drivers::serial::{LinkCell, SerialDriver, SerialOptions};
 use crate::http::web;
 use crate::lockout::Lockout;
-use crate::record::Recorder;
+use crate::record::{RecordedRobot, Recorder};
 use crate::replay;
 use crate::router::router;
 use crate::shared::Shared;
@@ -53,7 +54,7 @@ fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
 /// `delta-server serve`.
 pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     logging();
-    let robot = delta_assets::resolve(&args.robot.robot)?;
+    let (robot, robot_toml) = delta_assets::resolve_with_text(&args.robot.robot)?;
     let supervisor = Supervisor::new(&robot)
         .context("the robot has no usable home pose")?
         .with_period(1.0 / args.rate);
@@ -82,7 +83,12 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         hello.driver
     );
     let handle = control.handle();
-    let recorder = Recorder::spawn(handle.samples()).context("cannot start the recorder thread")?;
+    let recorded = RecordedRobot {
+        name: robot.name.clone(),
+        toml: robot_toml,
+    };
+    let recorder =
+        Recorder::spawn(handle.samples(), recorded).context("cannot start the recorder thread")?;
     if let Some(path) = &args.record {
         recorder.start(path)?;
     }
@@ -106,7 +112,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
 /// `delta-server replay FILE.mcap`.
 pub fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     logging();
-    let states = replay::load(&args.file)?;
+    let replay::Recording { states, robot_toml } = replay::load(&args.file)?;
     let first = states.first().cloned().unwrap_or_default();
     let last = states.last().map_or(0.0, |s| s.t);
     tracing::info!(
@@ -115,8 +121,25 @@ pub fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
         states.len(),
         last - first.t
     );
-    // The recording does not hold the description; the default robot's is the best guess for drawing.
-    let robot = delta_assets::resolve(delta_assets::DEFAULT)?;
+    // The robot it was recorded with; a recording made before they carried it is drawn as the
+    // default robot, saying so.
+    let robot = match robot_toml {
+        Some(text) => RobotDescription::from_toml(&text).with_context(|| {
+            format!(
+                "the robot description in {} does not load",
+                args.file.display()
+            )
+        })?,
+        None => {
+            tracing::warn!(
+                "{} carries no robot description (recorded before they did): drawing {}",
+                args.file.display(),
+                delta_assets::DEFAULT
+            );
+            delta_assets::resolve(delta_assets::DEFAULT)?
+        }
+    };
+    tracing::info!("replaying robot {}", robot.name);
     let hello = Hello {
         protocol: PROTOCOL_VERSION,
         server: env!("CARGO_PKG_VERSION").to_owned(),
