@@ -13,6 +13,7 @@ mod cli;
 mod control;
 mod emulator;
 mod faults;
+mod foxglove;
 mod haptic_robot;
 mod load;
 mod offline_demo;

@@ -238,6 +238,12 @@ pub struct ServeArgs {
     /// Record every loop sample and accepted command into this new MCAP file.
     #[arg(long)]
     pub record: Option<PathBuf>,
+
+    /// Also serve the live robot to Foxglove (its WebSocket protocol) here, e.g. 127.0.0.1:8765;
+    /// port 0 picks a free port (printed). Loopback only, and not with --private: the Foxglove
+    /// server cannot check the token (docs/SERVER.md, "Foxglove").
+    #[arg(long, value_name = "ADDR")]
+    pub foxglove: Option<SocketAddr>,
 }
 
 #[derive(Clone, Args)]

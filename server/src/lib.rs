@@ -27,6 +27,8 @@
 //! clients                    who is connected, who holds control, leases, rate limits
 //! auth                       tokens and origins
 //! lockout                    failed token checks per peer
+//! foxglove                   `--foxglove`: the Foxglove WebSocket server and its forwarding thread
+//! foxglove::scene            the robot as a Foxglove SceneUpdate, the end-effector as a PoseInFrame
 //! record                     the MCAP recorder thread
 //! replay                     a recording played back
 //! control_loop               the control loop thread
@@ -53,6 +55,7 @@ pub mod control_loop;
 pub mod drivers;
 pub mod emulator;
 pub mod error;
+pub mod foxglove;
 pub mod http;
 pub mod json_body;
 pub mod lockout;

@@ -20,6 +20,7 @@ use crate::cli::{AccessArgs, DriverChoice, ListenArgs, ReplayArgs, ServeArgs};
 use crate::clients::Clients;
 use crate::control_loop::ControlLoop;
 use crate::drivers::serial::{LinkCell, SerialDriver, SerialOptions};
+use crate::foxglove::{self, Foxglove};
 use crate::http::web;
 use crate::lockout::Lockout;
 use crate::record::Recorder;
@@ -53,6 +54,10 @@ fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
 /// `delta-server serve`.
 pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     logging();
+    // Refused before anything starts: a clear error and a nonzero exit.
+    if let Some(addr) = args.foxglove {
+        foxglove::check(addr, args.access.private)?;
+    }
     let robot = delta_assets::resolve(&args.robot.robot)?;
     let supervisor = Supervisor::new(&robot)
         .context("the robot has no usable home pose")?
@@ -87,19 +92,30 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
         recorder.start(path)?;
     }
     let runtime = runtime()?;
+    let foxglove = match args.foxglove {
+        Some(addr) => Some(runtime.block_on(Foxglove::start(addr, handle.samples(), &robot))?),
+        None => None,
+    };
     let served = runtime.block_on(serve(
         Source::Live(handle.clone()),
         hello,
         &args.listen,
         &args.access,
         args.rate,
-        Some(recorder.clone()),
-        link,
+        Extras {
+            recorder: Some(recorder.clone()),
+            link,
+            foxglove: foxglove.as_ref().map(Foxglove::addr),
+        },
     ));
     // Coils off (the loop latches the e-stop and runs its last cycles unpowered), then the recording,
-    // which so ends with the currents at zero.
+    // which so ends with the currents at zero, then Foxglove, whose thread forwards the loop's last
+    // samples before it ends.
     control.shutdown();
     recorder.shutdown();
+    if let Some(foxglove) = foxglove {
+        runtime.block_on(foxglove.shutdown());
+    }
     served.map(|()| ExitCode::SUCCESS)
 }
 
@@ -132,12 +148,22 @@ pub fn replay(args: ReplayArgs) -> anyhow::Result<ExitCode> {
             &args.listen,
             &args.access,
             1000.0,
-            None,
-            None,
+            Extras::default(),
         )
         .await
     });
     result.map(|()| ExitCode::SUCCESS)
+}
+
+/// What a live robot adds to a served source; a replay has none of it.
+#[derive(Default)]
+struct Extras {
+    /// The MCAP recorder, for `POST /api/record`.
+    recorder: Option<Recorder>,
+    /// The serial link's metrics.
+    link: Option<LinkCell>,
+    /// Where `--foxglove` listens, to print.
+    foxglove: Option<std::net::SocketAddr>,
 }
 
 async fn serve(
@@ -146,9 +172,13 @@ async fn serve(
     listen: &ListenArgs,
     access_args: &AccessArgs,
     max_hz: f64,
-    recorder: Option<Recorder>,
-    link: Option<LinkCell>,
+    extras: Extras,
 ) -> anyhow::Result<()> {
+    let Extras {
+        recorder,
+        link,
+        foxglove,
+    } = extras;
     let (addr, stream_hz, web_dir) = (listen.addr, listen.stream_hz, listen.web_dir.as_deref());
     let listener = tokio::net::TcpListener::bind(addr)
         .await
@@ -165,6 +195,10 @@ async fn serve(
     if let Some(token) = access.token() {
         // Like Jupyter: the one place the token appears, so a person can open the page.
         println!("delta-server: control needs a token; open http://{bound}/?token={token}");
+    }
+    if let Some(addr) = foxglove {
+        // After the lines above, whose order the tests and scripts read.
+        println!("delta-server: foxglove on ws://{addr}");
     }
     std::io::stdout().flush()?;
     let clients = Arc::new(Clients::default());

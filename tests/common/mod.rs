@@ -90,6 +90,12 @@ impl Server {
 
     /// Starts `delta-server` with exactly these arguments (a subcommand and `--addr` included).
     pub fn spawn(args: &[&str]) -> Self {
+        Self::spawn_reading(args, 0).0
+    }
+
+    /// [`spawn`](Self::spawn), also reading the `more` lines the server prints after the address
+    /// (and token) lines: `--foxglove`'s address, say.
+    pub fn spawn_reading(args: &[&str], more: usize) -> (Self, Vec<String>) {
         let machine = machine::share();
         let mut child = Command::new(SERVER)
             .args(args)
@@ -114,6 +120,13 @@ impl Server {
             lines.read_line(&mut second).expect("read the token line");
             token = second.trim().split("?token=").nth(1).map(str::to_owned);
         }
+        let extra = (0..more)
+            .map(|_| {
+                let mut next = String::new();
+                lines.read_line(&mut next).expect("read a start-up line");
+                next.trim().to_owned()
+            })
+            .collect();
         // Keep draining stdout so the server never blocks on a full pipe.
         std::thread::Builder::new()
             .name("server-stdout".into())
@@ -127,13 +140,16 @@ impl Server {
             .max_idle_connections(0)
             .build()
             .into();
-        Self {
-            child,
-            base,
-            agent,
-            token,
-            _machine: machine,
-        }
+        (
+            Self {
+                child,
+                base,
+                agent,
+                token,
+                _machine: machine,
+            },
+            extra,
+        )
     }
 
     /// The server's process id.
