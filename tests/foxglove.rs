@@ -139,6 +139,11 @@ fn handshake(socket: &mut Socket) -> BTreeMap<String, u64> {
                         !channel["schema"].as_str().unwrap_or_default().is_empty(),
                         "{topic} has no schema"
                     );
+                    if *schema_encoding == "jsonschema" {
+                        // Foxglove follows no `$ref`: the SDK inlines every definition.
+                        let text = channel["schema"].as_str().unwrap_or_default();
+                        assert!(!text.contains("$ref"), "{topic}'s schema has a $ref");
+                    }
                     ids.insert(topic.to_owned(), channel["id"].as_u64().expect("id"));
                 }
             }
