@@ -5,6 +5,8 @@ use std::time::{Duration, Instant};
 
 use crate::common::ws::{connect, next, next_of, send};
 use crate::common::{Server, TIMEOUT, holds_for, loop_time, machine, seq, wait_for, wait_until};
+use foxglove::Decode;
+use foxglove::schemas::{PoseInFrame, SceneUpdate};
 use serde_json::Value;
 
 fn temp(name: &str) -> PathBuf {
@@ -27,6 +29,10 @@ fn read_so_far(path: &Path) -> Result<(Vec<Value>, Vec<Value>), String> {
     let (mut states, mut commands) = (Vec::new(), Vec::new());
     for message in stream {
         let Ok(message) = message else { break };
+        // The robot drawn, in Foxglove's protobuf schemas: `foxglove_channels` reads them.
+        if ["/delta/scene", "/delta/ee"].contains(&message.channel.topic.as_str()) {
+            continue;
+        }
         let value: Value = serde_json::from_slice(&message.data).expect("json message");
         match message.channel.topic.as_str() {
             "/delta/state" => {
@@ -41,6 +47,34 @@ fn read_so_far(path: &Path) -> Result<(Vec<Value>, Vec<Value>), String> {
         }
     }
     Ok((states, commands))
+}
+
+/// A finished recording's Foxglove channels: the scenes (decoded) and poses, with the loop times
+/// of the states, after checking each channel's schema and encoding.
+fn foxglove_channels(path: &Path) -> (Vec<SceneUpdate>, Vec<PoseInFrame>) {
+    let bytes = std::fs::read(path).expect("read");
+    let (mut scenes, mut poses) = (Vec::new(), Vec::new());
+    for message in mcap::MessageStream::new(&bytes).expect("a finished MCAP file") {
+        let message = message.expect("a message");
+        let schema = message
+            .channel
+            .schema
+            .as_ref()
+            .map(|s| (s.name.as_str(), s.encoding.as_str()));
+        match message.channel.topic.as_str() {
+            "/delta/scene" => {
+                assert_eq!(schema, Some(("foxglove.SceneUpdate", "protobuf")));
+                assert_eq!(message.channel.message_encoding, "protobuf");
+                scenes.push(SceneUpdate::decode(&message.data[..]).expect("a SceneUpdate"));
+            }
+            "/delta/ee" => {
+                assert_eq!(schema, Some(("foxglove.PoseInFrame", "protobuf")));
+                poses.push(PoseInFrame::decode(&message.data[..]).expect("a PoseInFrame"));
+            }
+            _ => {}
+        }
+    }
+    (scenes, poses)
 }
 
 /// The robot description a recording carries: the attachment's TOML (with its media type) and the
@@ -247,6 +281,34 @@ fn record_on_demand_then_replay_with_pause_speed_and_seek() {
     );
     assert_eq!(status, 409);
     drop(server);
+
+    // Foxglove draws it with its own panels: the robot at 60 Hz of the loop's time, each scene
+    // the base, three legs, platform, target and push.
+    let (states, _) = read(&path);
+    let span = loop_time(&states[states.len() - 1]) - loop_time(&states[0]);
+    let (scenes, poses) = foxglove_channels(&path);
+    assert!(
+        (scenes.len() as f64) <= 60.0 * span + 2.0 && (scenes.len() as f64) >= 55.0 * span,
+        "{} scenes in {span:.3} s of samples",
+        scenes.len()
+    );
+    assert_eq!(poses.len(), scenes.len());
+    let ids: Vec<&str> = scenes[0].entities.iter().map(|e| e.id.as_str()).collect();
+    assert_eq!(
+        ids,
+        [
+            "base", "leg0", "leg1", "leg2", "platform", "target", "force"
+        ]
+    );
+    let z = poses[poses.len() - 1]
+        .pose
+        .as_ref()
+        .and_then(|p| p.position.as_ref())
+        .map(|p| p.z);
+    assert!(
+        z.is_some_and(|z| z > 0.1 && z < 0.25),
+        "the end-effector's z: {z:?} m"
+    );
 
     let replay = Server::spawn(&[
         "replay",

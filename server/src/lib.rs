@@ -28,9 +28,9 @@
 //! auth                       tokens and origins
 //! lockout                    failed token checks per peer
 //! foxglove                   `--foxglove`: the Foxglove WebSocket server and its forwarding thread
-//! foxglove::scene            the robot as a Foxglove SceneUpdate, the end-effector as a PoseInFrame
+//! replay                     a recording played back (its robot as the recorder wrote it)
 //! record                     the MCAP recorder thread
-//! replay                     a recording played back
+//! foxglove::scene            the robot as a Foxglove SceneUpdate, the end-effector as a PoseInFrame
 //! control_loop               the control loop thread
 //! drivers                    the drivers the server adds to delta-core's simulator
 //! drivers::serial            the board on a serial port: the link session over a port thread

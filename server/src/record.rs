@@ -1,5 +1,9 @@
 //! Recording to MCAP: every loop sample (at the loop rate) on `/delta/state` and every accepted command
-//! on `/delta/command`, JSON with JSON schemas, so Foxglove and the `mcap` tools open the file. The
+//! on `/delta/command`, JSON with JSON schemas, so Foxglove and the `mcap` tools open the file; and,
+//! as `--foxglove` serves them live, the robot drawn on `/delta/scene` (`foxglove.SceneUpdate`) and
+//! the end-effector on `/delta/ee` (`foxglove.PoseInFrame`), protobuf with Foxglove's own schemas,
+//! at most [`SCENE_HZ`] by the loop's clock: Foxglove's 3D panel draws a recording with no custom
+//! panel, and its plots read the state's fields. The
 //! robot description the server runs (its TOML text, as read) goes in at the start, before any
 //! message, twice over: as the attachment [`ROBOT_ATTACHMENT`] (Foxglove lists and downloads it)
 //! and in the metadata record [`ROBOT_METADATA`] (key `toml`). `delta-server replay` reads it back
@@ -18,10 +22,15 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
+use delta_core::kinematics::DeltaKinematics;
 use delta_core::protocol::{ClientMessage, State};
+use delta_core::robot::RobotDescription;
+use foxglove::Encode;
 use schemars::JsonSchema;
 use serde::Serialize;
 use tokio::sync::broadcast::{self, error::TryRecvError};
+
+use crate::foxglove::scene::{self, SCENE_HZ};
 
 /// How often the recorder wakes to drain samples.
 const POLL: Duration = Duration::from_millis(5);
@@ -36,9 +45,9 @@ pub const ROBOT_METADATA: &str = "delta.robot";
 /// The robot a recording was made with, as the recorder writes it.
 #[derive(Debug, Clone)]
 pub struct RecordedRobot {
-    /// Its name.
-    pub name: String,
-    /// Its description's TOML text.
+    /// Its description.
+    pub description: RobotDescription,
+    /// The TOML text it was read from.
     pub toml: String,
 }
 
@@ -144,8 +153,31 @@ struct Recording {
     writer: mcap::Writer<BufWriter<File>>,
     state_channel: u16,
     command_channel: u16,
+    scene_channel: u16,
+    ee_channel: u16,
+    /// Loop time at which the next scene and pose are due, s.
+    scene_due: Option<f64>,
     sequence: u32,
     last_flush: Instant,
+}
+
+/// A channel of Foxglove's schema for `T` on `topic`.
+fn foxglove_channel<T: Encode>(
+    writer: &mut mcap::Writer<BufWriter<File>>,
+    topic: &str,
+) -> anyhow::Result<u16> {
+    let schema = T::get_schema().context("a Foxglove schema")?;
+    let id = writer.add_schema(&schema.name, &schema.encoding, &schema.data)?;
+    Ok(writer.add_channel(id, topic, &T::get_message_encoding(), &BTreeMap::new())?)
+}
+
+/// `message` as its Foxglove channel carries it.
+fn foxglove_bytes<T: Encode>(message: &T) -> Vec<u8> {
+    let mut buf = Vec::with_capacity(message.encoded_len().unwrap_or(256));
+    if let Err(e) = message.encode(&mut buf) {
+        tracing::error!("a Foxglove message did not encode: {e}");
+    }
+    buf
 }
 
 fn open(path: &Path, robot: &RecordedRobot) -> anyhow::Result<Recording> {
@@ -180,6 +212,9 @@ fn open(path: &Path, robot: &RecordedRobot) -> anyhow::Result<Recording> {
         writer.add_channel(state_schema, "/delta/state", "json", &BTreeMap::new())?;
     let command_channel =
         writer.add_channel(command_schema, "/delta/command", "json", &BTreeMap::new())?;
+    let scene_channel =
+        foxglove_channel::<foxglove::schemas::SceneUpdate>(&mut writer, "/delta/scene")?;
+    let ee_channel = foxglove_channel::<foxglove::schemas::PoseInFrame>(&mut writer, "/delta/ee")?;
     let now = crate::clock::now_ns();
     writer.attach(&mcap::Attachment {
         log_time: now,
@@ -191,7 +226,7 @@ fn open(path: &Path, robot: &RecordedRobot) -> anyhow::Result<Recording> {
     writer.write_metadata(&mcap::records::Metadata {
         name: ROBOT_METADATA.into(),
         metadata: BTreeMap::from([
-            ("name".to_owned(), robot.name.clone()),
+            ("name".to_owned(), robot.description.name.clone()),
             ("toml".to_owned(), robot.toml.clone()),
         ]),
     })?;
@@ -202,6 +237,9 @@ fn open(path: &Path, robot: &RecordedRobot) -> anyhow::Result<Recording> {
         writer,
         state_channel,
         command_channel,
+        scene_channel,
+        ee_channel,
+        scene_due: None,
         sequence: 0,
         last_flush: Instant::now(),
     })
@@ -219,6 +257,25 @@ impl Recording {
         self.writer.write_to_known_channel(&header, json)?;
         Ok(())
     }
+
+    /// One loop sample: the state, and the scene and pose where one is due.
+    fn sample(&mut self, kin: &DeltaKinematics, state: &State) -> anyhow::Result<()> {
+        let json = serde_json::to_vec(state).unwrap_or_default();
+        self.write(self.state_channel, state.t_ns, &json)?;
+        if self.scene_due.is_some_and(|due| state.t < due) {
+            return Ok(());
+        }
+        // Due times a period apart in loop time; after a gap, from this sample on (no burst).
+        let period = 1.0 / SCENE_HZ;
+        self.scene_due = Some(match self.scene_due {
+            Some(due) if state.t < due + period => due + period,
+            _ => state.t + period,
+        });
+        let scene = foxglove_bytes(&scene::scene(kin, state));
+        self.write(self.scene_channel, state.t_ns, &scene)?;
+        let ee = foxglove_bytes(&scene::ee_pose(state));
+        self.write(self.ee_channel, state.t_ns, &ee)
+    }
 }
 
 fn run(
@@ -227,6 +284,7 @@ fn run(
     active: &Mutex<Option<PathBuf>>,
     robot: &RecordedRobot,
 ) {
+    let kin = DeltaKinematics::new(&robot.description.geometry);
     let mut file: Option<Recording> = None;
     let mut lost = 0u64;
     let set_active = |p: Option<PathBuf>| {
@@ -240,8 +298,7 @@ fn run(
             match samples.try_recv() {
                 Ok(state) => {
                     if let Some(f) = &mut file {
-                        let json = serde_json::to_vec(&*state).unwrap_or_default();
-                        if let Err(e) = f.write(f.state_channel, state.t_ns, &json) {
+                        if let Err(e) = f.sample(&kin, &state) {
                             tracing::error!(
                                 "recording to {} failed: {e:#}; stopped",
                                 f.path.display()

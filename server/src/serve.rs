@@ -89,7 +89,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<ExitCode> {
     );
     let handle = control.handle();
     let recorded = RecordedRobot {
-        name: robot.name.clone(),
+        description: robot.clone(),
         toml: robot_toml,
     };
     let recorder =

@@ -39,9 +39,7 @@ use tokio::sync::broadcast::{self, error::TryRecvError};
 /// How often the forwarding thread wakes to drain samples (the recorder's interval): 200 wake-ups
 /// a second instead of one per sample.
 const POLL: Duration = Duration::from_millis(5);
-/// The most scenes and poses a second. A 3D panel redraws at the display's rate, about 60 Hz;
-/// more would cost the encoding and the socket without being seen.
-pub const SCENE_HZ: f64 = 60.0;
+pub use scene::SCENE_HZ;
 /// How long shutdown waits for the SDK's connections to close.
 const STOP_GRACE: Duration = Duration::from_millis(500);
 

@@ -19,6 +19,10 @@ use nalgebra::{UnitQuaternion, Vector3};
 /// The frame every entity and pose is given in.
 pub const FRAME: &str = "base";
 
+/// The most scenes and poses a second, live and in a recording. A 3D panel redraws at the
+/// display's rate, about 60 Hz; more would cost the encoding and the socket without being seen.
+pub const SCENE_HZ: f64 = 60.0;
+
 /// Entity ids, in the order [`scene`] lists them.
 pub const ENTITIES: [&str; 7] = [
     "base", "leg0", "leg1", "leg2", "platform", "target", "force",
