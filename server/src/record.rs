@@ -297,15 +297,15 @@ fn run(
         loop {
             match samples.try_recv() {
                 Ok(state) => {
-                    if let Some(f) = &mut file {
-                        if let Err(e) = f.sample(&kin, &state) {
-                            tracing::error!(
-                                "recording to {} failed: {e:#}; stopped",
-                                f.path.display()
-                            );
-                            file = None;
-                            set_active(None);
-                        }
+                    if let Some(f) = &mut file
+                        && let Err(e) = f.sample(&kin, &state)
+                    {
+                        tracing::error!(
+                            "recording to {} failed: {e:#}; stopped",
+                            f.path.display()
+                        );
+                        file = None;
+                        set_active(None);
                     }
                 }
                 Err(TryRecvError::Lagged(n)) => {

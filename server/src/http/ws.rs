@@ -9,6 +9,7 @@
 //! a close frame.
 
 use std::net::SocketAddr;
+use std::task::Poll;
 use std::time::Duration;
 
 use axum::extract::ws::{CloseFrame, Message, WebSocket, WebSocketUpgrade, close_code};
@@ -234,14 +235,19 @@ async fn write_frames(
     let mut frames = shared.hub.subscribe(stream.hz, encoding);
     let mut samples = stream.traces.then(|| shared.source.samples());
     let mut trace_ticker = tokio::time::interval(TRACE_EVERY);
-    let mut shutdown = shared.shutdown.clone();
+    let mut shutdown_signal = shared.shutdown.clone();
+    // Made once, not once a frame: a fresh `changed()` would register with, and on being dropped
+    // unregister from, the shutdown signal every client shares, under its lock, each wake-up.
+    let mut shutdown = std::pin::pin!(shutdown_signal.changed());
+    // Reused from frame to frame.
+    let mut burst = Vec::new();
     let mut dropped_total = 0u64;
 
     let hello = frame(&ServerMessage::Hello(Hello::clone(&shared.hello)), encoding);
     timed_send(&mut tx, hello).await?;
     loop {
         tokio::select! {
-            _ = shutdown.changed() => {
+            _ = &mut shutdown => {
                 let close = Message::Close(Some(CloseFrame { code: close_code::AWAY, reason: "server shutting down".into() }));
                 let _ = tokio::time::timeout(Duration::from_millis(500), tx.send(close)).await;
                 return Ok(());
@@ -249,7 +255,6 @@ async fn write_frames(
             received = frames.recv() => {
                 // Every frame already waiting goes out with this one, in one write: a client that
                 // fell behind catches up with one system call instead of one per frame.
-                let mut burst = Vec::new();
                 let mut next = received.map_err(Missed::from);
                 loop {
                     match next {
@@ -262,13 +267,13 @@ async fn write_frames(
                         }
                         Err(Missed::Empty) => break,
                         Err(Missed::Closed) => {
-                            timed_send_all(&mut tx, burst).await?;
+                            timed_send_all(&mut tx, &mut burst).await?;
                             return Ok(());
                         }
                     }
                     next = frames.try_recv().map_err(Missed::from);
                 }
-                timed_send_all(&mut tx, burst).await?;
+                timed_send_all(&mut tx, &mut burst).await?;
             },
             _ = trace_ticker.tick(), if samples.is_some() => {
                 if let Some(batch) = samples.as_mut().map(drain) {
@@ -297,27 +302,40 @@ async fn timed_send<S>(tx: &mut S, message: Message) -> Result<(), String>
 where
     S: futures_util::Sink<Message, Error = axum::Error> + Unpin,
 {
-    match tokio::time::timeout(STALL_TIMEOUT, tx.send(message)).await {
-        Ok(sent) => sent.map_err(|e| e.to_string()),
-        Err(_) => Err("stalled: closing".into()),
-    }
+    within_stall_timeout(tx.send(message)).await
 }
 
-/// Sends `messages` in one write, giving up on a socket that will not take them.
-async fn timed_send_all<S>(tx: &mut S, messages: Vec<Message>) -> Result<(), String>
+/// Sends `messages` (leaving it empty) in one write, giving up on a socket that will not take them.
+async fn timed_send_all<S>(tx: &mut S, messages: &mut Vec<Message>) -> Result<(), String>
 where
     S: futures_util::Sink<Message, Error = axum::Error> + Unpin,
 {
-    let sent = async {
-        for message in messages {
+    within_stall_timeout(async {
+        for message in messages.drain(..) {
             tx.feed(message).await?;
         }
         tx.flush().await
+    })
+    .await
+}
+
+/// Runs a send, closing the connection as stalled if it takes over [`STALL_TIMEOUT`]. The timer is
+/// armed only for a send that does not finish at once: a socket with room takes a frame in its
+/// first poll (nearly always), and a timer armed and cancelled for every frame, 50 000 a second at
+/// 50 clients × 1 kHz, showed in the server's profile (timer-wheel locking, `drop_in_place<Timeout>`).
+async fn within_stall_timeout(
+    send: impl Future<Output = Result<(), axum::Error>>,
+) -> Result<(), String> {
+    let mut send = std::pin::pin!(send);
+    let first = std::future::poll_fn(|cx| Poll::Ready(send.as_mut().poll(cx))).await;
+    let sent = match first {
+        Poll::Ready(sent) => sent,
+        Poll::Pending => match tokio::time::timeout(STALL_TIMEOUT, send).await {
+            Ok(sent) => sent,
+            Err(_) => return Err("stalled: closing".into()),
+        },
     };
-    match tokio::time::timeout(STALL_TIMEOUT, sent).await {
-        Ok(sent) => sent.map_err(|e| e.to_string()),
-        Err(_) => Err("stalled: closing".into()),
-    }
+    sent.map_err(|e| e.to_string())
 }
 
 /// What a broadcast receive gave instead of a frame, whether it waited or not.
