@@ -119,7 +119,7 @@ fn attempt(
     let supervisor = Supervisor::new(robot)
         .map_err(|e| fail(e.to_string()))?
         .with_period(1.0 / rate_hz)
-        .without_test_signal();
+        .for_calibration_sweep();
     let control = ControlLoop::spawn(supervisor, driver, rate_hz)
         .map_err(|e| fail(format!("cannot start the control loop: {e}")))?;
     let runtime = tokio::runtime::Builder::new_current_thread()

@@ -300,10 +300,7 @@ fn run(
                     if let Some(f) = &mut file
                         && let Err(e) = f.sample(&kin, &state)
                     {
-                        tracing::error!(
-                            "recording to {} failed: {e:#}; stopped",
-                            f.path.display()
-                        );
+                        tracing::error!("recording to {} failed: {e:#}; stopped", f.path.display());
                         file = None;
                         set_active(None);
                     }

@@ -16,7 +16,7 @@ pub fn run(
 ) -> Result<(Fitted, Vec<Move>), CalibrationError> {
     let fail = |reason: String| CalibrationError::Sweep { reason };
     let mut rig = Rig::new(robot, RATE_HZ).map_err(|e| fail(e.to_string()))?;
-    rig.supervisor = rig.supervisor.without_test_signal();
+    rig.supervisor = rig.supervisor.for_calibration_sweep();
     // Power-on: the loop comes up, the joints settle at home.
     rig.run(1.0);
     let mut first = true;

@@ -115,6 +115,8 @@ pub struct Supervisor {
     /// The square wave on the coils that makes a stuck current sensor show (with the monitor).
     test_signal: test_signal::TestSignal,
     test_signal_on: bool,
+    /// The monitor's check 2b runs (off for the calibration sweep).
+    lag_check_on: bool,
 }
 
 impl Supervisor {
@@ -177,6 +179,7 @@ impl Supervisor {
             plausibility_on: true,
             test_signal: test_signal::TestSignal::for_robot(robot, DEFAULT_PERIOD),
             test_signal_on: true,
+            lag_check_on: true,
             kinematics,
         })
     }
@@ -186,6 +189,9 @@ impl Supervisor {
         if period.is_finite() && period > 0.0 {
             self.period = period;
             self.plausibility = plausibility::Plausibility::new(&self.robot, period);
+            if !self.lag_check_on {
+                self.plausibility = self.plausibility.without_lag_check();
+            }
             if self.plausibility_on && self.test_signal_on {
                 self.test_signal = test_signal::TestSignal::for_robot(&self.robot, period);
             }
@@ -210,6 +216,15 @@ impl Supervisor {
         self.test_signal_on = false;
         self.test_signal = test_signal::TestSignal::NONE;
         self
+    }
+
+    /// Set up for the calibration sweep: no test signal ([`Self::without_test_signal`]), and no
+    /// check of a count left behind by its target (`Plausibility::without_lag_check`), for the
+    /// sweep's slow moves stick and creep by design. The monitor's other checks stay.
+    pub fn for_calibration_sweep(mut self) -> Self {
+        self.lag_check_on = false;
+        self.plausibility = self.plausibility.without_lag_check();
+        self.without_test_signal()
     }
 
     /// The robot being supervised.

@@ -38,6 +38,12 @@ pub struct Thresholds {
     pub stuck_counts: f64,
     /// Counts from an end stop within which a still count is no sign of a frozen encoder.
     pub stop_counts: f64,
+    /// A count still this long, s, while its PID runs unpaused...
+    pub lag_time: f64,
+    /// ... and its target is this many counts from it, having moved this many since the count
+    /// last changed: the encoder is stuck wherever the joint was going (check 2b, for a joint
+    /// that froze at its turning point, which check 2 cannot see).
+    pub lag_counts: f64,
     /// A joint counting at least once in this long is moving, s.
     pub moving_interval: f64,
     /// Current residual allowed whatever the current, A.
@@ -89,6 +95,8 @@ impl Thresholds {
             // acts once a period): 3 counts at 1 kHz, in proportion at slower rates.
             stuck_counts: 3.0 * (dt / 1e-3).max(1.0),
             stop_counts: 12.0,
+            lag_time: 0.02,
+            lag_counts: 12.0,
             moving_interval: 0.004,
             current_abs: 0.3,
             current_rel: 0.15,
@@ -213,6 +221,8 @@ pub struct Plausibility {
     t: f64,
     /// Simulated time of the last finding, s (what Reset asks).
     last_seen: Option<f64>,
+    /// Check 2b (a count left behind by a target its unpaused PID drives towards) runs.
+    lag_check: bool,
     /// The board's clock at the last telemetry judged, µs (a board driver's measurements only).
     board_time_us: Option<u32>,
     /// Time since the last measurement judged, over cycles that brought none new, s.
@@ -248,9 +258,19 @@ impl Plausibility {
             held_spring: [0.0; 3],
             t: 0.0,
             last_seen: None,
+            lag_check: true,
             board_time_us: None,
             unjudged: 0.0,
         }
+    }
+
+    /// Without check 2b: for the calibration sweep, whose slow moves against stiction are what
+    /// it measures. A healthy joint there sticks while its target creeps on and its PID winds up:
+    /// the robot at its parts' tolerance limits left its count 10 counts behind (check 2b at 10
+    /// counts tripped on it; at 12 it did not: too thin a margin to keep it on).
+    pub fn without_lag_check(mut self) -> Self {
+        self.lag_check = false;
+        self
     }
 
     /// Its thresholds.
@@ -466,6 +486,25 @@ impl Plausibility {
                     message: format!(
                         "joint {i}'s encoder stands still while its target moved {travelled:.1} \
                          counts: the encoder is stuck (or the joint is held)"
+                    ),
+                })
+            } else if step == 0
+                && self.lag_check
+                && inputs.tracking
+                && !inputs.paused[i]
+                && off_stops
+                && self.t - j.changed_at >= th.lag_time
+                && travelled.abs() >= 0.5 * th.lag_counts
+                && ((target - m.theta[i]) * self.cpr).abs() >= th.lag_counts
+            {
+                Some(Finding {
+                    kind: FaultKind::PlausibilityEncoder,
+                    joint: i,
+                    message: format!(
+                        "joint {i}'s encoder has stood still for {:.0} ms while its PID drove it \
+                         towards a target now {:.1} counts away: the encoder is stuck",
+                        (self.t - j.changed_at) * 1e3,
+                        (target - m.theta[i]) * self.cpr
                     ),
                 })
             } else if j.over >= th.confirm {

@@ -135,6 +135,17 @@ fn a_stuck_encoder_is_caught_within_10_cycles() {
     assert!(worst <= 10, "{worst} cycles");
 }
 
+/// At a joint's turning point a stuck encoder cannot show until the joint would have counted;
+/// check 2b catches it once its target has left the frozen count 12 counts behind (measured: 45
+/// and 47 cycles at the circle's two turning points of joint 0, at 0.03 and 0.01 rad/s), where it
+/// was not caught within 2 s before. Every onset on the circle, moving or turning, is caught.
+#[test]
+fn a_stuck_encoder_at_a_turning_point_is_caught_once_its_target_has_left_it() {
+    let fault = InjectedFault::EncoderStuck { joint: 0 };
+    let worst = on_the_circle(fault, FaultKind::PlausibilityEncoder, false);
+    assert!(worst <= 60, "{worst} cycles");
+}
+
 #[test]
 fn an_open_coil_is_caught_within_10_cycles() {
     let fault = InjectedFault::CoilOpen { joint: 0 };
