@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use crate::common::ws::{connect, next, next_of, send};
+use crate::common::ws::{Socket, connect, next, next_of, send};
 use crate::common::{Server, TIMEOUT, holds_for, loop_time, machine, seq, wait_for, wait_until};
 use foxglove::Decode;
 use foxglove::schemas::{PoseInFrame, SceneUpdate};
@@ -101,6 +101,21 @@ fn robot_in(path: &Path) -> (Option<(String, String)>, Option<String>) {
         }
     }
     (attachment, metadata)
+}
+
+/// `delta-server replay` of the recording at `path`, a WebSocket client on it, and the hello it
+/// got, whose driver is checked to be the replay.
+fn replay(path: &Path) -> (Server, Socket, Value) {
+    let replay = Server::spawn(&[
+        "replay",
+        path.to_str().expect("utf-8"),
+        "--addr",
+        "127.0.0.1:0",
+    ]);
+    let mut client = connect(&replay.ws_url());
+    let hello = next(&mut client);
+    assert_eq!(hello["driver"], "replay");
+    (replay, client, hello)
 }
 
 /// The loop's period, s.
@@ -203,15 +218,7 @@ fn a_recording_replays_the_robot_it_was_made_with() {
     let (_, toml) = attachment.expect("the robot.toml attachment");
     assert!(toml.contains("name = \"haptic-delta\""), "{toml}");
 
-    let replay = Server::spawn(&[
-        "replay",
-        path.to_str().expect("utf-8"),
-        "--addr",
-        "127.0.0.1:0",
-    ]);
-    let mut client = connect(&replay.ws_url());
-    let hello = next(&mut client);
-    assert_eq!(hello["driver"], "replay");
+    let (replay, _client, hello) = replay(&path);
     assert_eq!(hello["robot"]["name"], "haptic-delta", "{}", hello["robot"]);
     let (status, body) = replay.get("/api/robot");
     assert_eq!(status, 200);
@@ -310,15 +317,7 @@ fn record_on_demand_then_replay_with_pause_speed_and_seek() {
         "the end-effector's z: {z:?} m"
     );
 
-    let replay = Server::spawn(&[
-        "replay",
-        path.to_str().expect("utf-8"),
-        "--addr",
-        "127.0.0.1:0",
-    ]);
-    let mut client = connect(&replay.ws_url());
-    let hello = next(&mut client);
-    assert_eq!(hello["driver"], "replay");
+    let (replay, mut client, _) = replay(&path);
     assert_eq!(
         next(&mut client)["type"],
         "state",
