@@ -13,7 +13,10 @@
 //! read-back, no new texture a frame as `Harness::render` makes for a snapshot).
 //!
 //! `cargo bench -p delta-app --bench ui_frame` (or `cargo xtask bench`) prints a table; the goal
-//! (issue 13) is a frame under 8 ms on lavapipe without the 3D pass.
+//! (issue 13) is a frame under 8 ms on lavapipe without the 3D pass. Its `kpx` column is the
+//! pixels the frame's triangles cover (thousands, overlaps counted again). With
+//! `DELTA_BENCH_MESHES=1` it also prints, per tab, each mesh's clip rectangle, triangles, pixels
+//! and the time it adds to an empty frame's draw: where the draw goes.
 
 use std::time::{Duration, Instant};
 
@@ -94,6 +97,8 @@ struct Times {
     /// Meshes (draw calls) and triangles of the last frame.
     meshes: usize,
     triangles: usize,
+    /// Pixels the last frame's triangles cover, overlaps counted again.
+    covered: f32,
 }
 
 /// Draws frames as a window does: into one target texture, kept, with nothing read back.
@@ -172,13 +177,66 @@ impl WindowDraw {
     }
 }
 
-/// Meshes and triangles in a frame's primitives (a paint callback counts as one mesh, no triangles).
-fn count(jobs: &[egui::ClippedPrimitive]) -> (usize, usize) {
+/// Meshes and triangles in a frame's primitives (a paint callback counts as one mesh, no
+/// triangles), and the pixels their triangles cover, overlaps counted again (not clipped: what
+/// the rasteriser fills, to within the clip rectangles' cut), since lavapipe's draw is fill-bound.
+fn count(jobs: &[egui::ClippedPrimitive], pixels_per_point: f32) -> (usize, usize, f32) {
     jobs.iter()
-        .fold((0, 0), |(meshes, triangles), job| match &job.primitive {
-            egui::epaint::Primitive::Mesh(mesh) => (meshes + 1, triangles + mesh.indices.len() / 3),
-            egui::epaint::Primitive::Callback(_) => (meshes + 1, triangles),
+        .fold((0, 0, 0.0), |(meshes, triangles, area), job| {
+            match &job.primitive {
+                egui::epaint::Primitive::Mesh(mesh) => (
+                    meshes + 1,
+                    triangles + mesh.indices.len() / 3,
+                    area + mesh_area(mesh) * pixels_per_point * pixels_per_point,
+                ),
+                egui::epaint::Primitive::Callback(_) => (meshes + 1, triangles, area),
+            }
         })
+}
+
+/// Per mesh of a frame (with `DELTA_BENCH_MESHES` set): its clip rectangle, triangles, covered
+/// pixels and the time it adds to an empty frame's draw (medians of 15), to see what a frame's
+/// draw goes to.
+fn print_meshes(window: &WindowDraw, jobs: &[egui::ClippedPrimitive], pixels_per_point: f32) {
+    let time = |jobs: &[egui::ClippedPrimitive]| {
+        let mut t: Vec<Duration> = (0..15)
+            .map(|_| {
+                let start = Instant::now();
+                window.draw(jobs, pixels_per_point);
+                start.elapsed()
+            })
+            .collect();
+        t.sort();
+        percentile(&t, 0.5)
+    };
+    let empty = time(&[]);
+    println!("  empty frame's draw: {empty:.2} ms");
+    for job in jobs {
+        if let egui::epaint::Primitive::Mesh(mesh) = &job.primitive {
+            let r = job.clip_rect;
+            println!(
+                "  mesh clip {:.0},{:.0} {:.0}×{:.0}: {} triangles, {:.1} kpx, +{:.2} ms",
+                r.min.x,
+                r.min.y,
+                r.width(),
+                r.height(),
+                mesh.indices.len() / 3,
+                mesh_area(mesh) * pixels_per_point * pixels_per_point / 1e3,
+                time(std::slice::from_ref(job)) - empty,
+            );
+        }
+    }
+}
+
+/// The summed area of `mesh`'s triangles, points².
+fn mesh_area(mesh: &egui::Mesh) -> f32 {
+    mesh.indices
+        .chunks_exact(3)
+        .map(|t| {
+            let [a, b, c] = [t[0], t[1], t[2]].map(|i| mesh.vertices[i as usize].pos);
+            0.5 * ((b - a).x * (c - a).y - (b - a).y * (c - a).x).abs()
+        })
+        .sum()
 }
 
 fn percentile(sorted: &[Duration], p: f64) -> f64 {
@@ -201,6 +259,7 @@ fn frames(
         total: Vec::new(),
         meshes: 0,
         triangles: 0,
+        covered: 0.0,
     };
     for frame in 0..WARM_UP + FRAMES {
         let app = h.state_mut();
@@ -217,7 +276,10 @@ fn frames(
         let tessellated = Instant::now();
         window.draw(&jobs, h.ctx.pixels_per_point());
         let end = Instant::now();
-        (times.meshes, times.triangles) = count(&jobs);
+        (times.meshes, times.triangles, times.covered) = count(&jobs, h.ctx.pixels_per_point());
+        if frame + 1 == WARM_UP + FRAMES && std::env::var_os("DELTA_BENCH_MESHES").is_some() {
+            print_meshes(window, &jobs, h.ctx.pixels_per_point());
+        }
         if frame >= WARM_UP {
             times.step.push(stepped - start);
             times.tessellate.push(tessellated - stepped);
@@ -239,7 +301,7 @@ fn frames(
 fn row(name: &str, t: &Times) -> f64 {
     let median = percentile(&t.total, 0.5);
     println!(
-        "| {name:<26} | {:>7.2} | {:>7.2} | {:>7.2} | {:>7.2} | {:>7.2} | {median:>7.2} | {:>7.2} | {:>6} | {:>7} |",
+        "| {name:<26} | {:>7.2} | {:>7.2} | {:>7.2} | {:>7.2} | {:>7.2} | {median:>7.2} | {:>7.2} | {:>6} | {:>7} | {:>7.0} |",
         percentile(&t.step, 0.5),
         percentile(&t.step, 0.95),
         percentile(&t.tessellate, 0.5),
@@ -248,6 +310,7 @@ fn row(name: &str, t: &Times) -> f64 {
         percentile(&t.total, 0.95),
         t.meshes,
         t.triangles,
+        t.covered / 1e3,
     );
     median
 }
@@ -279,12 +342,12 @@ fn main() {
     let samples = h.state().history().len();
     println!("1280×800, {samples} samples in the history, 30 s window, {FRAMES} frames each (ms):");
     println!(
-        "| {:<26} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>6} | {:>7} |",
-        "frame", "step", "p95", "tess", "draw", "p95", "frame", "p95", "meshes", "tris"
+        "| {:<26} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>6} | {:>7} | {:>7} |",
+        "frame", "step", "p95", "tess", "draw", "p95", "frame", "p95", "meshes", "tris", "kpx"
     );
     println!(
-        "|{:-<28}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<8}|{:-<9}|",
-        "", "", "", "", "", "", "", "", "", ""
+        "|{:-<28}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<8}|{:-<9}|{:-<9}|",
+        "", "", "", "", "", "", "", "", "", "", ""
     );
     h.state_mut().set_3d(false);
     let mut without = f64::NAN;

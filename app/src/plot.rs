@@ -9,6 +9,7 @@
 //! reads out the time and value under the pointer, with units.
 
 mod currents;
+mod envelope;
 pub mod export;
 mod lines;
 
@@ -247,6 +248,9 @@ fn key(ui: &mut Ui, swatch: Swatch, colour: Color32, text: &str) {
     ui.label(RichText::new(text).color(colour));
 }
 
+/// The closest time grid lines are drawn, points.
+const MIN_GRID_PX: f64 = 12.0;
+
 /// A plot of the panel, fixed to `bounds`: no pan or zoom, a grid line every second or so, and a
 /// hover readout of the time and value in `unit`.
 fn fixed_plot<'a>(id: (&'static str, usize), height: f32, unit: &'static str) -> Plot<'a> {
@@ -263,14 +267,25 @@ fn fixed_plot<'a>(id: (&'static str, usize), height: f32, unit: &'static str) ->
         // plots' backgrounds were two fifths of a frame's filled pixels.
         .show_background(false)
         // Lines every second, labels every two (or 5 and 10 s on a long window): egui_plot's
-        // default labels only every 10 s on a plot this narrow.
+        // default labels only every 10 s on a plot this narrow. Seconds closer than
+        // `MIN_GRID_PX` get no line: egui_plot would draw them nearly transparent (6% at 9 px,
+        // a 30 s window), yet each is a feathered line the plot's height, and on a CPU
+        // renderer those were a tenth of a frame's filled pixels.
         .x_grid_spacer(uniform_grid_spacer(|input| {
             let span = input.bounds.1 - input.bounds.0;
-            if span > 15.0 {
-                [1.0, 5.0, 10.0]
+            let coarse = if span > 15.0 {
+                [5.0, 10.0]
             } else {
-                [1.0, 2.0, 10.0]
-            }
+                [2.0, 10.0]
+            };
+            // `base_step_size` is the time across egui_plot's smallest spacing, 8 points.
+            let second_px = 8.0 / input.base_step_size;
+            let fine = if second_px >= MIN_GRID_PX {
+                1.0
+            } else {
+                coarse[0]
+            };
+            [fine, coarse[0], coarse[1]]
         }))
         .custom_x_axes(vec![AxisHints::new_x().label_spacing(36.0..=48.0)])
         .label_formatter(move |pos| Some(readout(pos, unit)))
@@ -313,7 +328,7 @@ fn bounds(values: impl Iterator<Item = f64>, span: [f64; 2], min_span: f64) -> P
 
 /// Pixel columns per decimation bucket: a min/max pair every two columns is the envelope at the
 /// measured line's own width (2 px), with half the triangles of a pair per column.
-const PIXELS_PER_BUCKET: f32 = 2.0;
+pub(crate) const PIXELS_PER_BUCKET: f32 = 2.0;
 
 /// One bucket per [`PIXELS_PER_BUCKET`] pixel columns of a plot `width` points wide.
 fn buckets(ui: &Ui, width: f32) -> usize {

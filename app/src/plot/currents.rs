@@ -3,9 +3,10 @@
 //! reaches the band edge turns amber where the limit took hold, so a person watches the limit act.
 
 use delta_core::protocol::State;
-use egui::{Color32, RichText, Stroke, Ui};
-use egui_plot::{FilledArea, Line, PlotPoints, PlotUi, Points};
+use egui::{Color32, RichText, Ui};
+use egui_plot::{Line, PlotUi, Points};
 
+use super::envelope::{Band, Envelope};
 use super::{Swatch, bounds, buckets, fixed_plot, key};
 use crate::decimate::{Decimated, decimate};
 use crate::history::{Channel, History};
@@ -92,23 +93,15 @@ fn joint_plot(ui: &mut Ui, joint: usize, data: &Decimated, state: Option<&State>
     let view = bounds(values, span, MIN_SPAN_A);
     fixed_plot(("current plot", joint), ui.available_height(), "A").show(ui, |plot| {
         plot.set_plot_bounds(view);
-        for run in &band {
-            let xs: Vec<f64> = run.iter().map(|p| p[0]).collect();
-            let low: Vec<f64> = run.iter().map(|p| p[1]).collect();
-            let high: Vec<f64> = run.iter().map(|p| p[2]).collect();
-            let area = FilledArea::new("limit band", &xs, &low, &high)
-                .fill_color(band_fill())
-                .stroke(Stroke::NONE);
-            plot.add(area);
-        }
-        let expected: PlotPoints<'_> = expected.iter().map(|(p, _)| *p).collect();
-        plot.line(Line::new("expected", expected).color(EXPECTED).width(1.0));
+        plot.add(Band::new("limit band", band, band_fill()));
+        let expected = expected.iter().map(|(p, _)| *p);
+        plot.add(Envelope::new("expected", expected, EXPECTED, 1.0));
         measured_line(plot, &measured);
         now(plot, data, joint);
     });
 }
 
-/// The measured current, white where the joint tracked and amber where the limit held it (each
+/// The measured current (an envelope, see [`super::envelope`]), white where the joint tracked and amber where the limit held it (each
 /// run shares its first point with the run before, so the line has no gaps).
 fn measured_line(plot: &mut PlotUi<'_>, points: &[([f64; 2], bool)]) {
     let n = points.len();
@@ -125,8 +118,8 @@ fn measured_line(plot: &mut PlotUi<'_>, points: &[([f64; 2], bool)]) {
         } else {
             (MEASURED, "measured")
         };
-        let line: PlotPoints<'_> = points[from..end].iter().map(|(p, _)| *p).collect();
-        plot.line(Line::new(name, line).color(colour).width(2.0));
+        let line = points[from..end].iter().map(|(p, _)| *p);
+        plot.add(Envelope::new(name, line, colour, 2.0));
         start = end;
     }
 }

@@ -1,13 +1,15 @@
 //! The Angles, End-effector and Forces tabs: three plots of plain lines, per joint (the measured
 //! angle and its target, in degrees) or per axis (the end-effector and its target, in mm; the
 //! external push, and along Z the wall's, in N). Measured lines are 2 px wide, targets 1 px
-//! and grey (thin rather than dashed: see `Swatch::Thin`).
+//! and grey (thin rather than dashed: see `Swatch::Thin`), each drawn as an envelope (see
+//! [`super::envelope`]).
 
 use delta_core::protocol::State;
 use egui::{Color32, RichText, Ui};
-use egui_plot::{Line, PlotPoints, Points};
+use egui_plot::Points;
 
 use super::currents::{EXPECTED, MEASURED};
+use super::envelope::Envelope;
 use super::{Swatch, Tab, bounds, buckets, fixed_plot, key};
 use crate::decimate::decimate;
 use crate::history::{Channel, History};
@@ -144,13 +146,9 @@ pub fn show(ui: &mut Ui, tab: Tab, history: &History, state: Option<&State>, spa
                 plot.set_plot_bounds(view);
                 for (trace, points) in &lines {
                     let newest = points.last().copied();
-                    let series: PlotPoints<'_> = points.iter().copied().collect();
-                    let line = Line::new(trace.name, series).color(trace.colour);
-                    plot.line(if trace.reference {
-                        line.width(1.0)
-                    } else {
-                        line.width(2.0)
-                    });
+                    let width = if trace.reference { 1.0 } else { 2.0 };
+                    let points = points.iter().copied();
+                    plot.add(Envelope::new(trace.name, points, trace.colour, width));
                     if let Some(p) = newest.filter(|_| !trace.reference) {
                         plot.points(Points::new("now", vec![p]).radius(3.0).color(trace.colour));
                     }
