@@ -1,14 +1,15 @@
 //! A decimated trace drawn as a filled envelope: per column (a decimation bucket wide, 2 px),
-//! one opaque span from the lowest to the highest the line reaches in that column, widened by
-//! the line's width, as one triangle strip (two vertices and two triangles a column, fewer where
-//! the trace is straight).
+//! one opaque span over the column's points (a bucket's min and max) and where the line crosses
+//! its centre, widened by the line's width, as one triangle strip (two vertices and two
+//! triangles a column, fewer where the trace is straight).
 //!
 //! Why not a [`egui_plot::Line`]: decimation keeps a min/max pair per bucket, so a noisy trace is
 //! a polyline zigzagging between them. egui strokes every segment as its own feathered quad, and
 //! a near-vertical zigzag covers each pixel of the band about twice, plus the feathering,
-//! alpha-blended. On a CPU renderer (lavapipe) the frame is fill-bound, and those bands were most
-//! of the plots' pixels. The envelope covers each pixel once and looks the same: the zigzag of a
-//! line `w` wide covers `lo - w/2 ..= hi + w/2` of a column too. Its edges are not feathered.
+//! alpha-blended, in slivers; a dense trace (a coil current with the 500 Hz test signal) is such
+//! a band the whole window long. On a CPU renderer (lavapipe) the frame is fill-bound. The
+//! envelope covers each pixel once and looks much the same: the zigzag of a line `w` wide covers
+//! `lo - w/2 ..= hi + w/2` of a column too. Its edges are not feathered (they alias).
 //!
 //! Hovering behaves as for a line: the nearest of the trace's points, under the item's name.
 
@@ -253,8 +254,8 @@ pub fn columns(points: &[Pos2], clip: Rangef, column: f32, bridge: f32) -> Vec<(
 
 /// Drops the columns whose edges lie within `tolerance` of the straight edges between the
 /// columns kept either side: where a trace is smooth, a few wide trapezoids instead of one
-/// sliver a pixel wide per column. lavapipe shades a triangle block by block (4×4 pixels), so a
-/// sliver costs about as much as a triangle four pixels wide.
+/// sliver per column. lavapipe rasterises in 4×4 blocks, and slivers cost it more than their
+/// pixels (`docs/PERFORMANCE.md`).
 pub fn simplify(spans: &[(f32, Rangef)], tolerance: f32) -> Vec<(f32, Rangef)> {
     let Some(&first) = spans.first() else {
         return Vec::new();
