@@ -44,8 +44,13 @@ fn logging() {
 }
 
 fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
+    // One worker: every client's task on one thread, so a state frame's fan-out to 50 clients wakes
+    // no other thread. Measured with the anchors' clients at 50 × 1 kHz, alternating, quiet machine:
+    // 44-50% of a core with one worker against 66-76% with two (docs/PERFORMANCE.md). The loop,
+    // the recorder and Foxglove have threads of their own; nothing on the runtime blocks (a
+    // recording's start and stop go through `spawn_blocking`).
     tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
+        .worker_threads(1)
         .thread_name("delta-http")
         .enable_all()
         .build()

@@ -178,15 +178,25 @@ pub async fn record(
         .as_ref()
         .ok_or_else(|| ApiError::new(StatusCode::CONFLICT, "a replay does not record"))?;
     let conflict = |e: anyhow::Error| ApiError::new(StatusCode::CONFLICT, format!("{e:#}"));
-    Ok(Json(match request {
-        RecordRequest::Start { path } => {
-            recorder.start(&path).map_err(conflict)?;
-            json!({ "ok": true, "recording": path })
-        }
-        RecordRequest::Stop => {
-            json!({ "ok": true, "finished": recorder.stop().map_err(conflict)? })
-        }
-    }))
+    // The recorder answers from its own thread (a stop finishes the file: its summary and index):
+    // waited for off the runtime, whose one worker serves every stream.
+    let recorder = recorder.clone();
+    let answer = tokio::task::spawn_blocking(move || match request {
+        RecordRequest::Start { path } => recorder
+            .start(&path)
+            .map(|()| json!({ "ok": true, "recording": path })),
+        RecordRequest::Stop => recorder
+            .stop()
+            .map(|finished| json!({ "ok": true, "finished": finished })),
+    })
+    .await
+    .map_err(|e| {
+        ApiError::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            format!("the recorder: {e}"),
+        )
+    })?;
+    Ok(Json(answer.map_err(conflict)?))
 }
 
 /// Unknown `/api/...` paths.
