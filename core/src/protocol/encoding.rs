@@ -41,14 +41,6 @@ impl Encoding {
     /// Every encoding, in the order the docs list them.
     pub const ALL: [Encoding; 2] = [Encoding::Json, Encoding::Msgpack];
 
-    /// Its name in `?encoding=`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Encoding::Json => "json",
-            Encoding::Msgpack => "msgpack",
-        }
-    }
-
     /// `message` in this encoding. Our messages always serialise (no maps with non-string keys,
     /// no non-finite numbers: the state is checked finite where it is made), so a failure is a
     /// bug; it gives an empty frame rather than a panic in the server.
