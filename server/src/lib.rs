@@ -18,11 +18,12 @@
 //! calibration                the calibration sweep in the control loop, on any driver
 //! router                     which routes exist; all but the page are behind the guard
 //! http::api http::ws http::metrics http::web http::guard http::token_limit   the handlers, one per surface
-//! caller json_body           extractors: who is calling; a JSON body
+//! caller json_body upgrade   extractors: who is calling; a JSON body; a WebSocket upgrade
 //! commands                   the one command path, REST and WebSocket alike
 //! error                      ApiError: the one refusal, a status and a message
 //! shared                     Shared: what every handler can reach
-//! streams                    one state broadcaster per stream rate
+//! streams                    one state writer per stream rate and encoding
+//! fanout                     a frame framed once and written to every client's socket
 //! source                     live loop or replayed recording, behind one interface
 //! clients                    who is connected, who holds control, leases, rate limits
 //! auth                       tokens and origins
@@ -40,6 +41,7 @@
 //! emulator::wire             the line: pace, UART ring (its pty is delta-pty's, corruption core's)
 //! realtime                   SCHED_FIFO and mlockall requests
 //! clock                      the one wall clock (now_ns)
+//! socket wsframe             a socket with its connection slot; a server's WebSocket frame bytes
 //! cli                        the command line's options
 //! ```
 
@@ -55,6 +57,7 @@ pub mod control_loop;
 pub mod drivers;
 pub mod emulator;
 pub mod error;
+pub mod fanout;
 pub mod foxglove;
 pub mod http;
 pub mod json_body;
@@ -65,8 +68,11 @@ pub mod replay;
 pub mod router;
 pub mod serve;
 pub mod shared;
+pub mod socket;
 pub mod source;
 pub mod streams;
+pub mod upgrade;
+pub mod wsframe;
 
 #[cfg(test)]
 mod layering;

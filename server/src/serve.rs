@@ -232,7 +232,7 @@ async fn serve(
     let clients = Arc::new(Clients::default());
     let (stop, shutdown) = watch::channel(false);
     let shared = Shared {
-        hub: Hub::new(source.clone(), clients.clone()),
+        hub: Hub::new(source.clone(), clients.clone(), shutdown.clone()),
         source,
         clients,
         access: Arc::new(access),

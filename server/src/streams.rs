@@ -1,151 +1,226 @@
 //! State streams: one task per requested rate and encoding serialises each state due at that rate
-//! once and broadcasts the frame to every client at that rate in that encoding. Live, the states due are loop samples picked in
-//! loop time; in a replay, the replay's present state on a clock. A client too slow to take its
-//! frames falls behind in the broadcast and loses the oldest ones (it is told how many); nobody else,
-//! and never the control loop, waits for it.
+//! once, frames it once, and writes it to every client at that rate in that encoding
+//! ([`crate::fanout`]). Live, the states due are loop samples picked in loop time; in a replay, the
+//! replay's present state on a clock. A client too slow to take its frames loses the oldest ones
+//! (it is told how many); nobody else, and never the control loop, waits for it.
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use axum::extract::ws::{Message, Utf8Bytes};
+use bytes::Bytes;
 use delta_core::protocol::{Encoding, ServerMessage, State};
-use tokio::sync::broadcast;
+use tokio::net::TcpStream;
 use tokio::sync::broadcast::error::RecvError;
+use tokio::sync::{Notify, broadcast, mpsc, oneshot, watch};
 use tokio::time::MissedTickBehavior;
 
-use crate::clients::Clients;
+use crate::clients::{ClientId, Clients};
+use crate::fanout::{self, Fanout, Outbox, Outlet};
 use crate::source::Source;
 
-/// Frames buffered per client before the oldest are dropped for it.
-const FRAMES_BUFFERED: usize = 16;
+/// Clients joining a stream that its writer has not yet taken in, before the next is closed at once
+/// (the writer takes them in as soon as it runs: each join wakes it).
+const JOINS_WAITING: usize = 64;
 
-/// A serialised server message: a text frame in JSON, a binary one in MessagePack (cheap to clone:
-/// every client at a rate shares one buffer).
-pub type Frame = Message;
-
-/// Serialises a server message in `encoding` (our own types always serialise).
-pub fn frame(message: &ServerMessage, encoding: Encoding) -> Frame {
-    match encoding {
-        Encoding::Json => Message::Text(Utf8Bytes::from(
-            serde_json::to_string(message).unwrap_or_default(),
-        )),
-        Encoding::Msgpack => Message::Binary(encoding.encode(message).into()),
-    }
-}
-
-/// A broadcaster's key: the rate in mHz, and the encoding.
+/// A writer's key: the rate in mHz, and the encoding.
 type Key = (u64, Encoding);
 
-/// The per-rate broadcasters.
+/// Where new clients of one stream's writer go.
+struct Writer {
+    joins: mpsc::Sender<Outlet>,
+    /// Wakes the writer: a client's task queued a frame, or is done.
+    wake: Arc<Notify>,
+}
+
+/// A client on a stream: where its task queues its frames, and a receiver that resolves once the
+/// writer is done with its socket (the client stalled, its socket failed, or the server is
+/// shutting down).
+pub struct Joined {
+    pub outbox: Arc<Outbox>,
+    pub gone: oneshot::Receiver<()>,
+}
+
+/// The per-rate writers.
 pub struct Hub {
     source: Source,
     clients: Arc<Clients>,
-    rates: Mutex<HashMap<Key, broadcast::Sender<Frame>>>,
+    shutdown: watch::Receiver<bool>,
+    rates: Mutex<HashMap<Key, Writer>>,
 }
 
 impl Hub {
-    /// A hub over `source`.
-    pub fn new(source: Source, clients: Arc<Clients>) -> Arc<Self> {
+    /// A hub over `source`, whose streams close when `shutdown` turns true.
+    pub fn new(
+        source: Source,
+        clients: Arc<Clients>,
+        shutdown: watch::Receiver<bool>,
+    ) -> Arc<Self> {
         Arc::new(Self {
             source,
             clients,
+            shutdown,
             rates: Mutex::new(HashMap::new()),
         })
     }
 
-    /// State frames at `hz` in `encoding`, from a broadcaster shared with every other client at
-    /// that rate and encoding.
-    pub fn subscribe(self: &Arc<Self>, hz: f64, encoding: Encoding) -> broadcast::Receiver<Frame> {
+    /// Puts client `id`'s `socket` on the stream at `hz` in `encoding` (its writer shared with
+    /// every other client at that rate and encoding), `first` the first frame it gets; its outbox
+    /// holds `capacity` frames before its task waits.
+    pub fn join(
+        self: &Arc<Self>,
+        hz: f64,
+        encoding: Encoding,
+        id: ClientId,
+        socket: Arc<TcpStream>,
+        first: Bytes,
+        capacity: usize,
+    ) -> Joined {
         let key = ((hz * 1000.0).round() as u64, encoding);
         let mut rates = self
             .rates
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
-        if let Some(tx) = rates.get(&key) {
-            return tx.subscribe();
+        let writer = rates.entry(key).or_insert_with(|| {
+            let (joins, joined) = mpsc::channel(JOINS_WAITING);
+            let wake = Arc::new(Notify::new());
+            let hub = self.clone();
+            let woken = wake.clone();
+            tokio::spawn(async move { hub.write(key, hz, joined, woken).await });
+            Writer { joins, wake }
+        });
+        let outbox = Outbox::new(writer.wake.clone(), capacity);
+        let _ = outbox.push(first);
+        let (outlet, gone) = Outlet::new(id, socket, outbox.clone());
+        // Sent under the lock: a writer retires only under it, with no join waiting.
+        if let Err(e) = writer.joins.try_send(outlet) {
+            // More clients joining at once than the writer has taken in: this one is closed.
+            tracing::warn!("client {id}: closed at once: {e}");
         }
-        let (tx, rx) = broadcast::channel(FRAMES_BUFFERED);
-        rates.insert(key, tx.clone());
-        let hub = self.clone();
-        tokio::spawn(async move { hub.broadcast(key, hz, tx).await });
-        rx
+        Joined { outbox, gone }
     }
 
-    async fn broadcast(self: Arc<Self>, key: Key, hz: f64, tx: broadcast::Sender<Frame>) {
-        match &self.source {
-            Source::Live(_) => self.clone().from_loop(key, hz, tx).await,
-            Source::Replay(_) => self.clone().from_replay(key, hz, tx).await,
-        }
-    }
-
-    /// Live: every loop sample arrives here, and the stream takes those due at its rate, counted in
-    /// loop time. So a stream at the loop's rate carries every sample and a slower one evenly spaced
-    /// samples, whatever the jitter in when the loop publishes (a timer of the stream's own, out of
-    /// phase with the loop, would skip some samples and find others twice).
-    async fn from_loop(self: Arc<Self>, key: Key, hz: f64, tx: broadcast::Sender<Frame>) {
-        let mut samples = self.source.samples();
-        let mut pace = Pace::new(1.0 / hz);
+    /// The stream's task: states due in, frames out to every client, until the last one leaves
+    /// or the server shuts down.
+    async fn write(
+        self: Arc<Self>,
+        key: Key,
+        hz: f64,
+        mut joins: mpsc::Receiver<Outlet>,
+        wake: Arc<Notify>,
+    ) {
+        let mut fanout = Fanout::new(key.1, self.clients.clone());
+        let mut states = States::new(&self.source, hz);
+        let mut shutdown = self.shutdown.clone();
+        let mut stopping = std::pin::pin!(async move {
+            let _ = shutdown.wait_for(|stopped| *stopped).await;
+        });
+        let mut retry = tokio::time::interval(fanout::RETRY_EVERY);
+        retry.set_missed_tick_behavior(MissedTickBehavior::Delay);
         loop {
-            let state = match samples.recv().await {
-                Ok(state) => state,
-                // This task fell behind the loop: go on from the oldest sample still buffered.
-                Err(RecvError::Lagged(_)) => continue,
-                Err(RecvError::Closed) => return,
-            };
-            if !pace.take(state.t) {
-                continue;
+            tokio::select! {
+                biased;
+                () = &mut stopping => {
+                    fanout.close_all(1001, "server shutting down").await;
+                    return;
+                }
+                joined = joins.recv() => match joined {
+                    Some(outlet) => fanout.add(outlet),
+                    None => return,
+                },
+                () = wake.notified() => fanout.service(),
+                _ = retry.tick(), if fanout.waiting() => fanout.service(),
+                state = states.next(&self.source) => match state {
+                    Some(state) => fanout.send(&self.frame(&state, key.1)),
+                    None => return,
+                },
             }
-            if self.retire_if_unwatched(key, &tx) {
+            if fanout.is_empty() && self.retire_if_unwatched(key, &joins) {
                 return;
             }
-            self.send(key, &tx, &state);
         }
     }
 
-    /// Replay: the replay moves at its own speed and may pause, so the stream ticks at its rate
-    /// on the clock and sends the replay's present state whenever it has moved.
-    async fn from_replay(self: Arc<Self>, key: Key, hz: f64, tx: broadcast::Sender<Frame>) {
-        let mut ticker = tokio::time::interval(Duration::from_secs_f64(1.0 / hz));
-        ticker.set_missed_tick_behavior(MissedTickBehavior::Skip);
-        let mut last_seq = None;
-        loop {
-            ticker.tick().await;
-            if self.retire_if_unwatched(key, &tx) {
-                return;
-            }
-            let state = self.source.state();
-            if last_seq == Some(state.seq) {
-                continue;
-            }
-            last_seq = Some(state.seq);
-            self.send(key, &tx, &state);
-        }
-    }
-
-    /// Removes the broadcaster for `key` once no client listens; says whether it did.
-    fn retire_if_unwatched(&self, key: Key, tx: &broadcast::Sender<Frame>) -> bool {
-        if tx.receiver_count() > 0 {
-            return false;
-        }
+    /// Removes the writer for `key` once it has no client and none is joining; says whether it did.
+    fn retire_if_unwatched(&self, key: Key, joins: &mpsc::Receiver<Outlet>) -> bool {
         let mut rates = self
             .rates
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
-        // Re-checked under the lock: a subscriber may have arrived meanwhile.
-        if tx.receiver_count() > 0 {
+        // Checked under the lock, under which every join is sent.
+        if !joins.is_empty() {
             return false;
         }
         rates.remove(&key);
         true
     }
 
-    /// Serialises `state`, with who holds control now, once for every client at this rate and
-    /// encoding.
-    fn send(&self, key: Key, tx: &broadcast::Sender<Frame>, state: &State) {
+    /// `state`, with who holds control now, as a frame in `encoding`.
+    fn frame(&self, state: &State, encoding: Encoding) -> Bytes {
         let mut state = state.clone();
         state.operator = self.clients.operator();
-        let _ = tx.send(frame(&ServerMessage::State(state), key.1));
+        fanout::encode(&ServerMessage::State(state), encoding)
+    }
+}
+
+/// The states a stream sends.
+enum States {
+    /// Live: every loop sample arrives here, and the stream takes those due at its rate, counted
+    /// in loop time. So a stream at the loop's rate carries every sample and a slower one evenly
+    /// spaced samples, whatever the jitter in when the loop publishes (a timer of the stream's
+    /// own, out of phase with the loop, would skip some samples and find others twice).
+    Live {
+        samples: broadcast::Receiver<Arc<State>>,
+        pace: Pace,
+    },
+    /// Replay: the replay moves at its own speed and may pause, so the stream ticks at its rate
+    /// on the clock and sends the replay's present state whenever it has moved.
+    Replay {
+        ticker: tokio::time::Interval,
+        last_seq: Option<u64>,
+    },
+}
+
+impl States {
+    fn new(source: &Source, hz: f64) -> Self {
+        match source {
+            Source::Live(_) => Self::Live {
+                samples: source.samples(),
+                pace: Pace::new(1.0 / hz),
+            },
+            Source::Replay(_) => {
+                let mut ticker = tokio::time::interval(Duration::from_secs_f64(1.0 / hz));
+                ticker.set_missed_tick_behavior(MissedTickBehavior::Skip);
+                Self::Replay {
+                    ticker,
+                    last_seq: None,
+                }
+            }
+        }
+    }
+
+    /// The next state due; `None` once the source has ended. Cancel-safe: it waits only in a
+    /// broadcast receive or a tick.
+    async fn next(&mut self, source: &Source) -> Option<Arc<State>> {
+        match self {
+            Self::Live { samples, pace } => loop {
+                match samples.recv().await {
+                    Ok(state) if pace.take(state.t) => return Some(state),
+                    Ok(_) => {}
+                    // This stream fell behind the loop: go on from the oldest sample buffered.
+                    Err(RecvError::Lagged(_)) => {}
+                    Err(RecvError::Closed) => return None,
+                }
+            },
+            Self::Replay { ticker, last_seq } => loop {
+                ticker.tick().await;
+                let state = source.state();
+                if *last_seq != Some(state.seq) {
+                    *last_seq = Some(state.seq);
+                    return Some(state);
+                }
+            },
+        }
     }
 }
 
