@@ -293,6 +293,18 @@ fn run(
             .unwrap_or_else(std::sync::PoisonError::into_inner) = p
     };
     loop {
+        if file.is_none() {
+            // Not recording: nothing to drain, so sleep on the control queue instead of waking
+            // every 5 ms (1.2% of a core on an idle server), and start from the samples to come.
+            let Ok(message) = control.recv() else {
+                return;
+            };
+            samples = samples.resubscribe();
+            if handle(message, &mut file, &mut lost, robot, &set_active) == Next::Quit {
+                return;
+            }
+            continue;
+        }
         std::thread::sleep(POLL);
         loop {
             match samples.try_recv() {
@@ -321,38 +333,8 @@ fn run(
             }
         }
         while let Ok(message) = control.try_recv() {
-            match message {
-                Control::Start(path, reply) => {
-                    let result = if file.is_some() {
-                        Err(anyhow::anyhow!("already recording; stop first"))
-                    } else {
-                        open(&path, robot).map(|f| {
-                            tracing::info!("recording to {}", path.display());
-                            set_active(Some(path.clone()));
-                            lost = 0;
-                            file = Some(f);
-                        })
-                    };
-                    let _ = reply.send(result);
-                }
-                Control::Stop(reply) => {
-                    let path = file.as_ref().map(|f| f.path.clone());
-                    let _ = reply.send(finish(&mut file, &set_active).map(|()| path));
-                }
-                Control::Command(record) => {
-                    if let Some(f) = &mut file {
-                        let json = serde_json::to_vec(&record).unwrap_or_default();
-                        if let Err(e) = f.write(f.command_channel, record.t_ns, &json) {
-                            tracing::error!("recording a command failed: {e:#}");
-                        }
-                    }
-                }
-                Control::Quit => {
-                    if let Err(e) = finish(&mut file, &set_active) {
-                        tracing::error!("{e:#}");
-                    }
-                    return;
-                }
+            if handle(message, &mut file, &mut lost, robot, &set_active) == Next::Quit {
+                return;
             }
         }
         if let Some(f) = &mut file
@@ -365,6 +347,57 @@ fn run(
             f.last_flush = Instant::now();
         }
     }
+}
+
+/// What the recorder does after a control message.
+#[derive(Debug, PartialEq, Eq)]
+enum Next {
+    GoOn,
+    Quit,
+}
+
+/// Acts on one control message.
+fn handle(
+    message: Control,
+    file: &mut Option<Recording>,
+    lost: &mut u64,
+    robot: &RecordedRobot,
+    set_active: &dyn Fn(Option<PathBuf>),
+) -> Next {
+    match message {
+        Control::Start(path, reply) => {
+            let result = if file.is_some() {
+                Err(anyhow::anyhow!("already recording; stop first"))
+            } else {
+                open(&path, robot).map(|f| {
+                    tracing::info!("recording to {}", path.display());
+                    set_active(Some(path.clone()));
+                    *lost = 0;
+                    *file = Some(f);
+                })
+            };
+            let _ = reply.send(result);
+        }
+        Control::Stop(reply) => {
+            let path = file.as_ref().map(|f| f.path.clone());
+            let _ = reply.send(finish(file, set_active).map(|()| path));
+        }
+        Control::Command(record) => {
+            if let Some(f) = file {
+                let json = serde_json::to_vec(&record).unwrap_or_default();
+                if let Err(e) = f.write(f.command_channel, record.t_ns, &json) {
+                    tracing::error!("recording a command failed: {e:#}");
+                }
+            }
+        }
+        Control::Quit => {
+            if let Err(e) = finish(file, set_active) {
+                tracing::error!("{e:#}");
+            }
+            return Next::Quit;
+        }
+    }
+    Next::GoOn
 }
 
 fn finish(

@@ -23,6 +23,10 @@ use crate::source::Source;
 /// (the writer takes them in as soon as it runs: each join wakes it).
 const JOINS_WAITING: usize = 64;
 
+/// How long before a slow stream's next sample is due its task wakes to wait for it: two loop
+/// periods and the timer's millisecond of resolution, so that the sample is there when due.
+const WAKE_BEFORE_DUE: Duration = Duration::from_millis(3);
+
 /// A writer's key: the rate in mHz, and the encoding.
 type Key = (u64, Encoding);
 
@@ -172,6 +176,10 @@ enum States {
     Live {
         samples: broadcast::Receiver<Arc<State>>,
         pace: Pace,
+        /// A stream slower than the loop sleeps until shortly before its next sample is due, and
+        /// then takes the samples buffered meanwhile: a 60 Hz stream's task wakes about 60 times a
+        /// second, not once per loop cycle.
+        resume_at: Option<tokio::time::Instant>,
     },
     /// Replay: the replay moves at its own speed and may pause, so the stream ticks at its rate
     /// on the clock and sends the replay's present state whenever it has moved.
@@ -187,6 +195,7 @@ impl States {
             Source::Live(_) => Self::Live {
                 samples: source.samples(),
                 pace: Pace::new(1.0 / hz),
+                resume_at: None,
             },
             Source::Replay(_) => {
                 let mut ticker = tokio::time::interval(Duration::from_secs_f64(1.0 / hz));
@@ -203,9 +212,25 @@ impl States {
     /// broadcast receive or a tick.
     async fn next(&mut self, source: &Source) -> Option<Arc<State>> {
         match self {
-            Self::Live { samples, pace } => loop {
+            Self::Live {
+                samples,
+                pace,
+                resume_at,
+            } => loop {
+                // An absolute deadline, kept across a cancelled call: re-entered, the wait goes on.
+                if let Some(at) = *resume_at {
+                    tokio::time::sleep_until(at).await;
+                    *resume_at = None;
+                }
                 match samples.recv().await {
-                    Ok(state) if pace.take(state.t) => return Some(state),
+                    Ok(state) if pace.take(state.t) => {
+                        let early =
+                            Duration::from_secs_f64(pace.period).saturating_sub(WAKE_BEFORE_DUE);
+                        if !early.is_zero() {
+                            *resume_at = Some(tokio::time::Instant::now() + early);
+                        }
+                        return Some(state);
+                    }
                     Ok(_) => {}
                     // This stream fell behind the loop: go on from the oldest sample buffered.
                     Err(RecvError::Lagged(_)) => {}
