@@ -140,6 +140,10 @@ impl Supervisor {
             self.plausibility.restart();
             return;
         }
+        let compliance = self.loops.compliance();
+        // The limit acts in position mode only (the joint demand's `limit`).
+        let limit_margin =
+            (compliance.enabled && self.mode == Mode::Position).then_some(compliance.margin);
         let inputs = super::plausibility::Inputs {
             measurement: &self.last,
             pwm: self.command.pwm,
@@ -149,6 +153,7 @@ impl Supervisor {
             rate: self.joint_rate,
             paused: self.loops.paused(),
             tracking: self.mode == Mode::Position,
+            limit_margin,
             dt,
         };
         if let Some(found) = self.plausibility.update(&inputs) {

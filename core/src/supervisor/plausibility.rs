@@ -16,10 +16,14 @@
 //!   [`Thresholds::confirm`] cycles is a fault (coil open, bridge saturated, sensor stuck); the
 //!   residual's mean over [`Thresholds::mean_window`] beyond [`Thresholds::current_mean`] (a
 //!   drift or a stuck reading the motion moves away from).
-//! - **Static balance** (VCA paper eqs. 4-10, i = τ/M): at rest, one joint's measured current off
-//!   the static model's by more than [`Thresholds::spring_amps`] for [`Thresholds::spring_time`]
-//!   while the other two agree with it: a torque along that joint alone, which is what a broken
-//!   spring looks like (and a push along J⁻ᵀ e_j, which it cannot be told from).
+//! - **Static balance** (VCA paper eqs. 4-10, i = τ/M; [`balance`]): at rest, one joint's measured
+//!   current off the static model's by about its spring's share for [`Thresholds::spring_time`]
+//!   while the other two agree with it (check 7), or, with the current limit on, one joint pinned
+//!   on the stop its lost spring's torque points at, its current held below the model by the
+//!   limit (check 7b): a torque along that joint alone, which is what a broken spring looks like
+//!   (and a push along J⁻ᵀ e_j, which it cannot be told from).
+
+mod balance;
 
 use crate::driver::Measurement;
 use crate::robot::RobotDescription;
@@ -75,6 +79,11 @@ pub struct Thresholds {
     /// Time constant of the means the spring check compares (a joint that lost its spring hunts
     /// about its target for a while: the means see through it), s.
     pub spring_window: f64,
+    /// A joint on an end stop with its target at least this many counts off it is held there
+    /// against its PID, and one within this many of its target is held by it (check 7b): check
+    /// 2b's 12 counts, which no healthy joint's unpaused PID let its target get from its count
+    /// (measured: the healthy runs first tripped 2b at 5).
+    pub pinned_counts: f64,
 }
 
 impl Thresholds {
@@ -111,6 +120,7 @@ impl Thresholds {
             spring_amps: 0.2,
             spring_time: 0.1,
             spring_window: 0.05,
+            pinned_counts: 12.0,
         }
     }
 }
@@ -160,6 +170,9 @@ pub struct Inputs<'a> {
     /// The joints follow their targets (position mode): in the haptic modes the hand moves the
     /// platform and may hold it, so a still count says nothing of the encoder.
     pub tracking: bool,
+    /// The current limit's margin, A, where the limit may pause the joints' PIDs this cycle (on,
+    /// in position mode); `None` where it may not.
+    pub limit_margin: Option<f64>,
     /// The cycle's length, s.
     pub dt: f64,
 }
@@ -194,7 +207,6 @@ struct Joint {
     frozen_swings: u32,
     over: u32,
     mean: f64,
-    rest_mismatch_since: Option<f64>,
 }
 
 /// The monitor's memory.
@@ -214,10 +226,8 @@ pub struct Plausibility {
     period: f64,
     /// After a late cycle, findings wait until this time, s.
     settle_until: f64,
-    /// The static model's mismatch per joint and the springs' share of the current, each through
-    /// a first-order mean of `spring_window`, A.
-    held_mismatch: [f64; 3],
-    held_spring: [f64; 3],
+    /// The static-balance checks (7 and 7b).
+    balance: balance::Balance,
     t: f64,
     /// Simulated time of the last finding, s (what Reset asks).
     last_seen: Option<f64>,
@@ -254,8 +264,7 @@ impl Plausibility {
             joints: [Joint::default(); 3],
             period: dt,
             settle_until: 0.0,
-            held_mismatch: [0.0; 3],
-            held_spring: [0.0; 3],
+            balance: balance::Balance::default(),
             t: 0.0,
             last_seen: None,
             lag_check: true,
@@ -283,8 +292,7 @@ impl Plausibility {
         self.board_time_us = None;
         self.unjudged = 0.0;
         self.joints = [Joint::default(); 3];
-        self.held_mismatch = [0.0; 3];
-        self.held_spring = [0.0; 3];
+        self.balance.restart();
     }
 
     /// Whether a finding was made within the last 50 ms.
@@ -336,13 +344,11 @@ impl Plausibility {
             let j = &self.joints[i];
             j.count.is_some() && (inputs.theta_target[i] - j.target).abs() * self.cpr < 0.05
         });
-        let mismatch: [f64; 3] = [0, 1, 2].map(|i| m.current[i] - inputs.expected[i]);
-        let beta = dt / (dt + th.spring_window);
-        for i in 0..3 {
-            self.held_mismatch[i] += beta * (mismatch[i] - self.held_mismatch[i]);
-            self.held_spring[i] += beta * (inputs.spring_current[i] - self.held_spring[i]);
-        }
-        let (held_mismatch, held_spring) = (self.held_mismatch, self.held_spring);
+        self.balance.observe(inputs, &th, dt);
+        let robot = balance::Robot {
+            cpr: self.cpr,
+            range: self.range,
+        };
         let mut found = None;
         for i in 0..3 {
             let count = m.encoder_counts[i];
@@ -373,7 +379,6 @@ impl Plausibility {
                     frozen_swings: 0,
                     over: 0,
                     mean: 0.0,
-                    rest_mismatch_since: None,
                 };
                 continue;
             };
@@ -439,18 +444,8 @@ impl Plausibility {
             };
             let alpha = dt / (dt + th.mean_window);
             j.mean += alpha * (residual - j.mean);
-            let others_agree = (0..3)
-                .filter(|&k| k != i)
-                .all(|k| held_mismatch[k].abs() < 0.5 * held_mismatch[i].abs());
-            // What losing the spring would change: the spring's share of the current, gone.
-            let spring = held_spring[i];
-            let like_no_spring = spring.abs() > th.spring_amps
-                && (held_mismatch[i] + spring).abs() < 0.5 * spring.abs();
-            if held && like_no_spring && others_agree {
-                j.rest_mismatch_since.get_or_insert(self.t);
-            } else {
-                j.rest_mismatch_since = None;
-            }
+            // Judged every cycle (its runs go on), found only where nothing else is.
+            let spring = self.balance.judge(i, inputs, held, &robot, &th, self.t);
             if found.is_some() {
                 continue;
             }
@@ -556,22 +551,8 @@ impl Plausibility {
                         j.mean, th.current_mean
                     ),
                 })
-            } else if j
-                .rest_mismatch_since
-                .is_some_and(|since| self.t - since >= th.spring_time)
-            {
-                Some(Finding {
-                    kind: FaultKind::PlausibilitySpring,
-                    joint: i,
-                    message: format!(
-                        "held still, joint {i} is {:+.2} A off the static model on average, about \
-                         its spring's share ({spring:.2} A), while the other joints agree with it: \
-                         the spring is broken (or a hand pushes along that joint alone)",
-                        held_mismatch[i]
-                    ),
-                })
             } else {
-                None
+                spring
             };
         }
         if self.t < self.settle_until {

@@ -225,24 +225,6 @@ fn a_drifting_current_sensor_is_caught_within_100_cycles_of_the_threshold() {
     b.assert_safe(FaultKind::PlausibilityCurrent, 0);
 }
 
-#[test]
-fn a_broken_spring_is_caught_at_rest_within_500_cycles() {
-    let mut b = Bench::vca();
-    // With the current limit on, the lost spring's torque reads as a push and the joint yields
-    // onto its upper stop, where the stop's force hides the spring's (docs/FAULTS.md).
-    b.apply(Command::Compliance(super::ComplianceRequest {
-        enabled: Some(false),
-        margin: None,
-    }));
-    b.run(0.5);
-    let cycles = b
-        .detect(InjectedFault::SpringBroken { joint: 2 }, 2000)
-        .expect("detected");
-    eprintln!("spring broken at rest: {cycles} cycles");
-    assert!(cycles <= 500, "{cycles} cycles");
-    b.assert_safe(FaultKind::PlausibilitySpring, 2);
-}
-
 /// The circle, jogs, pushes and the wall, several seconds each: the monitor never trips.
 #[test]
 fn no_trip_in_the_circle_jog_push_and_wall_runs() {
@@ -407,3 +389,5 @@ fn telemetry_that_comes_late_is_not_judged_again_but_a_stuck_sensor_still_is() {
     let caught = (1..=400).find(|_| cycle(&mut sup, &mut link).is_some());
     assert!(caught.is_some(), "the stuck sensor was not caught");
 }
+
+mod spring;
