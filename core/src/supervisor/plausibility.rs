@@ -84,6 +84,10 @@ pub struct Thresholds {
     /// 2b's 12 counts, which no healthy joint's unpaused PID let its target get from its count
     /// (measured: the healthy runs first tripped 2b at 5).
     pub pinned_counts: f64,
+    /// Time constant of the mean of the static model's mismatch over a hold, its own error at the
+    /// pose (check 7b), s: long against the 50 ms means it is compared with, short against the
+    /// second a robot rests before it is judged.
+    pub rest_window: f64,
 }
 
 impl Thresholds {
@@ -121,6 +125,7 @@ impl Thresholds {
             spring_time: 0.1,
             spring_window: 0.05,
             pinned_counts: 12.0,
+            rest_window: 0.2,
         }
     }
 }
@@ -344,11 +349,11 @@ impl Plausibility {
             let j = &self.joints[i];
             j.count.is_some() && (inputs.theta_target[i] - j.target).abs() * self.cpr < 0.05
         });
-        self.balance.observe(inputs, &th, dt);
         let robot = balance::Robot {
             cpr: self.cpr,
             range: self.range,
         };
+        self.balance.observe(inputs, held, &robot, &th, dt);
         let mut found = None;
         for i in 0..3 {
             let count = m.encoder_counts[i];

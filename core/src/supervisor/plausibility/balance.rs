@@ -13,7 +13,8 @@
 //!   model's i_eq (and so the spring's k·Δx) as the angle grows, keeps it yielding until the stop
 //!   takes the difference. There it rests, pinned: on that stop, far from a target its PID would
 //!   drive it to were it not paused, its current held below the model's by about the margin, the
-//!   other joints holding their targets at the model's current. The stop's reaction is unknown, so
+//!   other joints holding their targets at the current they held them with before (the model's
+//!   own error at the pose, learnt over the hold). The stop's reaction is unknown, so
 //!   this is all the sensors show, and it is also what a hand pushing that joint alone onto that
 //!   stop shows (docs/FAULTS.md, "What `spring_broken` cannot be told from").
 
@@ -32,6 +33,10 @@ pub(super) struct Balance {
     held_since: [Option<f64>; 3],
     /// Since when check 7b's has, s.
     pinned_since: [Option<f64>; 3],
+    /// The mismatch's mean over this hold while no joint was paused or on a stop, A: the static
+    /// model's own error at this pose (R, K_T, the springs as built), what check 7b's other joints
+    /// keep when one spring breaks. `None` until learnt in this hold.
+    rest: Option<[f64; 3]>,
 }
 
 /// What the balance checks need of the robot.
@@ -49,13 +54,37 @@ impl Balance {
         *self = Self::default();
     }
 
-    /// Takes this cycle's measurement into the means.
-    pub fn observe(&mut self, inputs: &Inputs<'_>, th: &Thresholds, dt: f64) {
+    /// Takes this cycle's measurement into the means, `held` where every target stands still.
+    pub fn observe(
+        &mut self,
+        inputs: &Inputs<'_>,
+        held: bool,
+        robot: &Robot,
+        th: &Thresholds,
+        dt: f64,
+    ) {
         let beta = dt / (dt + th.spring_window);
         for i in 0..3 {
             let mismatch = inputs.measurement.current[i] - inputs.expected[i];
             self.mismatch[i] += beta * (mismatch - self.mismatch[i]);
             self.spring[i] += beta * (inputs.spring_current[i] - self.spring[i]);
+        }
+        // The model's own error is learnt where nothing but the model loads the joints: held,
+        // none paused by the limit (a torque beyond the margin) nor on a stop (whose reaction is
+        // unknown). A new hold (the pose changed) learns afresh.
+        let off_stops = (0..3).all(|i| {
+            let theta = inputs.measurement.theta[i];
+            (theta - robot.range[0]) * robot.cpr > th.stop_counts
+                && (robot.range[1] - theta) * robot.cpr > th.stop_counts
+        });
+        if !held {
+            self.rest = None;
+        } else if off_stops && !inputs.paused.contains(&true) {
+            let gamma = dt / (dt + th.rest_window);
+            let rest = self.rest.get_or_insert(self.mismatch);
+            for i in 0..3 {
+                rest[i] += gamma * (self.mismatch[i] - rest[i]);
+            }
         }
     }
 
@@ -102,17 +131,23 @@ impl Balance {
                 && target_off
                 && mismatch[i] * dir < -0.5 * margin
         });
-        // The other joints' PIDs hold them (unpaused, at their targets: a torque on them within
-        // the limit's margin), so the stop's reaction is along joint i alone.
-        let others_hold = (0..3).filter(|&k| k != i).all(|k| {
-            let lag = (inputs.theta_target[k] - inputs.measurement.theta[k]) * robot.cpr;
-            !inputs.paused[k] && lag.abs() < th.pinned_counts
+        // The other joints' PIDs hold them: unpaused, at their targets, their currents within the
+        // limit's band about the model, and off what this hold learnt of the model's error by
+        // less than half joint i's mismatch (check 7's rule, taken from the model's own error:
+        // joint i's mismatch is the margin's, which the others' model error alone reaches: 0.21 A
+        // at 1.0 A on joint 0 of the robot at its parts' tolerance limits, against 0.5 × 0.31 A).
+        // So the stop's reaction is along joint i alone.
+        let rest = self.rest.unwrap_or([0.0; 3]);
+        let others_hold = inputs.limit_margin.is_some_and(|margin| {
+            (0..3).filter(|&k| k != i).all(|k| {
+                let lag = (inputs.theta_target[k] - inputs.measurement.theta[k]) * robot.cpr;
+                !inputs.paused[k]
+                    && lag.abs() < th.pinned_counts
+                    && mismatch[k].abs() < margin
+                    && (mismatch[k] - rest[k]).abs() < 0.5 * mismatch[i].abs()
+            })
         });
-        track(
-            &mut self.pinned_since[i],
-            held && pinned && others_agree && others_hold,
-            t,
-        );
+        track(&mut self.pinned_since[i], held && pinned && others_hold, t);
         let lasted = |since: Option<f64>| since.is_some_and(|since| t - since >= th.spring_time);
         if lasted(self.held_since[i]) {
             Some(Finding {
@@ -132,8 +167,9 @@ impl Balance {
                 message: format!(
                     "joint {i} rests on its end stop {:.0} counts from its target, its current \
                      held {:+.2} A off the static model by the current limit, its spring's share \
-                     {s:.2} A, while the other joints agree with the model: the spring is broken \
-                     (or a hand pushes that joint alone onto its stop)",
+                     {s:.2} A, while the other joints hold their targets at the current they held \
+                     them with: the spring is broken (or a hand pushes that joint alone onto its \
+                     stop)",
                     ((inputs.theta_target[i] - inputs.measurement.theta[i]) * robot.cpr).abs(),
                     mismatch[i]
                 ),

@@ -6,6 +6,7 @@ use nalgebra::Vector3;
 
 use super::{Bench, DT};
 use crate::injection::InjectedFault;
+use crate::robot::RobotDescription;
 use crate::supervisor::{Command, ComplianceRequest, FaultKind, TrajectoryRequest};
 
 /// The limit off: the PID holds the joint, whose current settles without its spring's share.
@@ -133,4 +134,31 @@ fn a_stuck_encoder_at_a_turning_point_reads_as_the_healthy_one_for_10_cycles() {
         assert!(first > 10, "phase {phase}: they differ at cycle {first}");
     }
     assert!(turning >= 2, "both turning points of joint 0 tried");
+}
+
+/// The robot at its parts' tolerance limits with the nominal model (uncalibrated): the other
+/// joints' model error (0.21 A on joint 0) is as large as half the pinned joint's mismatch, which
+/// check 7b therefore takes from what the hold learnt of it. Every joint is still found, with the
+/// limit on and off.
+#[test]
+fn a_broken_spring_is_caught_at_rest_on_the_robot_at_its_tolerance_limits() {
+    let robot = crate::scenarios::trips::at_the_tolerance_limits(&RobotDescription::vca_delta());
+    for limit in [true, false] {
+        for joint in 0..3 {
+            let mut b = Bench::new(&robot);
+            b.apply(Command::Compliance(ComplianceRequest {
+                enabled: Some(limit),
+                margin: None,
+            }));
+            b.run(0.5);
+            let cycles = b.detect(InjectedFault::SpringBroken { joint }, 2000);
+            eprintln!("tolerance limits, limit {limit}, joint {joint}: {cycles:?} cycles");
+            let cycles = cycles.unwrap_or_else(|| panic!("limit {limit}, joint {joint}: missed"));
+            assert!(
+                cycles <= 500,
+                "limit {limit}, joint {joint}: {cycles} cycles"
+            );
+            b.assert_safe(FaultKind::PlausibilitySpring, joint);
+        }
+    }
 }
