@@ -28,8 +28,9 @@ pub struct Detection {
 const PATIENCE: f64 = 2.0;
 
 /// Every kind on joint 0 of `robot` at `rate_hz`: on the 4 mm circle at a 0.5 s period, 0.6 s in
-/// (the joint then moving), except `spring_broken`, at rest with the current limit off
-/// (docs/FAULTS.md says why).
+/// (the joint then moving), except `spring_broken`, at rest with the current limit off (check 7,
+/// the figure the bench table has always had; with the limit on, the default, check 7b finds it:
+/// docs/FAULTS.md, measured in `plausibility_tests/spring.rs`).
 pub fn detections(
     robot: &RobotDescription,
     rate_hz: f64,
