@@ -8,6 +8,7 @@
 //! their export, hold still while the robot carries on; resuming drops the copy. Hovering a plot
 //! reads out the time and value under the pointer, with units.
 
+mod band;
 mod currents;
 mod envelope;
 pub mod export;

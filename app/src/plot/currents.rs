@@ -6,7 +6,8 @@ use delta_core::protocol::State;
 use egui::{Color32, RichText, Ui};
 use egui_plot::{Line, PlotUi, Points};
 
-use super::envelope::{Band, Envelope};
+use super::band::Band;
+use super::envelope::Envelope;
 use super::{Swatch, bounds, buckets, fixed_plot, key};
 use crate::decimate::{Decimated, decimate};
 use crate::history::{Channel, History};

@@ -17,9 +17,7 @@ use std::ops::RangeInclusive;
 
 use egui::epaint::{Mesh, Vertex, WHITE_UV};
 use egui::{Color32, Pos2, Rangef, Shape, Ui, pos2};
-use egui_plot::{
-    PlotBounds, PlotGeometry, PlotItem, PlotItemBase, PlotPoint, PlotPoints, PlotTransform,
-};
+use egui_plot::{PlotBounds, PlotGeometry, PlotItem, PlotItemBase, PlotPoints, PlotTransform};
 
 /// More columns than any screen has: a trace wider than this is not drawn (a transform gone
 /// wrong, not a plot).
@@ -96,78 +94,6 @@ impl PlotItem for Envelope {
 
     fn bounds(&self) -> PlotBounds {
         self.points.bounds()
-    }
-
-    fn base(&self) -> &PlotItemBase {
-        &self.base
-    }
-
-    fn base_mut(&mut self) -> &mut PlotItemBase {
-        &mut self.base
-    }
-}
-
-/// The limit band: runs of `[t, low, high]` filled in one translucent colour, no edges, no
-/// hover (as the `FilledArea` it replaces), simplified as a trace is: a `FilledArea` makes one
-/// quad a pixel or two wide per decimation bucket.
-pub struct Band {
-    base: PlotItemBase,
-    runs: Vec<Vec<[f64; 3]>>,
-    fill: Color32,
-}
-
-impl Band {
-    /// The band over `runs`, each a run of `[t, low, high]` in time order.
-    pub fn new(name: impl Into<String>, runs: Vec<Vec<[f64; 3]>>, fill: Color32) -> Self {
-        Self {
-            base: PlotItemBase::new(name.into()),
-            runs,
-            fill,
-        }
-    }
-}
-
-impl PlotItem for Band {
-    fn shapes(&self, ui: &Ui, transform: &PlotTransform, shapes: &mut Vec<Shape>) {
-        let pixel = 1.0 / ui.ctx().pixels_per_point();
-        for run in &self.runs {
-            let spans: Vec<(f32, Rangef)> = run
-                .iter()
-                .map(|&[t, low, high]| {
-                    let x = transform.position_from_point_x(t);
-                    let [a, b] = [low, high].map(|v| transform.position_from_point_y(v));
-                    (x, Rangef::new(a.min(b), a.max(b)))
-                })
-                .filter(|(x, s)| x.is_finite() && s.min.is_finite() && s.max.is_finite())
-                .collect();
-            let mesh = strip(&simplify(&spans, TOLERANCE_PX * pixel), 0.0, self.fill);
-            if !mesh.indices.is_empty() {
-                shapes.push(Shape::mesh(mesh));
-            }
-        }
-    }
-
-    fn initialize(&mut self, _x_range: RangeInclusive<f64>) {}
-
-    fn color(&self) -> Color32 {
-        self.fill
-    }
-
-    fn allow_hover(&self) -> bool {
-        false
-    }
-
-    fn geometry(&self) -> PlotGeometry<'_> {
-        PlotGeometry::None
-    }
-
-    fn bounds(&self) -> PlotBounds {
-        let mut bounds = PlotBounds::NOTHING;
-        for &[t, low, high] in self.runs.iter().flatten() {
-            bounds.extend_with(&PlotPoint::new(t, low));
-            bounds.extend_with(&PlotPoint::new(t, high));
-        }
-        bounds
     }
 
     fn base(&self) -> &PlotItemBase {
