@@ -11,8 +11,8 @@
 //! loopback and prints a table. It takes about four minutes.
 
 use std::net::TcpStream;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 mod common;
@@ -72,40 +72,103 @@ fn connect(url: &str) -> Socket {
     socket
 }
 
+/// Threads the viewers' sockets are read on.
+const READERS: usize = 2;
+
 /// `CLIENTS` viewers at `hz` in `encoding` for `seconds`; returns every state's age at arrival, µs.
+///
+/// The viewers are read as the peers' harness and the bare-socket floor read theirs: a few threads
+/// (two, like the harness's two client processes), each polling its share of the sockets, not a
+/// blocking thread per socket. With a thread per socket every frame sent wakes a thread, and the
+/// kernel charges that wake-up to the sender, the server: it was 18% of the server's samples, a cost
+/// the floor, whose clients share one thread, does not have, so the ratio compared unlike things.
 fn viewers(server: &Server, hz: u32, encoding: &str, seconds: u64) -> Vec<f64> {
     let url = server.ws(&format!("/ws?hz={hz}&encoding={encoding}"));
-    let ages = Arc::new(Mutex::new(Vec::new()));
+    let mut groups: Vec<Vec<Socket>> = (0..READERS).map(|_| Vec::new()).collect();
+    for i in 0..CLIENTS {
+        groups[i % READERS].push(connect(&url));
+    }
     let done = Arc::new(AtomicBool::new(false));
-    let threads: Vec<_> = (0..CLIENTS)
-        .map(|i| {
-            let (url, ages, done) = (url.clone(), ages.clone(), done.clone());
+    let threads: Vec<_> = groups
+        .into_iter()
+        .enumerate()
+        .map(|(i, sockets)| {
+            let done = done.clone();
             std::thread::Builder::new()
-                .name(format!("bench-viewer-{i}"))
-                .spawn(move || {
-                    let mut socket = connect(&url);
-                    let mut mine = Vec::new();
-                    while !done.load(Ordering::Relaxed) {
-                        if let Ok(message) = socket.read()
-                            && let Some(t) = frame_t_ns(&message)
-                        {
-                            mine.push(now_ns().saturating_sub(t) as f64 / 1e3);
-                        }
-                    }
-                    ages.lock().expect("ages").extend(mine);
-                })
+                .name(format!("bench-viewers-{i}"))
+                .spawn(move || read_all(sockets, &done))
                 .expect("viewer thread")
         })
         .collect();
     std::thread::sleep(Duration::from_secs(seconds));
     done.store(true, Ordering::Relaxed);
-    for t in threads {
-        let _ = t.join();
-    }
-    let mut ages = std::mem::take(&mut *ages.lock().expect("ages"));
+    let mut ages: Vec<f64> = threads
+        .into_iter()
+        .flat_map(|t| t.join().unwrap_or_default())
+        .collect();
     // The first second is connection set-up.
     let skip = ages.len() / seconds as usize;
     ages.drain(..skip.min(ages.len()));
+    ages
+}
+
+/// Reads every frame on `sockets` until `done`, waiting in one `poll()` for any of them; returns
+/// each state's age at arrival, µs.
+fn read_all(mut sockets: Vec<Socket>, done: &AtomicBool) -> Vec<f64> {
+    use nix::poll::{PollFd, PollFlags, PollTimeout, poll};
+    use std::os::fd::AsFd;
+    let mut ages = Vec::new();
+    // A second handle on each socket to poll, apart from the one the WebSocket reads.
+    let polled: Vec<TcpStream> = sockets
+        .iter()
+        .map(|socket| {
+            let MaybeTlsStream::Plain(tcp) = socket.get_ref() else {
+                panic!("a plain TCP socket");
+            };
+            tcp.set_nonblocking(true).expect("non-blocking");
+            tcp.try_clone().expect("a second handle on the socket")
+        })
+        .collect();
+    let mut open = vec![true; sockets.len()];
+    while !done.load(Ordering::Relaxed) {
+        // Only the sockets still open: a closed one would be ready for ever.
+        let watched: Vec<usize> = (0..polled.len()).filter(|&i| open[i]).collect();
+        let mut fds: Vec<PollFd<'_>> = watched
+            .iter()
+            .map(|&i| PollFd::new(polled[i].as_fd(), PollFlags::POLLIN))
+            .collect();
+        if !matches!(poll(&mut fds, PollTimeout::from(100u16)), Ok(n) if n > 0) {
+            continue;
+        }
+        let ready: Vec<usize> = watched
+            .iter()
+            .zip(&fds)
+            .filter(|(_, fd)| fd.revents().is_some_and(|r| !r.is_empty()))
+            .map(|(&i, _)| i)
+            .collect();
+        drop(fds);
+        for i in ready {
+            let socket = &mut sockets[i];
+            loop {
+                match socket.read() {
+                    Ok(message) => {
+                        if let Some(t) = frame_t_ns(&message) {
+                            ages.push(now_ns().saturating_sub(t) as f64 / 1e3);
+                        }
+                    }
+                    Err(tungstenite::Error::Io(e))
+                        if e.kind() == std::io::ErrorKind::WouldBlock =>
+                    {
+                        break;
+                    }
+                    Err(_) => {
+                        open[i] = false;
+                        break;
+                    }
+                }
+            }
+        }
+    }
     ages
 }
 
