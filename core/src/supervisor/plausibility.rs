@@ -3,11 +3,13 @@
 //! ended, the static model's current and the joint targets in, a [`Finding`] (or none) out. The
 //! supervisor latches a finding as a fault (zero current). docs/FAULTS.md derives each threshold.
 //!
-//! - **Encoder step** (impossible motion): a count's change from one cycle to the next may differ
-//!   from the previous change by no more than the acceleration the driver's current clamp can give
-//!   the lightest joint allows, plus margin ([`Thresholds::jump_counts`]).
-//! - **Encoder frozen while driven**: the joint's target has moved [`Thresholds::stuck_counts`]
-//!   counts since the count last changed, and the joint is not on an end stop.
+//! - **Encoder step** (impossible motion; [`encoder`]): a count's change from one cycle to the next
+//!   may differ from the previous change by no more than the acceleration the driver's current
+//!   clamp can give the lightest joint allows, plus margin ([`Thresholds::jump_counts`]).
+//! - **Encoder frozen while driven** ([`encoder`]): the joint's target has moved
+//!   [`Thresholds::stuck_counts`] counts since the count last changed, and the joint is not on an
+//!   end stop (check 2b, at a turning point: the target has left the still count
+//!   [`Thresholds::lag_counts`] behind).
 //! - **Coil electrics** (VCA paper's actuator, force-feedback paper eq. 2: V = R i + L di/dt + K_b ω):
 //!   over one cycle of constant duty d the current goes exactly to
 //!   i = i_ss + (i₀ − i_ss) e^(−R dt/L), i_ss = (d·V_s − K_b ω)/R (zero duty disables the bridge:
@@ -24,6 +26,7 @@
 //!   (and a push along J⁻ᵀ e_j, which it cannot be told from).
 
 mod balance;
+mod encoder;
 
 use crate::driver::Measurement;
 use crate::robot::RobotDescription;
@@ -34,7 +37,7 @@ use super::FaultKind;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Thresholds {
     /// Largest plausible change of a count's per-cycle change at the nominal period, counts
-    /// ([`Thresholds::jump_bound`] for any other).
+    /// (`encoder::jump_bound` gives it for any other cycle's length).
     pub jump_counts: i32,
     /// The fastest the driver's current clamp can accelerate the lightest joint, counts/s².
     pub accel_counts: f64,
@@ -102,7 +105,7 @@ impl Thresholds {
         let accel = a.joint_torque_constant() * robot.electronics.current_clamp / inertia.max(1e-9);
         let accel_counts = accel * cpr;
         Self {
-            jump_counts: jump_bound(accel_counts, dt, dt),
+            jump_counts: encoder::jump_bound(accel_counts, dt, dt),
             accel_counts,
             // A healthy joint runs further behind its target the longer the loop's period (its PID
             // acts once a period): 3 counts at 1 kHz, in proportion at slower rates.
@@ -127,19 +130,6 @@ impl Thresholds {
             pinned_counts: 12.0,
             rest_window: 0.2,
         }
-    }
-}
-
-/// The largest plausible change of a count's per-cycle change, counts, from a cycle of `before`
-/// seconds to one of `dt` (a late cycle, after an overrun, is longer): what the acceleration
-/// `accel_counts` moves a count over the two half-cycles between their midpoints, rounded up,
-/// at least 4, plus 8 counts for end-stop impacts.
-fn jump_bound(accel_counts: f64, dt: f64, before: f64) -> i32 {
-    let step = (accel_counts * dt * 0.5 * (dt + before)).ceil();
-    if step.is_finite() {
-        (step.min(1e4) as i32).max(4) + 8
-    } else {
-        10_000
     }
 }
 
@@ -182,22 +172,29 @@ pub struct Inputs<'a> {
     pub dt: f64,
 }
 
+/// What the checks need of the robot's geometry and sensors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Robot {
+    /// Encoder counts per radian.
+    cpr: f64,
+    /// The joints' end stops, rad.
+    range: [f64; 2],
+}
+
+impl Robot {
+    /// Whether a joint at `theta`, rad, is more than `stop_counts` from both end stops (on a stop,
+    /// the stop's unknown reaction holds it: a still count or an unexplained current there is no
+    /// sign of a fault).
+    fn off_stops(&self, theta: f64, stop_counts: f64) -> bool {
+        (theta - self.range[0]) * self.cpr > stop_counts
+            && (self.range[1] - theta) * self.cpr > stop_counts
+    }
+}
+
+/// One joint's memory for the coil-electrics checks (3-6).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-struct Joint {
-    count: Option<i32>,
-    step: i32,
-    /// The length of the cycle that `step` was counted over, s.
-    step_dt: f64,
-    /// The target when the count last changed, rad.
-    target_at_change: f64,
-    /// The target last cycle, rad.
-    target: f64,
-    /// When the count last changed, s.
-    changed_at: f64,
-    /// The time between its last two changes, s: how fast it was moving.
-    interval: f64,
-    /// The sign of its last change.
-    direction: i32,
+struct Coil {
+    /// The current measured last cycle, A.
     current: f64,
     /// The joint's mean rate over the last cycle, rad/s (from the counts).
     rate: f64,
@@ -205,12 +202,15 @@ struct Joint {
     bias: f64,
     /// Cycles the current sensor's ADC count has read the same.
     frozen: u32,
+    /// That count.
     raw: u16,
     /// The residual's mean over the frozen run, A.
     frozen_mean: f64,
     /// Cycles of the frozen run in which the electrics moved the current by `swing_amps`.
     frozen_swings: u32,
+    /// Cycles in a row the residual has exceeded its bound (check 3).
     over: u32,
+    /// The residual's running mean over `mean_window`, A (check 4).
     mean: f64,
 }
 
@@ -224,9 +224,9 @@ pub struct Plausibility {
     inductance: f64,
     back_emf: f64,
     clamp: f64,
-    cpr: f64,
-    range: [f64; 2],
-    joints: [Joint; 3],
+    robot: Robot,
+    encoders: [encoder::Encoder; 3],
+    coils: [Coil; 3],
     /// The loop's nominal period, s.
     period: f64,
     /// After a late cycle, findings wait until this time, s.
@@ -264,9 +264,12 @@ impl Plausibility {
             inductance: a.inductance,
             back_emf: a.joint_torque_constant(),
             clamp: robot.electronics.current_clamp,
-            cpr: robot.sensors.counts_per_radian(),
-            range: robot.geometry.joint_range,
-            joints: [Joint::default(); 3],
+            robot: Robot {
+                cpr: robot.sensors.counts_per_radian(),
+                range: robot.geometry.joint_range,
+            },
+            encoders: [encoder::Encoder::default(); 3],
+            coils: [Coil::default(); 3],
             period: dt,
             settle_until: 0.0,
             balance: balance::Balance::default(),
@@ -296,7 +299,8 @@ impl Plausibility {
     pub fn restart(&mut self) {
         self.board_time_us = None;
         self.unjudged = 0.0;
-        self.joints = [Joint::default(); 3];
+        self.encoders = [encoder::Encoder::default(); 3];
+        self.coils = [Coil::default(); 3];
         self.balance.restart();
     }
 
@@ -345,77 +349,33 @@ impl Plausibility {
         let m = inputs.measurement;
         let th = self.thresholds;
         // Held: every joint known and no target moving (the joints may still hunt about them).
-        let held = (0..3).all(|i| {
-            let j = &self.joints[i];
-            j.count.is_some() && (inputs.theta_target[i] - j.target).abs() * self.cpr < 0.05
-        });
-        let robot = balance::Robot {
-            cpr: self.cpr,
-            range: self.range,
-        };
+        let held = (0..3).all(|i| self.encoders[i].holds(inputs.theta_target[i], self.robot.cpr));
+        let robot = self.robot;
         self.balance.observe(inputs, held, &robot, &th, dt);
         let mut found = None;
         for i in 0..3 {
             let count = m.encoder_counts[i];
-            let target = inputs.theta_target[i];
-            let rate = self.joints[i]
-                .count
-                .map_or(0.0, |c| f64::from(count.wrapping_sub(c)) / self.cpr / dt);
+            let rate = self.encoders[i].rate(count, robot.cpr, dt);
             let (predicted, steady) =
-                self.predicted(inputs.pwm[i], self.joints[i].current, rate, dt);
+                self.predicted(inputs.pwm[i], self.coils[i].current, rate, dt);
             let back_emf = self.back_emf / self.resistance;
-            let j = &mut self.joints[i];
-            let Some(previous) = j.count else {
-                *j = Joint {
-                    count: Some(count),
-                    step: 0,
-                    step_dt: dt,
-                    target_at_change: target,
-                    target,
-                    changed_at: self.t,
-                    interval: f64::INFINITY,
-                    direction: 0,
+            let observed = self.encoders[i].observe(
+                count,
+                inputs.theta_target[i],
+                inputs.paused[i],
+                &th,
+                self.t,
+                dt,
+            );
+            let j = &mut self.coils[i];
+            let Some(step) = observed else {
+                *j = Coil {
                     current: m.current[i],
-                    rate: 0.0,
-                    bias: 0.0,
-                    frozen: 0,
                     raw: m.current_counts[i],
-                    frozen_mean: 0.0,
-                    frozen_swings: 0,
-                    over: 0,
-                    mean: 0.0,
+                    ..Coil::default()
                 };
                 continue;
             };
-            let step = count.wrapping_sub(previous);
-            let before = j.step;
-            // The step the last one's rate gives over this cycle's length (a late cycle, after an
-            // overrun, counts further at the same speed).
-            let carried = f64::from(before) * dt / j.step_dt.max(1e-6);
-            let jerk = (f64::from(step) - carried).abs();
-            let jump_counts = jump_bound(th.accel_counts, dt, j.step_dt);
-            j.step = step;
-            j.step_dt = dt;
-            j.count = Some(count);
-            j.target = target;
-            if step != 0 {
-                // Only a count going on the way it went is motion: one that comes back flickers on
-                // a count's edge (the test signal's ripple, a joint held against friction).
-                j.interval = if step.signum() == j.direction {
-                    self.t - j.changed_at
-                } else {
-                    f64::INFINITY
-                };
-                j.direction = step.signum();
-                j.changed_at = self.t;
-            }
-            if step != 0 || inputs.paused[i] {
-                j.target_at_change = target;
-            }
-            // A joint that was moving (a count every few cycles) and now stands still for three
-            // times as long: stopped dead, not slowing (a slowing joint's counts come ever later).
-            let stopped_dead =
-                j.interval <= th.moving_interval && self.t - j.changed_at >= 3.0 * j.interval;
             let residual = m.current[i] - predicted;
             // How far the electrics (their slow error at this pose taken out) move the current
             // from the last reading: the test signal's swing, mostly.
@@ -454,59 +414,10 @@ impl Plausibility {
             if found.is_some() {
                 continue;
             }
-            let angle = m.theta[i];
-            let off_stops = (angle - self.range[0]) * self.cpr > th.stop_counts
-                && (self.range[1] - angle) * self.cpr > th.stop_counts;
-            let travelled = (target - j.target_at_change) * self.cpr;
-            // Stopped short of a target still running ahead of it, the way it was going (a joint
-            // turning round past its target, as an oscillation does, is not).
-            let dir = f64::from(j.direction);
-            let left_behind = travelled * dir > 0.0 && (target - m.theta[i]) * dir > 0.0;
-            found = if jerk > f64::from(jump_counts) {
-                Some(Finding {
-                    kind: FaultKind::PlausibilityEncoder,
-                    joint: i,
-                    message: format!(
-                        "joint {i}'s encoder stepped {step} counts after {before} the cycle \
-                         before: no torque the driver can give changes its motion so (more than \
-                         {jump_counts} counts in a {:.1} ms cycle)",
-                        dt * 1e3
-                    ),
-                })
-            } else if step == 0
-                && inputs.tracking
-                && stopped_dead
-                && left_behind
-                && off_stops
-                && travelled.abs() >= th.stuck_counts
+            found = if let Some(encoder) =
+                self.encoders[i].judge(&step, i, inputs, &robot, &th, self.lag_check)
             {
-                Some(Finding {
-                    kind: FaultKind::PlausibilityEncoder,
-                    joint: i,
-                    message: format!(
-                        "joint {i}'s encoder stands still while its target moved {travelled:.1} \
-                         counts: the encoder is stuck (or the joint is held)"
-                    ),
-                })
-            } else if step == 0
-                && self.lag_check
-                && inputs.tracking
-                && !inputs.paused[i]
-                && off_stops
-                && self.t - j.changed_at >= th.lag_time
-                && travelled.abs() >= 0.5 * th.lag_counts
-                && ((target - m.theta[i]) * self.cpr).abs() >= th.lag_counts
-            {
-                Some(Finding {
-                    kind: FaultKind::PlausibilityEncoder,
-                    joint: i,
-                    message: format!(
-                        "joint {i}'s encoder has stood still for {:.0} ms while its PID drove it \
-                         towards a target now {:.1} counts away: the encoder is stuck",
-                        (self.t - j.changed_at) * 1e3,
-                        (target - m.theta[i]) * self.cpr
-                    ),
-                })
+                Some(encoder)
             } else if j.over >= th.confirm {
                 let what = if m.current[i].abs() < th.current_abs && steady.abs() > bound {
                     "no current flows: the coil or its wiring is open"

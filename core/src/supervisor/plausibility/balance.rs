@@ -18,7 +18,7 @@
 //!   this is all the sensors show, and it is also what a hand pushing that joint alone onto that
 //!   stop shows (docs/FAULTS.md, "What `spring_broken` cannot be told from").
 
-use super::{Finding, Inputs, Thresholds};
+use super::{Finding, Inputs, Robot, Thresholds};
 use crate::supervisor::FaultKind;
 
 /// The balance checks' memory.
@@ -37,15 +37,6 @@ pub(super) struct Balance {
     /// model's own error at this pose (R, K_T, the springs as built), what check 7b's other joints
     /// keep when one spring breaks. `None` until learnt in this hold.
     rest: Option<[f64; 3]>,
-}
-
-/// What the balance checks need of the robot.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) struct Robot {
-    /// Encoder counts per radian.
-    pub cpr: f64,
-    /// The joints' end stops, rad.
-    pub range: [f64; 2],
 }
 
 impl Balance {
@@ -72,11 +63,8 @@ impl Balance {
         // The model's own error is learnt where nothing but the model loads the joints: held,
         // none paused by the limit (a torque beyond the margin) nor on a stop (whose reaction is
         // unknown). A new hold (the pose changed) learns afresh.
-        let off_stops = (0..3).all(|i| {
-            let theta = inputs.measurement.theta[i];
-            (theta - robot.range[0]) * robot.cpr > th.stop_counts
-                && (robot.range[1] - theta) * robot.cpr > th.stop_counts
-        });
+        let off_stops =
+            (0..3).all(|i| robot.off_stops(inputs.measurement.theta[i], th.stop_counts));
         if !held {
             self.rest = None;
         } else if off_stops && !inputs.paused.contains(&true) {
