@@ -1,8 +1,10 @@
 //! Fault detection on the real server, in wall-clock time: each injected kind on the release
-//! server running the 4 mm circle at a 0.5 s period (`spring_broken` at rest with the current limit
-//! off, as docs/FAULTS.md says why), with the state streamed to a client at 1 kHz. For each run it
-//! takes the answer's `t_ns` (the first cycle the fault acted in) and the first streamed state that
-//! names the fault, and reports the time and the loop cycles (`seq`) between them.
+//! server running the 4 mm circle at a 0.5 s period, with the state streamed to a client at 1 kHz.
+//! `spring_broken` is injected at rest instead (both spring checks judge a robot held still:
+//! docs/FAULTS.md), with the default settings, the current limit on (check 7b finds it pinned on
+//! its stop), and once more with the limit turned off (check 7). For each run it takes the
+//! answer's `t_ns` (the first cycle the fault acted in) and the first streamed state that names
+//! the fault, and reports the time and the loop cycles (`seq`) between them.
 //!
 //! `cargo bench -p delta-server --bench faults` (or `cargo xtask bench`); about a minute. The
 //! detection in loop cycles is asserted by delta-core's tests (`plausibility_tests`); this is the
@@ -18,28 +20,60 @@ use serde_json::Value;
 use tungstenite::stream::MaybeTlsStream;
 use tungstenite::{Message, WebSocket};
 
-/// Each kind's body (joint 0), and where its detection time starts.
-const KINDS: &[(&str, &str)] = &[
-    (
+/// One row of the table: the kind, its body (joint 0), and whether the current limit stays on
+/// (the default).
+struct Case {
+    kind: &'static str,
+    body: &'static str,
+    current_limit: bool,
+}
+
+impl Case {
+    const fn on(kind: &'static str, body: &'static str) -> Self {
+        Self {
+            kind,
+            body,
+            current_limit: true,
+        }
+    }
+
+    /// The row's name: the kind, and the limit where it is off.
+    fn label(&self) -> String {
+        if self.current_limit {
+            self.kind.to_owned()
+        } else {
+            format!("{}, current limit off", self.kind)
+        }
+    }
+}
+
+const CASES: &[Case] = &[
+    Case::on(
         "encoder_jump",
         r#"{"kind":"encoder_jump","joint":0,"counts":40}"#,
     ),
-    ("encoder_stuck", r#"{"kind":"encoder_stuck","joint":0}"#),
-    ("coil_open", r#"{"kind":"coil_open","joint":0}"#),
-    (
+    Case::on("encoder_stuck", r#"{"kind":"encoder_stuck","joint":0}"#),
+    Case::on("coil_open", r#"{"kind":"coil_open","joint":0}"#),
+    Case::on(
         "driver_saturated",
         r#"{"kind":"driver_saturated","joint":0}"#,
     ),
-    (
+    Case::on(
         "current_sensor_stuck",
         r#"{"kind":"current_sensor_stuck","joint":0}"#,
     ),
-    (
+    Case::on(
         "current_sensor_drift",
         r#"{"kind":"current_sensor_drift","joint":0,"amps_per_s":5.0}"#,
     ),
-    ("link_stall", r#"{"kind":"link_stall"}"#),
-    ("spring_broken", r#"{"kind":"spring_broken","joint":0}"#),
+    Case::on("link_stall", r#"{"kind":"link_stall"}"#),
+    Case::on("spring_broken", r#"{"kind":"spring_broken","joint":0}"#),
+    // Check 7's figure, the one this table had before check 7b (four more runs at rest: seconds).
+    Case {
+        kind: "spring_broken",
+        body: r#"{"kind":"spring_broken","joint":0}"#,
+        current_limit: false,
+    },
 ];
 
 /// Runs per kind, each at another phase of the circle.
@@ -84,7 +118,12 @@ fn wait(socket: &mut Socket, timeout: Duration, until: impl Fn(&Value) -> bool) 
 }
 
 /// One run: (wall-clock ms, loop cycles) from onset to the first streamed state naming a fault.
-fn run(kind: &str, body: &str, phase: usize) -> Option<(f64, u64)> {
+fn run(case: &Case, phase: usize) -> Option<(f64, u64)> {
+    let Case {
+        kind,
+        body,
+        current_limit,
+    } = *case;
     let server = Server::start(&[]);
     let mut socket = tungstenite::connect(server.ws("/ws?hz=1000"))
         .expect("connect")
@@ -93,8 +132,11 @@ fn run(kind: &str, body: &str, phase: usize) -> Option<(f64, u64)> {
         s["startup"] == "ready" && s["setpoint"] == s["target"]
     })?;
     let t0 = ready["t"].as_f64().unwrap_or(0.0);
-    let settle = if kind == "spring_broken" {
+    if !current_limit {
         post(&server, "/api/compliance", r#"{"enabled":false}"#);
+    }
+    // At rest, a spring's run differs only in the loop's timing from one phase to the next.
+    let settle = if kind == "spring_broken" {
         0.5
     } else {
         post(
@@ -143,23 +185,24 @@ fn run(kind: &str, body: &str, phase: usize) -> Option<(f64, u64)> {
 fn main() {
     println!("| fault | runs | wall clock ms (median / max) | loop cycles (max) | goal |");
     println!("|---|---|---|---|---|");
-    for (kind, body) in KINDS {
+    for case in CASES {
+        let (kind, label) = (case.kind, case.label());
         let mut ms = Vec::new();
         let mut cycles = Vec::new();
         for phase in 0..RUNS {
-            match run(kind, body, phase) {
+            match run(case, phase) {
                 Some((m, c)) => {
                     ms.push(m);
                     cycles.push(c);
                 }
-                None => println!("{kind}: run {phase} not detected within 5 s"),
+                None => println!("{label}: run {phase} not detected within 5 s"),
             }
         }
         ms.sort_by(f64::total_cmp);
         let median = ms.get(ms.len() / 2).copied().unwrap_or(f64::NAN);
         let max = ms.last().copied().unwrap_or(f64::NAN);
         let worst = cycles.iter().max().copied().unwrap_or(0);
-        let (goal, measured) = match *kind {
+        let (goal, measured) = match kind {
             "current_sensor_drift" => (
                 "≤ 100 ms after the 0.15 A threshold (30 ms at 5 A/s)".to_owned(),
                 format!(
@@ -174,9 +217,9 @@ fn main() {
             _ => ("≤ 10 ms".to_owned(), format!("{median:.1} / {max:.1}")),
         };
         println!(
-            "| {kind} | {}/{RUNS} | {measured} | {worst} | {goal} |",
+            "| {label} | {}/{RUNS} | {measured} | {worst} | {goal} |",
             ms.len()
         );
-        println!("@figure\tfault detection, {kind} (server, 1 kHz stream)\t{measured} ms\t{goal}");
+        println!("@figure\tfault detection, {label} (server, 1 kHz stream)\t{measured} ms\t{goal}");
     }
 }
