@@ -277,9 +277,10 @@ impl Outlet {
                     Some(frame) => self.in_flight = frame,
                     None => {
                         self.blocked_since = None;
+                        // Set only once the client's task is done (or the server closing).
                         return match self.closing_since {
-                            Some(_) if finished => Flow::Closed,
-                            _ => Flow::Open,
+                            Some(_) => Flow::Closed,
+                            None => Flow::Open,
                         };
                     }
                 }
@@ -303,27 +304,19 @@ impl Outlet {
         }
     }
 
-    /// The socket is full: open unless it has been for too long.
+    /// The socket is full: open unless it has been for too long (a closing client's last frames
+    /// get [`CLOSING_GRACE`] from its close, any other frame [`STALL_TIMEOUT`]).
     fn blocked(&mut self, now: Instant) -> Flow {
         let since = *self.blocked_since.get_or_insert(now);
-        let limit = match self.closing_since {
-            Some(closing) => return Self::within(closing, CLOSING_GRACE, now),
-            None => STALL_TIMEOUT,
+        let (start, limit) = match self.closing_since {
+            Some(closing) => (closing, CLOSING_GRACE),
+            None => (since, STALL_TIMEOUT),
         };
-        if now.duration_since(since) >= limit {
-            tracing::debug!("client {}: stalled: closing", self.id);
-            Flow::Closed
-        } else {
-            Flow::Open
+        if now.duration_since(start) < limit {
+            return Flow::Open;
         }
-    }
-
-    fn within(since: Instant, limit: Duration, now: Instant) -> Flow {
-        if now.duration_since(since) < limit {
-            Flow::Open
-        } else {
-            Flow::Closed
-        }
+        tracing::debug!("client {}: stalled: closing", self.id);
+        Flow::Closed
     }
 
     /// Whether a write waits on a full socket.
