@@ -20,6 +20,7 @@ mod offline_demo;
 mod operate;
 mod private;
 mod python_client;
+mod realtime;
 mod recording;
 mod refusals;
 mod security;

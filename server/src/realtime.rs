@@ -1,6 +1,14 @@
 //! Asking the kernel for real-time treatment of the control loop thread: SCHED_FIFO priority and
 //! locked memory, where permitted. Both are requests: an unprivileged server runs without them and
 //! says so in the log.
+//!
+//! Locked memory alone does not keep page faults out of the loop: glibc gives the top of a thread's
+//! heap back to the kernel when enough of it is free (trimming), and every later growth maps it
+//! again, one `mprotect` and a page fault per page, in the cycle that allocates. That happened
+//! about 75 times a second for the loop's first seconds (its sample ring filling, the API thread
+//! freeing the states). So once memory is locked, trimming is turned off (the heap keeps what it
+//! grew to, as it stays locked anyway), and the loop grows its heap once before its first cycle
+//! ([`crate::control_loop`]), the practice of the PREEMPT_RT guides.
 
 /// What the kernel granted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -37,12 +45,27 @@ pub fn request() -> Granted {
         );
     }
     if locked {
+        keep_heap();
         tracing::info!("control loop: memory locked");
     } else {
         tracing::warn!("control loop: mlockall refused ({lock_error}); memory may be paged");
     }
     Granted { fifo, locked }
 }
+
+/// Stops glibc trimming the heap: freed memory stays mapped (and locked) for the next allocation.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+#[allow(unsafe_code)]
+fn keep_heap() {
+    // SAFETY: mallopt only sets an allocator parameter; it is called before the loop allocates.
+    if unsafe { libc::mallopt(libc::M_TRIM_THRESHOLD, i32::MAX) } != 1 {
+        tracing::warn!("control loop: the heap may be trimmed (mallopt refused)");
+    }
+}
+
+/// Another C library trims as it will.
+#[cfg(all(target_os = "linux", not(target_env = "gnu")))]
+fn keep_heap() {}
 
 /// Elsewhere there is nothing to ask for.
 #[cfg(not(target_os = "linux"))]

@@ -160,6 +160,9 @@ impl ControlLoop {
             .name("delta-control".into())
             .spawn(move || {
                 let granted = crate::realtime::request();
+                if granted.locked {
+                    owned.grow_heap();
+                }
                 owned.run(granted.fifo);
                 owned.stop_safely();
             })?;
@@ -233,6 +236,18 @@ impl Owned {
             // The requester may have given up waiting; the command still took effect.
             let _ = reply.send(outcome.map(|o| (o, t_ns)));
         }
+    }
+
+    /// Grows this thread's heap to what the states of two full sample rings take (the ring, and room
+    /// for what else the cycles allocate and other threads free late), before the first
+    /// cycle. With memory locked and trimming off ([`crate::realtime`]) the cycles then reuse it,
+    /// and none maps a page in (without this, the loop's first seconds did so ~75 times a second).
+    fn grow_heap(&self) {
+        let state = self.publish.borrow().clone();
+        let ring: Vec<Arc<State>> = (0..2 * SAMPLE_BUFFER)
+            .map(|_| Arc::new(State::clone(&state)))
+            .collect();
+        drop(ring);
     }
 
     /// The loop body: deadline-based, `next += period`; a cycle that ends past the following deadline
