@@ -4,7 +4,7 @@
 //! loop's first seconds faulted pages in while its sample ring filled (645 in this test's 5 s, and
 //! 197 in 6 s in a release build).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use crate::common::Server;
 
@@ -22,7 +22,7 @@ fn control_thread(pid: u32) -> PathBuf {
 
 /// Minor page faults of a thread so far (`/proc/.../stat`'s tenth field, after the name in
 /// parentheses, which may hold spaces).
-fn minor_faults(thread: &PathBuf) -> u64 {
+fn minor_faults(thread: &Path) -> u64 {
     let stat = std::fs::read_to_string(thread.join("stat")).expect("the thread's stat");
     let after_name = stat
         .rsplit_once(')')
