@@ -38,16 +38,14 @@ const CLOSING_GRACE: Duration = Duration::from_millis(500);
 pub const RETRY_EVERY: Duration = Duration::from_millis(2);
 
 /// `message` in `encoding` as one WebSocket frame: JSON text or MessagePack binary (our own types
-/// always serialise).
+/// always serialise). The serialised bytes become the frame's payload as they are.
 pub fn encode(message: &ServerMessage, encoding: Encoding) -> Bytes {
     match encoding {
         Encoding::Json => wsframe::frame(
             Opcode::Text,
-            serde_json::to_string(message)
-                .unwrap_or_default()
-                .as_bytes(),
+            serde_json::to_string(message).unwrap_or_default(),
         ),
-        Encoding::Msgpack => wsframe::frame(Opcode::Binary, &encoding.encode(message)),
+        Encoding::Msgpack => wsframe::frame(Opcode::Binary, encoding.encode(message)),
     }
 }
 
@@ -330,6 +328,9 @@ pub struct Fanout {
     outlets: Vec<Outlet>,
     encoding: Encoding,
     clients: Arc<Clients>,
+    /// The frames dropped per client in one [`Fanout::send`], for the registry in one lock: kept
+    /// between calls for its allocation.
+    drops: Vec<(ClientId, u64)>,
 }
 
 impl Fanout {
@@ -339,6 +340,7 @@ impl Fanout {
             outlets: Vec::new(),
             encoding,
             clients,
+            drops: Vec::new(),
         }
     }
 
@@ -348,27 +350,40 @@ impl Fanout {
         self.service();
     }
 
-    /// One state frame to every client.
+    /// One state frame to every client. The drops it makes (one frame at most per client) reach
+    /// the client registry after the pass, in one call: one lock per state, not one per slow client.
     pub fn send(&mut self, frame: &Bytes) {
-        let now = Instant::now();
-        let (encoding, clients) = (self.encoding, &self.clients);
+        self.send_at(frame, Instant::now());
+    }
+
+    /// [`Fanout::send`] at `now`: the stall's clock, which the tests set.
+    fn send_at(&mut self, frame: &Bytes, now: Instant) {
+        let (encoding, drops) = (self.encoding, &mut self.drops);
+        drops.clear();
         self.outlets.retain_mut(|outlet| {
             if outlet.closing_since.is_none() {
                 if outlet.backlog.len() >= FRAMES_BUFFERED {
                     outlet.backlog.pop_front();
                     outlet.dropped += 1;
                     outlet.dropped_total += 1;
-                    clients.dropped(outlet.id, 1);
+                    drops.push((outlet.id, 1));
                 }
                 outlet.backlog.push_back(frame.clone());
             }
             outlet.flush(encoding, now) == Flow::Open
         });
+        if !self.drops.is_empty() {
+            self.clients.dropped(&self.drops);
+        }
     }
 
     /// Sends what the clients' tasks queued and retries full sockets; closes those stalled or done.
     pub fn service(&mut self) {
-        let now = Instant::now();
+        self.service_at(Instant::now());
+    }
+
+    /// [`Fanout::service`] at `now`.
+    fn service_at(&mut self, now: Instant) {
         let encoding = self.encoding;
         self.outlets
             .retain_mut(|outlet| outlet.flush(encoding, now) == Flow::Open);
@@ -404,3 +419,6 @@ impl Fanout {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

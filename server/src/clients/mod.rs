@@ -230,10 +230,14 @@ impl Clients {
         held
     }
 
-    /// Counts frames dropped for a slow client.
-    pub fn dropped(&self, id: ClientId, frames: u64) {
-        if let Some(e) = self.lock().connected.get_mut(&id) {
-            e.dropped += frames;
+    /// Counts frames dropped for slow clients: `(client, frames)` pairs, under one lock (the stream
+    /// writer reports all of one state's drops at once).
+    pub fn dropped(&self, drops: &[(ClientId, u64)]) {
+        let mut inner = self.lock();
+        for &(id, frames) in drops {
+            if let Some(e) = inner.connected.get_mut(&id) {
+                e.dropped += frames;
+            }
         }
     }
 
