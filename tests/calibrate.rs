@@ -10,41 +10,31 @@ use crate::common::{machine, run};
 
 #[test]
 fn calibrate_sweeps_the_emulated_board_over_the_serial_link_and_writes_the_fit() {
-    // Alone: 20 s of a real-time loop over a link whose timing is the fit's input. Beside the load
-    // test its board faulted once (watchdog, 50 ms; the sweep then stops at the fault), and on a
-    // cold CI machine, beside the other tests, the loop fell back to 200 Hz and fitted M 8% and k
-    // 16% low with 120-175 mA residuals: a starved loop, not the link's model.
+    // Alone: 20 s of a real-time loop over a link whose timing is the fit's input. On a cold CI
+    // machine, beside the other tests, the loop fell back to 200 Hz and fitted M 8% and k 16% low
+    // with 120-175 mA residuals: a starved loop, not the link's model.
     let _machine = machine::alone();
     let out = std::env::temp_dir().join(format!("delta-serial-cal-{}.toml", std::process::id()));
     let path = out.to_str().expect("utf-8");
-    // One pass of each line: the sweep's 10 moves, 18 s of loop time. A lenient link timeout,
-    // as in serial.rs: this test shares a loaded machine, and what it checks is the fit.
-    let sweep = || {
-        let emulator = Emulator::start(&[]);
-        let port = format!("serial:{}", emulator.link.display());
-        run(&[
-            "calibrate",
-            "--driver",
-            &port,
-            "--link-timeout-ms",
-            "1000",
-            "--repeats",
-            "1",
-            "--out",
-            path,
-        ])
-    };
-    let mut output = sweep();
-    // The board's own 50 ms watchdog is not what this test checks, and a CI machine's stall can
-    // trip it (it did once, the emulator on time, the server silent): one more sweep on a fresh
-    // board, said so. Any other failure, or a second watchdog, fails the test.
-    if !output.status.success() && String::from_utf8_lossy(&output.stderr).contains("WATCHDOG") {
-        eprintln!(
-            "the board's watchdog tripped (a stalled machine): sweeping once more\n{}",
-            String::from_utf8_lossy(&output.stderr)
-        );
-        output = sweep();
-    }
+    let emulator = Emulator::start(&[]);
+    let port = format!("serial:{}", emulator.link.display());
+    // One pass of each line: the sweep's 10 moves, 18 s of loop time. A lenient link timeout, as
+    // in serial.rs, and a lenient board watchdog: this test shares a loaded machine, whose stall
+    // once tripped the board's default 50 ms (the emulator on time, the server silent), and what
+    // it checks is the fit.
+    let output = run(&[
+        "calibrate",
+        "--driver",
+        &port,
+        "--link-timeout-ms",
+        "1000",
+        "--watchdog-ms",
+        "500",
+        "--repeats",
+        "1",
+        "--out",
+        path,
+    ]);
     let stdout = String::from_utf8_lossy(&output.stdout);
     assert!(
         output.status.success(),

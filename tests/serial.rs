@@ -151,6 +151,16 @@ fn the_driver_option_is_checked() {
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("not a driver"), "{stderr}");
+    // The board's watchdog within the range it accepts, on `serve` and `calibrate` alike.
+    for (command, ms) in [("serve", "9"), ("serve", "1001"), ("calibrate", "5")] {
+        let out = run(&[command, "--driver", "serial:/dev/null", "--watchdog-ms", ms]);
+        assert!(!out.status.success(), "{command} --watchdog-ms {ms}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains("--watchdog-ms") && stderr.contains("10..=1000"),
+            "{stderr}"
+        );
+    }
 }
 
 /// The server on the board emulator's port (`delta-server emulate-board`, the real binary: the
@@ -221,6 +231,31 @@ fn on_the_emulator_an_unplug_is_a_fault_and_a_replug_reconnects_holding_zero_unt
     assert_eq!(status, 200);
     server.wait_state("the fault cleared", |s| s["fault"].is_null());
     server.wait_settled(0.5e-3, Duration::from_secs(20));
+}
+
+#[test]
+fn on_the_emulator_the_boards_watchdog_is_the_one_watchdog_ms_sends() {
+    let (mut emulator, server) =
+        on_the_emulator(&["--link-timeout-ms", "500", "--watchdog-ms", "300"]);
+    server.wait_state("start-up to ready", |s| s["startup"] == "ready");
+    server.wait_settled(0.5e-3, Duration::from_secs(20));
+    let (unplugged_at, driving, _) = emulator.pwm();
+    assert!(
+        driving.iter().any(|&p| p != 0),
+        "holding against the springs: {driving:?}"
+    );
+    emulator.ok("unplug");
+    // In the board's time: it heard the server until about `unplugged_at` (a frame every few
+    // ms), and stops its coils 300 ms after the last, not the default 50 ms.
+    let stopped_at = wait_for(TIMEOUT, "the board's PWM at zero", || {
+        let (_, pwm, since) = emulator.pwm();
+        if pwm == [0; 3] { Ok(since) } else { Err(pwm) }
+    });
+    let after = stopped_at - unplugged_at;
+    assert!(
+        (0.25..0.5).contains(&after),
+        "zero current {after:.3} s after the unplug"
+    );
 }
 
 #[test]

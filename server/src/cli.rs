@@ -207,6 +207,12 @@ pub struct SerialArgs {
     #[arg(long = "link-timeout-ms", default_value_t = 50, value_parser = clap::value_parser!(u64).range(5..=10_000))]
     pub link_timeout_ms: u64,
 
+    /// The board's link watchdog, sent in its `Config`: in a driving mode, nothing valid from the
+    /// server for this long and the board unpowers its coils (fault WATCHDOG), ms; 10 to 1000, the
+    /// range the board accepts. Longer rides out a stalled machine; shorter stops the coils sooner.
+    #[arg(long = "watchdog-ms", default_value_t = delta_core::link::config::DEFAULT_WATCHDOG_MS, value_parser = clap::value_parser!(u16).range(10..=1000))]
+    pub watchdog_ms: u16,
+
     /// How long to wait for the board's hello at start, ms (a stock Mega spends 1-2 s in its
     /// bootloader after the port opens).
     #[arg(long = "handshake-timeout-ms", default_value_t = 3000, value_parser = clap::value_parser!(u64).range(100..=60_000))]

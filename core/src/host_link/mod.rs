@@ -85,6 +85,9 @@ pub struct SessionOptions {
     pub inner_loop: InnerLoop,
     /// No telemetry for this long is a link fault, µs.
     pub link_timeout_us: u64,
+    /// The board's own watchdog, sent in every `Config`: nothing valid from the server this long
+    /// in a driving mode and it unpowers the coils, ms (10..=1000, the board's range).
+    pub watchdog_ms: u16,
     /// The first handshake fails after this long without an answer, µs (reconnections retry
     /// forever).
     pub handshake_timeout_us: u64,
@@ -96,14 +99,15 @@ pub struct SessionOptions {
 }
 
 impl SessionOptions {
-    /// The defaults of `delta-server`: 1 Mbaud, the loop on the board, 50 ms link timeout, 3 s
-    /// handshake, a 1 kHz loop, 50 pings.
+    /// The defaults of `delta-server`: 1 Mbaud, the loop on the board, 50 ms link timeout, the
+    /// board's 50 ms watchdog, 3 s handshake, a 1 kHz loop, 50 pings.
     pub fn new(port: impl Into<String>) -> Self {
         Self {
             port: port.into(),
             baud: 1_000_000,
             inner_loop: InnerLoop::Board,
             link_timeout_us: 50_000,
+            watchdog_ms: crate::link::config::DEFAULT_WATCHDOG_MS,
             handshake_timeout_us: 3_000_000,
             loop_period_us: 1000,
             rtt_pings: 50,

@@ -48,7 +48,7 @@ impl HostSession {
         self.config(Mode::Idle, overcurrent)
     }
 
-    /// `Config` in `mode` with the settings in force.
+    /// `Config` in `mode` with the settings in force and the options' watchdog.
     pub(super) fn config(&self, mode: Mode, overcurrent: f64) -> Result<Config, DriverError> {
         self.units
             .config(
@@ -59,6 +59,13 @@ impl HostSession {
                 self.zero(),
                 overcurrent,
             )
+            .and_then(|config| {
+                let config = Config {
+                    watchdog_ms: self.options.watchdog_ms,
+                    ..config
+                };
+                config.validate().map(|()| config)
+            })
             .map_err(|e| DriverError::Protocol {
                 message: format!("no Config for the board: {e}"),
             })

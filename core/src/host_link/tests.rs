@@ -525,3 +525,5 @@ fn the_loop_in_the_server_measures_the_round_trip_and_streams_pwm() {
     assert!(text.contains("p99") && text.contains("500 µs"), "{text}");
     assert!(text.contains("--inner-loop board"), "{text}");
 }
+
+mod watchdog;

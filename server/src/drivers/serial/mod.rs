@@ -50,6 +50,8 @@ pub struct SerialOptions {
     pub inner_loop: InnerLoop,
     /// No telemetry for this long is a link fault.
     pub link_timeout: Duration,
+    /// The board's own watchdog (every `Config` carries it), ms, 10..=1000.
+    pub watchdog_ms: u16,
     /// The first handshake fails after this long without an answer.
     pub handshake_timeout: Duration,
     /// The server's loop period (`--inner-loop pc` is refused where the round trip is longer).
@@ -68,6 +70,7 @@ impl SerialOptions {
                 crate::cli::InnerLoopArg::Pc => InnerLoop::Pc,
             },
             link_timeout: Duration::from_millis(args.link_timeout_ms),
+            watchdog_ms: args.watchdog_ms,
             handshake_timeout: Duration::from_millis(args.handshake_timeout_ms),
             loop_period: Duration::from_secs_f64(1.0 / rate_hz),
         }
@@ -126,6 +129,7 @@ impl SerialDriver {
                 baud: options.baud,
                 inner_loop: options.inner_loop,
                 link_timeout_us: micros(options.link_timeout),
+                watchdog_ms: options.watchdog_ms,
                 handshake_timeout_us: micros(options.handshake_timeout),
                 loop_period_us: micros(options.loop_period).max(1),
                 ..SessionOptions::new(options.port.clone())
@@ -333,6 +337,7 @@ mod tests {
             // Not the 50 ms default: these tests share a loaded machine, where a thread may wait
             // that long for a core; the session's own tests check the timeout in board time.
             link_timeout: Duration::from_millis(1000),
+            watchdog_ms: delta_core::link::config::DEFAULT_WATCHDOG_MS,
             handshake_timeout: Duration::from_millis(400),
             loop_period: Duration::from_millis(1),
         }
