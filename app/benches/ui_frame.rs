@@ -6,11 +6,20 @@
 //!
 //! Per tab, the frame is timed without the 3D pass (the 3D view's place left empty), then on the
 //! Currents tab with it; the 3D pass is the difference of the two medians. A frame is `step`
-//! (egui's pass: the app's logic, layout and shapes, plus egui_kittest's AccessKit tree update,
-//! which a real window does not do), `tess` (the shapes to triangles) and `draw` (as a window draws:
-//! the triangles and the 3D view's paint callback rendered by egui-wgpu into one target texture kept
-//! from frame to frame, then a wait for the device, which on lavapipe is the CPU rasterising; no
-//! read-back, no new texture a frame as `Harness::render` makes for a snapshot).
+//! (egui's pass as eframe's window runs it: `Context::run_ui` around the app's `logic` and `ui`,
+//! i.e. the app's work, egui's layout and the shapes), `tess` (the shapes to triangles) and `draw`
+//! (as a window draws: the frame's texture changes uploaded, the triangles and the 3D view's paint
+//! callback rendered by egui-wgpu into one target texture kept from frame to frame, then a wait for
+//! the device, which on lavapipe is the CPU rasterising; no read-back, no new texture a frame as
+//! `Harness::render` makes for a snapshot). Not counted: winit's event handling and the surface's
+//! acquire and present, which have no offscreen equivalent.
+//!
+//! The window's pass builds no AccessKit tree: eframe turns AccessKit on only when an assistive
+//! technology asks the window for its tree (`accesskit_winit`'s `InitialTreeRequested`, then
+//! `Context::enable_accesskit`), and egui builds the tree only while it is on. egui_kittest turns
+//! it on for good and reads the tree after every `Harness::step`, so each tab also has a
+//! `kittest` row: the same frames stepped through the harness, AccessKit included (what this bench
+//! reported as `step` before), for what a screen reader's frame costs.
 //!
 //! `cargo bench -p delta-app --bench ui_frame` (or `cargo xtask bench`) prints a table; the goal
 //! (issue 13) is a frame under 8 ms on lavapipe without the 3D pass. Its `kpx` column is the
@@ -28,12 +37,16 @@ use delta_core::protocol::{
     JointState, JointStatus, ServerMessage, Snapshot, State, TraceBatch, TraceSample,
 };
 use delta_core::robot::RobotDescription;
+use eframe::App as _;
 use egui_kittest::Harness;
 
 const FRAMES: usize = 60;
 const WARM_UP: usize = 5;
 const RATE_HZ: u64 = 1000;
 const BATCH: u64 = 33;
+/// The clock's step between two window passes, s: the time the batch a frame takes in spans, so
+/// the app's clock keeps pace with its data (egui_kittest's steps a quarter second a frame).
+const FRAME_DT: f32 = BATCH as f32 / RATE_HZ as f32;
 
 /// The loop's sample `k` (1 ms apart): currents and angles moving as on a circle, with ripple.
 fn trace(k: u64, mid: f64) -> TraceSample {
@@ -139,6 +152,33 @@ impl WindowDraw {
 
     /// Renders `jobs` and waits until the device has finished them.
     fn draw(&self, jobs: &[egui::ClippedPrimitive], pixels_per_point: f32) {
+        self.draw_with(jobs, egui::TexturesDelta::default(), pixels_per_point);
+    }
+
+    /// [`Self::draw`] with the frame's texture changes, uploaded first and freed after as
+    /// egui-wgpu's window painter does.
+    fn draw_with(
+        &self,
+        jobs: &[egui::ClippedPrimitive],
+        textures: egui::TexturesDelta,
+        pixels_per_point: f32,
+    ) {
+        {
+            let mut renderer = self.gpu.renderer.write();
+            for (id, images) in &textures.set {
+                for image in images {
+                    renderer.update_texture(&self.gpu.device, &self.gpu.queue, *id, image);
+                }
+            }
+        }
+        self.render(jobs, pixels_per_point);
+        let mut renderer = self.gpu.renderer.write();
+        for id in &textures.free {
+            renderer.free_texture(id);
+        }
+    }
+
+    fn render(&self, jobs: &[egui::ClippedPrimitive], pixels_per_point: f32) {
         let screen = egui_wgpu::ScreenDescriptor {
             size_in_pixels: self.size,
             pixels_per_point,
@@ -244,13 +284,56 @@ fn percentile(sorted: &[Duration], p: f64) -> f64 {
     sorted[i].as_secs_f64() * 1e3
 }
 
+/// How a frame's egui pass is run.
+#[derive(Clone, Copy, PartialEq)]
+enum Pass {
+    /// As eframe runs a window's: `Context::run_ui` with the app's `logic` and `ui`, AccessKit
+    /// off (as until an assistive technology asks for the tree), the texture changes uploaded
+    /// with the draw.
+    Window,
+    /// egui_kittest's `Harness::step`: the same, plus the AccessKit tree built and handed to
+    /// kittest's query state every frame.
+    Kittest,
+}
+
+/// One egui pass as eframe's window runs it (`eframe::native::epi_integration`'s `update`): the
+/// raw input a window gives each frame (its size, the clock a frame on), then the app's `logic`
+/// and `ui` inside `Context::run_ui`.
+fn window_step(h: &mut Harness<'static, DeltaApp>, frame: &mut eframe::Frame) -> egui::FullOutput {
+    let ctx = h.ctx.clone();
+    let [width, height] = snapshot::DEFAULT_SIZE.map(|e| e as f32);
+    let mut input = egui::RawInput {
+        screen_rect: Some(egui::Rect::from_min_size(
+            egui::Pos2::ZERO,
+            egui::vec2(width, height) / ctx.pixels_per_point(),
+        )),
+        time: Some(ctx.input(|i| i.time) + f64::from(FRAME_DT)),
+        predicted_dt: FRAME_DT,
+        ..Default::default()
+    };
+    if let Some(viewport) = input.viewports.get_mut(&egui::ViewportId::ROOT) {
+        viewport.native_pixels_per_point = Some(ctx.pixels_per_point());
+    }
+    let app = h.state_mut();
+    ctx.run_ui(input, |ui| {
+        app.logic(ui.ctx(), frame);
+        app.ui(ui, frame);
+    })
+}
+
 fn frames(
     h: &mut Harness<'static, DeltaApp>,
     window: &WindowDraw,
+    pass: Pass,
     k: &mut u64,
     robot: &RobotDescription,
     kin: &DeltaKinematics,
 ) -> Times {
+    let mut eframe_frame = eframe::Frame::_new_kittest();
+    match pass {
+        Pass::Window => h.ctx.disable_accesskit(),
+        Pass::Kittest => h.ctx.enable_accesskit(),
+    }
     let mid = robot.geometry.mid_stroke();
     let mut times = Times {
         step: Vec::new(),
@@ -269,12 +352,21 @@ fn frames(
             app.receive(ServerMessage::State(state(*k - 1, robot, kin)));
         }
         let start = Instant::now();
-        h.step();
+        let (shapes, textures) = match pass {
+            Pass::Window => {
+                let output = window_step(h, &mut eframe_frame);
+                (output.shapes, output.textures_delta)
+            }
+            Pass::Kittest => {
+                // kittest has uploaded the texture changes itself.
+                h.step();
+                (h.output().shapes.clone(), egui::TexturesDelta::default())
+            }
+        };
         let stepped = Instant::now();
-        let shapes = h.output().shapes.clone();
         let jobs = h.ctx.tessellate(shapes, h.ctx.pixels_per_point());
         let tessellated = Instant::now();
-        window.draw(&jobs, h.ctx.pixels_per_point());
+        window.draw_with(&jobs, textures, h.ctx.pixels_per_point());
         let end = Instant::now();
         (times.meshes, times.triangles, times.covered) = count(&jobs, h.ctx.pixels_per_point());
         if frame + 1 == WARM_UP + FRAMES && std::env::var_os("DELTA_BENCH_MESHES").is_some() {
@@ -301,7 +393,7 @@ fn frames(
 fn row(name: &str, t: &Times) -> f64 {
     let median = percentile(&t.total, 0.5);
     println!(
-        "| {name:<26} | {:>7.2} | {:>7.2} | {:>7.2} | {:>7.2} | {:>7.2} | {median:>7.2} | {:>7.2} | {:>6} | {:>7} | {:>7.0} |",
+        "| {name:<28} | {:>7.2} | {:>7.2} | {:>7.2} | {:>7.2} | {:>7.2} | {median:>7.2} | {:>7.2} | {:>6} | {:>7} | {:>7.0} |",
         percentile(&t.step, 0.5),
         percentile(&t.step, 0.95),
         percentile(&t.tessellate, 0.5),
@@ -342,19 +434,21 @@ fn main() {
     let samples = h.state().history().len();
     println!("1280×800, {samples} samples in the history, 30 s window, {FRAMES} frames each (ms):");
     println!(
-        "| {:<26} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>6} | {:>7} | {:>7} |",
+        "| {:<28} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>7} | {:>6} | {:>7} | {:>7} |",
         "frame", "step", "p95", "tess", "draw", "p95", "frame", "p95", "meshes", "tris", "kpx"
     );
     println!(
-        "|{:-<28}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<8}|{:-<9}|{:-<9}|",
+        "|{:-<30}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<9}|{:-<8}|{:-<9}|{:-<9}|",
         "", "", "", "", "", "", "", "", "", "", ""
     );
     h.state_mut().set_3d(false);
     let mut without = f64::NAN;
     for tab in Tab::ALL {
         h.state_mut().plots_mut().tab = tab;
-        let times = frames(&mut h, &window, &mut k, &robot, &kin);
+        let times = frames(&mut h, &window, Pass::Window, &mut k, &robot, &kin);
         let median = row(&format!("{}, no 3D", tab.label()), &times);
+        let kittest = frames(&mut h, &window, Pass::Kittest, &mut k, &robot, &kin);
+        row(&format!("{}, no 3D, kittest", tab.label()), &kittest);
         println!(
             "@figure\tUI frame, {} tab, no 3D (lavapipe, 1280×800, 30 s of 1 kHz traces)\tmedian {median:.2} ms, p95 {:.2} ms\t< 8 ms (issue 13)",
             tab.label(),
@@ -366,7 +460,7 @@ fn main() {
     }
     h.state_mut().set_3d(true);
     h.state_mut().plots_mut().tab = Tab::Currents;
-    let times = frames(&mut h, &window, &mut k, &robot, &kin);
+    let times = frames(&mut h, &window, Pass::Window, &mut k, &robot, &kin);
     let with = row("Currents, with 3D", &times);
     println!(
         "3D pass (with − without, Currents, medians): {:.2} ms",
