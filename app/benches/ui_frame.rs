@@ -160,7 +160,7 @@ impl WindowDraw {
     fn draw_with(
         &self,
         jobs: &[egui::ClippedPrimitive],
-        textures: egui::TexturesDelta,
+        mut textures: egui::TexturesDelta,
         pixels_per_point: f32,
     ) {
         {
@@ -176,6 +176,8 @@ impl WindowDraw {
         for id in &textures.free {
             renderer.free_texture(id);
         }
+        // Applied: epaint asserts (debug builds) that no delta is dropped unapplied.
+        textures.clear();
     }
 
     fn render(&self, jobs: &[egui::ClippedPrimitive], pixels_per_point: f32) {
