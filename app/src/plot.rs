@@ -15,7 +15,6 @@ pub mod export;
 mod lines;
 
 use delta_core::protocol::State;
-use egui::epaint::Mesh;
 use egui::{Color32, RichText, Sense, Stroke, Ui};
 use egui_plot::{AxisHints, HoverPosition, Plot, PlotBounds, uniform_grid_spacer};
 
@@ -326,16 +325,6 @@ fn bounds(values: impl Iterator<Item = f64>, span: [f64; 2], min_span: f64) -> P
         [t0, centre - half],
         [t1 + RIGHT_MARGIN * (t1 - t0), centre + half],
     )
-}
-
-/// An empty mesh for the plots' own shapes (the envelopes and the limit band): plain colour,
-/// drawn with the texture id [`egui_wgpu::UNTEXTURED`], which the vendored egui-wgpu draws with a
-/// pipeline that reads no texture (`third_party/egui-wgpu/PATCH.md`). Same pixels as the font
-/// atlas's white texel gives; on lavapipe the texture read is most of a covered pixel's cost, and
-/// these meshes are about half of a frame's pixels (`docs/PERFORMANCE.md`). Every renderer of
-/// this app is that egui-wgpu (eframe's window and web painters, egui_kittest's snapshots).
-pub(crate) fn untextured_mesh() -> Mesh {
-    Mesh::with_texture(egui_wgpu::UNTEXTURED)
 }
 
 /// Pixel columns per decimation bucket: a min/max pair every two columns is the envelope at the

@@ -16,7 +16,7 @@
 
 use std::ops::RangeInclusive;
 
-use egui::epaint::WHITE_UV;
+use egui::epaint::Mesh;
 use egui::{Color32, Rect, Shape, Ui, pos2};
 use egui_plot::{PlotBounds, PlotGeometry, PlotItem, PlotItemBase, PlotPoint, PlotTransform};
 
@@ -49,7 +49,7 @@ impl Band {
 impl PlotItem for Band {
     fn shapes(&self, ui: &Ui, transform: &PlotTransform, shapes: &mut Vec<Shape>) {
         let column = super::PIXELS_PER_BUCKET / ui.ctx().pixels_per_point();
-        let mut mesh = super::untextured_mesh();
+        let mut mesh = Mesh::default();
         for run in &self.runs {
             let points: Vec<(f32, [f32; 2])> = run
                 .iter()
@@ -61,8 +61,7 @@ impl PlotItem for Band {
                 .filter(|(x, [a, b])| x.is_finite() && a.is_finite() && b.is_finite())
                 .collect();
             for rect in cover(&pieces(&points, column)) {
-                // `add_colored_rect` asserts the font texture's id; the uv is not read.
-                mesh.add_rect_with_uv(rect, Rect::from_two_pos(WHITE_UV, WHITE_UV), self.fill);
+                mesh.add_colored_rect(rect, self.fill);
             }
         }
         if !mesh.indices.is_empty() {

@@ -233,7 +233,7 @@ pub fn strip(spans: &[(f32, Rangef)], width: f32, colour: Color32) -> Mesh {
         }
         _ => spans,
     };
-    let mut mesh = super::untextured_mesh();
+    let mut mesh = Mesh::default();
     mesh.reserve_vertices(2 * spans.len());
     mesh.reserve_triangles(2 * spans.len().saturating_sub(1));
     for (i, (x, span)) in spans.iter().enumerate() {
