@@ -55,7 +55,7 @@ pub use acked::AckError;
 pub use stats::{
     FLOOD_MIN_FRAMES, FLOOD_SHARE, FLOOD_WINDOW_US, LinkMetrics, LinkStats, RttPercentiles,
 };
-pub use units::{CURRENT_FILTER, LIMITER_GAIN, SENSOR_OFFSET_MAX, Units};
+pub use units::{CURRENT_FILTER, ConfigTerms, LIMITER_GAIN, SENSOR_OFFSET_MAX, Units};
 
 use acked::Acked;
 use heard::Heard;
@@ -427,10 +427,7 @@ impl HostSession {
             .config(
                 settings,
                 loop_hz,
-                crate::link::Mode::Idle,
-                self.divisor,
-                self.zero(),
-                self.units.current_clamp,
+                &self.terms(crate::link::Mode::Idle, self.units.current_clamp),
             )
             .map_err(|e| DriverError::Unsupported {
                 driver: "serial",

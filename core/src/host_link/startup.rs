@@ -2,7 +2,7 @@
 //! calibrating the current sensors at rest, homing onto the stops, and a failed step's retry after
 //! a Reset; the `Config`s every step sends.
 
-use super::{Arm, Handshake, HostSession, Phase, acked::AckError, units};
+use super::{Arm, Handshake, HostSession, Phase, acked::AckError, units, units::ConfigTerms};
 use crate::driver::{DriverError, InnerLoop, Startup};
 use crate::link::config::ADC_FULL_SCALE_Q4;
 use crate::link::{
@@ -54,21 +54,22 @@ impl HostSession {
             .config(
                 &self.settings,
                 self.loop_hz(),
-                mode,
-                self.divisor,
-                self.zero(),
-                overcurrent,
+                &self.terms(mode, overcurrent),
             )
-            .and_then(|config| {
-                let config = Config {
-                    watchdog_ms: self.options.watchdog_ms,
-                    ..config
-                };
-                config.validate().map(|()| config)
-            })
             .map_err(|e| DriverError::Protocol {
                 message: format!("no Config for the board: {e}"),
             })
+    }
+
+    /// The session's terms of a `Config` in `mode` with the overcurrent fault at `overcurrent` A.
+    pub(super) fn terms(&self, mode: Mode, overcurrent: f64) -> ConfigTerms {
+        ConfigTerms {
+            mode,
+            divisor: self.divisor,
+            adc_zero_q4: self.zero(),
+            overcurrent,
+            watchdog_ms: self.options.watchdog_ms,
+        }
     }
 
     /// The `Config` that drives the coils for the supervisor.

@@ -23,6 +23,22 @@ pub const LIMITER_GAIN: f64 = 0.5;
 /// The largest offset of an ACS712's zero-current output from Vcc/2, V (data sheet: ±40 mV).
 pub const SENSOR_OFFSET_MAX: f64 = 0.040;
 
+/// The session's part of a `Config`, beside the loop settings: what the board is to do and how
+/// it reports, as the session stands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConfigTerms {
+    /// The board's mode.
+    pub mode: Mode,
+    /// Telemetry every `divisor` ticks.
+    pub divisor: u16,
+    /// The current sensors' calibrated zeros, ADC counts (Q4).
+    pub adc_zero_q4: [u16; 3],
+    /// The board's overcurrent fault, A.
+    pub overcurrent: f64,
+    /// The board's watchdog, ms (10..=1000).
+    pub watchdog_ms: u16,
+}
+
 /// Conversions for one robot.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Units {
@@ -116,18 +132,22 @@ impl Units {
     }
 
     /// The board's configuration: `settings` (gains, dead band, the current limit) at the
-    /// board's `loop_hz`, in `mode`, telemetry every `divisor` ticks, the sensors' calibrated
-    /// zeros, the overcurrent fault at `overcurrent` A, target counts within the stroke. A gain
-    /// its field cannot hold is an error naming it.
+    /// board's `loop_hz`, with the session's `terms` (mode, telemetry divisor, the sensors'
+    /// calibrated zeros, the overcurrent fault, the watchdog), target counts within the stroke,
+    /// validated whole. A field that cannot hold its value is an error naming it.
     pub fn config(
         &self,
         settings: &LoopSettings,
         loop_hz: f64,
-        mode: Mode,
-        divisor: u16,
-        adc_zero_q4: [u16; 3],
-        overcurrent: f64,
+        terms: &ConfigTerms,
     ) -> Result<Config, LinkError> {
+        let ConfigTerms {
+            mode,
+            divisor,
+            adc_zero_q4,
+            overcurrent,
+            watchdog_ms,
+        } = *terms;
         let c = &settings.control;
         let gains = FixedGains::from_continuous(
             &ContinuousGains {
@@ -151,6 +171,7 @@ impl Units {
                 ConfigFlags::EMPTY
             },
             telemetry_divisor: divisor,
+            watchdog_ms,
             pwm_max: self.pwm_max,
             dead_band: u16::try_from(c.dead_band).unwrap_or(u16::MAX),
             current_alpha_q16: filter_alpha_q16("current_filter", CURRENT_FILTER, loop_hz)?,
@@ -239,13 +260,23 @@ mod tests {
         (Units::new(&robot), settings)
     }
 
+    fn terms(mode: Mode) -> ConfigTerms {
+        ConfigTerms {
+            mode,
+            divisor: 2,
+            adc_zero_q4: [8192; 3],
+            overcurrent: 6.0,
+            watchdog_ms: 50,
+        }
+    }
+
     #[test]
     fn the_shipped_robot_converts_as_section_9_says() {
         let (u, settings) = shipped();
         assert_eq!(u.stroke, [0, 333]);
         assert!((u.offset_max_counts - 8.192).abs() < 1e-9);
         let c = u
-            .config(&settings, 1000.0, Mode::JointPid, 2, [8192; 3], 6.0)
+            .config(&settings, 1000.0, &terms(Mode::JointPid))
             .expect("config");
         assert_eq!(
             (c.kp_q8, c.ki_q16, c.kd_q8),
@@ -257,6 +288,7 @@ mod tests {
         assert_eq!((c.count_min, c.count_max), ([0; 3], [333; 3]));
         assert_eq!(c.dead_band, 2);
         assert_eq!(c.telemetry_divisor, 2);
+        assert_eq!(c.watchdog_ms, 50);
         // Section 9's worked figures: the nominal sensitivity (the unit's gain error is the
         // plant's, which the PC does not know).
         assert!((u.amps_per_count - 5.0 / 1024.0 / 0.185).abs() < 1e-12);
@@ -267,9 +299,27 @@ mod tests {
         let (u, mut settings) = shipped();
         settings.control.kd = [0.3; 3];
         let e = u
-            .config(&settings, 1000.0, Mode::JointPid, 2, [8192; 3], 6.0)
+            .config(&settings, 1000.0, &terms(Mode::JointPid))
             .expect_err("kd 0.3 is beyond Q8.8 kd/T");
         assert!(e.to_string().contains("kd"), "{e}");
+    }
+
+    #[test]
+    fn a_watchdog_out_of_the_boards_range_is_named() {
+        let (u, settings) = shipped();
+        for watchdog_ms in [9, 1001] {
+            let e = u
+                .config(
+                    &settings,
+                    1000.0,
+                    &ConfigTerms {
+                        watchdog_ms,
+                        ..terms(Mode::Idle)
+                    },
+                )
+                .expect_err("outside 10..=1000 ms");
+            assert!(e.to_string().contains("watchdog_ms"), "{watchdog_ms}: {e}");
+        }
     }
 
     #[test]
