@@ -16,7 +16,7 @@ use std::process::{Command, Stdio};
 use serde_json::Value;
 
 use crate::common::board::BoardSide;
-use crate::common::side::OnSide;
+use crate::common::side::{OnSide, Watchdog};
 use crate::common::{distance, fault_message, loop_time, vec3, wait_for};
 
 /// How near the end-effector must come to its target to have settled, m: the board's dead band
@@ -67,9 +67,15 @@ impl OnSide {
     }
 }
 
-/// The server on `side`, up to `ready` with no fault; `None` where the HIL is skipped.
+/// The server on `side`, up to `ready` with no fault, the board's watchdog lenient; `None` where
+/// the HIL is skipped.
 fn ready(side: BoardSide) -> Option<OnSide> {
-    let on = OnSide::start(side)?;
+    ready_with(side, Watchdog::Lenient)
+}
+
+/// [`ready`] with the given board watchdog.
+fn ready_with(side: BoardSide, watchdog: Watchdog) -> Option<OnSide> {
+    let on = OnSide::start(side, watchdog)?;
     let state = on.wait("start-up to ready", |s| s["startup"] == "ready");
     assert!(state["fault"].is_null(), "{state}");
     let driver = &state["driver"];
@@ -234,7 +240,9 @@ fn estops_and_resets(side: BoardSide) {
 /// simulated time, read from the harness's `pwm` replies; thawed (SIGCONT), the server reports
 /// the fault and holds zero current until Reset.
 fn the_firmwares_watchdog_stops_the_coils_when_the_server_freezes(side: BoardSide) {
-    let Some(mut on) = ready(side) else { return };
+    let Some(mut on) = ready_with(side, Watchdog::Board) else {
+        return;
+    };
     on.settled();
     // The freeze on cue from a shell already running (its `kill` a builtin), so that little
     // simulated time passes between the last moment the server is known to run and the freeze.

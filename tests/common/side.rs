@@ -17,6 +17,27 @@ const fn link_timeout_ms(side: BoardSide) -> &'static str {
     }
 }
 
+/// The board's `--watchdog-ms` on a serial side, for the scenarios that do not test the watchdog:
+/// lenient like the link timeout, for the same loaded machine. A CI run saw the server's loop
+/// stall 794 ms in the middle of a HIL circle (two boards in simavr on a 2-core machine), and the
+/// board's 50 ms watchdog, doing its job, ended the lap. [`Watchdog::Board`] keeps the board's
+/// own default for the test of the watchdog itself.
+const fn lenient_watchdog_ms(side: BoardSide) -> &'static str {
+    match side {
+        BoardSide::Hil => "1000",
+        _ => "500",
+    }
+}
+
+/// Which watchdog the server sends the board.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Watchdog {
+    /// [`lenient_watchdog_ms`]: a scenario about something else.
+    Lenient,
+    /// The server's default (50 ms): the scenario tests the watchdog.
+    Board,
+}
+
 /// A server on one side, with its board process where there is one; both stopped when dropped.
 pub struct OnSide {
     pub side: BoardSide,
@@ -30,7 +51,7 @@ pub struct OnSide {
 impl OnSide {
     /// The server on `side`, started; `None` where the HIL cannot run here and may be skipped
     /// ([`Hil::find`]).
-    pub fn start(side: BoardSide) -> Option<Self> {
+    pub fn start(side: BoardSide, watchdog: Watchdog) -> Option<Self> {
         let (machine, board) = match side {
             BoardSide::Sim => (machine::share(), None),
             BoardSide::Emulator => (machine::share(), Some(Emulator::start(&[]))),
@@ -44,12 +65,16 @@ impl OnSide {
             None => Server::start(),
             Some(board) => {
                 let port = format!("serial:{}", board.link.display());
-                Server::start_with(&[
+                let mut args = vec![
                     "--driver",
                     &port,
                     "--link-timeout-ms",
                     link_timeout_ms(side),
-                ])
+                ];
+                if watchdog == Watchdog::Lenient {
+                    args.extend(["--watchdog-ms", lenient_watchdog_ms(side)]);
+                }
+                Server::start_with(&args)
             }
         };
         Some(Self {

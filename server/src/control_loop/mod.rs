@@ -273,6 +273,7 @@ impl Owned {
                 std::thread::sleep(next - now);
             }
             let start = Instant::now();
+            let due = next;
             self.cycle(period.as_secs_f64() * f64::from(cycles_since_last));
             let done = Instant::now();
             if let (Some(m), Some(previous)) = (&mut metrics, last_start) {
@@ -291,7 +292,14 @@ impl Owned {
                 self.overruns
                     .fetch_add(u64::from(missed), Ordering::Relaxed);
                 if last_overrun_log.is_none_or(|t| t.elapsed() > Duration::from_secs(5)) {
-                    tracing::warn!("control loop overran its deadline: skipped {missed} cycle(s)");
+                    // Which of the two it was: a thread not scheduled in time (woke late), or a
+                    // cycle that blocked or computed for long (ran long).
+                    tracing::warn!(
+                        "control loop overran its deadline: skipped {missed} cycle(s); it woke \
+                         {:.1} ms after its start time and the cycle ran {:.1} ms",
+                        ms(start.saturating_duration_since(due)),
+                        ms(done - start)
+                    );
                     last_overrun_log = Some(done);
                 }
             }
@@ -332,6 +340,11 @@ impl Owned {
         }
         tracing::info!("control loop stopped; actuators unpowered");
     }
+}
+
+/// A duration in milliseconds, for the log.
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
 }
 
 #[cfg(test)]
