@@ -138,26 +138,42 @@ fn clippy_driver() -> std::ffi::OsString {
     "clippy-driver".into()
 }
 
+/// The two builds of [`build`]: the workspace without xtask, then xtask alone.
+///
+/// xtask is built alone because that is how `cargo xtask` builds it. In one workspace-wide build
+/// its dependencies took the features the other crates unify on, so every one of them (walrus,
+/// wasmparser, gimli, wasm-bindgen's CLI support: opt-level 2, a cold build's slowest few) was
+/// compiled a second time with another hash; alone, its test build reuses what `cargo xtask`
+/// already compiled, and the workspace build no longer has them at all.
+const SELECTIONS: [&[&str]; 2] = [
+    &["--workspace", "--exclude", "xtask"],
+    &["--package", "xtask"],
+];
+
 /// Builds every target of the workspace in test mode, linted, and lists the test binaries.
 fn build(root: &Path) -> anyhow::Result<Vec<TestTarget>> {
-    let mut command = cmd::cargo(root);
-    command.args([
-        "test",
-        "--workspace",
-        "--all-targets",
-        "--no-run",
-        "--message-format=json-render-diagnostics",
-    ]);
-    lint_environment(&mut command);
-    println!("xtask: $ cargo test --workspace --all-targets --no-run (linted by clippy-driver)");
-    let output = command
-        .stderr(Stdio::inherit())
-        .output()
-        .context("cannot start cargo")?;
-    if !output.status.success() {
-        bail!("the build or its lints failed ({})", output.status);
+    let mut targets = Vec::new();
+    for selection in SELECTIONS {
+        let mut command = cmd::cargo(root);
+        command.arg("test").args(selection).args([
+            "--all-targets",
+            "--no-run",
+            "--message-format=json-render-diagnostics",
+        ]);
+        lint_environment(&mut command);
+        println!(
+            "xtask: $ cargo test {} --all-targets --no-run (linted by clippy-driver)",
+            selection.join(" ")
+        );
+        let output = command
+            .stderr(Stdio::inherit())
+            .output()
+            .context("cannot start cargo")?;
+        if !output.status.success() {
+            bail!("the build or its lints failed ({})", output.status);
+        }
+        targets.extend(test_targets(&String::from_utf8_lossy(&output.stdout))?);
     }
-    let targets = test_targets(&String::from_utf8_lossy(&output.stdout))?;
     if targets.is_empty() {
         bail!("the build produced no test binaries");
     }
