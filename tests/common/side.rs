@@ -19,9 +19,9 @@ const fn link_timeout_ms(side: BoardSide) -> &'static str {
 
 /// The board's `--watchdog-ms` on a serial side, for the scenarios that do not test the watchdog:
 /// lenient like the link timeout, for the same loaded machine. A CI run saw the server's loop
-/// stall 794 ms in the middle of a HIL circle (two boards in simavr on a 2-core machine), and the
-/// board's 50 ms watchdog, doing its job, ended the lap. [`Watchdog::Board`] keeps the board's
-/// own default for the test of the watchdog itself.
+/// stall 794 ms in the middle of a HIL circle (simavr taking a core of two, another test beside
+/// it), and the board's 50 ms watchdog, doing its job, ended the lap. [`Watchdog::Board`] keeps
+/// the board's own default for the test of the watchdog itself.
 const fn lenient_watchdog_ms(side: BoardSide) -> &'static str {
     match side {
         BoardSide::Hil => "1000",
