@@ -209,7 +209,7 @@ impl Owned {
     /// One timed cycle: commands, then read → update → write, then publish, then the commands'
     /// outcomes. Answering after publishing means a client that has its answer reads a state that
     /// already shows the command (an HTTP `POST` then `GET /api/state` never sees the old one).
-    fn cycle(&mut self, dt: f64) {
+    fn cycle(&mut self, dt: f64) -> Phases {
         for request in self.inbox.try_iter().take(COMMANDS_PER_CYCLE) {
             let outcome = self.supervisor.apply(request.command, self.driver.as_mut());
             self.outcomes.push((request.reply, outcome));
@@ -226,15 +226,23 @@ impl Owned {
                 changed
             });
         }
+        let commanded = Instant::now();
         let t_ns = now_ns();
         let snapshot = self.supervisor.cycle(self.driver.as_mut(), dt);
+        let stepped = Instant::now();
         let state = Arc::new(State::stamped(snapshot, t_ns));
         // Neither blocks: the watch overwrites, the broadcast drops the oldest for a slow subscriber.
         let _ = self.samples.send(state.clone());
         self.publish.send_replace(state);
+        let published = Instant::now();
         for (reply, outcome) in self.outcomes.drain(..) {
             // The requester may have given up waiting; the command still took effect.
             let _ = reply.send(outcome.map(|o| (o, t_ns)));
+        }
+        Phases {
+            commanded,
+            stepped,
+            published,
         }
     }
 
@@ -274,7 +282,7 @@ impl Owned {
             }
             let start = Instant::now();
             let due = next;
-            self.cycle(period.as_secs_f64() * f64::from(cycles_since_last));
+            let phases = self.cycle(period.as_secs_f64() * f64::from(cycles_since_last));
             let done = Instant::now();
             if let (Some(m), Some(previous)) = (&mut metrics, last_start) {
                 m.record(start - previous, done - start);
@@ -293,12 +301,13 @@ impl Owned {
                     .fetch_add(u64::from(missed), Ordering::Relaxed);
                 if last_overrun_log.is_none_or(|t| t.elapsed() > Duration::from_secs(5)) {
                     // Which of the two it was: a thread not scheduled in time (woke late), or a
-                    // cycle that blocked or computed for long (ran long).
+                    // cycle that blocked or computed for long (ran long), and then where.
                     tracing::warn!(
                         "control loop overran its deadline: skipped {missed} cycle(s); it woke \
-                         {:.1} ms after its start time and the cycle ran {:.1} ms",
+                         {:.1} ms after its start time and the cycle ran {:.1} ms ({})",
                         ms(start.saturating_duration_since(due)),
-                        ms(done - start)
+                        ms(done - start),
+                        phases.split(start, done)
                     );
                     last_overrun_log = Some(done);
                 }
@@ -345,6 +354,31 @@ impl Owned {
 /// A duration in milliseconds, for the log.
 fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1e3
+}
+
+/// When one cycle finished each of its phases: a few clock reads a cycle, so that an overrun's
+/// warning can say where a long cycle spent its time.
+#[derive(Debug, Clone, Copy)]
+struct Phases {
+    /// The commands applied.
+    commanded: Instant,
+    /// The supervisor's read → update → write.
+    stepped: Instant,
+    /// The state published.
+    published: Instant,
+}
+
+impl Phases {
+    /// The phases' durations of a cycle that began at `start` and ended at `done`, for the log.
+    fn split(&self, start: Instant, done: Instant) -> String {
+        format!(
+            "commands {:.1} ms, read-update-write {:.1} ms, publish {:.1} ms, replies {:.1} ms",
+            ms(self.commanded.saturating_duration_since(start)),
+            ms(self.stepped.saturating_duration_since(self.commanded)),
+            ms(self.published.saturating_duration_since(self.stepped)),
+            ms(done.saturating_duration_since(self.published))
+        )
+    }
 }
 
 #[cfg(test)]
