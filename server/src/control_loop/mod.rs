@@ -231,7 +231,10 @@ impl Owned {
         let snapshot = self.supervisor.cycle(self.driver.as_mut(), dt);
         let stepped = Instant::now();
         let state = Arc::new(State::stamped(snapshot, t_ns));
-        // Neither blocks: the watch overwrites, the broadcast drops the oldest for a slow subscriber.
+        // Neither waits for a reader: the watch overwrites, the broadcast drops the oldest for a
+        // slow subscriber. Both take a lock their readers take too, though: a reader thread
+        // preempted while holding it holds this cycle up (seen once, 6.7 ms in this phase, under
+        // the e2e `load` test: a priority inversion; see docs/SERVER.md "Timing").
         let _ = self.samples.send(state.clone());
         self.publish.send_replace(state);
         let published = Instant::now();
