@@ -7,22 +7,14 @@ use std::time::Duration;
 use super::board::{BoardSide, Emulator, Hil};
 use super::{Server, TIMEOUT, machine};
 
-/// The server's `--link-timeout-ms` on a serial side: lenient, for a loaded machine where the
-/// 50 ms detection is not what a scenario tests (the HIL runs slower than the wall clock, so its
-/// telemetry comes further apart in the server's time).
-const fn link_timeout_ms(side: BoardSide) -> &'static str {
-    match side {
-        BoardSide::Hil => "1000",
-        _ => "500",
-    }
-}
-
-/// The board's `--watchdog-ms` on a serial side, for the scenarios that do not test the watchdog:
-/// lenient like the link timeout, for the same loaded machine. A CI run saw the server's loop
-/// stall 794 ms in the middle of a HIL circle (simavr taking a core of two, another test beside
-/// it), and the board's 50 ms watchdog, doing its job, ended the lap. [`Watchdog::Board`] keeps
-/// the board's own default for the test of the watchdog itself.
-const fn lenient_watchdog_ms(side: BoardSide) -> &'static str {
+/// The lenient timeout, ms, of both ends of the link on a serial side: the server's
+/// `--link-timeout-ms`, and the board's `--watchdog-ms` for the scenarios that do not test the
+/// watchdog. On a loaded machine the 50 ms detections are not what a scenario tests: the HIL runs
+/// slower than the wall clock, so its telemetry comes further apart in the server's time, and a
+/// CI run saw the server's loop stall 794 ms in the middle of a HIL circle (simavr taking a core
+/// of two, another test beside it), where the board's 50 ms watchdog, doing its job, ended the
+/// lap. [`Watchdog::Board`] keeps the board's own default for the test of the watchdog itself.
+const fn lenient_ms(side: BoardSide) -> &'static str {
     match side {
         BoardSide::Hil => "1000",
         _ => "500",
@@ -32,7 +24,7 @@ const fn lenient_watchdog_ms(side: BoardSide) -> &'static str {
 /// Which watchdog the server sends the board.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Watchdog {
-    /// [`lenient_watchdog_ms`]: a scenario about something else.
+    /// [`lenient_ms`]: a scenario about something else.
     Lenient,
     /// The server's default (50 ms): the scenario tests the watchdog.
     Board,
@@ -65,14 +57,9 @@ impl OnSide {
             None => Server::start(),
             Some(board) => {
                 let port = format!("serial:{}", board.link.display());
-                let mut args = vec![
-                    "--driver",
-                    &port,
-                    "--link-timeout-ms",
-                    link_timeout_ms(side),
-                ];
+                let mut args = vec!["--driver", &port, "--link-timeout-ms", lenient_ms(side)];
                 if watchdog == Watchdog::Lenient {
-                    args.extend(["--watchdog-ms", lenient_watchdog_ms(side)]);
+                    args.extend(["--watchdog-ms", lenient_ms(side)]);
                 }
                 Server::start_with(&args)
             }

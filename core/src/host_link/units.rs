@@ -266,7 +266,8 @@ mod tests {
             divisor: 2,
             adc_zero_q4: [8192; 3],
             overcurrent: 6.0,
-            watchdog_ms: 50,
+            // Not the default (50): the Config must carry the terms' watchdog, not its own.
+            watchdog_ms: 120,
         }
     }
 
@@ -288,7 +289,7 @@ mod tests {
         assert_eq!((c.count_min, c.count_max), ([0; 3], [333; 3]));
         assert_eq!(c.dead_band, 2);
         assert_eq!(c.telemetry_divisor, 2);
-        assert_eq!(c.watchdog_ms, 50);
+        assert_eq!(c.watchdog_ms, 120);
         // Section 9's worked figures: the nominal sensitivity (the unit's gain error is the
         // plant's, which the PC does not know).
         assert!((u.amps_per_count - 5.0 / 1024.0 / 0.185).abs() < 1e-12);
