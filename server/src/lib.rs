@@ -36,6 +36,7 @@
 //! drivers                    the drivers the server adds to delta-core's simulator
 //! drivers::serial            the board on a serial port: the link session over a port thread
 //! drivers::serial::port      the port's thread: read, write, reopen
+//! control_loop::publisher    the loop's hand-off: a lock-free queue to its publishing thread
 //! control_loop::stats        the loop's timing histograms
 //! emulator                   the board emulator: the board model on a pty against the physics
 //! emulator::wire             the line: pace, UART ring (its pty is delta-pty's, corruption core's)

@@ -23,27 +23,27 @@ pub struct Granted {
 #[cfg(target_os = "linux")]
 const PRIORITY: i32 = 80;
 
+/// SCHED_FIFO priority of the loop's publishing thread: below the loop, which it must never hold
+/// up, above ordinary threads, so that a state reaches the streams without waiting for a core.
+pub const PUBLISHER_PRIORITY: i32 = 70;
+
 /// Asks for SCHED_FIFO on the calling thread and mlockall for the process, and logs the outcome.
 #[cfg(target_os = "linux")]
 #[allow(unsafe_code)]
 pub fn request() -> Granted {
-    let param = libc::sched_param {
-        sched_priority: PRIORITY,
+    let fifo = match fifo(PRIORITY) {
+        Ok(()) => {
+            tracing::info!("control loop: SCHED_FIFO priority {PRIORITY}");
+            true
+        }
+        Err(e) => {
+            tracing::warn!("control loop: SCHED_FIFO refused ({e}); running at normal priority");
+            false
+        }
     };
-    // SAFETY: sched_setscheduler(0, ..) changes only the calling thread's scheduling and reads the
-    // parameter struct, which lives for the whole call.
-    let fifo = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } == 0;
-    let fifo_error = std::io::Error::last_os_error();
     // SAFETY: mlockall takes flags only and has no memory-safety preconditions.
     let locked = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0;
     let lock_error = std::io::Error::last_os_error();
-    if fifo {
-        tracing::info!("control loop: SCHED_FIFO priority {PRIORITY}");
-    } else {
-        tracing::warn!(
-            "control loop: SCHED_FIFO refused ({fifo_error}); running at normal priority"
-        );
-    }
     if locked {
         keep_heap();
         tracing::info!("control loop: memory locked");
@@ -51,6 +51,28 @@ pub fn request() -> Granted {
         tracing::warn!("control loop: mlockall refused ({lock_error}); memory may be paged");
     }
     Granted { fifo, locked }
+}
+
+/// Asks for SCHED_FIFO at `priority` on the calling thread.
+#[cfg(target_os = "linux")]
+#[allow(unsafe_code)]
+pub fn fifo(priority: i32) -> std::io::Result<()> {
+    let param = libc::sched_param {
+        sched_priority: priority,
+    };
+    // SAFETY: sched_setscheduler(0, ..) changes only the calling thread's scheduling and reads the
+    // parameter struct, which lives for the whole call.
+    if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
+    }
+}
+
+/// Elsewhere there is no SCHED_FIFO to ask for.
+#[cfg(not(target_os = "linux"))]
+pub fn fifo(_priority: i32) -> std::io::Result<()> {
+    Err(std::io::Error::from(std::io::ErrorKind::Unsupported))
 }
 
 /// Stops glibc trimming the heap: freed memory stays mapped (and locked) for the next allocation.

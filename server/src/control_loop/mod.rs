@@ -1,9 +1,11 @@
 //! The control loop: one named OS thread that owns the driver and the supervisor and runs them on
-//! absolute deadlines. It never waits on the network: commands arrive through a bounded channel that
-//! it drains without blocking; each sample leaves through a latest-value channel (for the streams) and
-//! a broadcast (for traces and the recorder) that never block the sender; its timing statistics
-//! ([`stats`]) leave the same way.
+//! absolute deadlines. It never waits on the network, nor on a lock a reader takes: commands arrive
+//! through a bounded channel that it drains without blocking; each cycle's state, its commands'
+//! answers and the timing statistics ([`stats`]) go to a publishing thread of its own through a
+//! queue that takes no lock ([`publisher`]), and that thread puts each sample into a latest-value
+//! channel (for the streams) and a broadcast (for traces and the recorder).
 
+mod publisher;
 pub mod stats;
 
 use std::sync::Arc;
@@ -18,6 +20,7 @@ use delta_core::protocol::State;
 use delta_core::supervisor::{Command, CommandError, Outcome, Supervisor};
 use tokio::sync::{broadcast, oneshot, watch};
 
+use self::publisher::{Channels, Outgoing, Outlet, Publisher, Reply};
 use self::stats::{LoopMetrics, LoopStats, PUBLISH_EVERY};
 use crate::clock::now_ns;
 
@@ -29,9 +32,6 @@ const COMMANDS_PER_CYCLE: usize = 16;
 const SAMPLE_BUFFER: usize = 4096;
 /// Cycles run with the coils off after a stop, so the currents are seen (and recorded) at zero.
 const STOP_CYCLES: u32 = 20;
-
-/// Where a command's outcome goes, with the wall-clock time of the first cycle it acted in.
-type Reply = oneshot::Sender<Result<(Outcome, u64), CommandError>>;
 
 /// A command and where to send its outcome.
 struct Request {
@@ -103,11 +103,12 @@ impl LoopHandle {
     }
 }
 
-/// The running loop thread.
+/// The running loop thread and its publishing thread.
 pub struct ControlLoop {
     handle: LoopHandle,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
+    publisher: Option<Publisher>,
 }
 
 /// What the loop thread owns.
@@ -115,16 +116,13 @@ struct Owned {
     supervisor: Supervisor,
     driver: Box<dyn Driver>,
     inbox: Receiver<Request>,
-    publish: watch::Sender<Arc<State>>,
-    samples: broadcast::Sender<Arc<State>>,
-    stats: watch::Sender<LoopStats>,
+    /// Where each cycle's state, answers and the timing summary go.
+    outlet: Outlet,
     period: Duration,
     stop: Arc<AtomicBool>,
     overruns: AtomicU64,
-    /// This cycle's outcomes, held until its state is published (capacity reused every cycle).
-    outcomes: Vec<(Reply, Result<Outcome, CommandError>)>,
-    /// The faults the simulator acts out, republished after commands.
-    injected: watch::Sender<Arc<Vec<InjectedFault>>>,
+    /// The answers (and, after a command, the simulator's faults) the next hand-off carries.
+    outgoing: Outgoing,
 }
 
 impl ControlLoop {
@@ -143,26 +141,31 @@ impl ControlLoop {
         let (stats_tx, stats) = watch::channel(LoopStats::default());
         let stop = Arc::new(AtomicBool::new(false));
         let (injected_tx, injected) = watch::channel(Arc::new(Vec::new()));
-        let mut owned = Owned {
-            injected: injected_tx,
-            supervisor,
-            driver,
-            inbox,
+        let (publisher, outlet) = Publisher::spawn(Channels {
             publish,
             samples: samples.clone(),
             stats: stats_tx,
+            injected: injected_tx,
+        })?;
+        let mut owned = Owned {
+            supervisor,
+            driver,
+            inbox,
+            outlet,
             period,
             stop: stop.clone(),
             overruns: AtomicU64::new(0),
-            outcomes: Vec::with_capacity(COMMANDS_PER_CYCLE),
+            outgoing: Outgoing::default(),
         };
+        let first = state.borrow().clone();
         let thread = std::thread::Builder::new()
             .name("delta-control".into())
             .spawn(move || {
                 let granted = crate::realtime::request();
                 if granted.locked {
-                    owned.grow_heap();
+                    grow_heap(&first);
                 }
+                drop(first);
                 owned.run(granted.fifo);
                 owned.stop_safely();
             })?;
@@ -176,6 +179,7 @@ impl ControlLoop {
             },
             stop,
             thread: Some(thread),
+            publisher: Some(publisher),
         })
     }
 
@@ -189,12 +193,17 @@ impl ControlLoop {
         self.stop_and_join();
     }
 
+    /// The loop first (its last cycles still hand their states over), then its publisher, which
+    /// publishes what is left.
     fn stop_and_join(&mut self) {
         self.stop.store(true, Ordering::Relaxed);
         if let Some(thread) = self.thread.take()
             && thread.join().is_err()
         {
             tracing::error!("the control loop thread panicked");
+        }
+        if let Some(publisher) = self.publisher.take() {
+            publisher.stop();
         }
     }
 }
@@ -206,59 +215,36 @@ impl Drop for ControlLoop {
 }
 
 impl Owned {
-    /// One timed cycle: commands, then read → update → write, then publish, then the commands'
-    /// outcomes. Answering after publishing means a client that has its answer reads a state that
-    /// already shows the command (an HTTP `POST` then `GET /api/state` never sees the old one).
+    /// One timed cycle: commands, then read → update → write, then the hand-off of the state and
+    /// the commands' outcomes to the publisher, which answers them after publishing the state, so a
+    /// client that has its answer reads a state that already shows the command (an HTTP `POST`
+    /// then `GET /api/state` never sees the old one).
     fn cycle(&mut self, dt: f64) -> Phases {
+        let first_new = self.outgoing.replies.len();
         for request in self.inbox.try_iter().take(COMMANDS_PER_CYCLE) {
             let outcome = self.supervisor.apply(request.command, self.driver.as_mut());
-            self.outcomes.push((request.reply, outcome));
+            self.outgoing
+                .replies
+                .push((request.reply, outcome.map(|o| (o, 0))));
         }
-        if !self.outcomes.is_empty()
+        let t_ns = now_ns();
+        let new = &mut self.outgoing.replies[first_new..];
+        for (_, answer) in new.iter_mut() {
+            if let Ok((_, acted)) = answer {
+                *acted = t_ns;
+            }
+        }
+        if !new.is_empty()
             && let Some(sim) = self.driver.sim()
         {
-            let list = sim.injected();
-            self.injected.send_if_modified(|old| {
-                let changed = **old != list;
-                if changed {
-                    *old = Arc::new(list);
-                }
-                changed
-            });
+            self.outgoing.injected = Some(sim.injected());
         }
         let commanded = Instant::now();
-        let t_ns = now_ns();
         let snapshot = self.supervisor.cycle(self.driver.as_mut(), dt);
         let stepped = Instant::now();
         let state = Arc::new(State::stamped(snapshot, t_ns));
-        // Neither waits for a reader: the watch overwrites, the broadcast drops the oldest for a
-        // slow subscriber. Both take a lock their readers take too, though: a reader thread
-        // preempted while holding it holds this cycle up (seen once, 6.7 ms in this phase, under
-        // the e2e `load` test: a priority inversion; see docs/SERVER.md "Timing").
-        let _ = self.samples.send(state.clone());
-        self.publish.send_replace(state);
-        let published = Instant::now();
-        for (reply, outcome) in self.outcomes.drain(..) {
-            // The requester may have given up waiting; the command still took effect.
-            let _ = reply.send(outcome.map(|o| (o, t_ns)));
-        }
-        Phases {
-            commanded,
-            stepped,
-            published,
-        }
-    }
-
-    /// Grows this thread's heap to what the states of two full sample rings take (the ring, and room
-    /// for what else the cycles allocate and other threads free late), before the first
-    /// cycle. With memory locked and trimming off ([`crate::realtime`]) the cycles then reuse it,
-    /// and none maps a page in (without this, the loop's first seconds did so ~75 times a second).
-    fn grow_heap(&self) {
-        let state = self.publish.borrow().clone();
-        let ring: Vec<Arc<State>> = (0..2 * SAMPLE_BUFFER)
-            .map(|_| Arc::new(State::clone(&state)))
-            .collect();
-        drop(ring);
+        self.outlet.cycle(state, &mut self.outgoing);
+        Phases { commanded, stepped }
     }
 
     /// The loop body: deadline-based, `next += period`; a cycle that ends past the following deadline
@@ -318,8 +304,8 @@ impl Owned {
             if let Some(m) = &metrics
                 && done - last_publish >= PUBLISH_EVERY
             {
-                self.stats
-                    .send_replace(m.summary(self.overruns.load(Ordering::Relaxed)));
+                self.outlet
+                    .stats(m.summary(self.overruns.load(Ordering::Relaxed)));
                 last_publish = done;
             }
         }
@@ -333,7 +319,7 @@ impl Owned {
                 s.period.max_us,
                 s.overruns
             );
-            self.stats.send_replace(s);
+            self.outlet.stats(s);
         }
     }
 
@@ -354,6 +340,17 @@ impl Owned {
     }
 }
 
+/// Grows the loop thread's heap to what the states of two full sample rings take (the ring, and
+/// room for what else the cycles allocate and other threads free late), before the first cycle.
+/// With memory locked and trimming off ([`crate::realtime`]) the cycles then reuse it, and none
+/// maps a page in (without this, the loop's first seconds did so ~75 times a second).
+fn grow_heap(state: &State) {
+    let ring: Vec<Arc<State>> = (0..2 * SAMPLE_BUFFER)
+        .map(|_| Arc::new(state.clone()))
+        .collect();
+    drop(ring);
+}
+
 /// A duration in milliseconds, for the log.
 fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1e3
@@ -367,19 +364,17 @@ struct Phases {
     commanded: Instant,
     /// The supervisor's read → update → write.
     stepped: Instant,
-    /// The state published.
-    published: Instant,
 }
 
 impl Phases {
-    /// The phases' durations of a cycle that began at `start` and ended at `done`, for the log.
+    /// The phases' durations of a cycle that began at `start` and ended at `done` (the last phase
+    /// the hand-off to the publisher), for the log.
     fn split(&self, start: Instant, done: Instant) -> String {
         format!(
-            "commands {:.1} ms, read-update-write {:.1} ms, publish {:.1} ms, replies {:.1} ms",
+            "commands {:.1} ms, read-update-write {:.1} ms, hand-off {:.1} ms",
             ms(self.commanded.saturating_duration_since(start)),
             ms(self.stepped.saturating_duration_since(self.commanded)),
-            ms(self.published.saturating_duration_since(self.stepped)),
-            ms(done.saturating_duration_since(self.published))
+            ms(done.saturating_duration_since(self.stepped))
         )
     }
 }
@@ -409,6 +404,42 @@ mod tests {
                 .expect("push accepted");
             assert_eq!(handle.state().force_ext, [fx, 0.0, 0.0], "push {step}");
         }
+        control.shutdown();
+    }
+
+    /// A reader that holds the state's lock (here for 600 ms, as a preempted stream task would)
+    /// holds up the publisher, never the loop: the samples published once the lock is let go were
+    /// taken a cycle apart all through the hold. When the loop published itself it stopped for
+    /// the whole hold (a 600 ms gap between two samples).
+    #[test]
+    fn a_reader_holding_the_states_lock_does_not_stop_the_loop() {
+        let robot = RobotDescription::vca_delta();
+        let supervisor = Supervisor::new(&robot).expect("supervisor");
+        let control = ControlLoop::spawn(supervisor, Box::new(SimDriver::new(&robot)), 1000.0)
+            .expect("loop thread");
+        let handle = control.handle();
+        let mut samples = handle.samples();
+        let held = handle.state.borrow();
+        let hold = Duration::from_millis(600);
+        std::thread::sleep(hold);
+        let released = now_ns();
+        drop(held);
+        let mut stamps = Vec::new();
+        while stamps.last().is_none_or(|&t| t < released) {
+            let state = samples.blocking_recv().expect("a sample");
+            stamps.push(state.t_ns);
+        }
+        let widest = stamps.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(0);
+        assert!(
+            stamps.len() > 300,
+            "{} samples in a 600 ms hold",
+            stamps.len()
+        );
+        assert!(
+            widest < 300_000_000,
+            "the loop stopped for {:.1} ms while a reader held the lock",
+            widest as f64 / 1e6
+        );
         control.shutdown();
     }
 }

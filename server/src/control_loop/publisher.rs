@@ -1,0 +1,231 @@
+//! The loop's hand-off to its publishing thread. Publishing a state means taking the locks of a
+//! tokio `watch` and `broadcast`, which their readers (the stream tasks, at normal priority) take
+//! too, and answering a command wakes a tokio task, which takes the runtime's queue lock: a reader
+//! preempted while holding one of them held the loop up (a 6.7 ms publish once, under the e2e
+//! `load` test: a priority inversion). So the loop only pushes each cycle into a bounded queue that
+//! takes no lock ([`ArrayQueue`]) and unparks this thread (an atomic and, if it sleeps, a futex
+//! wake: no lock either); this thread takes the locks, in the loop's order: the state published,
+//! then the commands of its cycle answered, so a client that has its answer reads a state that
+//! shows the command. A publisher held up delays the streams, never the loop.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::thread::{JoinHandle, Thread};
+use std::time::{Duration, Instant};
+
+use crossbeam_queue::ArrayQueue;
+use delta_core::injection::InjectedFault;
+use delta_core::protocol::State;
+use delta_core::supervisor::{CommandError, Outcome};
+use tokio::sync::{broadcast, oneshot, watch};
+
+use super::stats::LoopStats;
+use crate::clock::now_ns;
+
+/// A command's outcome, with the wall-clock time of the first cycle it acted in.
+pub(super) type Answer = Result<(Outcome, u64), CommandError>;
+
+/// Where a command's outcome goes.
+pub(super) type Reply = oneshot::Sender<Answer>;
+
+/// Hand-offs waiting for the publisher at most: a second of cycles at 1 kHz. Past that the loop
+/// keeps its replies for the next cycle and the state is lost to the sample subscribers.
+const QUEUE: usize = 1024;
+
+/// The longest the publisher sleeps without being unparked, so a lost wake-up cannot strand it.
+const IDLE: Duration = Duration::from_millis(100);
+
+/// A state published this late after its cycle took it is worth a warning (at most one per 5 s).
+const LATE_NS: u64 = 10_000_000;
+
+/// What a cycle leaves for the publisher.
+enum Handoff {
+    /// A cycle's state, its commands' answers, and the simulator's faults if a command ran.
+    Cycle {
+        state: Arc<State>,
+        replies: Vec<(Reply, Answer)>,
+        injected: Option<Vec<InjectedFault>>,
+    },
+    /// The loop's timing summary.
+    Stats(LoopStats),
+}
+
+/// The channels the publisher owns; the server's readers hold their other ends.
+pub(super) struct Channels {
+    pub publish: watch::Sender<Arc<State>>,
+    pub samples: broadcast::Sender<Arc<State>>,
+    pub stats: watch::Sender<LoopStats>,
+    pub injected: watch::Sender<Arc<Vec<InjectedFault>>>,
+}
+
+/// What a cycle has to hand over: its commands' answers and, after a command, the simulator's
+/// faults. Kept by the loop across cycles while the queue is full.
+#[derive(Default)]
+pub(super) struct Outgoing {
+    pub replies: Vec<(Reply, Answer)>,
+    pub injected: Option<Vec<InjectedFault>>,
+}
+
+/// The loop's end of the hand-off: never blocks, never takes a lock.
+pub(super) struct Outlet {
+    queue: Arc<ArrayQueue<Handoff>>,
+    publisher: Thread,
+    /// States the queue had no room for.
+    lost: u64,
+    last_warning: Option<Instant>,
+}
+
+impl Outlet {
+    /// Hands `state` and what `outgoing` holds to the publisher. With the queue full, the state is
+    /// lost to the sample subscribers (counted, warned about at most once per 5 s) and `outgoing`
+    /// keeps the answers, to go with the next cycle's state, which shows their commands too.
+    pub fn cycle(&mut self, state: Arc<State>, outgoing: &mut Outgoing) {
+        let handoff = Handoff::Cycle {
+            state,
+            replies: std::mem::take(&mut outgoing.replies),
+            injected: outgoing.injected.take(),
+        };
+        if let Err(Handoff::Cycle {
+            replies, injected, ..
+        }) = self.queue.push(handoff)
+        {
+            outgoing.replies = replies;
+            outgoing.injected = injected;
+            self.lost += 1;
+            let lost = self.lost;
+            if self
+                .last_warning
+                .is_none_or(|t| t.elapsed() > Duration::from_secs(5))
+            {
+                tracing::warn!(
+                    "the control loop's publisher is {QUEUE} cycles behind: {lost} state(s) \
+                     not published so far"
+                );
+                self.last_warning = Some(Instant::now());
+            }
+        }
+        self.publisher.unpark();
+    }
+
+    /// Hands the loop's timing summary to the publisher; with the queue full it is dropped (the
+    /// next comes a quarter second later).
+    pub fn stats(&self, stats: LoopStats) {
+        let _ = self.queue.push(Handoff::Stats(stats));
+        self.publisher.unpark();
+    }
+}
+
+/// The publishing thread.
+pub(super) struct Publisher {
+    thread: Option<JoinHandle<()>>,
+    stop: Arc<AtomicBool>,
+}
+
+impl Publisher {
+    /// Starts the thread `delta-publish` on `channels`, and returns it with the loop's end.
+    pub fn spawn(channels: Channels) -> std::io::Result<(Self, Outlet)> {
+        let queue = Arc::new(ArrayQueue::new(QUEUE));
+        let stop = Arc::new(AtomicBool::new(false));
+        let thread = {
+            let (queue, stop) = (queue.clone(), stop.clone());
+            std::thread::Builder::new()
+                .name("delta-publish".into())
+                .spawn(move || run(&queue, &channels, &stop))?
+        };
+        let outlet = Outlet {
+            queue,
+            publisher: thread.thread().clone(),
+            lost: 0,
+            last_warning: None,
+        };
+        let publisher = Self {
+            thread: Some(thread),
+            stop,
+        };
+        Ok((publisher, outlet))
+    }
+
+    /// Publishes what is still queued, then ends the thread. Called once the loop has stopped.
+    pub fn stop(mut self) {
+        self.stop_and_join();
+    }
+
+    fn stop_and_join(&mut self) {
+        self.stop.store(true, Ordering::Release);
+        if let Some(thread) = self.thread.take() {
+            thread.thread().unpark();
+            if thread.join().is_err() {
+                tracing::error!("the control loop's publishing thread panicked");
+            }
+        }
+    }
+}
+
+impl Drop for Publisher {
+    fn drop(&mut self) {
+        self.stop_and_join();
+    }
+}
+
+/// The thread's body: publish everything queued, sleep until unparked, and after the stop, publish
+/// what is left and end.
+fn run(queue: &ArrayQueue<Handoff>, channels: &Channels, stop: &AtomicBool) {
+    if let Err(e) = crate::realtime::fifo(crate::realtime::PUBLISHER_PRIORITY) {
+        tracing::debug!("control loop publisher: SCHED_FIFO refused ({e})");
+    }
+    let mut last_warning: Option<Instant> = None;
+    loop {
+        let stopping = stop.load(Ordering::Acquire);
+        while let Some(handoff) = queue.pop() {
+            deliver(handoff, channels, &mut last_warning);
+        }
+        if stopping {
+            return;
+        }
+        std::thread::park_timeout(IDLE);
+    }
+}
+
+/// Publishes one hand-off: the state before the answers.
+fn deliver(handoff: Handoff, channels: &Channels, last_warning: &mut Option<Instant>) {
+    match handoff {
+        Handoff::Cycle {
+            state,
+            replies,
+            injected,
+        } => {
+            if let Some(list) = injected {
+                channels.injected.send_if_modified(|old| {
+                    let changed = **old != list;
+                    if changed {
+                        *old = Arc::new(list);
+                    }
+                    changed
+                });
+            }
+            let late = now_ns().saturating_sub(state.t_ns);
+            if state.t_ns > 0
+                && late > LATE_NS
+                && last_warning.is_none_or(|t| t.elapsed() > Duration::from_secs(5))
+            {
+                tracing::warn!(
+                    "a state was published {:.1} ms after its cycle (the publishing thread \
+                     was held up; the loop was not)",
+                    late as f64 / 1e6
+                );
+                *last_warning = Some(Instant::now());
+            }
+            // Neither waits for a reader: the watch overwrites, the broadcast drops the oldest
+            // for a slow subscriber.
+            let _ = channels.samples.send(state.clone());
+            channels.publish.send_replace(state);
+            for (reply, answer) in replies {
+                // The requester may have given up waiting; the command still took effect.
+                let _ = reply.send(answer);
+            }
+        }
+        Handoff::Stats(stats) => {
+            channels.stats.send_replace(stats);
+        }
+    }
+}
