@@ -4,6 +4,8 @@
 //! 30 000 samples per line would cost the tessellator far more than the screen can show. Only the
 //! shown window is computed, in one pass over its rows for all the channels of a plot.
 
+pub mod cache;
+
 use crate::history::{Channel, History, Row};
 
 /// One channel's extremes in one bucket.
@@ -60,18 +62,29 @@ pub struct Decimated {
     pub last: Option<Row>,
 }
 
-/// Which of `buckets` equal parts of `t0..=t1` time `t` falls in.
-pub fn bucket_of(t: f64, t0: f64, t1: f64, buckets: usize) -> usize {
-    let n = buckets.max(1);
-    let width = (t1 - t0) / n as f64;
-    if width.is_nan() || width <= 0.0 {
-        return 0;
-    }
-    (((t - t0) / width).floor().max(0.0) as usize).min(n - 1)
+/// The width of a bucket, s, for `buckets` of them over `t0..=t1`, to a microsecond: the
+/// window's ends are recomputed every frame and their difference wobbles in its last bits, and
+/// the cache ([`cache`]) keeps its buckets only while the width stays exactly the same.
+pub fn bucket_width(t0: f64, t1: f64, buckets: usize) -> f64 {
+    let width = ((t1 - t0) / buckets.max(1) as f64 * 1e6).round() / 1e6;
+    if width > 0.0 { width } else { f64::NAN }
 }
 
-/// Decimates `channels` over the samples of `history` in `t0..=t1` into at most `buckets`
-/// buckets.
+/// The bucket that time `t` falls in: buckets are fixed in absolute time (`width` apart from
+/// t = 0), not to the window's start, so a bucket holds the same samples from frame to frame as
+/// the window slides on and the cache can keep it. A non-positive or NaN width is one bucket.
+pub fn bucket_of(t: f64, width: f64) -> i64 {
+    if width > 0.0 {
+        // Saturating: a NaN time is bucket 0, an absurd one the first or the last.
+        (t / width).floor() as i64
+    } else {
+        0
+    }
+}
+
+/// Decimates `channels` over the samples of `history` in `t0..=t1` into buckets of
+/// [`bucket_width`]: `buckets` of them, one or two more where the window's ends cut a bucket
+/// (the first and the last are as much of theirs as the window holds).
 pub fn decimate(
     history: &History,
     channels: &[Channel],
@@ -81,34 +94,53 @@ pub fn decimate(
 ) -> Decimated {
     let range = history.window(t1, t1 - t0);
     let columns: Vec<usize> = channels.iter().map(|c| c.index()).collect();
-    let mut out = Decimated::default();
-    let mut current: Option<(usize, Bucket)> = None;
-    for row in history.rows(range) {
-        let b = bucket_of(row.t, t0, t1, buckets);
-        if current.as_ref().is_none_or(|(i, _)| *i != b) {
-            out.buckets.extend(current.take().map(|(_, bucket)| bucket));
-            current = Some((
-                b,
-                Bucket {
-                    span: [row.t; 2],
-                    limiting: [false; 3],
-                    extremes: vec![Extremes::EMPTY; columns.len()],
-                },
-            ));
-        }
-        if let Some((_, bucket)) = current.as_mut() {
-            bucket.span[1] = row.t;
-            for j in 0..3 {
-                bucket.limiting[j] |= row.limiting[j];
-            }
-            for (extremes, &column) in bucket.extremes.iter_mut().zip(&columns) {
-                extremes.take(row.t, f64::from(row.values[column]));
-            }
-        }
-        out.last = Some(row);
+    let width = bucket_width(t0, t1, buckets);
+    let mut out = Decimated {
+        last: range.end.checked_sub(1).and_then(|i| history.row(i)),
+        ..Decimated::default()
+    };
+    let mut from = range.start;
+    while from < range.end {
+        let (bucket, to) = scan(history, from..range.end, &columns, width);
+        out.buckets.extend(bucket);
+        from = to;
     }
-    out.buckets.extend(current.map(|(_, bucket)| bucket));
     out
+}
+
+/// The bucket of the first row of `range` (the rows from there on that fall in it), and the
+/// index of the first row after it.
+fn scan(
+    history: &History,
+    range: std::ops::Range<usize>,
+    columns: &[usize],
+    width: f64,
+) -> (Option<Bucket>, usize) {
+    let mut rows = history.rows(range.clone()).peekable();
+    let Some(first) = rows.peek() else {
+        return (None, range.end);
+    };
+    let index = bucket_of(first.t, width);
+    let mut bucket = Bucket {
+        span: [first.t; 2],
+        limiting: [false; 3],
+        extremes: vec![Extremes::EMPTY; columns.len()],
+    };
+    let mut next = range.start;
+    for row in rows {
+        if bucket_of(row.t, width) != index {
+            break;
+        }
+        bucket.span[1] = row.t;
+        for j in 0..3 {
+            bucket.limiting[j] |= row.limiting[j];
+        }
+        for (extremes, &column) in bucket.extremes.iter_mut().zip(columns) {
+            extremes.take(row.t, f64::from(row.values[column]));
+        }
+        next += 1;
+    }
+    (Some(bucket), next)
 }
 
 impl Decimated {
@@ -205,7 +237,7 @@ mod tests {
             let t0 = t1 * cut;
             let channel = Channel::Current(0);
             let d = decimate(&h, &[channel], t0, t1, buckets);
-            prop_assert!(d.buckets.len() <= buckets);
+            prop_assert!(d.buckets.len() <= buckets + 2);
             for &(t, v) in samples.iter().filter(|(t, _)| (t0..=t1).contains(t)) {
                 let v = f64::from(v as f32);
                 let b = d.buckets.iter().find(|b| b.span[0] <= t && t <= b.span[1]);
@@ -226,9 +258,9 @@ mod tests {
             .collect();
         let h = history(&samples);
         let d = decimate(&h, &[Channel::Current(0)], 0.0, 30.0, 400);
-        assert!(d.buckets.len() <= 400);
+        assert!(d.buckets.len() <= 401);
         let line = d.line(0, Channel::Current(0), None);
-        assert!(line.len() <= 801, "{}", line.len());
+        assert!(line.len() <= 803, "{}", line.len());
         assert!(
             line.iter()
                 .any(|(p, _)| p[1] == 9.0 && (p[0] - 12.345).abs() < 1e-9),
@@ -267,11 +299,15 @@ mod tests {
     }
 
     #[test]
-    fn buckets_are_clamped_and_a_flat_window_is_one() {
-        assert_eq!(bucket_of(-1.0, 0.0, 1.0, 10), 0);
-        assert_eq!(bucket_of(1.0, 0.0, 1.0, 10), 9);
-        assert_eq!(bucket_of(0.55, 0.0, 1.0, 10), 5);
-        assert_eq!(bucket_of(0.5, 1.0, 1.0, 10), 0);
-        assert_eq!(bucket_of(f64::NAN, 0.0, 1.0, 10), 0);
+    fn buckets_are_fixed_in_time_and_a_flat_window_is_one() {
+        assert_eq!(bucket_width(0.0, 1.0, 10), 0.1);
+        // 10 s in 150 buckets, to the microsecond.
+        assert_eq!(bucket_width(100.0, 110.0, 150), 0.066667);
+        assert_eq!(bucket_of(0.55, 0.1), 5);
+        assert_eq!(bucket_of(-0.05, 0.1), -1);
+        let flat = bucket_width(1.0, 1.0, 10);
+        assert!(flat.is_nan());
+        assert_eq!(bucket_of(0.5, flat), 0);
+        assert_eq!(bucket_of(f64::NAN, 0.1), 0);
     }
 }

@@ -197,6 +197,33 @@ pub struct History {
     context: Context,
     /// The robot's kinematics, for the end-effector of trace samples.
     kinematics: Option<DeltaKinematics>,
+    /// Which run of samples this is ([`History::epoch`]).
+    epoch: Epoch,
+}
+
+/// A [`History::epoch`]: unique in the process, a new one for a copy too (a copy may be fed
+/// apart from its original, and its rows would then differ under the same name), and left out
+/// of comparisons (two histories are equal when they hold the same samples).
+#[derive(Debug)]
+struct Epoch(u64);
+
+impl Epoch {
+    fn next() -> Self {
+        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        Self(NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed))
+    }
+}
+
+impl Clone for Epoch {
+    fn clone(&self) -> Self {
+        Self::next()
+    }
+}
+
+impl PartialEq for Epoch {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 impl Default for History {
@@ -206,6 +233,7 @@ impl Default for History {
             traced_to: None,
             context: Context::default(),
             kinematics: None,
+            epoch: Epoch::next(),
         }
     }
 }
@@ -248,7 +276,7 @@ impl History {
             return;
         };
         if self.traced_to.is_none() {
-            self.rows.clear();
+            self.restart();
         }
         self.traced_to = Some(last.t);
         for trace in &batch.samples {
@@ -285,7 +313,7 @@ impl History {
             return;
         }
         match self.rows.last() {
-            Some(last) if row.t < last.t => self.rows.clear(),
+            Some(last) if row.t < last.t => self.restart(),
             Some(last) if row.t == last.t => self.rows.pop_back(),
             Some(last) if row.t - last.t < MIN_SPACING_S => return,
             _ => {}
@@ -300,9 +328,24 @@ impl History {
     /// Forgets the samples (the link dropped: what comes next may be another run), keeping the
     /// robot's kinematics and the storage.
     pub fn clear(&mut self) {
-        self.rows.clear();
+        self.restart();
         self.traced_to = None;
         self.context = Context::default();
+    }
+
+    /// Drops every row and starts a new epoch.
+    fn restart(&mut self) {
+        self.rows.clear();
+        self.epoch = Epoch::next();
+    }
+
+    /// Names this run of samples: it changes whenever the rows are dropped (a restart, the
+    /// traces taking over, a new link) and nowhere else, so within one epoch rows are only ever
+    /// appended in time order, the newest replaced by one at its time, and the oldest dropped.
+    /// A row older than the newest, once in, never changes: what [`crate::decimate::cache`]
+    /// relies on. A copy (the paused plots') has an epoch of its own.
+    pub fn epoch(&self) -> u64 {
+        self.epoch.0
     }
 
     /// How many samples are kept.

@@ -9,7 +9,8 @@ use egui_plot::{Line, PlotUi, Points};
 use super::band::Band;
 use super::envelope::Envelope;
 use super::{Swatch, bounds, buckets, fixed_plot, key};
-use crate::decimate::{Decimated, decimate};
+use crate::decimate::Decimated;
+use crate::decimate::cache::decimate;
 use crate::history::{Channel, History};
 use crate::status::{AMBER, joint_look};
 
@@ -61,7 +62,8 @@ pub fn show(ui: &mut Ui, history: &History, state: Option<&State>, span: [f64; 2
     // One pass over the window for all three plots.
     let all: Vec<Channel> = (0..3).flat_map(channels).collect();
     let width = ui.available_width() / 3.0;
-    let data = decimate(history, &all, span[0], span[1], buckets(ui, width));
+    let id = egui::Id::unique("decimated currents");
+    let data = decimate(ui, id, history, &all, span, buckets(ui, width));
     ui.columns(3, |columns| {
         for (joint, ui) in columns.iter_mut().enumerate() {
             joint_plot(ui, joint, &data, state, span);

@@ -11,7 +11,7 @@ use egui_plot::Points;
 use super::currents::{EXPECTED, MEASURED};
 use super::envelope::Envelope;
 use super::{Swatch, Tab, bounds, buckets, fixed_plot, key};
-use crate::decimate::decimate;
+use crate::decimate::cache::decimate;
 use crate::history::{Channel, History};
 use crate::status::joint_look;
 
@@ -120,7 +120,9 @@ pub fn show(ui: &mut Ui, tab: Tab, history: &History, state: Option<&State>, spa
     });
     let all: Vec<Channel> = layout.plots.iter().flatten().map(|t| t.channel).collect();
     let width = ui.available_width() / 3.0;
-    let data = decimate(history, &all, span[0], span[1], buckets(ui, width));
+    // One cache per tab, so going back to a tab finds its buckets still there.
+    let id = egui::Id::unique(("decimated", tab.slug()));
+    let data = decimate(ui, id, history, &all, span, buckets(ui, width));
     ui.columns(3, |columns| {
         let mut k = 0;
         for (i, ui) in columns.iter_mut().enumerate() {
