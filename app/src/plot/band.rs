@@ -48,7 +48,8 @@ impl Band {
 
 impl PlotItem for Band {
     fn shapes(&self, ui: &Ui, transform: &PlotTransform, shapes: &mut Vec<Shape>) {
-        let column = super::PIXELS_PER_BUCKET / ui.ctx().pixels_per_point();
+        let pixels_per_point = ui.ctx().pixels_per_point();
+        let column = super::PIXELS_PER_BUCKET / pixels_per_point;
         let mut mesh = Mesh::default();
         for run in &self.runs {
             let points: Vec<(f32, [f32; 2])> = run
@@ -60,7 +61,7 @@ impl PlotItem for Band {
                 })
                 .filter(|(x, [a, b])| x.is_finite() && a.is_finite() && b.is_finite())
                 .collect();
-            for rect in cover(&pieces(&points, column)) {
+            for rect in cover(&snap(&pieces(&points, column), pixels_per_point)) {
                 mesh.add_colored_rect(rect, self.fill);
             }
         }
@@ -141,6 +142,31 @@ pub fn pieces(points: &[(f32, [f32; 2])], column: f32) -> Vec<Piece> {
                 let x1 = if i + 1 == steps { xb } else { x0 + step };
                 push([x0, x1], y);
             }
+        }
+    }
+    out
+}
+
+/// `pieces` with their edges moved to the nearest pixel boundary (`pixels_per_point` pixels a
+/// point), those left empty dropped and equal neighbours merged again. The band is drawn without
+/// feathering, so a pixel is filled when its centre is inside: an edge anywhere between two
+/// pixel centres fills the same pixels as the boundary between them (only an edge exactly on a
+/// centre may move it by one). Snapped, the histogram of [`cover`] has a level only where the
+/// pixels change: fewer rectangles where the edges wander by fractions of a pixel, and none too
+/// thin to hold a pixel centre (each still a triangle pair for the rasteriser to set up).
+pub fn snap(pieces: &[Piece], pixels_per_point: f32) -> Vec<Piece> {
+    let grid = |v: f32| (v * pixels_per_point).round() / pixels_per_point;
+    let mut out: Vec<Piece> = Vec::with_capacity(pieces.len());
+    for p in pieces {
+        let (x, y) = (p.x.map(grid), p.y.map(grid));
+        if x[1] <= x[0] {
+            // Holds no pixel column: its neighbours, snapped, meet where it was. (One too thin
+            // to hold a pixel row is kept, empty, so the pieces stay contiguous for `cover`.)
+            continue;
+        }
+        match out.last_mut() {
+            Some(last) if last.y == y && last.x[1] == x[0] => last.x[1] = x[1],
+            _ => out.push(Piece { x, y }),
         }
     }
     out
@@ -305,6 +331,36 @@ mod tests {
             covered_once(&p, &rects);
             assert!(rects.len() < 3 * p.len(), "{} rectangles", rects.len());
         }
+    }
+
+    #[test]
+    fn snapped_the_band_fills_the_same_pixels_with_fewer_rectangles() {
+        // Edges wandering by fractions of a pixel, and steeply.
+        let points: Vec<(f32, [f32; 2])> = (0..80)
+            .map(|i| {
+                let x = 2.0 * i as f32 + 0.37;
+                let y = 0.45 * (i as f32 * 0.7).sin() + 6.0 * (i as f32 * 0.05).sin();
+                (x, [40.13 + y, 90.71 + 0.3 * y])
+            })
+            .collect();
+        let p = pieces(&points, 2.0);
+        let snapped = snap(&p, 1.0);
+        let rects = cover(&snapped);
+        for x in (0..170).map(|i| i as f32 + 0.5) {
+            for y in (0..120).map(|i| i as f32 + 0.5) {
+                let want = p
+                    .iter()
+                    .any(|p| p.x[0] <= x && x < p.x[1] && p.y[0] <= y && y < p.y[1]);
+                let n = rects.iter().filter(|r| r.contains(pos2(x, y))).count();
+                assert_eq!(n, usize::from(want), "at {x},{y}: {n} rectangles");
+            }
+        }
+        let before = cover(&p).len();
+        assert!(
+            rects.len() < before,
+            "{} rectangles, {before} unsnapped",
+            rects.len()
+        );
     }
 
     #[test]
