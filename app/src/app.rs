@@ -163,6 +163,11 @@ impl DeltaApp {
 
     fn new(cc: &eframe::CreationContext<'_>, connection: Connection, snapshot: bool) -> Self {
         cc.egui_ctx.set_theme(egui::Theme::Dark);
+        // Circles as feathered polygons, not as pre-drawn discs scaled from the font atlas: the
+        // atlas is sampled nearest (third_party/egui-wgpu/PATCH.md), right for text, which is
+        // drawn texel for pixel, but not for a disc drawn larger than the atlas holds it.
+        cc.egui_ctx
+            .tessellation_options_mut(|o| o.prerasterized_discs = false);
         let gpu = cc
             .wgpu_render_state
             .as_ref()
