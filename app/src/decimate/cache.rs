@@ -21,8 +21,9 @@ pub struct Cache {
     /// The history's epoch, the channels' columns and the bucket width (its bits) the buckets
     /// are for.
     key: Option<(u64, Vec<usize>, u64)>,
-    /// Complete buckets by their index ([`bucket_of`]).
-    done: BTreeMap<i64, Bucket>,
+    /// Complete buckets by their index ([`bucket_of`]), each with the number of rows it holds
+    /// (so the next frame steps over them without looking at a row).
+    done: BTreeMap<i64, (Bucket, usize)>,
 }
 
 impl Cache {
@@ -61,15 +62,15 @@ impl Cache {
         while from < range.end {
             let index = history.row(from).map_or(first, |r| bucket_of(r.t, width));
             let keep = first < index && index < last;
-            if let Some(bucket) = self.done.get(&index).filter(|_| keep) {
+            if let Some((bucket, rows)) = self.done.get(&index).filter(|_| keep) {
                 out.buckets.push(bucket.clone());
-                from = end_of(history, from, range.end, index, width);
+                from += rows;
                 continue;
             }
             let (bucket, to) = scan(history, from..range.end, &columns, width);
             if let Some(bucket) = bucket {
                 if keep {
-                    self.done.insert(index, bucket.clone());
+                    self.done.insert(index, (bucket.clone(), to - from));
                 }
                 out.buckets.push(bucket);
             }
@@ -77,24 +78,6 @@ impl Cache {
         }
         out
     }
-}
-
-/// The index of the first row in `from..to` past bucket `index` (which the row at `from` is
-/// in): a binary search, the rows being in time order.
-fn end_of(history: &History, from: usize, to: usize, index: i64, width: f64) -> usize {
-    let (mut lo, mut hi) = (from, to);
-    while lo < hi {
-        let mid = lo + (hi - lo) / 2;
-        if history
-            .row(mid)
-            .is_some_and(|r| bucket_of(r.t, width) <= index)
-        {
-            lo = mid + 1;
-        } else {
-            hi = mid;
-        }
-    }
-    lo
 }
 
 /// [`Cache::decimate`] with the cache kept in `ui`'s memory under `id` (one per call site and
