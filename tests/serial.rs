@@ -260,7 +260,12 @@ fn on_the_emulator_the_boards_watchdog_is_the_one_watchdog_ms_sends() {
 
 #[test]
 fn on_the_emulator_corrupt_frames_are_counted_and_survived() {
-    let (mut emulator, server) = on_the_emulator(&["--link-timeout-ms", "500"]);
+    // A lenient watchdog, as the link timeout: this test is about corrupt frames, and the board's
+    // 50 ms can trip on a loaded machine that stalls the emulator's process (the watchdog's own
+    // tests keep theirs). A fault and a reconnect were seen here once beside a cold build, of a
+    // kind the assertion did not print then; it names the fault now.
+    let (mut emulator, server) =
+        on_the_emulator(&["--link-timeout-ms", "500", "--watchdog-ms", "500"]);
     server.wait_state("start-up to ready", |s| s["startup"] == "ready");
     server.wait_settled(0.5e-3, Duration::from_secs(20));
     emulator.ok("corrupt 0.05");
@@ -272,7 +277,8 @@ fn on_the_emulator_corrupt_frames_are_counted_and_survived() {
             Err(m)
         }
     });
-    assert!(server.state()["fault"].is_null(), "{counted}");
+    let fault = &server.state()["fault"];
+    assert!(fault.is_null(), "fault {fault}; metrics {counted}");
     // Still tracking: a new target is reached through the noise.
     let ee = crate::common::vec3(&server.state()["ee"]);
     let body = format!(

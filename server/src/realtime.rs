@@ -23,6 +23,10 @@ pub struct Granted {
 #[cfg(target_os = "linux")]
 const PRIORITY: i32 = 80;
 
+/// SCHED_FIFO priority of the serial port's thread: it carries the loop's setpoints to the board,
+/// whose watchdog stops the coils when they stop coming, so below the loop and above the publisher.
+pub const PORT_PRIORITY: i32 = 75;
+
 /// SCHED_FIFO priority of the loop's publishing thread: below the loop, which it must never hold
 /// up, above ordinary threads, so that a state reaches the streams without waiting for a core.
 pub const PUBLISHER_PRIORITY: i32 = 70;

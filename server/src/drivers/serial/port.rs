@@ -47,6 +47,13 @@ pub(super) struct PortThread {
 
 impl PortThread {
     pub(super) fn run(self, first: Box<dyn serialport::SerialPort>) {
+        // The loop's setpoints reach the board only through this thread: at normal priority a busy
+        // machine left it unscheduled long enough for the board's 50 ms watchdog to stop the
+        // coils (seen beside a cold build, on the emulator). It sleeps in its reads, so it cannot
+        // hold a core.
+        if let Err(e) = crate::realtime::fifo(crate::realtime::PORT_PRIORITY) {
+            tracing::debug!("serial port thread: SCHED_FIFO refused ({e})");
+        }
         let mut port = Some(first);
         while !self.stop.load(Ordering::Relaxed) {
             match port.as_mut() {
