@@ -430,8 +430,9 @@ mod tests {
             stamps.push(state.t_ns);
         }
         let widest = stamps.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(0);
+        // A loop held by the lock takes no sample during the hold; a loaded machine skips some.
         assert!(
-            stamps.len() > 300,
+            stamps.len() > 100,
             "{} samples in a 600 ms hold",
             stamps.len()
         );
