@@ -84,7 +84,8 @@ pub fn bucket_of(t: f64, width: f64) -> i64 {
 
 /// Decimates `channels` over the samples of `history` in `t0..=t1` into buckets of
 /// [`bucket_width`]: `buckets` of them, one or two more where the window's ends cut a bucket
-/// (the first and the last are as much of theirs as the window holds).
+/// (the first and the last are as much of theirs as the window holds). Keeps nothing: the plots
+/// keep their buckets from frame to frame ([`cache`]); this is the same with an empty cache.
 pub fn decimate(
     history: &History,
     channels: &[Channel],
@@ -92,20 +93,7 @@ pub fn decimate(
     t1: f64,
     buckets: usize,
 ) -> Decimated {
-    let range = history.window(t1, t1 - t0);
-    let columns: Vec<usize> = channels.iter().map(|c| c.index()).collect();
-    let width = bucket_width(t0, t1, buckets);
-    let mut out = Decimated {
-        last: range.end.checked_sub(1).and_then(|i| history.row(i)),
-        ..Decimated::default()
-    };
-    let mut from = range.start;
-    while from < range.end {
-        let (bucket, to) = scan(history, from..range.end, &columns, width);
-        out.buckets.extend(bucket);
-        from = to;
-    }
-    out
+    cache::Cache::default().decimate(history, channels, t0, t1, buckets)
 }
 
 /// The bucket of the first row of `range` (the rows from there on that fall in it), and the

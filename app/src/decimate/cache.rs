@@ -6,7 +6,7 @@
 //! half of egui's pass (`docs/PERFORMANCE.md`). Buckets are fixed in absolute time
 //! ([`super::bucket_of`]), so as the window slides a bucket holds the same rows from frame to
 //! frame: once complete it is kept and reused until it leaves the window. The result is the
-//! same as [`super::decimate`]'s, bucket for bucket (the tests check it).
+//! same as a fresh cache's ([`super::decimate`]), bucket for bucket (the tests check it).
 
 use std::collections::BTreeMap;
 
@@ -27,7 +27,7 @@ pub struct Cache {
 }
 
 impl Cache {
-    /// As [`super::decimate`], reusing the buckets computed before.
+    /// Decimates as [`super::decimate`] says, reusing the buckets computed before.
     pub fn decimate(
         &mut self,
         history: &History,
@@ -113,7 +113,8 @@ mod tests {
 
     proptest! {
         /// Fed frame by frame (with steps back in time, a paused copy, and windows and widths
-        /// that change), the cache gives what decimating from scratch gives, every frame.
+        /// that change), the cache gives what decimating from scratch (a fresh cache, nothing
+        /// kept) gives, every frame.
         #[test]
         fn the_cache_gives_what_a_fresh_decimation_gives(
             frames in prop::collection::vec(
