@@ -12,7 +12,8 @@ use delta_core::host_link::test_board::TestBoard;
 use delta_core::link::LINK_VERSION;
 use delta_pty::{ClockedBoard, Pty};
 
-use crate::common::board::Emulator;
+use crate::common::board::{BoardSide, Emulator};
+use crate::common::side::lenient_ms;
 use crate::common::{Server, TIMEOUT, run, wait_for};
 
 /// A pty for the board, and its slave's path for the server.
@@ -260,12 +261,13 @@ fn on_the_emulator_the_boards_watchdog_is_the_one_watchdog_ms_sends() {
 
 #[test]
 fn on_the_emulator_corrupt_frames_are_counted_and_survived() {
-    // A lenient watchdog, as the link timeout: this test is about corrupt frames, and the board's
+    // The sides' lenient watchdog and link timeout: this test is about corrupt frames, and the board's
     // 50 ms can trip on a loaded machine that stalls the emulator's process (the watchdog's own
     // tests keep theirs). A fault and a reconnect were seen here once beside a cold build, of a
     // kind the assertion did not print then; it names the fault now.
+    let lenient = lenient_ms(BoardSide::Emulator);
     let (mut emulator, server) =
-        on_the_emulator(&["--link-timeout-ms", "500", "--watchdog-ms", "500"]);
+        on_the_emulator(&["--link-timeout-ms", lenient, "--watchdog-ms", lenient]);
     server.wait_state("start-up to ready", |s| s["startup"] == "ready");
     server.wait_settled(0.5e-3, Duration::from_secs(20));
     emulator.ok("corrupt 0.05");

@@ -79,6 +79,14 @@ pub fn fifo(_priority: i32) -> std::io::Result<()> {
     Err(std::io::Error::from(std::io::ErrorKind::Unsupported))
 }
 
+/// Asks for SCHED_FIFO at `priority` for one of the loop's helper threads (`who`, for the log); a
+/// refusal is only logged at debug level: the loop's own refusal is the one warned about.
+pub fn ask_fifo(who: &str, priority: i32) {
+    if let Err(e) = fifo(priority) {
+        tracing::debug!("{who}: SCHED_FIFO refused ({e})");
+    }
+}
+
 /// Stops glibc trimming the heap: freed memory stays mapped (and locked) for the next allocation.
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 #[allow(unsafe_code)]

@@ -14,7 +14,7 @@ use super::{Server, TIMEOUT, machine};
 /// CI run saw the server's loop stall 794 ms in the middle of a HIL circle (simavr taking a core
 /// of two, another test beside it), where the board's 50 ms watchdog, doing its job, ended the
 /// lap. [`Watchdog::Board`] keeps the board's own default for the test of the watchdog itself.
-const fn lenient_ms(side: BoardSide) -> &'static str {
+pub const fn lenient_ms(side: BoardSide) -> &'static str {
     match side {
         BoardSide::Hil => "1000",
         _ => "500",

@@ -170,9 +170,10 @@ impl Drop for Publisher {
 /// The thread's body: publish everything queued, sleep until unparked, and after the stop, publish
 /// what is left and end.
 fn run(queue: &ArrayQueue<Handoff>, channels: &Channels, stop: &AtomicBool) {
-    if let Err(e) = crate::realtime::fifo(crate::realtime::PUBLISHER_PRIORITY) {
-        tracing::debug!("control loop publisher: SCHED_FIFO refused ({e})");
-    }
+    crate::realtime::ask_fifo(
+        "control loop publisher",
+        crate::realtime::PUBLISHER_PRIORITY,
+    );
     let mut last_warning: Option<Instant> = None;
     loop {
         let stopping = stop.load(Ordering::Acquire);

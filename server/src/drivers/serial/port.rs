@@ -51,9 +51,7 @@ impl PortThread {
         // machine left it unscheduled long enough for the board's 50 ms watchdog to stop the
         // coils (seen beside a cold build, on the emulator). It sleeps in its reads, so it cannot
         // hold a core.
-        if let Err(e) = crate::realtime::fifo(crate::realtime::PORT_PRIORITY) {
-            tracing::debug!("serial port thread: SCHED_FIFO refused ({e})");
-        }
+        crate::realtime::ask_fifo("serial port thread", crate::realtime::PORT_PRIORITY);
         let mut port = Some(first);
         while !self.stop.load(Ordering::Relaxed) {
             match port.as_mut() {
