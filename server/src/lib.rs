@@ -37,6 +37,8 @@
 //! drivers::serial            the board on a serial port: the link session over a port thread
 //! drivers::serial::port      the port's thread: read, write, reopen
 //! control_loop::publisher    the loop's hand-off: a lock-free queue to its publishing thread
+//! control_loop::planning     the thread that checks trajectories before they reach the loop
+//! control_loop::demand       when the loop wakes its publisher: the streams' due times
 //! control_loop::stats        the loop's timing histograms
 //! emulator                   the board emulator: the board model on a pty against the physics
 //! emulator::wire             the line: pace, UART ring (its pty is delta-pty's, corruption core's)

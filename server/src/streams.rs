@@ -16,6 +16,7 @@ use tokio::sync::{Notify, broadcast, mpsc, oneshot, watch};
 use tokio::time::MissedTickBehavior;
 
 use crate::clients::{ClientId, Clients};
+use crate::control_loop::Interest;
 use crate::fanout::{self, Fanout, Outbox, Outlet};
 use crate::source::Source;
 
@@ -175,6 +176,9 @@ enum States {
     /// own, out of phase with the loop, would skip some samples and find others twice).
     Live {
         samples: broadcast::Receiver<Arc<State>>,
+        /// Tells the loop when this stream is due its next sample, so that the publisher wakes
+        /// for it.
+        interest: Interest,
         pace: Pace,
         /// A stream slower than the loop sleeps until shortly before its next sample is due, and
         /// then takes the samples buffered meanwhile: a 60 Hz stream's task wakes about 60 times a
@@ -192,8 +196,9 @@ enum States {
 impl States {
     fn new(source: &Source, hz: f64) -> Self {
         match source {
-            Source::Live(_) => Self::Live {
-                samples: source.samples(),
+            Source::Live(live) => Self::Live {
+                samples: live.samples(),
+                interest: live.interest(),
                 pace: Pace::new(1.0 / hz),
                 resume_at: None,
             },
@@ -214,6 +219,7 @@ impl States {
         match self {
             Self::Live {
                 samples,
+                interest,
                 pace,
                 resume_at,
             } => loop {
@@ -224,6 +230,9 @@ impl States {
                 }
                 match samples.recv().await {
                     Ok(state) if pace.take(state.t) => {
+                        if let Some(due) = pace.due {
+                            interest.due_at(due);
+                        }
                         let early =
                             Duration::from_secs_f64(pace.period).saturating_sub(WAKE_BEFORE_DUE);
                         if !early.is_zero() {

@@ -13,9 +13,10 @@ use anyhow::{Context as _, bail};
 use crate::{cmd, web};
 
 /// The benchmarks, in the order they run: package and bench target.
-const BENCHES: [(&str, &str); 6] = [
+const BENCHES: [(&str, &str); 7] = [
     ("delta-core", "kinematics"),
     ("delta-core", "sim"),
+    ("delta-core", "trajectory"),
     ("delta-server", "serve"),
     ("delta-server", "link"),
     ("delta-server", "faults"),

@@ -64,32 +64,46 @@ impl Path {
         }
     }
 
-    /// Points along the whole path, spaced at most `step` apart, to check it against the workspace.
-    pub fn samples(&self, from: &Vector3<f64>, step: f64) -> Vec<Vector3<f64>> {
-        let mut out = Vec::new();
-        let mut line = |a: Vector3<f64>, b: Vector3<f64>| {
-            let n = ((b - a).norm() / step).ceil().max(1.0) as usize;
-            out.extend((0..=n).map(|k| a.lerp(&b, k as f64 / n as f64)));
-        };
+    /// Points along the path itself, from its start, spaced at most `step` apart, to check it
+    /// against the workspace. This is the long check (a thousand waypoints across the workspace
+    /// are some 10⁵ points), so it is made before the path reaches the control loop.
+    pub fn samples(&self, step: f64) -> Vec<Vector3<f64>> {
         match self {
             Path::Circle { centre, radius, .. } => {
-                line(*from, centre + Vector3::x() * *radius);
                 let n = ((std::f64::consts::TAU * radius / step).ceil() as usize).max(36);
-                out.extend((0..n).map(|k| {
-                    let a = std::f64::consts::TAU * k as f64 / n as f64;
-                    centre + *radius * Vector3::new(a.cos(), a.sin(), 0.0)
-                }));
+                (0..n)
+                    .map(|k| {
+                        let a = std::f64::consts::TAU * k as f64 / n as f64;
+                        centre + *radius * Vector3::new(a.cos(), a.sin(), 0.0)
+                    })
+                    .collect()
             }
-            Path::Waypoints { points, .. } => {
-                let mut previous = *from;
-                for p in points {
-                    line(previous, *p);
-                    previous = *p;
-                }
-            }
+            Path::Waypoints { points, .. } => points
+                .windows(2)
+                .flat_map(|w| line(w[0], w[1], step))
+                .chain(points.first().copied())
+                .collect(),
         }
-        out
     }
+
+    /// Points on the straight approach from `from` to the path's start, spaced at most `step`
+    /// apart: what is left to check when the path starts. Allocates nothing (it runs in the loop).
+    pub fn approach_samples(
+        &self,
+        from: &Vector3<f64>,
+        step: f64,
+    ) -> impl Iterator<Item = Vector3<f64>> + use<> {
+        let from = *from;
+        self.start()
+            .into_iter()
+            .flat_map(move |start| line(from, start, step))
+    }
+}
+
+/// Points from `a` to `b`, both ends included, spaced at most `step` apart.
+fn line(a: Vector3<f64>, b: Vector3<f64>, step: f64) -> impl Iterator<Item = Vector3<f64>> {
+    let n = ((b - a).norm() / step).ceil().max(1.0) as usize;
+    (0..=n).map(move |k| a.lerp(&b, k as f64 / n as f64))
 }
 
 /// Where a trajectory is.

@@ -10,7 +10,8 @@
 use nalgebra::Vector3;
 
 use super::{
-    ComplianceRequest, Fault, GainsRequest, Mode, ModeRequest, TrajectoryRequest, WallRequest,
+    ComplianceRequest, Fault, GainsRequest, Mode, ModeRequest, PlannedTrajectory,
+    TrajectoryRequest, WallRequest,
 };
 use crate::driver::SimFault;
 use crate::injection::{FaultFilter, InjectedFault};
@@ -42,6 +43,9 @@ pub enum Command {
     Wall(WallRequest),
     /// Start or stop a trajectory.
     Trajectory(TrajectoryRequest),
+    /// Start or stop a trajectory checked beforehand by the supervisor's
+    /// [`PathPlanner`](super::PathPlanner), off the control loop: only its approach is left to check.
+    PlannedTrajectory(PlannedTrajectory),
     /// Continuous jog, m/s.
     JogVelocity(Vector3<f64>),
     /// Stop moving and hold where the robot is, in position mode (the operator went away).
@@ -77,9 +81,13 @@ impl Command {
             Command::Trajectory(t) => t.numeric_fields(),
             Command::Inject(f) => f.numeric_fields(),
             Command::ClearFaults(f) => f.numeric_fields(),
-            Command::Home | Command::Estop | Command::Reset | Command::Hold | Command::Fault(_) => {
-                Vec::new()
-            }
+            // A planned trajectory's numbers were checked when it was planned.
+            Command::Home
+            | Command::Estop
+            | Command::Reset
+            | Command::Hold
+            | Command::Fault(_)
+            | Command::PlannedTrajectory(_) => Vec::new(),
         }
     }
 

@@ -29,7 +29,7 @@ pub use fault::{Fault, FaultKind};
 pub use mode::{Mode, ModeRequest};
 pub use settings::{ComplianceRequest, GainsRequest, WallRequest};
 pub use snapshot::{JointSnapshot, Snapshot};
-pub use trajectory::TrajectoryRequest;
+pub use trajectory::{PathPlanner, PlannedTrajectory, TrajectoryRequest};
 
 use crate::control::JointLoops;
 use crate::control::haptics::{Admittance, ForceCommand, Impedance, Wall};
@@ -84,6 +84,8 @@ pub struct Supervisor {
     force_command: Option<ForceCommand>,
     wall: Wall,
     home: Vector3<f64>,
+    /// Checks trajectories against the workspace (a copy goes to the server, to check off the loop).
+    planner: PathPlanner,
     target: Vector3<f64>,
     shaper: Shaper,
     motion: Motion,
@@ -156,6 +158,7 @@ impl Supervisor {
                 inertia: 0.0,
             },
             home: home.p,
+            planner: PathPlanner::new(robot, kinematics, home.p),
             target: home.p,
             shaper: Shaper::new(m.max_speed, m.max_acceleration, home.p),
             motion: Motion::ToTarget,
@@ -320,6 +323,10 @@ impl Supervisor {
             Command::Trajectory(request) => {
                 self.require_position("trajectory")?;
                 self.start_trajectory(&request)?;
+            }
+            Command::PlannedTrajectory(planned) => {
+                self.require_position("trajectory")?;
+                self.start_planned(planned)?;
             }
             Command::Hold => self.hold(),
             Command::Fault(fault) => self.sim_controls(driver, "act out faults")?.act_out(fault),

@@ -1,5 +1,8 @@
 //! Starting and stopping trajectories: the request, its ranges, and the check that the whole path
-//! lies in the workspace before the setpoint sets off.
+//! lies in the workspace before the setpoint sets off. The check is in two parts: the path itself
+//! ([`PathPlanner::plan`], which may take tens of milliseconds, so the server makes it off the
+//! control loop) and the approach from where the setpoint is when the path starts (in the loop,
+//! a few hundred points at most).
 
 use nalgebra::Vector3;
 use schemars::JsonSchema;
@@ -7,8 +10,10 @@ use serde::{Deserialize, Serialize};
 
 use super::command::{CommandError, check};
 use super::{Motion, Supervisor};
+use crate::kinematics::DeltaKinematics;
 use crate::limits::{self, Field};
 use crate::motion::{Path, Trajectory};
+use crate::robot::RobotDescription;
 
 /// Spacing of the points a path is checked at against the workspace, m.
 const PATH_CHECK_STEP: f64 = 0.25e-3;
@@ -97,12 +102,44 @@ impl TrajectoryRequest {
     }
 }
 
-impl Supervisor {
-    pub(super) fn start_trajectory(
-        &mut self,
-        request: &TrajectoryRequest,
-    ) -> Result<(), CommandError> {
-        let max_speed = self.robot.motion.max_speed;
+/// Makes trajectory requests ready to start: their numbers checked against the robot (the speed
+/// limit) and every point of the path itself found reachable. A copy of the supervisor's, for
+/// making that check off the control loop: a thousand waypoints across the workspace took 25-30 ms
+/// of inverse kinematics (measured), twenty-five cycles at 1 kHz.
+#[derive(Debug, Clone)]
+pub struct PathPlanner {
+    kinematics: DeltaKinematics,
+    home: Vector3<f64>,
+    max_speed: f64,
+}
+
+/// A trajectory request ready to start: all but its approach (from wherever the setpoint is when
+/// it starts) checked. Made only by [`PathPlanner::plan`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedTrajectory(Planned);
+
+#[derive(Debug, Clone, PartialEq)]
+enum Planned {
+    Stop,
+    Path(Path),
+}
+
+impl PathPlanner {
+    pub(super) fn new(
+        robot: &RobotDescription,
+        kinematics: DeltaKinematics,
+        home: Vector3<f64>,
+    ) -> Self {
+        Self {
+            kinematics,
+            home,
+            max_speed: robot.motion.max_speed,
+        }
+    }
+
+    /// `request`, checked but for its approach.
+    pub fn plan(&self, request: &TrajectoryRequest) -> Result<PlannedTrajectory, CommandError> {
+        let max_speed = self.max_speed;
         let speed = |s: Option<f64>| {
             check(
                 limits::PATH_SPEED
@@ -111,10 +148,7 @@ impl Supervisor {
             )
         };
         let path = match request {
-            TrajectoryRequest::Stop => {
-                self.stop_setpoint();
-                return Ok(());
-            }
+            TrajectoryRequest::Stop => return Ok(PlannedTrajectory(Planned::Stop)),
             TrajectoryRequest::Circle {
                 center,
                 radius,
@@ -144,13 +178,132 @@ impl Supervisor {
                 speed: speed(*s)?,
             },
         };
-        // The whole path, including the approach from where the setpoint is, must be reachable.
-        for p in path.samples(&self.shaper.position(), PATH_CHECK_STEP) {
-            self.kinematics
-                .inverse(&p)
-                .map_err(CommandError::Unreachable)?;
+        for p in path.samples(PATH_CHECK_STEP) {
+            self.reachable(&p)?;
+        }
+        Ok(PlannedTrajectory(Planned::Path(path)))
+    }
+
+    fn reachable(&self, p: &Vector3<f64>) -> Result<(), CommandError> {
+        self.kinematics
+            .inverse(p)
+            .map(|_| ())
+            .map_err(CommandError::Unreachable)
+    }
+}
+
+impl Supervisor {
+    /// The supervisor's planner, to check trajectories before they are applied.
+    pub fn planner(&self) -> &PathPlanner {
+        &self.planner
+    }
+
+    /// Plans and starts `request` here: the whole check in the caller's time (a simulation's or a
+    /// test's; the server plans off the loop and applies
+    /// [`Command::PlannedTrajectory`](super::Command::PlannedTrajectory)).
+    pub(super) fn start_trajectory(
+        &mut self,
+        request: &TrajectoryRequest,
+    ) -> Result<(), CommandError> {
+        let planned = self.planner.plan(request)?;
+        self.start_planned(planned)
+    }
+
+    /// Starts a planned trajectory once its approach from where the setpoint is proves reachable
+    /// (the straight line to the start: a few hundred points at most across the workspace).
+    pub(super) fn start_planned(&mut self, planned: PlannedTrajectory) -> Result<(), CommandError> {
+        let path = match planned.0 {
+            Planned::Stop => {
+                self.stop_setpoint();
+                return Ok(());
+            }
+            Planned::Path(path) => path,
+        };
+        for p in path.approach_samples(&self.shaper.position(), PATH_CHECK_STEP) {
+            self.planner.reachable(&p)?;
         }
         self.motion = Motion::Path(Trajectory::new(path));
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::SimDriver;
+    use crate::supervisor::Command;
+
+    const DT: f64 = 1e-3;
+
+    fn rig() -> (Supervisor, SimDriver) {
+        let robot = RobotDescription::vca_delta();
+        let supervisor = Supervisor::new(&robot).expect("supervisor");
+        (supervisor, SimDriver::new(&robot))
+    }
+
+    fn circle() -> TrajectoryRequest {
+        TrajectoryRequest::Circle {
+            center: None,
+            radius: 4e-3,
+            period: 0.5,
+            revolutions: Some(1.0),
+        }
+    }
+
+    /// Planned off the loop or in it, a trajectory moves the robot the same, cycle for cycle.
+    #[test]
+    fn a_planned_trajectory_moves_as_the_request_does() {
+        let (mut direct, mut direct_driver) = rig();
+        let (mut planned, mut planned_driver) = rig();
+        for _ in 0..300 {
+            direct.cycle(&mut direct_driver, DT);
+            planned.cycle(&mut planned_driver, DT);
+        }
+        direct
+            .apply(Command::Trajectory(circle()), &mut direct_driver)
+            .expect("circle");
+        let plan = planned.planner().plan(&circle()).expect("planned");
+        planned
+            .apply(Command::PlannedTrajectory(plan), &mut planned_driver)
+            .expect("planned circle");
+        for _ in 0..400 {
+            let (a, b) = (
+                direct.cycle(&mut direct_driver, DT),
+                planned.cycle(&mut planned_driver, DT),
+            );
+            assert_eq!(a.target, b.target);
+            assert_eq!(a.ee, b.ee);
+        }
+    }
+
+    /// The planner refuses a path that leaves the workspace, naming why, before the loop sees it;
+    /// the planner is the supervisor's own check (the same refusal either way).
+    #[test]
+    fn the_planner_refuses_what_the_supervisor_refuses() {
+        let (mut supervisor, mut driver) = rig();
+        let home = supervisor.home();
+        let far = [home.x + 0.2, home.y, home.z];
+        let request = TrajectoryRequest::Waypoints {
+            points: vec![[home.x, home.y, home.z], far],
+            speed: None,
+        };
+        let planned = supervisor.planner().plan(&request);
+        assert!(
+            matches!(planned, Err(CommandError::Unreachable(_))),
+            "{planned:?}"
+        );
+        let applied = supervisor.apply(Command::Trajectory(request), &mut driver);
+        assert_eq!(
+            planned.map(|_| ()).map_err(|e| e.to_string()),
+            applied.map(|_| ()).map_err(|e| e.to_string())
+        );
+        let fast = TrajectoryRequest::Line {
+            to: [home.x, home.y, home.z],
+            speed: Some(0.9),
+        };
+        assert!(matches!(
+            supervisor.planner().plan(&fast),
+            Err(CommandError::OutOfRange { field: "speed", .. })
+        ));
     }
 }

@@ -3,8 +3,12 @@
 //! through a bounded channel that it drains without blocking; each cycle's state, its commands'
 //! answers and the timing statistics ([`stats`]) go to a publishing thread of its own through a
 //! queue that takes no lock ([`publisher`]), and that thread puts each sample into a latest-value
-//! channel (for the streams) and a broadcast (for traces and the recorder).
+//! channel and a broadcast (for the streams, traces, the recorder and Foxglove). The loop wakes
+//! it only when a stream is due a sample, a command's answer is waiting, or 10 ms have passed
+//! ([`demand`]).
 
+mod demand;
+mod planning;
 mod publisher;
 pub mod stats;
 
@@ -20,6 +24,9 @@ use delta_core::protocol::State;
 use delta_core::supervisor::{Command, CommandError, Outcome, Supervisor};
 use tokio::sync::{broadcast, oneshot, watch};
 
+use self::demand::Demand;
+pub use self::demand::Interest;
+use self::planning::{Planning, Unplanned};
 use self::publisher::{Channels, Outgoing, Outlet, Publisher, Reply};
 use self::stats::{LoopMetrics, LoopStats, PUBLISH_EVERY};
 use crate::clock::now_ns;
@@ -53,6 +60,16 @@ pub enum SubmitError {
     Stopped,
 }
 
+impl From<Unplanned> for SubmitError {
+    fn from(e: Unplanned) -> Self {
+        match e {
+            Unplanned::Busy => SubmitError::Busy,
+            Unplanned::Stopped => SubmitError::Stopped,
+            Unplanned::Refused(e) => SubmitError::Refused(e),
+        }
+    }
+}
+
 /// The server's side of the loop: cheap to clone, safe to use from async code.
 #[derive(Clone)]
 pub struct LoopHandle {
@@ -61,6 +78,10 @@ pub struct LoopHandle {
     samples: broadcast::Sender<Arc<State>>,
     stats: watch::Receiver<LoopStats>,
     injected: watch::Receiver<Arc<Vec<InjectedFault>>>,
+    demand: Arc<Demand>,
+    /// The supervisor's trajectory check, on a thread of its own, off the loop (see
+    /// [`submit_stamped`](Self::submit_stamped)).
+    planning: Planning,
 }
 
 impl LoopHandle {
@@ -70,8 +91,16 @@ impl LoopHandle {
     }
 
     /// Sends a command and waits for the loop to apply it; also returns the `t_ns` (the state
-    /// frames' clock) of the first cycle it acted in.
+    /// frames' clock) of the first cycle it acted in. A trajectory's path is checked against the
+    /// workspace first, on the planning thread (up to tens of milliseconds of inverse kinematics,
+    /// which would stall the loop or the runtime), so the loop checks only its approach.
     pub async fn submit_stamped(&self, command: Command) -> Result<(Outcome, u64), SubmitError> {
+        let command = match command {
+            Command::Trajectory(request) => {
+                Command::PlannedTrajectory(self.planning.plan(request).await?)
+            }
+            other => other,
+        };
         let (reply, outcome) = oneshot::channel();
         self.commands
             .try_send(Request { command, reply })
@@ -90,6 +119,12 @@ impl LoopHandle {
     /// Every sample from now on.
     pub fn samples(&self) -> broadcast::Receiver<Arc<State>> {
         self.samples.subscribe()
+    }
+
+    /// A stream's say in how soon samples are published: without one, a sample may reach
+    /// [`samples`](Self::samples) up to 10 ms after its cycle (in a batch with the ones before).
+    pub fn interest(&self) -> Interest {
+        self.demand.interest()
     }
 
     /// The latest timing summary.
@@ -133,6 +168,7 @@ impl ControlLoop {
         rate_hz: f64,
     ) -> std::io::Result<Self> {
         let period = Duration::from_secs_f64(1.0 / rate_hz);
+        let planning = Planning::spawn(supervisor.planner().clone())?;
         let (commands, inbox) = mpsc::sync_channel(COMMAND_QUEUE);
         let first = supervisor.cycle(driver.as_mut(), period.as_secs_f64());
         let first = State::stamped(first, now_ns());
@@ -141,12 +177,16 @@ impl ControlLoop {
         let (stats_tx, stats) = watch::channel(LoopStats::default());
         let stop = Arc::new(AtomicBool::new(false));
         let (injected_tx, injected) = watch::channel(Arc::new(Vec::new()));
-        let (publisher, outlet) = Publisher::spawn(Channels {
-            publish,
-            samples: samples.clone(),
-            stats: stats_tx,
-            injected: injected_tx,
-        })?;
+        let demand = Arc::new(Demand::default());
+        let (publisher, outlet) = Publisher::spawn(
+            Channels {
+                publish,
+                samples: samples.clone(),
+                stats: stats_tx,
+                injected: injected_tx,
+            },
+            demand.clone(),
+        )?;
         let mut owned = Owned {
             supervisor,
             driver,
@@ -176,6 +216,8 @@ impl ControlLoop {
                 samples,
                 stats,
                 injected,
+                demand,
+                planning,
             },
             stop,
             thread: Some(thread),

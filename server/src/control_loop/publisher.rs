@@ -6,7 +6,9 @@
 //! takes no lock ([`ArrayQueue`]) and unparks this thread (an atomic and, if it sleeps, a futex
 //! wake: no lock either); this thread takes the locks, in the loop's order: the state published,
 //! then the commands of its cycle answered, so a client that has its answer reads a state that
-//! shows the command. A publisher held up delays the streams, never the loop.
+//! shows the command. A publisher held up delays the streams, never the loop. The loop wakes it
+//! only when somebody is due what it publishes ([`super::demand`]); each wake publishes every
+//! cycle queued since the last.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -19,6 +21,7 @@ use delta_core::protocol::State;
 use delta_core::supervisor::{CommandError, Outcome};
 use tokio::sync::{broadcast, oneshot, watch};
 
+use super::demand::{Demand, STALE_NS};
 use super::stats::LoopStats;
 use crate::clock::now_ns;
 
@@ -35,7 +38,8 @@ const QUEUE: usize = 1024;
 /// The longest the publisher sleeps without being unparked, so a lost wake-up cannot strand it.
 const IDLE: Duration = Duration::from_millis(100);
 
-/// A state published this late after its cycle took it is worth a warning (at most one per 5 s).
+/// The newest state of a wake published this late after its cycle took it is worth a warning (at
+/// most one per 5 s). The ones before it in the batch waited for the wake on purpose.
 const LATE_NS: u64 = 10_000_000;
 
 /// What a cycle leaves for the publisher.
@@ -70,6 +74,9 @@ pub(super) struct Outgoing {
 pub(super) struct Outlet {
     queue: Arc<ArrayQueue<Handoff>>,
     publisher: Thread,
+    demand: Arc<Demand>,
+    /// The wall-clock time (ns) of the cycle that last woke the publisher.
+    last_wake_ns: u64,
     /// States the queue had no room for.
     lost: u64,
     last_warning: Option<Instant>,
@@ -79,7 +86,11 @@ impl Outlet {
     /// Hands `state` and what `outgoing` holds to the publisher. With the queue full, the state is
     /// lost to the sample subscribers (counted, warned about at most once per 5 s) and `outgoing`
     /// keeps the answers, to go with the next cycle's state, which shows their commands too.
+    /// Wakes the publisher if the cycle has answers, a stream is due its state, or the publisher
+    /// has slept [`STALE_NS`].
     pub fn cycle(&mut self, state: Arc<State>, outgoing: &mut Outgoing) {
+        let answers = !outgoing.replies.is_empty() || outgoing.injected.is_some();
+        let (t, t_ns) = (state.t, state.t_ns);
         let handoff = Handoff::Cycle {
             state,
             replies: std::mem::take(&mut outgoing.replies),
@@ -104,7 +115,10 @@ impl Outlet {
                 self.last_warning = Some(Instant::now());
             }
         }
-        self.publisher.unpark();
+        if answers || self.demand.due(t) || t_ns.saturating_sub(self.last_wake_ns) >= STALE_NS {
+            self.last_wake_ns = t_ns;
+            self.publisher.unpark();
+        }
     }
 
     /// Hands the loop's timing summary to the publisher; with the queue full it is dropped (the
@@ -122,8 +136,9 @@ pub(super) struct Publisher {
 }
 
 impl Publisher {
-    /// Starts the thread `delta-publish` on `channels`, and returns it with the loop's end.
-    pub fn spawn(channels: Channels) -> std::io::Result<(Self, Outlet)> {
+    /// Starts the thread `delta-publish` on `channels`, and returns it with the loop's end, which
+    /// wakes it as `demand` says.
+    pub fn spawn(channels: Channels, demand: Arc<Demand>) -> std::io::Result<(Self, Outlet)> {
         let queue = Arc::new(ArrayQueue::new(QUEUE));
         let stop = Arc::new(AtomicBool::new(false));
         let thread = {
@@ -135,6 +150,8 @@ impl Publisher {
         let outlet = Outlet {
             queue,
             publisher: thread.thread().clone(),
+            demand,
+            last_wake_ns: 0,
             lost: 0,
             last_warning: None,
         };
@@ -178,7 +195,8 @@ fn run(queue: &ArrayQueue<Handoff>, channels: &Channels, stop: &AtomicBool) {
     loop {
         let stopping = stop.load(Ordering::Acquire);
         while let Some(handoff) = queue.pop() {
-            deliver(handoff, channels, &mut last_warning);
+            let newest = queue.is_empty();
+            deliver(handoff, channels, newest, &mut last_warning);
         }
         if stopping {
             return;
@@ -187,8 +205,14 @@ fn run(queue: &ArrayQueue<Handoff>, channels: &Channels, stop: &AtomicBool) {
     }
 }
 
-/// Publishes one hand-off: the state before the answers.
-fn deliver(handoff: Handoff, channels: &Channels, last_warning: &mut Option<Instant>) {
+/// Publishes one hand-off: the state before the answers. Every state goes into the broadcast; the
+/// latest value takes the `newest` of a batch, and any with answers, before they are sent.
+fn deliver(
+    handoff: Handoff,
+    channels: &Channels,
+    newest: bool,
+    last_warning: &mut Option<Instant>,
+) {
     match handoff {
         Handoff::Cycle {
             state,
@@ -205,7 +229,8 @@ fn deliver(handoff: Handoff, channels: &Channels, last_warning: &mut Option<Inst
                 });
             }
             let late = now_ns().saturating_sub(state.t_ns);
-            if state.t_ns > 0
+            if newest
+                && state.t_ns > 0
                 && late > LATE_NS
                 && last_warning.is_none_or(|t| t.elapsed() > Duration::from_secs(5))
             {
@@ -218,8 +243,12 @@ fn deliver(handoff: Handoff, channels: &Channels, last_warning: &mut Option<Inst
             }
             // Neither waits for a reader: the watch overwrites, the broadcast drops the oldest
             // for a slow subscriber.
-            let _ = channels.samples.send(state.clone());
-            channels.publish.send_replace(state);
+            if newest || !replies.is_empty() {
+                let _ = channels.samples.send(state.clone());
+                channels.publish.send_replace(state);
+            } else {
+                let _ = channels.samples.send(state);
+            }
             for (reply, answer) in replies {
                 // The requester may have given up waiting; the command still took effect.
                 let _ = reply.send(answer);
