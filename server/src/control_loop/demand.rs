@@ -2,7 +2,7 @@
 //! (1.3-2.8% of a core on this project's 2-core machine) even when nobody was due a sample: a
 //! 60 Hz stream takes one sample in 17. So each stream says, through an [`Interest`], the loop
 //! time its next sample is due, and the loop wakes the publisher only for a cycle that has
-//! answers to deliver, one a stream is due, or once [`STALE_NS`] has passed since the last wake
+//! answers to deliver, one a stream is due, or once [`STALE`] has passed since the last wake
 //! (so that the latest value, the traces, the recorder and Foxglove lag by at most that). Every
 //! sample still goes into the broadcast, the ones in between in the next wake's batch.
 //!
@@ -18,8 +18,9 @@ const SLOTS: usize = 32;
 /// A slot nobody holds.
 const FREE: u64 = u64::MAX;
 
-/// The longest the publisher is left asleep while the loop runs, ns of the loop's wall clock.
-pub const STALE_NS: u64 = 10_000_000;
+/// The longest the publisher is left asleep while the loop runs, s of loop time (which only goes
+/// forward, where the wall clock may be stepped back).
+pub const STALE: f64 = 0.010;
 
 /// Slack for rounding in the loop's time, which sums its period cycle by cycle, s (as the
 /// streams' pacing allows).

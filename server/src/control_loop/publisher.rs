@@ -21,7 +21,7 @@ use delta_core::protocol::State;
 use delta_core::supervisor::{CommandError, Outcome};
 use tokio::sync::{broadcast, oneshot, watch};
 
-use super::demand::{Demand, STALE_NS};
+use super::demand::{Demand, STALE};
 use super::stats::LoopStats;
 use crate::clock::now_ns;
 
@@ -75,8 +75,8 @@ pub(super) struct Outlet {
     queue: Arc<ArrayQueue<Handoff>>,
     publisher: Thread,
     demand: Arc<Demand>,
-    /// The wall-clock time (ns) of the cycle that last woke the publisher.
-    last_wake_ns: u64,
+    /// The loop time (s) of the cycle that last woke the publisher.
+    last_wake: f64,
     /// States the queue had no room for.
     lost: u64,
     last_warning: Option<Instant>,
@@ -87,10 +87,10 @@ impl Outlet {
     /// lost to the sample subscribers (counted, warned about at most once per 5 s) and `outgoing`
     /// keeps the answers, to go with the next cycle's state, which shows their commands too.
     /// Wakes the publisher if the cycle has answers, a stream is due its state, or the publisher
-    /// has slept [`STALE_NS`].
+    /// has slept [`STALE`] of loop time.
     pub fn cycle(&mut self, state: Arc<State>, outgoing: &mut Outgoing) {
         let answers = !outgoing.replies.is_empty() || outgoing.injected.is_some();
-        let (t, t_ns) = (state.t, state.t_ns);
+        let t = state.t;
         let handoff = Handoff::Cycle {
             state,
             replies: std::mem::take(&mut outgoing.replies),
@@ -115,8 +115,9 @@ impl Outlet {
                 self.last_warning = Some(Instant::now());
             }
         }
-        if answers || self.demand.due(t) || t_ns.saturating_sub(self.last_wake_ns) >= STALE_NS {
-            self.last_wake_ns = t_ns;
+        // A NaN loop time (not expected) wakes it every cycle rather than never.
+        if answers || self.demand.due(t) || t - self.last_wake >= STALE || t.is_nan() {
+            self.last_wake = t;
             self.publisher.unpark();
         }
     }
@@ -151,7 +152,7 @@ impl Publisher {
             queue,
             publisher: thread.thread().clone(),
             demand,
-            last_wake_ns: 0,
+            last_wake: f64::NEG_INFINITY,
             lost: 0,
             last_warning: None,
         };
@@ -194,10 +195,11 @@ fn run(queue: &ArrayQueue<Handoff>, channels: &Channels, stop: &AtomicBool) {
     let mut last_warning: Option<Instant> = None;
     loop {
         let stopping = stop.load(Ordering::Acquire);
+        let mut batch = Batch::default();
         while let Some(handoff) = queue.pop() {
-            let newest = queue.is_empty();
-            deliver(handoff, channels, newest, &mut last_warning);
+            batch.deliver(handoff, channels);
         }
+        batch.finish(channels, &mut last_warning);
         if stopping {
             return;
         }
@@ -205,57 +207,73 @@ fn run(queue: &ArrayQueue<Handoff>, channels: &Channels, stop: &AtomicBool) {
     }
 }
 
-/// Publishes one hand-off: the state before the answers. Every state goes into the broadcast; the
-/// latest value takes the `newest` of a batch, and any with answers, before they are sent.
-fn deliver(
-    handoff: Handoff,
-    channels: &Channels,
-    newest: bool,
-    last_warning: &mut Option<Instant>,
-) {
-    match handoff {
-        Handoff::Cycle {
-            state,
-            replies,
-            injected,
-        } => {
-            if let Some(list) = injected {
-                channels.injected.send_if_modified(|old| {
-                    let changed = **old != list;
-                    if changed {
-                        *old = Arc::new(list);
-                    }
-                    changed
-                });
-            }
-            let late = now_ns().saturating_sub(state.t_ns);
-            if newest
-                && state.t_ns > 0
-                && late > LATE_NS
-                && last_warning.is_none_or(|t| t.elapsed() > Duration::from_secs(5))
-            {
-                tracing::warn!(
-                    "a state was published {:.1} ms after its cycle (the publishing thread \
-                     was held up; the loop was not)",
-                    late as f64 / 1e6
-                );
-                *last_warning = Some(Instant::now());
-            }
-            // Neither waits for a reader: the watch overwrites, the broadcast drops the oldest
-            // for a slow subscriber.
-            if newest || !replies.is_empty() {
+/// What one wake publishes: every queued state into the broadcast, the newest into the latest
+/// value.
+#[derive(Default)]
+struct Batch {
+    /// The newest state not yet in the latest value.
+    unpublished: Option<Arc<State>>,
+    /// The newest state's `t_ns`, for the late-publish warning.
+    newest_ns: Option<u64>,
+}
+
+impl Batch {
+    /// Publishes one hand-off: a state before its answers, and a state with answers into the
+    /// latest value too, so that a client that has its answer reads a state that shows it.
+    fn deliver(&mut self, handoff: Handoff, channels: &Channels) {
+        match handoff {
+            Handoff::Cycle {
+                state,
+                replies,
+                injected,
+            } => {
+                if let Some(list) = injected {
+                    channels.injected.send_if_modified(|old| {
+                        let changed = **old != list;
+                        if changed {
+                            *old = Arc::new(list);
+                        }
+                        changed
+                    });
+                }
+                self.newest_ns = Some(state.t_ns);
+                // Neither waits for a reader: the broadcast drops the oldest for a slow
+                // subscriber, the watch overwrites.
                 let _ = channels.samples.send(state.clone());
-                channels.publish.send_replace(state);
-            } else {
-                let _ = channels.samples.send(state);
+                if replies.is_empty() {
+                    self.unpublished = Some(state);
+                } else {
+                    channels.publish.send_replace(state);
+                    self.unpublished = None;
+                    for (reply, answer) in replies {
+                        // The requester may have given up waiting; the command still took effect.
+                        let _ = reply.send(answer);
+                    }
+                }
             }
-            for (reply, answer) in replies {
-                // The requester may have given up waiting; the command still took effect.
-                let _ = reply.send(answer);
+            Handoff::Stats(stats) => {
+                channels.stats.send_replace(stats);
             }
         }
-        Handoff::Stats(stats) => {
-            channels.stats.send_replace(stats);
+    }
+
+    /// Puts the newest state into the latest value, and warns (at most once per 5 s) if it came
+    /// late: the ones before it in the batch waited for the wake on purpose.
+    fn finish(self, channels: &Channels, last_warning: &mut Option<Instant>) {
+        if let Some(state) = self.unpublished {
+            channels.publish.send_replace(state);
+        }
+        let Some(t_ns) = self.newest_ns.filter(|&t| t > 0) else {
+            return;
+        };
+        let late = now_ns().saturating_sub(t_ns);
+        if late > LATE_NS && last_warning.is_none_or(|t| t.elapsed() > Duration::from_secs(5)) {
+            tracing::warn!(
+                "a state was published {:.1} ms after its cycle (the publishing thread was held \
+                 up; the loop was not)",
+                late as f64 / 1e6
+            );
+            *last_warning = Some(Instant::now());
         }
     }
 }
