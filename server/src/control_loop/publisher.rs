@@ -218,8 +218,9 @@ struct Batch {
 }
 
 impl Batch {
-    /// Publishes one hand-off: a state before its answers, and a state with answers into the
-    /// latest value too, so that a client that has its answer reads a state that shows it.
+    /// Publishes one hand-off: a state with answers into the latest value before its answers, so
+    /// that a client that has its answer reads a state that shows it, and every state into the
+    /// broadcast.
     fn deliver(&mut self, handoff: Handoff, channels: &Channels) {
         match handoff {
             Handoff::Cycle {
@@ -237,18 +238,23 @@ impl Batch {
                     });
                 }
                 self.newest_ns = Some(state.t_ns);
-                // Neither waits for a reader: the broadcast drops the oldest for a slow
-                // subscriber, the watch overwrites.
-                let _ = channels.samples.send(state.clone());
-                if replies.is_empty() {
-                    self.unpublished = Some(state);
-                } else {
-                    channels.publish.send_replace(state);
+                // Neither waits for a reader: the watch overwrites, the broadcast drops the oldest
+                // for a slow subscriber.
+                if !replies.is_empty() {
+                    channels.publish.send_replace(state.clone());
                     self.unpublished = None;
+                    // Answered before the state goes to the streams: the requester's task then
+                    // runs first and queues its answer ahead of this state on its socket, so the
+                    // state right after the answer is the one that shows the command (answered
+                    // after, the answer went out behind it and the client waited a cycle more).
                     for (reply, answer) in replies {
                         // The requester may have given up waiting; the command still took effect.
                         let _ = reply.send(answer);
                     }
+                    let _ = channels.samples.send(state);
+                } else {
+                    let _ = channels.samples.send(state.clone());
+                    self.unpublished = Some(state);
                 }
             }
             Handoff::Stats(stats) => {
