@@ -86,8 +86,6 @@ pub struct Supervisor {
     force_command: Option<ForceCommand>,
     wall: Wall,
     home: Vector3<f64>,
-    /// Checks trajectories against the workspace (a copy goes to the server, to check off the loop).
-    planner: PathPlanner,
     target: Vector3<f64>,
     shaper: Shaper,
     motion: Motion,
@@ -160,7 +158,6 @@ impl Supervisor {
                 inertia: 0.0,
             },
             home: home.p,
-            planner: PathPlanner::new(robot, kinematics, home.p),
             target: home.p,
             shaper: Shaper::new(m.max_speed, m.max_acceleration, home.p),
             motion: Motion::ToTarget,

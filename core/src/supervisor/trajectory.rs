@@ -13,7 +13,6 @@ use super::{Motion, Supervisor};
 use crate::kinematics::DeltaKinematics;
 use crate::limits::{self, Field};
 use crate::motion::{Path, Trajectory};
-use crate::robot::RobotDescription;
 
 /// Spacing of the points a path is checked at against the workspace, m.
 const PATH_CHECK_STEP: f64 = 0.25e-3;
@@ -103,7 +102,7 @@ impl TrajectoryRequest {
 }
 
 /// Makes trajectory requests ready to start: their numbers checked against the robot (the speed
-/// limit) and every point of the path itself found reachable. A copy of the supervisor's, for
+/// limit) and every point of the path itself found reachable. Made by [`Supervisor::planner`], for
 /// making that check off the control loop: a thousand waypoints across the workspace took 25-30 ms
 /// of inverse kinematics (measured), twenty-five cycles at 1 kHz.
 #[derive(Debug, Clone)]
@@ -125,18 +124,6 @@ enum Planned {
 }
 
 impl PathPlanner {
-    pub(super) fn new(
-        robot: &RobotDescription,
-        kinematics: DeltaKinematics,
-        home: Vector3<f64>,
-    ) -> Self {
-        Self {
-            kinematics,
-            home,
-            max_speed: robot.motion.max_speed,
-        }
-    }
-
     /// `request`, checked but for its approach.
     pub fn plan(&self, request: &TrajectoryRequest) -> Result<PlannedTrajectory, CommandError> {
         let max_speed = self.max_speed;
@@ -179,23 +166,29 @@ impl PathPlanner {
             },
         };
         for p in path.samples(PATH_CHECK_STEP) {
-            self.reachable(&p)?;
+            reachable(&self.kinematics, &p)?;
         }
         Ok(PlannedTrajectory(Planned::Path(path)))
     }
+}
 
-    fn reachable(&self, p: &Vector3<f64>) -> Result<(), CommandError> {
-        self.kinematics
-            .inverse(p)
-            .map(|_| ())
-            .map_err(CommandError::Unreachable)
-    }
+/// `Ok` when the platform can reach `p`.
+fn reachable(kinematics: &DeltaKinematics, p: &Vector3<f64>) -> Result<(), CommandError> {
+    kinematics
+        .inverse(p)
+        .map(|_| ())
+        .map_err(CommandError::Unreachable)
 }
 
 impl Supervisor {
-    /// The supervisor's planner, to check trajectories before they are applied.
-    pub fn planner(&self) -> &PathPlanner {
-        &self.planner
+    /// A planner with this supervisor's kinematics, home and speed limit, to check trajectories
+    /// before they are applied (the server's runs on a thread of its own, off the loop).
+    pub fn planner(&self) -> PathPlanner {
+        PathPlanner {
+            kinematics: self.kinematics,
+            home: self.home,
+            max_speed: self.robot.motion.max_speed,
+        }
     }
 
     /// Plans and starts `request` here: the whole check in the caller's time (a simulation's or a
@@ -205,7 +198,7 @@ impl Supervisor {
         &mut self,
         request: &TrajectoryRequest,
     ) -> Result<(), CommandError> {
-        let planned = self.planner.plan(request)?;
+        let planned = self.planner().plan(request)?;
         self.start_planned(planned)
     }
 
@@ -220,7 +213,7 @@ impl Supervisor {
             Planned::Path(path) => path,
         };
         for p in path.approach_samples(&self.shaper.position(), PATH_CHECK_STEP) {
-            self.planner.reachable(&p)?;
+            reachable(&self.kinematics, &p)?;
         }
         self.motion = Motion::Path(Trajectory::new(path));
         Ok(())
@@ -230,6 +223,7 @@ impl Supervisor {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::robot::RobotDescription;
     use crate::sim::SimDriver;
     use crate::supervisor::Command;
 
@@ -277,7 +271,7 @@ mod tests {
     }
 
     /// The planner refuses a path that leaves the workspace, naming why, before the loop sees it;
-    /// the planner is the supervisor's own check (the same refusal either way).
+    /// applied directly, the same request is refused the same way and changes nothing.
     #[test]
     fn the_planner_refuses_what_the_supervisor_refuses() {
         let (mut supervisor, mut driver) = rig();
@@ -292,11 +286,16 @@ mod tests {
             matches!(planned, Err(CommandError::Unreachable(_))),
             "{planned:?}"
         );
+        let target = supervisor.target();
         let applied = supervisor.apply(Command::Trajectory(request), &mut driver);
+        // `apply` plans through the same planner; what is its own is that a refusal leaves the
+        // supervisor as it was.
         assert_eq!(
             planned.map(|_| ()).map_err(|e| e.to_string()),
             applied.map(|_| ()).map_err(|e| e.to_string())
         );
+        assert_eq!(supervisor.target(), target);
+        assert!(matches!(supervisor.motion, Motion::ToTarget));
         let fast = TrajectoryRequest::Line {
             to: [home.x, home.y, home.z],
             speed: Some(0.9),

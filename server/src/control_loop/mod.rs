@@ -26,7 +26,7 @@ use tokio::sync::{broadcast, oneshot, watch};
 
 use self::demand::Demand;
 pub use self::demand::Interest;
-use self::planning::{Planning, Unplanned};
+use self::planning::Planning;
 use self::publisher::{Channels, Outgoing, Outlet, Publisher, Reply};
 use self::stats::{LoopMetrics, LoopStats, PUBLISH_EVERY};
 use crate::clock::now_ns;
@@ -60,13 +60,11 @@ pub enum SubmitError {
     Stopped,
 }
 
-impl From<Unplanned> for SubmitError {
-    fn from(e: Unplanned) -> Self {
-        match e {
-            Unplanned::Busy => SubmitError::Busy,
-            Unplanned::Stopped => SubmitError::Stopped,
-            Unplanned::Refused(e) => SubmitError::Refused(e),
-        }
+/// A bounded queue's refusal, for a caller: full is busy, closed is stopped.
+fn refused<T>(e: TrySendError<T>) -> SubmitError {
+    match e {
+        TrySendError::Full(_) => SubmitError::Busy,
+        TrySendError::Disconnected(_) => SubmitError::Stopped,
     }
 }
 
@@ -97,17 +95,15 @@ impl LoopHandle {
     pub async fn submit_stamped(&self, command: Command) -> Result<(Outcome, u64), SubmitError> {
         let command = match command {
             Command::Trajectory(request) => {
-                Command::PlannedTrajectory(self.planning.plan(request).await?)
+                let planned = self.planning.plan(request).map_err(refused)?;
+                Command::PlannedTrajectory(planned.await.map_err(|_| SubmitError::Stopped)??)
             }
             other => other,
         };
         let (reply, outcome) = oneshot::channel();
         self.commands
             .try_send(Request { command, reply })
-            .map_err(|e| match e {
-                TrySendError::Full(_) => SubmitError::Busy,
-                TrySendError::Disconnected(_) => SubmitError::Stopped,
-            })?;
+            .map_err(refused)?;
         Ok(outcome.await.map_err(|_| SubmitError::Stopped)??)
     }
 
@@ -168,7 +164,7 @@ impl ControlLoop {
         rate_hz: f64,
     ) -> std::io::Result<Self> {
         let period = Duration::from_secs_f64(1.0 / rate_hz);
-        let planning = Planning::spawn(supervisor.planner().clone())?;
+        let planning = Planning::spawn(supervisor.planner())?;
         let (commands, inbox) = mpsc::sync_channel(COMMAND_QUEUE);
         let first = supervisor.cycle(driver.as_mut(), period.as_secs_f64());
         let first = State::stamped(first, now_ns());

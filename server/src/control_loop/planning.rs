@@ -1,7 +1,7 @@
 //! The thread that checks trajectories before they reach the loop. A path's check against the
 //! workspace is inverse kinematics every 0.25 mm: 18-19 ms for a thousand waypoints across the
-//! workspace (`cargo bench -p delta-core --bench trajectory`), which in the loop overran nineteen
-//! 1 kHz cycles and on the runtime's one worker would hold every stream up as long. So it runs here,
+//! workspace (`cargo bench -p delta-core --bench trajectory`), which in the loop stretched one cycle
+//! over some nineteen 1 kHz periods and on the runtime's one worker would hold every stream up as long. So it runs here,
 //! one request at a time, on one named thread: tokio's blocking pool would start a thread (with its
 //! own stack and malloc arena) for requests that overlap, and the 2-minute soak saw the server's
 //! memory grow 6.6% that way. More requests than [`QUEUE`] waiting are refused as busy.
@@ -14,18 +14,7 @@ use tokio::sync::oneshot;
 /// Requests waiting for the planning thread at most.
 const QUEUE: usize = 8;
 
-/// Why a request was not planned.
-#[derive(Debug)]
-pub(super) enum Unplanned {
-    /// The queue is full.
-    Busy,
-    /// The thread has ended.
-    Stopped,
-    /// The path was refused.
-    Refused(CommandError),
-}
-
-type Job = (
+pub(super) type Job = (
     TrajectoryRequest,
     oneshot::Sender<Result<PlannedTrajectory, CommandError>>,
 );
@@ -46,17 +35,15 @@ impl Planning {
         Ok(Self { jobs })
     }
 
-    /// `request` planned: checked but for its approach.
-    pub async fn plan(&self, request: TrajectoryRequest) -> Result<PlannedTrajectory, Unplanned> {
+    /// Queues `request`; the receiver resolves with it planned (checked but for its approach).
+    /// A full queue or an ended thread is refused as the loop's own command queue is.
+    pub fn plan(
+        &self,
+        request: TrajectoryRequest,
+    ) -> Result<oneshot::Receiver<Result<PlannedTrajectory, CommandError>>, TrySendError<Job>> {
         let (reply, planned) = oneshot::channel();
-        self.jobs.try_send((request, reply)).map_err(|e| match e {
-            TrySendError::Full(_) => Unplanned::Busy,
-            TrySendError::Disconnected(_) => Unplanned::Stopped,
-        })?;
-        planned
-            .await
-            .map_err(|_| Unplanned::Stopped)?
-            .map_err(Unplanned::Refused)
+        self.jobs.try_send((request, reply))?;
+        Ok(planned)
     }
 }
 
@@ -78,25 +65,31 @@ mod tests {
     async fn the_thread_plans_what_is_reachable_and_refuses_what_is_not() {
         let robot = RobotDescription::vca_delta();
         let supervisor = Supervisor::new(&robot).expect("supervisor");
-        let planning = Planning::spawn(supervisor.planner().clone()).expect("thread");
+        let planning = Planning::spawn(supervisor.planner()).expect("thread");
         let circle = TrajectoryRequest::Circle {
             center: None,
             radius: 4e-3,
             period: 0.5,
             revolutions: None,
         };
-        planning.plan(circle).await.expect("the paper's circle");
+        let planned = planning
+            .plan(circle)
+            .expect("queued")
+            .await
+            .expect("answered");
+        planned.expect("the paper's circle");
         let home = supervisor.home();
         let beyond = TrajectoryRequest::Line {
             to: [home.x, home.y, home.z - 0.3],
             speed: None,
         };
-        let refused = planning.plan(beyond).await;
+        let refused = planning
+            .plan(beyond)
+            .expect("queued")
+            .await
+            .expect("answered");
         assert!(
-            matches!(
-                refused,
-                Err(Unplanned::Refused(CommandError::Unreachable(_)))
-            ),
+            matches!(refused, Err(CommandError::Unreachable(_))),
             "{refused:?}"
         );
     }

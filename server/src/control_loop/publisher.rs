@@ -89,7 +89,8 @@ impl Outlet {
     /// Wakes the publisher if the cycle has answers, a stream is due its state, or the publisher
     /// has slept [`STALE`] of loop time.
     pub fn cycle(&mut self, state: Arc<State>, outgoing: &mut Outgoing) {
-        let answers = !outgoing.replies.is_empty() || outgoing.injected.is_some();
+        // The simulator's fault list comes only with answers.
+        let answers = !outgoing.replies.is_empty();
         let t = state.t;
         let handoff = Handoff::Cycle {
             state,
